@@ -1,0 +1,199 @@
+"""``hump-predictor``: the command-line tool for studies, replay and calibration.
+
+Every bad input ends the command with exit status 2 and one line that names
+the field, the value and the expected unit; never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import yaml
+
+from .inputs import MAX_MASS_KG, MIN_MASS_KG, Cut, Environment, ModelLevel, Scenario
+from .profile import Chainage, Profile, Section
+from .simulation import Method, RunResult, simulate
+from .validation import InputError, in_range
+
+EXIT_INPUT_ERROR = 2
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .report import reproduce_data, reproduce_text
+
+    data = reproduce_data()
+    print(json.dumps(data, indent=2) if args.json else reproduce_text(data))
+    return 0
+
+
+def load_profile(path: str) -> Profile:
+    """Read a profile YAML file (the keys of :meth:`Profile.from_mapping`)."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except OSError as err:
+        expected = f"a readable YAML file ({err.strerror})"
+        raise InputError("--profile", path, "file", expected) from None
+    except yaml.YAMLError as err:
+        raise InputError("--profile", path, "file", f"valid YAML ({err})") from None
+    if isinstance(data, dict) and len(data) == 1:
+        # a ROS 2 parameter file: <node>: {ros__parameters: {profile: {...}}}
+        params = next(iter(data.values()))
+        if isinstance(params, dict) and "ros__parameters" in params:
+            data = (params["ros__parameters"] or {}).get("profile")
+    if not isinstance(data, dict):
+        raise InputError("--profile", path, "file",
+                         "a YAML mapping of profile keys, or a node parameter file with profile.*")
+    return Profile.from_mapping(data)
+
+
+def _profile_from_args(args: argparse.Namespace) -> Profile:
+    if args.profile:
+        if args.length_m is not None or args.gradient_permille is not None:
+            raise InputError("--profile", args.profile, "file",
+                             "either --profile or --length-m/--gradient-permille, not both")
+        return load_profile(args.profile)
+    length = 60.0 if args.length_m is None else args.length_m
+    gradient = 18.0 if args.gradient_permille is None else args.gradient_permille
+    section = Section(length_m=length, gradient_permille=gradient)
+    return Profile((section,), (Chainage("end", section.length_m),))
+
+
+def _scenario_from_args(args: argparse.Namespace) -> Scenario:
+    mass_t = in_range("--mass-t", args.mass_t, "t", MIN_MASS_KG / 1000.0, MAX_MASS_KG / 1000.0)
+    return Scenario(
+        cut=Cut(mass_kg=mass_t * 1000.0, kappa=args.kappa, frontal_area_m2=args.area_m2,
+                drag_coefficient=args.cd),
+        environment=Environment(air_density_kgpm3=args.rho, wind_mps=args.wind_mps),
+        release_speed_mps=args.v0_mps,
+        resistance_permille=args.resistance_permille,
+    )
+
+
+def run_to_json(result: RunResult) -> dict:
+    """The JSON layout of ``simulate --json``."""
+    end = result.end
+    return {
+        "end_speed_mps": end.speed_mps if end.arrived else None,
+        "time_s": end.time_s if end.arrived else None,
+        "energy_J": end.energy_j if end.arrived else None,
+        "arrived": result.arrived,
+        "stop_chainage_m": result.stop_chainage_m,
+        "chainages": [
+            {
+                "name": c.name,
+                "chainage_m": c.chainage_m,
+                "arrived": c.arrived,
+                "speed_mps": c.speed_mps if c.arrived else None,
+                "time_s": c.time_s if c.arrived else None,
+                "energy_J": c.energy_j if c.arrived else None,
+            }
+            for c in result.chainages
+        ],
+    }
+
+
+def write_history(result: RunResult, path: str, mass_kg: float) -> None:
+    """Write the run's history as CSV: time [s], chainage [m], speed [m/s],
+    acceleration [m/s^2], translational kinetic energy [J]."""
+    h = result.history
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["time_s", "chainage_m", "speed_mps", "acceleration_mps2", "energy_J"])
+        for row in zip(h.time_s[0], h.chainage_m[0], h.speed_mps[0], h.acceleration_mps2[0],
+                       strict=True):
+            writer.writerow([f"{x:.9g}" for x in row] + [f"{0.5 * mass_kg * row[2] ** 2:.9g}"])
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    scenario = _scenario_from_args(args)
+    profile = _profile_from_args(args)
+    result = simulate(scenario, profile, ModelLevel(args.model), Method(args.method),
+                      dt_s=args.dt_s)
+    if args.history:
+        write_history(result, args.history, scenario.cut.mass_kg)
+    if args.json:
+        print(json.dumps(run_to_json(result), indent=2))
+        return 0
+    label = scenario.environment.label
+    print(f"model {args.model}, method {args.method}, wind {args.wind_mps:+g} m/s ({label})")
+    print(f"{'chainage':>18} {'[m]':>8} {'speed [m/s]':>12} {'time [s]':>10} {'energy [kJ]':>12}")
+    for c in result.chainages:
+        if c.arrived:
+            print(f"{c.name:>18} {c.chainage_m:8.1f} {c.speed_mps:12.4f} {c.time_s:10.2f} "
+                  f"{c.energy_j / 1e3:12.1f}")
+        else:
+            print(f"{c.name:>18} {c.chainage_m:8.1f} {'not reached':>12}")
+    if not result.arrived:
+        print(f"STALL: the cut stops at {result.stop_chainage_m:.1f} m")
+    return 0
+
+
+def _cmd_figures(args: argparse.Namespace) -> int:
+    from .figures import write_figures
+
+    for path in write_figures(Path(args.out)):
+        print(path)
+    return 0
+
+
+def _add_simulate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("simulate", help="roll one cut; defaults are the paper's Table 1 baseline")
+    p.add_argument("--mass-t", type=float, default=68.0, help="cut mass [t] (default 68)")
+    p.add_argument("--gradient-permille", type=float, default=None,
+                   help="gradient of the single section [permille] (default 18)")
+    p.add_argument("--resistance-permille", type=float, default=2.5,
+                   help="equivalent resistance f_eq [permille] (default 2.5)")
+    p.add_argument("--kappa", type=float, default=0.06, help="rotating-mass coefficient [-]")
+    p.add_argument("--area-m2", type=float, default=9.5, help="frontal area [m^2]")
+    p.add_argument("--cd", type=float, default=1.2, help="drag coefficient [-]")
+    p.add_argument("--rho", type=float, default=1.225, help="air density [kg/m^3]")
+    p.add_argument("--wind-mps", type=float, default=0.0,
+                   help="track-aligned wind [m/s], positive = tailwind")
+    p.add_argument("--v0-mps", type=float, default=0.5, help="release speed [m/s]")
+    p.add_argument("--length-m", type=float, default=None,
+                   help="length of the single section [m] (default 60)")
+    p.add_argument("--dt-s", type=float, default=0.01, help="time step of the paper method [s]")
+    p.add_argument("--model", choices=[m.value for m in ModelLevel], default="wind")
+    p.add_argument("--method", choices=[m.value for m in Method], default="accurate")
+    p.add_argument("--profile", help="multi-section profile YAML (see config/profile_*.yaml)")
+    p.add_argument("--history", help="write the run's history to this CSV file")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_simulate)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``hump-predictor``."""
+    parser = argparse.ArgumentParser(prog="hump-predictor", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("reproduce", help="recompute the seed paper's tables, side by side")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_reproduce)
+    _add_simulate(sub)
+    p = sub.add_parser("figures", help="write PNG figures equivalent to the paper's")
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(func=_cmd_figures)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except InputError as err:
+        print(f"hump-predictor: error: {err}", file=sys.stderr)
+        return EXIT_INPUT_ERROR
+    except OSError as err:
+        print(f"hump-predictor: error: {err}", file=sys.stderr)
+        return EXIT_INPUT_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,467 @@
+"""The force balance of the seed paper and the two integrators built on it.
+
+Eq. 1-4 of the paper, with ``sin(alpha) ~= i`` and ``cos(alpha) ~= 1``::
+
+    m (1 + kappa) dv/dt = m g (i - f_eq - f_extra) - 1/2 rho C_D A (v - u_w)|v - u_w|
+    ds/dt = v
+
+Dividing by the effective mass gives ``dv/dt = a_static - d (v - u_w)|v - u_w|``
+with ``a_static = g (i - f) / (1 + kappa)`` [m/s^2] (piecewise constant along
+the profile) and ``d = rho C_D A / (2 m (1 + kappa))`` [1/m].  Both integrators
+call :func:`acceleration`, the only implementation of that balance.
+
+Methods
+-------
+``accurate`` (default), :func:`integrate_distance`
+    Classical RK4 on ``w = v^2`` in distance, ``dw/ds = 2 a``, on a grid shared
+    by all samples.  Every section boundary and report chainage is a grid node,
+    so the piecewise-constant gradient never falls inside a step (where RK4
+    would drop to first order) and outputs need no interpolation.  ``w`` is
+    smooth where ``v`` is not (near release), and the time ``dt = ds / v`` is
+    integrated by a quadrature that is exact when ``w`` is linear in ``s``,
+    so a slow release does not spoil travel times.
+``paper``, :func:`integrate_time`
+    The paper's explicit time-stepping: velocity first, then position with the
+    new velocity (semi-implicit Euler), ``dt = 0.01 s``; states at report
+    chainages are linearly interpolated between the two states around them.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from .inputs import ModelLevel, SampleSet
+from .profile import Profile
+from .validation import InputError, in_range
+
+DEFAULT_STEP_M = 12.0
+DEFAULT_DT_S = 0.01
+DEFAULT_MAX_TIME_S = 3600.0
+# The first steps after release are graded, h_max / 2**k, so the drag term,
+# which is not smooth in w at v -> 0, is resolved while v is small.
+_START_GRADING = (16, 16, 8, 4, 2)
+# Two-point Gauss-Legendre nodes and weights on [0, 1] for the time quadrature.
+_GL_X = (0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0))
+_GL_W = (0.5, 0.5)
+
+
+@dataclass(frozen=True)
+class Coefficients:
+    """Per-sample coefficients of the force balance.
+
+    Attributes
+    ----------
+    a_static : ndarray, shape (n, n_sections)
+        Gravity minus mechanical resistance per unit effective mass [m/s^2].
+    drag : ndarray, shape (n,)
+        Aerodynamic coefficient d = rho C_D A / (2 m (1 + kappa)) [1/m].
+    wind_mps : ndarray, shape (n,)
+        Track-aligned wind u_w [m/s], positive = tailwind.
+    """
+
+    a_static: np.ndarray
+    drag: np.ndarray
+    wind_mps: np.ndarray
+
+
+def coefficients(
+    profile: Profile, samples: SampleSet, level: ModelLevel, gravity_mps2: float
+) -> Coefficients:
+    """Reduce validated inputs to the coefficients of the force balance.
+
+    Parameters
+    ----------
+    profile : Profile
+        Sections and their gradients.
+    samples : SampleSet
+        Per-sample inputs, n samples.
+    level : ModelLevel
+        IDEAL drops resistance, rotating inertia and drag; CONSTANT drops drag.
+    gravity_mps2 : float
+        g [m/s^2].
+
+    Returns
+    -------
+    Coefficients
+    """
+    grade = profile.gradient_ratio[None, :] + samples.gradient_offset_permille[:, None] / 1000.0
+    if level is ModelLevel.IDEAL:
+        n = samples.size
+        return Coefficients(
+            a_static=gravity_mps2 * np.broadcast_to(grade, (n, grade.shape[1])).copy(),
+            drag=np.zeros(n),
+            wind_mps=np.zeros(n),
+        )
+    inertia = 1.0 + samples.kappa
+    resistance = (
+        samples.resistance_permille[:, None] / 1000.0 + profile.extra_resistance_ratio[None, :]
+    )
+    a_static = gravity_mps2 * (grade - resistance) / inertia[:, None]
+    if level is ModelLevel.CONSTANT:
+        drag = np.zeros(samples.size)
+    else:
+        drag = (
+            0.5
+            * samples.air_density_kgpm3
+            * samples.drag_coefficient
+            * samples.frontal_area_m2
+            / (samples.mass_kg * inertia)
+        )
+    return Coefficients(a_static=a_static, drag=drag, wind_mps=samples.wind_mps.copy())
+
+
+def acceleration(
+    speed_mps: np.ndarray, a_static: np.ndarray, drag: np.ndarray, wind_mps: np.ndarray
+) -> np.ndarray:
+    """The force balance, Eq. 1 divided by the effective mass.
+
+    Parameters
+    ----------
+    speed_mps : ndarray, shape (n,)
+        Cut speed v [m/s].
+    a_static : ndarray, shape (n,)
+        Gravity minus resistance per unit effective mass on the current section [m/s^2].
+    drag : ndarray, shape (n,)
+        Aerodynamic coefficient d [1/m].
+    wind_mps : ndarray, shape (n,)
+        Track-aligned wind u_w [m/s], positive = tailwind.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        dv/dt [m/s^2].  The signed product keeps the drag direction: a tailwind
+        faster than the cut pushes it, with no jump at v = u_w.
+    """
+    relative = speed_mps - wind_mps
+    return a_static - drag * relative * np.abs(relative)
+
+
+@dataclass(frozen=True)
+class History:
+    """States along the run, one column per grid node or time step.
+
+    Attributes
+    ----------
+    time_s, chainage_m, speed_mps, acceleration_mps2 : ndarray, shape (n, n_nodes)
+        Elapsed time [s], position [m], speed [m/s] and dv/dt [m/s^2].  A sample
+        that has stopped keeps its last state.
+    """
+
+    time_s: np.ndarray
+    chainage_m: np.ndarray
+    speed_mps: np.ndarray
+    acceleration_mps2: np.ndarray
+
+
+@dataclass(frozen=True)
+class EnsembleRun:
+    """States of n samples at the profile's k report chainages.
+
+    Attributes
+    ----------
+    chainage_m : ndarray, shape (k,)
+        Report chainages [m].
+    speed_mps : ndarray, shape (n, k)
+        Speed at each chainage [m/s]; NaN where the sample did not arrive.
+    time_s : ndarray, shape (n, k)
+        Time after release [s]; NaN where the sample did not arrive.
+    arrived : ndarray of bool, shape (n, k)
+        Whether the sample reached each chainage.
+    stop_chainage_m : ndarray, shape (n,)
+        Where a sample stopped [m]; NaN if it reached the end of the profile.
+    mass_kg : ndarray, shape (n,)
+        Sample masses [kg], for the energies.
+    history : History or None
+        Full states, when requested.
+    """
+
+    chainage_m: np.ndarray
+    speed_mps: np.ndarray
+    time_s: np.ndarray
+    arrived: np.ndarray
+    stop_chainage_m: np.ndarray
+    mass_kg: np.ndarray
+    history: History | None = None
+
+    @property
+    def energy_j(self) -> np.ndarray:
+        """Translational kinetic energy 1/2 m v^2 at each chainage [J], shape (n, k)."""
+        return 0.5 * self.mass_kg[:, None] * self.speed_mps**2
+
+
+def distance_grid(
+    profile: Profile, step_m: float, start_chainage_m: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """The shared integration grid of the accurate method.
+
+    Parameters
+    ----------
+    profile : Profile
+    step_m : float
+        Largest step h_max [m], > 0.
+    start_chainage_m : float
+        Where integration starts [m], in [0, profile length).
+
+    Returns
+    -------
+    nodes : ndarray, shape (m + 1,)
+        Grid chainages [m]; contains the start, every later section boundary
+        and every later report chainage.
+    section : ndarray of int, shape (m,)
+        Section index of each interval.
+    """
+    step = in_range("step_m", step_m, "m", 0.0, 100.0, low_open=True)
+    start = in_range("start_chainage_m", start_chainage_m, "m", 0.0, profile.length_m)
+    if start >= profile.length_m:
+        raise InputError("start_chainage_m", start_chainage_m, "m",
+                         f"a position before the profile end {profile.length_m:g} m")
+    breaks = np.union1d(profile.boundaries_m, profile.chainage_m)
+    breaks = np.concatenate(([start], breaks[breaks > start]))
+    graded = start + np.cumsum([step / k for k in _START_GRADING])
+    nodes = [start]
+    for left, right in itertools.pairwise(breaks):
+        if left == start:
+            nodes.extend(graded[graded < right - 1e-9 * step].tolist())
+            left = nodes[-1]
+        count = max(1, int(np.ceil((right - left) / step - 1e-9)))
+        nodes.extend(np.linspace(left, right, count + 1)[1:].tolist())
+    grid = np.asarray(nodes)
+    midpoints = 0.5 * (grid[:-1] + grid[1:])
+    return grid, profile.section_index(midpoints)
+
+
+def integrate_distance(
+    profile: Profile,
+    samples: SampleSet,
+    level: ModelLevel = ModelLevel.WIND,
+    gravity_mps2: float = 9.81,
+    step_m: float = DEFAULT_STEP_M,
+    keep_history: bool = False,
+    start_chainage_m: float = 0.0,
+    start_time_s: float = 0.0,
+) -> EnsembleRun:
+    """Integrate all samples at once over the profile (the accurate method).
+
+    Parameters
+    ----------
+    profile : Profile
+        Sections and report chainages.
+    samples : SampleSet
+        n validated samples.
+    level : ModelLevel
+        Which terms of the force balance to keep.
+    gravity_mps2 : float
+        g [m/s^2].
+    step_m : float
+        Largest distance step [m]; the default meets 1e-4 m/s against a
+        converged reference (see the tests and the benchmark).
+    keep_history : bool
+        Also return the states at every grid node.
+    start_chainage_m : float
+        Where the samples are [m]; ``samples.release_speed_mps`` is their speed
+        there.  0 (the release point) unless restarting from a measurement.
+    start_time_s : float
+        Time since release at the start [s].
+
+    Returns
+    -------
+    EnsembleRun
+        A stall is a result: ``arrived`` is False from the stop onwards and
+        ``stop_chainage_m`` says where.  Report chainages at or before the
+        start are not integrated: NaN and ``arrived`` False.
+    """
+    coef = coefficients(profile, samples, level, gravity_mps2)
+    nodes, section = distance_grid(profile, step_m, start_chainage_m)
+    ahead = profile.chainage_m > nodes[0]
+    report = np.searchsorted(nodes, profile.chainage_m[ahead])
+    n, k = samples.size, report.size
+    speed_out = np.full((n, k), np.nan)
+    time_out = np.full((n, k), np.nan)
+    stop = np.full(n, np.nan)
+    moving = np.ones(n, dtype=bool)
+    drag, wind = coef.drag, coef.wind_mps
+
+    def accel(w: np.ndarray, a_static: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        v = np.sqrt(np.maximum(w, 0.0))
+        return v, acceleration(v, a_static, drag, wind)
+
+    w = samples.release_speed_mps**2
+    t = np.full(n, in_range("start_time_s", start_time_s, "s", 0.0))
+    v, a1 = accel(w, coef.a_static[:, section[0]])
+    hist = [(t.copy(), v, a1)] if keep_history else []
+    current = section[0]
+    a_sec = coef.a_static[:, current]
+    out_col = 0
+    all_moving = True
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for j in range(nodes.size - 1):
+            h = nodes[j + 1] - nodes[j]
+            if section[j] != current:
+                current = section[j]
+                a_sec = coef.a_static[:, current]
+                v, a1 = accel(w, a_sec)
+            # RK4 on dw/ds = 2 a
+            a2 = accel(w + h * a1, a_sec)[1]
+            a3 = accel(w + h * a2, a_sec)[1]
+            a4 = accel(w + 2.0 * h * a3, a_sec)[1]
+            w_new = w + (h / 3.0) * (a1 + 2.0 * (a2 + a3) + a4)
+            stopped = moving & (w_new <= 0.0)
+            if stopped.any():
+                # w falls almost linearly to zero just before a stop
+                frac = np.clip(w / (w - w_new), 0.0, 1.0)
+                stop = np.where(stopped, nodes[j] + frac * h, stop)
+                moving &= ~stopped
+                all_moving = False
+            if not all_moving:
+                w_new = np.where(moving, w_new, 0.0)
+            v_new, a_end = accel(w_new, a_sec)
+            dt = _step_time(h, w, w_new, v, v_new, a1, a_end)
+            t = t + dt if all_moving else np.where(moving, t + dt, t)
+            w, v, a1 = w_new, v_new, a_end
+            if keep_history:
+                hist.append((t.copy(), v, a_end))
+            while out_col < k and report[out_col] == j + 1:
+                speed_out[:, out_col] = np.where(moving, v, np.nan)
+                time_out[:, out_col] = np.where(moving, t, np.nan)
+                out_col += 1
+    history = None
+    if keep_history:
+        times, speeds, accs = (np.stack(col, axis=1) for col in zip(*hist, strict=True))
+        history = History(
+            time_s=times,
+            chainage_m=np.broadcast_to(nodes, times.shape).copy(),
+            speed_mps=speeds,
+            acceleration_mps2=accs,
+        )
+    skipped = np.full((n, int((~ahead).sum())), np.nan)
+    speed_out = np.hstack((skipped, speed_out))
+    time_out = np.hstack((skipped, time_out))
+    return EnsembleRun(
+        chainage_m=profile.chainage_m,
+        speed_mps=speed_out,
+        time_s=time_out,
+        arrived=np.isfinite(speed_out),
+        stop_chainage_m=stop,
+        mass_kg=np.asarray(samples.mass_kg, dtype=float),
+        history=history,
+    )
+
+
+def _step_time(
+    h: float,
+    w0: np.ndarray,
+    w1: np.ndarray,
+    v0: np.ndarray,
+    v1: np.ndarray,
+    a0: np.ndarray,
+    a1: np.ndarray,
+) -> np.ndarray:
+    """Time to cover one step of length ``h`` [m], the integral of ds / sqrt(w(s)) [s].
+
+    ``w`` is the cubic Hermite interpolant of the end values ``w0``, ``w1``
+    [m^2/s^2] (speeds ``v0``, ``v1`` [m/s]) and slopes ``2 a0``, ``2 a1``
+    (``a`` in [m/s^2]).  Substituting y = sqrt(L(s)), with L the linear
+    interpolant, removes the 1/sqrt singularity of a slow cut: the result is
+    exact for linear w (constant acceleration) and smooth otherwise.
+    """
+    inv = 1.0 / (v0 + v1)
+    dv = v1 - v0
+    c1 = 2.0 * h * a0
+    c3 = 2.0 * h * (a0 + a1) - 2.0 * (w1 - w0)
+    c2 = (w1 - w0) - c1 - c3
+    total = 0.0
+    for x, weight in zip(_GL_X, _GL_W, strict=True):
+        y = v0 + x * dv
+        tau = x * (y + v0) * inv
+        w_tau = w0 + tau * (c1 + tau * (c2 + tau * c3))
+        total = total + weight * y / np.sqrt(np.maximum(w_tau, 1e-300))
+    return 2.0 * h * inv * total
+
+
+def integrate_time(
+    profile: Profile,
+    samples: SampleSet,
+    level: ModelLevel = ModelLevel.WIND,
+    gravity_mps2: float = 9.81,
+    dt_s: float = DEFAULT_DT_S,
+    max_time_s: float = DEFAULT_MAX_TIME_S,
+    keep_history: bool = False,
+) -> EnsembleRun:
+    """The paper's explicit time-stepping, for all samples at once.
+
+    Parameters
+    ----------
+    profile : Profile
+    samples : SampleSet
+        n validated samples.
+    level : ModelLevel
+    gravity_mps2 : float
+        g [m/s^2].
+    dt_s : float
+        Time step [s], > 0.
+    max_time_s : float
+        A sample still rolling after this time [s] is reported as not arrived
+        (stopped where it is), so a near-equilibrium cut cannot hang the loop.
+    keep_history : bool
+        Also return the state after every step.
+
+    Returns
+    -------
+    EnsembleRun
+    """
+    dt = in_range("dt_s", dt_s, "s", 0.0, 1.0, low_open=True)
+    in_range("max_time_s", max_time_s, "s", 0.0, 86_400.0, low_open=True)
+    coef = coefficients(profile, samples, level, gravity_mps2)
+    report = profile.chainage_m
+    end = profile.length_m
+    n, k = samples.size, report.size
+    speed_out = np.full((n, k), np.nan)
+    time_out = np.full((n, k), np.nan)
+    stop = np.full(n, np.nan)
+    rows = np.arange(n)
+    s = np.zeros(n)
+    v = samples.release_speed_mps.astype(float).copy()
+    t = 0.0
+    moving = np.ones(n, dtype=bool)
+    hist = []
+    for step in range(int(np.ceil(max_time_s / dt))):
+        sec = profile.section_index(s)
+        a = acceleration(v, coef.a_static[rows, sec], coef.drag, coef.wind_mps)
+        if keep_history:
+            hist.append((np.full(n, t), s.copy(), v.copy(), a))
+        v_new = np.where(moving, v + a * dt, v)
+        stopped = moving & (v_new <= 0.0)
+        v_new = np.where(stopped, 0.0, v_new)
+        s_new = np.where(moving, s + v_new * dt, s)
+        for col in range(k):
+            crossed = moving & (s < report[col]) & (s_new >= report[col])
+            if crossed.any():
+                frac = (report[col] - s[crossed]) / (s_new[crossed] - s[crossed])
+                speed_out[crossed, col] = v[crossed] + frac * (v_new[crossed] - v[crossed])
+                time_out[crossed, col] = t + frac * dt
+        stop = np.where(stopped, s, stop)
+        moving &= ~stopped & (s_new < end)
+        s, v, t = s_new, v_new, (step + 1) * dt
+        if not moving.any():
+            break
+    timed_out = moving
+    stop = np.where(timed_out, s, stop)
+    history = None
+    if keep_history:
+        a = acceleration(v, coef.a_static[rows, profile.section_index(s)], coef.drag,
+                         coef.wind_mps)
+        hist.append((np.full(n, t), s.copy(), v.copy(), a))
+        times, ss, vs, accs = (np.stack(col, axis=1) for col in zip(*hist, strict=True))
+        history = History(time_s=times, chainage_m=ss, speed_mps=vs, acceleration_mps2=accs)
+    return EnsembleRun(
+        chainage_m=report,
+        speed_mps=speed_out,
+        time_s=time_out,
+        arrived=np.isfinite(speed_out),
+        stop_chainage_m=stop,
+        mass_kg=np.asarray(samples.mass_kg, dtype=float),
+        history=history,
+    )

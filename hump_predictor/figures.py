@@ -1,0 +1,107 @@
+"""PNG figures equivalent to the paper's Figs. 4-8, drawn headless (Agg)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .studies import factorial_study, response_surface, table2, wind_histories
+
+_WIND_STYLE = {-12.0: ("tab:blue", "12 m/s headwind"), 0.0: ("tab:gray", "calm"),
+               12.0: ("tab:red", "12 m/s tailwind")}
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def fig4_levels(out: Path) -> Path:
+    """End speed of the three model levels for both masses and three winds."""
+    rows = table2()
+    labels = [f"{r.loading}\n{r.wind_mps:+.0f} m/s" for r in rows]
+    x = np.arange(len(rows))
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for offset, key, name in ((-0.27, "ideal_mps", "ideal (gravity only)"),
+                              (0.0, "constant_mps", "constant resistance"),
+                              (0.27, "relative_wind_mps", "relative wind")):
+        values = [getattr(r, key) for r in rows]
+        bars = ax.bar(x + offset, values, width=0.26, label=name)
+        ax.bar_label(bars, fmt="%.2f", fontsize=7)
+    ax.set_xticks(x, labels)
+    ax.set_ylabel("end speed at 60 m [m/s]")
+    ax.set_ylim(2.5, 5.0)
+    ax.set_title("Fig. 4: end speed by model level")
+    ax.legend(loc="lower right", fontsize=8)
+    return _save(fig, out / "fig4_model_levels.png")
+
+
+def fig5_6_histories(out: Path) -> tuple[Path, Path]:
+    """v(s) and v(t) for the loaded wagon in headwind, calm and tailwind."""
+    runs = wind_histories()
+    paths = []
+    for name, xkey, xlabel, title in (
+        ("fig5_speed_distance.png", "chainage_m", "distance from release [m]",
+         "Fig. 5: speed along the section (68 t)"),
+        ("fig6_speed_time.png", "time_s", "time after release [s]",
+         "Fig. 6: speed over time (68 t)"),
+    ):
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for wind, run in runs.items():
+            colour, label = _WIND_STYLE[wind]
+            ax.plot(getattr(run.history, xkey)[0], run.history.speed_mps[0], color=colour,
+                    label=f"{label}: {run.end.speed_mps:.3f} m/s")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("speed [m/s]")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+        ax.legend()
+        paths.append(_save(fig, out / name))
+    return paths[0], paths[1]
+
+
+def fig7_factorial(out: Path) -> Path:
+    """Main effects and pairwise interactions of the 2^4 design."""
+    result = factorial_study()
+    effects = {**result.main, **{k.replace(":", " x "): v for k, v in result.interaction.items()}}
+    names = sorted(effects, key=lambda k: abs(effects[k]))
+    fig, ax = plt.subplots(figsize=(7, 5))
+    values = [effects[k] for k in names]
+    colours = ["tab:red" if v < 0 else "tab:blue" for v in values]
+    bars = ax.barh(names, values, color=colours)
+    ax.bar_label(bars, fmt="%+.3f", fontsize=8, padding=2)
+    ax.axvline(0, color="black", linewidth=0.8)
+    ax.set_xlabel("effect on end speed, high minus low [m/s]")
+    ax.set_title("Fig. 7: factorial main effects and interactions")
+    ax.set_xlim(-0.6, 1.05)
+    return _save(fig, out / "fig7_factorial_effects.png")
+
+
+def fig8_surface(out: Path) -> Path:
+    """End speed over gradient x resistance, other inputs at the baseline."""
+    grades = np.linspace(15.0, 21.0, 61)
+    resistances = np.linspace(1.8, 4.2, 49)
+    speed = response_surface(grades, resistances)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    filled = ax.contourf(resistances, grades, speed, levels=20, cmap="viridis")
+    lines = ax.contour(resistances, grades, speed, levels=10, colors="white", linewidths=0.6)
+    ax.clabel(lines, fmt="%.2f", fontsize=7)
+    fig.colorbar(filled, ax=ax, label="end speed [m/s]")
+    ax.set_xlabel("equivalent resistance f_eq [permille]")
+    ax.set_ylabel("gradient i [permille]")
+    ax.set_title("Fig. 8: response surface (iso-speed lines show the\n"
+                 "gradient-resistance identifiability problem)")
+    return _save(fig, out / "fig8_response_surface.png")
+
+
+def write_figures(out: Path) -> list[Path]:
+    """Write every figure into ``out`` (created if needed); return the paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    return [fig4_levels(out), *fig5_6_histories(out), fig7_factorial(out), fig8_surface(out)]

@@ -1,0 +1,207 @@
+"""The seed paper's deterministic studies, recomputed with this package's core."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import paper
+from .dynamics import integrate_distance
+from .exact import eq5_speed
+from .factorial import FactorialResult, run_factorial
+from .inputs import Cut, Environment, ModelLevel, SampleSet, Scenario
+from .profile import Profile, paper_profile
+from .simulation import Method, RunResult, simulate
+
+BASELINE = Scenario()  # Table 1
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Eq. 5 against the paper method with C_D = 0 (Section 2.5).
+
+    Attributes
+    ----------
+    analytic_mps : float
+        Eq. 5 [m/s].
+    numeric_mps : float
+        Paper method, end state interpolated at s = L [m/s].
+    first_past_end_mps : float
+        Paper method, first state beyond s = L, uninterpolated [m/s]; this is
+        the paper's published 4.179444.
+    """
+
+    analytic_mps: float
+    numeric_mps: float
+    first_past_end_mps: float
+
+    @property
+    def relative_difference(self) -> float:
+        """(numeric - analytic) / analytic [-]."""
+        return (self.numeric_mps - self.analytic_mps) / self.analytic_mps
+
+
+def verification(dt_s: float = 0.01) -> Verification:
+    """Run the zero-drag verification case of Section 2.5 at time step ``dt_s`` [s]."""
+    scenario = replace(BASELINE, cut=replace(BASELINE.cut, drag_coefficient=0.0))
+    profile = paper_profile()
+    run = simulate(scenario, profile, ModelLevel.WIND, Method.PAPER, dt_s=dt_s)
+    analytic = eq5_speed(
+        scenario.release_speed_mps,
+        profile.gradient_ratio[0],
+        scenario.resistance_permille / 1000.0,
+        scenario.cut.kappa,
+        profile.length_m,
+        scenario.environment.gravity_mps2,
+    )
+    return Verification(
+        analytic_mps=analytic,
+        numeric_mps=run.end.speed_mps,
+        first_past_end_mps=float(run.history.speed_mps[0, -1]),
+    )
+
+
+@dataclass(frozen=True)
+class Table2Row:
+    """One row of Table 2 (speeds [m/s], time [s], energy [J], deviations [%])."""
+
+    loading: str
+    mass_kg: float
+    wind_mps: float
+    ideal_mps: float
+    constant_mps: float
+    relative_wind_mps: float
+    time_s: float
+    energy_J: float  # noqa: N815 - the published JSON key
+
+    @property
+    def ideal_deviation_pct(self) -> float:
+        """(ideal - relative wind) / relative wind [%]."""
+        return 100.0 * (self.ideal_mps / self.relative_wind_mps - 1.0)
+
+    @property
+    def constant_deviation_pct(self) -> float:
+        """(constant - relative wind) / relative wind [%]."""
+        return 100.0 * (self.constant_mps / self.relative_wind_mps - 1.0)
+
+
+def table2(method: Method = Method.ACCURATE) -> list[Table2Row]:
+    """Table 2: two masses x three winds x three model levels on the 60 m section."""
+    profile = paper_profile()
+    rows = []
+    for loading, mass, wind in paper.TABLE2:
+        scenario = replace(
+            BASELINE,
+            cut=replace(BASELINE.cut, mass_kg=mass),
+            environment=replace(BASELINE.environment, wind_mps=wind),
+        )
+        ends = {
+            level: simulate(scenario, profile, level, method).end for level in ModelLevel
+        }
+        wind_end = ends[ModelLevel.WIND]
+        rows.append(
+            Table2Row(
+                loading=loading,
+                mass_kg=mass,
+                wind_mps=wind,
+                ideal_mps=ends[ModelLevel.IDEAL].speed_mps,
+                constant_mps=ends[ModelLevel.CONSTANT].speed_mps,
+                relative_wind_mps=wind_end.speed_mps,
+                time_s=wind_end.time_s,
+                energy_J=wind_end.energy_j,
+            )
+        )
+    return rows
+
+
+def samples_for(
+    n: int,
+    *,
+    mass_kg: np.ndarray | float = BASELINE.cut.mass_kg,
+    resistance_permille: np.ndarray | float = BASELINE.resistance_permille,
+    gradient_offset_permille: np.ndarray | float = 0.0,
+    wind_mps: np.ndarray | float = BASELINE.environment.wind_mps,
+) -> SampleSet:
+    """Baseline samples with the four factorial inputs varied, n samples."""
+    cut, env = BASELINE.cut, BASELINE.environment
+    return SampleSet(
+        release_speed_mps=np.full(n, BASELINE.release_speed_mps),
+        mass_kg=np.broadcast_to(mass_kg, (n,)),
+        kappa=cut.kappa,
+        frontal_area_m2=cut.frontal_area_m2,
+        drag_coefficient=cut.drag_coefficient,
+        resistance_permille=np.broadcast_to(resistance_permille, (n,)),
+        gradient_offset_permille=np.broadcast_to(gradient_offset_permille, (n,)),
+        wind_mps=np.broadcast_to(wind_mps, (n,)),
+        air_density_kgpm3=env.air_density_kgpm3,
+    )
+
+
+def factorial_study(
+    levels: dict[str, tuple[float, ...]] | None = None, profile: Profile | None = None
+) -> FactorialResult:
+    """Table 3: the full factorial of gradient, resistance, wind and mass on end speed.
+
+    Parameters
+    ----------
+    levels : dict, optional
+        ``grade`` and ``resistance`` [‰], ``wind`` [m/s], ``mass`` [kg]; the
+        paper's 2^4 design by default.  Any number of levels per factor.
+    profile : Profile, optional
+        A one-section profile whose gradient ``grade`` replaces; the paper's by default.
+    """
+    levels = dict(paper.FACTORIAL_LEVELS if levels is None else levels)
+    profile = profile or paper_profile()
+    base_grade = profile.sections[0].gradient_permille
+
+    def end_speed(x: dict[str, np.ndarray]) -> np.ndarray:
+        n = x["grade"].size
+        samples = samples_for(
+            n,
+            mass_kg=x["mass"],
+            resistance_permille=x["resistance"],
+            gradient_offset_permille=x["grade"] - base_grade,
+            wind_mps=x["wind"],
+        )
+        return integrate_distance(profile, samples).speed_mps[:, -1]
+
+    return run_factorial(levels, end_speed)
+
+
+def response_surface(
+    grades_permille: np.ndarray, resistances_permille: np.ndarray
+) -> np.ndarray:
+    """End speed over gradient x resistance at the baseline (Fig. 8) [m/s].
+
+    Parameters
+    ----------
+    grades_permille : ndarray, shape (a,)
+    resistances_permille : ndarray, shape (b,)
+
+    Returns
+    -------
+    ndarray, shape (a, b)
+    """
+    profile = paper_profile()
+    grade, resistance = np.meshgrid(grades_permille, resistances_permille, indexing="ij")
+    samples = samples_for(
+        grade.size,
+        resistance_permille=resistance.ravel(),
+        gradient_offset_permille=grade.ravel() - profile.sections[0].gradient_permille,
+    )
+    return integrate_distance(profile, samples).speed_mps[:, -1].reshape(grade.shape)
+
+
+def wind_histories(
+    mass_kg: float = 68_000.0, winds_mps: tuple[float, ...] = (-12.0, 0.0, 12.0)
+) -> dict[float, RunResult]:
+    """v(s) and v(t) of the wind cases on the 60 m section (Figs. 5-6)."""
+    return {
+        wind: simulate(
+            Scenario(cut=Cut(mass_kg=mass_kg), environment=Environment(wind_mps=wind)),
+            paper_profile(),
+            method=Method.PAPER,
+        )
+        for wind in winds_mps
+    }
