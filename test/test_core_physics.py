@@ -124,6 +124,9 @@ def test_energy_never_exceeds_initial_plus_potential_drop_without_tailwind(
     for method in Method:
         run = simulate(scenario, profile, method=method)
         for state in run.chainages:
+            if not state.arrived:  # a stall has no energy at the chainage to compare
+                assert run.stop_chainage_m is not None
+                continue
             drop = 9.81 * (kw["gradient_permille"] * min(state.chainage_m, 60.0)
                            + 6.0 * max(state.chainage_m - 60.0, 0.0)) / 1000.0
             initial = 0.5 * mass * (1 + kappa) * kw["release_speed_mps"] ** 2

@@ -1,0 +1,30 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>hump_predictor</name>
+  <version>0.1.0</version>
+  <description>
+    Decision support for railway hump yards: predicts the speed, time and energy envelope
+    of each released cut under the current wind and publishes it as ROS 2 messages.
+  </description>
+  <maintainer email="maintainers@hump-predictor.invalid">hump_predictor maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <depend>rclpy</depend>
+  <depend>std_msgs</depend>
+  <depend>diagnostic_msgs</depend>
+  <depend>hump_predictor_msgs</depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-catkin-pkg</test_depend>
+  <test_depend>python3-psutil</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

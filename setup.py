@@ -1,0 +1,32 @@
+"""ament_python build script of hump_predictor (also used for the venv's editable install)."""
+
+import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "hump_predictor"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        # glob() gives [] while config/ is empty or absent; setuptools accepts that.
+        ("share/" + PACKAGE + "/config", sorted(glob.glob("config/*.yaml"))),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="hump_predictor maintainers",
+    maintainer_email="maintainers@hump-predictor.invalid",
+    description="Decision support for railway hump yards (ROS 2 Jazzy, rclpy)",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    entry_points={
+        "console_scripts": [
+            "hump-predictor = hump_predictor.cli:main",
+            "hump_predictor_node = hump_predictor.node:main",
+        ],
+    },
+)

@@ -1,0 +1,11 @@
+"""Session-wide test settings: keep DDS traffic on this machine and on a domain of our own.
+
+Exported to os.environ so that every subprocess a test starts inherits it.
+"""
+
+import os
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+if not os.environ.get("ROS_DOMAIN_ID"):
+    # 1..101, from the pid, so parallel sessions are unlikely to share a domain.
+    os.environ["ROS_DOMAIN_ID"] = str(os.getpid() % 101 + 1)
