@@ -13,10 +13,12 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+import numpy as np
 import yaml
 
+from .ensemble import EnsembleSpec, EnsembleSummary, run_ensemble
 from .inputs import MAX_MASS_KG, MIN_MASS_KG, Cut, Environment, ModelLevel, Scenario
-from .profile import Chainage, Profile, Section
+from .profile import Chainage, Profile, Section, paper_profile
 from .simulation import Method, RunResult, simulate
 from .validation import InputError, in_range
 
@@ -31,15 +33,19 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def load_profile(path: str) -> Profile:
-    """Read a profile YAML file (the keys of :meth:`Profile.from_mapping`)."""
+def _read_yaml(flag: str, path: str) -> object:
     try:
-        data = yaml.safe_load(Path(path).read_text())
+        return yaml.safe_load(Path(path).read_text())
     except OSError as err:
-        expected = f"a readable YAML file ({err.strerror})"
-        raise InputError("--profile", path, "file", expected) from None
+        raise InputError(flag, path, "file", f"a readable YAML file ({err.strerror})") from None
     except yaml.YAMLError as err:
-        raise InputError("--profile", path, "file", f"valid YAML ({err})") from None
+        raise InputError(flag, path, "file", f"valid YAML ({err})") from None
+
+
+def load_profile(path: str) -> Profile:
+    """Read a profile YAML file (the keys of :meth:`Profile.from_mapping`), or a node
+    parameter file, whose ``profile.*`` parameters are used."""
+    data = _read_yaml("--profile", path)
     if isinstance(data, dict) and len(data) == 1:
         # a ROS 2 parameter file: <node>: {ros__parameters: {profile: {...}}}
         params = next(iter(data.values()))
@@ -141,6 +147,81 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def load_spec(path: str | None) -> EnsembleSpec:
+    """Read a distributions YAML (see config/distributions_table4.yaml); the paper's by default."""
+    from .studies import table4_spec
+
+    if path is None:
+        return table4_spec()
+    data = _read_yaml("--distributions", path)
+    if not isinstance(data, dict):
+        raise InputError("--distributions", path, "file", "a YAML mapping of field: distribution")
+    return EnsembleSpec.from_mapping(data)
+
+
+def summary_to_json(summary: EnsembleSummary) -> dict:
+    """The JSON layout of ``mc --json``; NaN becomes null."""
+
+    def clean(values: np.ndarray) -> list:
+        return [None if not np.isfinite(v) else float(v) for v in np.ravel(values)]
+
+    return {
+        "samples": summary.samples,
+        "seed": summary.seed,
+        "percentiles": list(summary.percentiles),
+        "chainages": [
+            {
+                "name": name,
+                "chainage_m": float(summary.chainage_m[j]),
+                "arrival_probability": float(summary.arrival_probability[j]),
+                "speed_mps": dict(zip(_pct_keys(summary), clean(summary.speed_mps[:, j]),
+                                      strict=True)),
+                "time_s": dict(zip(_pct_keys(summary), clean(summary.time_s[:, j]), strict=True)),
+                "energy_J": dict(zip(_pct_keys(summary), clean(summary.energy_j[:, j]),
+                                     strict=True)),
+                "spearman": {out: {k: clean(v[j:j + 1])[0] for k, v in table.items()}
+                             for out, table in summary.spearman.items()},
+            }
+            for j, name in enumerate(summary.chainage_name)
+        ],
+    }
+
+
+def _pct_keys(summary: EnsembleSummary) -> list[str]:
+    return [f"p{p:g}" for p in summary.percentiles]
+
+
+def _cmd_mc(args: argparse.Namespace) -> int:
+    profile = load_profile(args.profile) if args.profile else paper_profile()
+    spec = load_spec(args.distributions)
+    summary = run_ensemble(profile, spec, args.samples, args.seed)
+    if args.json:
+        print(json.dumps(summary_to_json(summary), indent=2))
+        return 0
+    keys = _pct_keys(summary)
+    print(f"{summary.samples} samples, seed {summary.seed}")
+    print(f"{'chainage':>18} {'[m]':>7} {'arrive':>7}  speed [m/s] " + "/".join(keys)
+          + "   time [s]   energy [kJ]")
+    for j, name in enumerate(summary.chainage_name):
+        speed = "/".join(f"{v:.3f}" for v in summary.speed_mps[:, j])
+        time = "/".join(f"{v:.2f}" for v in summary.time_s[:, j])
+        energy = "/".join(f"{v / 1e3:.0f}" for v in summary.energy_j[:, j])
+        print(f"{name:>18} {summary.chainage_m[j]:7.1f} {summary.arrival_probability[j]:7.3f}"
+              f"  {speed}   {time}   {energy}")
+    print("Spearman rank correlation with speed at the last chainage:")
+    for name, values in sorted(summary.spearman["speed"].items(), key=lambda kv: -abs(kv[1][-1])):
+        print(f"  {name:26} {values[-1]:+.3f}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .benchmark import format_benchmarks, run_benchmarks
+
+    data = run_benchmarks(quick=args.quick)
+    print(json.dumps(data, indent=2) if args.json else format_benchmarks(data))
+    return 0
+
+
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="roll one cut; defaults are the paper's Table 1 baseline")
     p.add_argument("--mass-t", type=float, default=68.0, help="cut mass [t] (default 68)")
@@ -174,6 +255,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_reproduce)
     _add_simulate(sub)
+    p = sub.add_parser("mc", help="Monte Carlo envelope at every chainage")
+    p.add_argument("--samples", type=int, default=3500, help="ensemble size (default 3500)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--profile", help="profile YAML; the paper's 60 m section by default")
+    p.add_argument("--distributions", help="input distributions YAML; Table 4's by default")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_mc)
+    p = sub.add_parser("bench", help="time the per-sample loop, vectorised stepping and engine")
+    p.add_argument("--quick", action="store_true", help="fewer repetitions and loop samples")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_bench)
     p = sub.add_parser("figures", help="write PNG figures equivalent to the paper's")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=_cmd_figures)

@@ -7,7 +7,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import paper
+from .distributions import Triangular, Uniform
 from .dynamics import integrate_distance
+from .ensemble import EnsembleSpec
 from .exact import eq5_speed
 from .factorial import FactorialResult, run_factorial
 from .inputs import Cut, Environment, ModelLevel, SampleSet, Scenario
@@ -205,3 +207,17 @@ def wind_histories(
         )
         for wind in winds_mps
     }
+
+
+def table4_spec() -> EnsembleSpec:
+    """Input distributions reproducing the paper's Table 4 (see the README)."""
+    return EnsembleSpec(
+        release_speed_mps=Triangular(0.25, 0.5, 0.8),
+        mass_kg=Uniform(24_000.0, 68_000.0),
+        kappa=Triangular(0.04, 0.06, 0.08),
+        frontal_area_m2=Triangular(8.5, 9.5, 10.5),
+        drag_coefficient=Triangular(0.9, 1.2, 1.4),
+        resistance_permille=Triangular(1.8, 2.5, 4.2),
+        gradient_offset_permille=Triangular(-3.0, 0.0, 3.0),
+        wind_mps=Triangular(-15.0, 0.0, 15.0),
+    )

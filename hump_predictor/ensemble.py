@@ -1,0 +1,258 @@
+"""The Monte Carlo ensemble: sample inputs, integrate them as arrays, summarise.
+
+Non-arrival is per sample.  Summaries follow one rule, stated once here:
+speed and energy percentiles at a chainage count a sample that never reaches
+it as 0 m/s and 0 J (it is not moving there), so a low P5 is the stall
+warning; time percentiles are over the samples that arrive (NaN if none do),
+to be read together with ``arrival_probability``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.stats import rankdata
+
+from .distributions import Distribution, Fixed, check_support, from_mapping
+from .dynamics import DEFAULT_STEP_M, EnsembleRun, integrate_distance
+from .inputs import (
+    GRADIENT_OFFSET_LIMIT_PERMILLE,
+    MAX_MASS_KG,
+    MAX_SPEED_MPS,
+    MAX_WIND_MPS,
+    MIN_MASS_KG,
+    RESISTANCE_LIMIT_PERMILLE,
+    ModelLevel,
+    SampleSet,
+)
+from .profile import Profile
+from .validation import InputError, in_range
+
+DEFAULT_CHUNK = 16_384  # samples integrated together; bounds memory for large ensembles
+MAX_SAMPLES = 10_000_000
+
+# Field -> (unit, low, high) that every draw must respect.
+_RANGES = {
+    "release_speed_mps": ("m/s", 1e-3, MAX_SPEED_MPS),
+    "mass_kg": ("kg", MIN_MASS_KG, MAX_MASS_KG),
+    "kappa": ("-", 0.0, 0.5),
+    "frontal_area_m2": ("m^2", 0.0, 30.0),
+    "drag_coefficient": ("-", 0.0, 5.0),
+    "resistance_permille": ("permille", 0.0, RESISTANCE_LIMIT_PERMILLE),
+    "gradient_offset_permille": ("permille", -GRADIENT_OFFSET_LIMIT_PERMILLE,
+                                 GRADIENT_OFFSET_LIMIT_PERMILLE),
+    "wind_mps": ("m/s", -MAX_WIND_MPS, MAX_WIND_MPS),
+    "air_density_kgpm3": ("kg/m^3", 0.5, 2.0),
+}
+
+# Table 1 baseline values of the inputs a spec may leave out.
+_BASELINE: dict[str, Distribution] = {
+    "kappa": Fixed(0.06),
+    "frontal_area_m2": Fixed(9.5),
+    "drag_coefficient": Fixed(1.2),
+    "resistance_permille": Fixed(2.5),
+    "gradient_offset_permille": Fixed(0.0),
+    "wind_mps": Fixed(0.0),
+    "air_density_kgpm3": Fixed(1.225),
+}
+
+
+@dataclass(frozen=True)
+class EnsembleSpec:
+    """One distribution per input of the force balance, in the unit its name gives.
+
+    Draw order is the field order below, each field drawing all its samples at
+    once, so a seed fixes the ensemble.
+    """
+
+    release_speed_mps: Distribution
+    mass_kg: Distribution
+    kappa: Distribution = _BASELINE["kappa"]
+    frontal_area_m2: Distribution = _BASELINE["frontal_area_m2"]
+    drag_coefficient: Distribution = _BASELINE["drag_coefficient"]
+    resistance_permille: Distribution = _BASELINE["resistance_permille"]
+    gradient_offset_permille: Distribution = _BASELINE["gradient_offset_permille"]
+    wind_mps: Distribution = _BASELINE["wind_mps"]
+    air_density_kgpm3: Distribution = _BASELINE["air_density_kgpm3"]
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            unit, low, high = _RANGES[f.name]
+            check_support(f.name, getattr(self, f.name), unit, low, high)
+
+    def sample(self, rng: np.random.Generator, n: int) -> SampleSet:
+        """Draw ``n`` samples of every input."""
+        return SampleSet(**{f.name: getattr(self, f.name).sample(rng, n) for f in fields(self)})
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, object]) -> EnsembleSpec:
+        """Build from YAML: ``{field: number | {kind: ..., ...}}``; absent fields keep defaults."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise InputError("distributions", unknown, "-", f"only the fields {sorted(names)}")
+        for required in ("release_speed_mps", "mass_kg"):
+            if required not in data:
+                raise InputError("distributions", required, "-", "this field to be given")
+        return cls(**{k: from_mapping(k, v) for k, v in data.items()})
+
+
+@dataclass(frozen=True)
+class EnsembleSummary:
+    """Percentile envelopes and sensitivities at the report chainages.
+
+    Attributes
+    ----------
+    chainage_name : tuple of str
+    chainage_m : ndarray, shape (k,)
+        [m from the release point].
+    percentiles : tuple of float
+        The percentiles reported [%], p of them.
+    speed_mps, time_s, energy_j : ndarray, shape (p, k)
+        Percentiles of speed [m/s], time after release [s] and translational
+        kinetic energy [J] (see the module docstring for non-arrivals).
+    arrival_probability : ndarray, shape (k,)
+        Share of samples that reach each chainage [-].
+    stop_chainage_m : ndarray, shape (n_stopped,)
+        Where the samples that stopped came to rest [m].
+    spearman : dict
+        ``spearman[output][input]``: rank correlation, shape (k,), of each
+        varying input with ``speed``, ``time`` and ``energy``.
+    samples : int
+    seed : int
+    """
+
+    chainage_name: tuple[str, ...]
+    chainage_m: np.ndarray
+    percentiles: tuple[float, ...]
+    speed_mps: np.ndarray
+    time_s: np.ndarray
+    energy_j: np.ndarray
+    arrival_probability: np.ndarray
+    stop_chainage_m: np.ndarray
+    spearman: dict[str, dict[str, np.ndarray]]
+    samples: int
+    seed: int
+
+
+def run_ensemble(
+    profile: Profile,
+    spec: EnsembleSpec,
+    samples: int,
+    seed: int,
+    percentiles: Sequence[float] = (5.0, 50.0, 95.0),
+    level: ModelLevel = ModelLevel.WIND,
+    step_m: float = DEFAULT_STEP_M,
+    chunk: int = DEFAULT_CHUNK,
+    with_spearman: bool = True,
+) -> EnsembleSummary:
+    """Sample ``spec``, integrate every sample over ``profile`` and summarise.
+
+    Parameters
+    ----------
+    profile : Profile
+    spec : EnsembleSpec
+    samples : int
+        Ensemble size n, >= 2.
+    seed : int
+        Seed of ``numpy.random.default_rng``; the same seed gives the same result.
+    percentiles : sequence of float
+        Percentiles to report [%], each in [0, 100].
+    level : ModelLevel
+    step_m : float
+        Largest distance step of the integrator [m].
+    chunk : int
+        Samples integrated at once; memory grows with it, not with ``samples``.
+    with_spearman : bool
+        Compute the rank correlations (costs a sort per column).
+
+    Returns
+    -------
+    EnsembleSummary
+    """
+    n = int(in_range("samples", samples, "-", 2, MAX_SAMPLES))
+    size = int(in_range("chunk", chunk, "-", 1, MAX_SAMPLES))
+    pct = tuple(in_range(f"percentiles[{i}]", p, "%", 0.0, 100.0)
+                for i, p in enumerate(percentiles))
+    rng = np.random.default_rng(int(in_range("seed", seed, "-", 0)))
+    inputs = spec.sample(rng, n)
+    runs = [integrate_distance(profile, inputs.take(slice(i, i + size)), level, step_m=step_m)
+            for i in range(0, n, size)]
+    run = EnsembleRun(
+        chainage_m=profile.chainage_m,
+        speed_mps=np.concatenate([r.speed_mps for r in runs]),
+        time_s=np.concatenate([r.time_s for r in runs]),
+        arrived=np.concatenate([r.arrived for r in runs]),
+        stop_chainage_m=np.concatenate([r.stop_chainage_m for r in runs]),
+        mass_kg=np.asarray(inputs.mass_kg, dtype=float),
+    )
+    return summarise(profile, run, inputs if with_spearman else None, pct, seed)
+
+
+def summarise(
+    profile: Profile,
+    run: EnsembleRun,
+    inputs: SampleSet | None,
+    percentiles: Sequence[float],
+    seed: int,
+) -> EnsembleSummary:
+    """Percentiles, arrival probability and (if ``inputs``) rank correlations of a run."""
+    speed = np.where(run.arrived, run.speed_mps, 0.0)
+    energy = np.where(run.arrived, run.energy_j, 0.0)
+    q = np.asarray(percentiles, dtype=float)
+    arrived_any = run.arrived.any(axis=0)
+    with np.errstate(all="ignore"):
+        time = np.full((q.size, run.chainage_m.size), np.nan)
+        if arrived_any.any():
+            time[:, arrived_any] = np.nanpercentile(run.time_s[:, arrived_any], q, axis=0)
+    spearman = {}
+    if inputs is not None:
+        outputs = {"speed": speed, "time": np.where(run.arrived, run.time_s, np.inf),
+                   "energy": energy}
+        spearman = {name: rank_correlations(inputs, values) for name, values in outputs.items()}
+    stops = run.stop_chainage_m
+    return EnsembleSummary(
+        chainage_name=profile.chainage_names,
+        chainage_m=run.chainage_m,
+        percentiles=tuple(float(p) for p in q),
+        speed_mps=np.percentile(speed, q, axis=0),
+        time_s=time,
+        energy_j=np.percentile(energy, q, axis=0),
+        arrival_probability=run.arrived.mean(axis=0),
+        stop_chainage_m=stops[np.isfinite(stops)],
+        spearman=spearman,
+        samples=int(run.speed_mps.shape[0]),
+        seed=int(seed),
+    )
+
+
+def rank_correlations(inputs: SampleSet, output: np.ndarray) -> dict[str, np.ndarray]:
+    """Spearman correlation of every varying input with each column of ``output``.
+
+    Parameters
+    ----------
+    inputs : SampleSet
+        n samples.
+    output : ndarray, shape (n, k)
+
+    Returns
+    -------
+    dict
+        Input name -> correlations, shape (k,); inputs that do not vary are left out.
+        A constant output column gives NaN.
+    """
+    out_ranks = rankdata(output, axis=0)
+    out_ranks -= out_ranks.mean(axis=0)
+    out_norm = np.sqrt((out_ranks**2).sum(axis=0))
+    result = {}
+    for f in fields(inputs):
+        values = np.asarray(getattr(inputs, f.name))
+        if np.ptp(values) == 0:
+            continue
+        r = rankdata(values)
+        r -= r.mean()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            result[f.name] = (r @ out_ranks) / (np.sqrt(r @ r) * out_norm)
+    return result
