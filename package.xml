@@ -14,6 +14,9 @@
   <depend>std_msgs</depend>
   <depend>diagnostic_msgs</depend>
   <depend>hump_predictor_msgs</depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .config import parameters_from_file
 from .ensemble import EnsembleSpec, EnsembleSummary, run_ensemble
 from .inputs import MAX_MASS_KG, MIN_MASS_KG, Cut, Environment, ModelLevel, Scenario
 from .profile import Chainage, Profile, Section, paper_profile
@@ -46,11 +47,10 @@ def load_profile(path: str) -> Profile:
     """Read a profile YAML file (the keys of :meth:`Profile.from_mapping`), or a node
     parameter file, whose ``profile.*`` parameters are used."""
     data = _read_yaml("--profile", path)
-    if isinstance(data, dict) and len(data) == 1:
-        # a ROS 2 parameter file: <node>: {ros__parameters: {profile: {...}}}
-        params = next(iter(data.values()))
-        if isinstance(params, dict) and "ros__parameters" in params:
-            data = (params["ros__parameters"] or {}).get("profile")
+    if isinstance(data, dict) and "section_length_m" not in data:
+        values = parameters_from_file(path)
+        data = {k.removeprefix("profile."): v for k, v in values.items()
+                if k.startswith("profile.")}
     if not isinstance(data, dict):
         raise InputError("--profile", path, "file",
                          "a YAML mapping of profile keys, or a node parameter file with profile.*")

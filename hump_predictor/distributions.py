@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
+from scipy import special, stats
 
 from .validation import InputError, finite, in_range
 
@@ -170,7 +170,12 @@ class TruncatedNormal(Distribution):
         return stats.truncnorm(a, b, loc=self.mu, scale=self.sigma)
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        return self._frozen().rvs(size=n, random_state=rng)
+        # inverse CDF on the lower half-line, mirrored for an upper tail, stays accurate
+        a, b = (self.low - self.mu) / self.sigma, (self.high - self.mu) / self.sigma
+        sign = -1.0 if a > 0 else 1.0
+        lo, hi = (-b, -a) if sign < 0 else (a, b)
+        z = special.ndtri(rng.uniform(special.ndtr(lo), special.ndtr(hi), n))
+        return np.clip(self.mu + sign * self.sigma * z, self.low, self.high)
 
     def support(self) -> tuple[float, float]:
         return (self.low, self.high)

@@ -33,11 +33,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .inputs import ModelLevel, SampleSet
+from .inputs import MAX_SPEED_MPS, ModelLevel, SampleSet
 from .profile import Profile
 from .validation import InputError, in_range
 
-DEFAULT_STEP_M = 12.0
+DEFAULT_STEP_M = 20.0
 DEFAULT_DT_S = 0.01
 DEFAULT_MAX_TIME_S = 3600.0
 # The first steps after release are graded, h_max / 2**k, so the drag term,
@@ -208,17 +208,20 @@ def distance_grid(
     Returns
     -------
     nodes : ndarray, shape (m + 1,)
-        Grid chainages [m]; contains the start, every later section boundary
-        and every later report chainage.
+        Grid chainages [m] from the start to the last report chainage; contains
+        every section boundary and report chainage in between.
     section : ndarray of int, shape (m,)
         Section index of each interval.
     """
     step = in_range("step_m", step_m, "m", 0.0, 100.0, low_open=True)
     start = in_range("start_chainage_m", start_chainage_m, "m", 0.0, profile.length_m)
-    if start >= profile.length_m:
+    last = float(profile.chainage_m[-1])
+    if start >= last:
         raise InputError("start_chainage_m", start_chainage_m, "m",
-                         f"a position before the profile end {profile.length_m:g} m")
+                         f"a position before the last report chainage {last:g} m")
+    # nothing beyond the last report chainage is needed
     breaks = np.union1d(profile.boundaries_m, profile.chainage_m)
+    breaks = breaks[breaks <= profile.chainage_m[-1]]
     breaks = np.concatenate(([start], breaks[breaks > start]))
     graded = start + np.cumsum([step / k for k in _START_GRADING])
     nodes = [start]
@@ -241,7 +244,8 @@ def integrate_distance(
     step_m: float = DEFAULT_STEP_M,
     keep_history: bool = False,
     start_chainage_m: float = 0.0,
-    start_time_s: float = 0.0,
+    start_time_s: float | np.ndarray = 0.0,
+    speed_caps_mps: dict[int, float] | None = None,
 ) -> EnsembleRun:
     """Integrate all samples at once over the profile (the accurate method).
 
@@ -263,8 +267,13 @@ def integrate_distance(
     start_chainage_m : float
         Where the samples are [m]; ``samples.release_speed_mps`` is their speed
         there.  0 (the release point) unless restarting from a measurement.
-    start_time_s : float
+        Must lie before the last report chainage.
+    start_time_s : float or ndarray, shape (n,)
         Time since release at the start [s].
+    speed_caps_mps : dict of int to float, optional
+        Retarders modelled as bringing a faster cut to a target speed: report
+        chainage index -> exit speed [m/s].  The speed reported at that
+        chainage is the entry speed; the cut leaves it at min(v, cap).
 
     Returns
     -------
@@ -289,7 +298,11 @@ def integrate_distance(
         return v, acceleration(v, a_static, drag, wind)
 
     w = samples.release_speed_mps**2
-    t = np.full(n, in_range("start_time_s", start_time_s, "s", 0.0))
+    t = np.broadcast_to(np.asarray(start_time_s, dtype=float), (n,)).copy()
+    skipped_cols = int((~ahead).sum())
+    caps = {index - skipped_cols: in_range(f"speed_caps_mps[{index}]", cap, "m/s", 0.0,
+                                           MAX_SPEED_MPS)
+            for index, cap in (speed_caps_mps or {}).items() if index >= skipped_cols}
     v, a1 = accel(w, coef.a_static[:, section[0]])
     hist = [(t.copy(), v, a1)] if keep_history else []
     current = section[0]
@@ -326,6 +339,9 @@ def integrate_distance(
             while out_col < k and report[out_col] == j + 1:
                 speed_out[:, out_col] = np.where(moving, v, np.nan)
                 time_out[:, out_col] = np.where(moving, t, np.nan)
+                if out_col in caps:
+                    w = np.minimum(w, caps[out_col] ** 2)
+                    v, a1 = accel(w, a_sec)
                 out_col += 1
     history = None
     if keep_history:
@@ -336,7 +352,7 @@ def integrate_distance(
             speed_mps=speeds,
             acceleration_mps2=accs,
         )
-    skipped = np.full((n, int((~ahead).sum())), np.nan)
+    skipped = np.full((n, skipped_cols), np.nan)
     speed_out = np.hstack((skipped, speed_out))
     time_out = np.hstack((skipped, time_out))
     return EnsembleRun(
@@ -369,16 +385,29 @@ def _step_time(
     """
     inv = 1.0 / (v0 + v1)
     dv = v1 - v0
-    c1 = 2.0 * h * a0
-    c3 = 2.0 * h * (a0 + a1) - 2.0 * (w1 - w0)
-    c2 = (w1 - w0) - c1 - c3
-    total = 0.0
+    dw = w1 - w0
+    c1 = (2.0 * h) * a0
+    c3 = (2.0 * h) * (a0 + a1) - 2.0 * dw
+    c2 = dw - c1 - c3
+    total = np.zeros_like(w0)
     for x, weight in zip(_GL_X, _GL_W, strict=True):
         y = v0 + x * dv
-        tau = x * (y + v0) * inv
-        w_tau = w0 + tau * (c1 + tau * (c2 + tau * c3))
-        total = total + weight * y / np.sqrt(np.maximum(w_tau, 1e-300))
-    return 2.0 * h * inv * total
+        tau = (y + v0) * inv
+        tau *= x
+        w_tau = c3 * tau  # Horner: w0 + tau (c1 + tau (c2 + tau c3))
+        w_tau += c2
+        w_tau *= tau
+        w_tau += c1
+        w_tau *= tau
+        w_tau += w0
+        np.maximum(w_tau, 1e-300, out=w_tau)
+        np.sqrt(w_tau, out=w_tau)
+        y /= w_tau
+        y *= weight
+        total += y
+    total *= inv
+    total *= 2.0 * h
+    return total
 
 
 def integrate_time(

@@ -137,6 +137,64 @@ class EnsembleSummary:
     seed: int
 
 
+def simulate(
+    profile: Profile,
+    spec: EnsembleSpec,
+    samples: int,
+    seed: int | Sequence[int],
+    level: ModelLevel = ModelLevel.WIND,
+    step_m: float = DEFAULT_STEP_M,
+    chunk: int = DEFAULT_CHUNK,
+    speed_caps_mps: dict[int, float] | None = None,
+) -> tuple[SampleSet, EnsembleRun]:
+    """Sample ``spec`` and integrate every sample over ``profile``, ``chunk`` at a time.
+
+    Parameters
+    ----------
+    profile : Profile
+    spec : EnsembleSpec
+    samples : int
+        Ensemble size n, >= 2.
+    seed : int or sequence of int
+        Entropy of ``numpy.random.default_rng``; the same seed gives the same draws.
+    level : ModelLevel
+    step_m : float
+        Largest distance step of the integrator [m].
+    chunk : int
+        Samples integrated at once; memory grows with it, not with ``samples``.
+    speed_caps_mps : dict, optional
+        Retarder exit speeds by report chainage index [m/s]; see
+        :func:`~hump_predictor.dynamics.integrate_distance`.
+
+    Returns
+    -------
+    inputs : SampleSet
+        The n drawn samples.
+    run : EnsembleRun
+        Their states at every report chainage.
+    """
+    n = int(in_range("samples", samples, "-", 2, MAX_SAMPLES))
+    size = int(in_range("chunk", chunk, "-", 1, MAX_SAMPLES))
+    entropy = [seed] if isinstance(seed, int) else list(seed)
+    for i, part in enumerate(entropy):
+        if isinstance(part, bool) or not isinstance(part, int | np.integer) or part < 0:
+            raise InputError(f"seed[{i}]", part, "-", "a non-negative integer")
+    rng = np.random.default_rng(entropy)
+    inputs = spec.sample(rng, n)
+    runs = [integrate_distance(profile, inputs.take(slice(i, i + size)), level, step_m=step_m,
+                               speed_caps_mps=speed_caps_mps)
+            for i in range(0, n, size)]
+    run = EnsembleRun(
+        chainage_m=profile.chainage_m,
+        speed_mps=np.concatenate([r.speed_mps for r in runs]),
+        time_s=np.concatenate([r.time_s for r in runs]),
+        arrived=np.concatenate([r.arrived for r in runs]),
+        stop_chainage_m=np.concatenate([r.stop_chainage_m for r in runs]),
+        mass_kg=np.asarray(inputs.mass_kg, dtype=float),
+    )
+    return inputs, run
+
+
 def run_ensemble(
     profile: Profile,
     spec: EnsembleSpec,
@@ -148,46 +206,14 @@ def run_ensemble(
     chunk: int = DEFAULT_CHUNK,
     with_spearman: bool = True,
 ) -> EnsembleSummary:
-    """Sample ``spec``, integrate every sample over ``profile`` and summarise.
+    """Sample, integrate and summarise: :func:`simulate` then :func:`summarise`.
 
-    Parameters
-    ----------
-    profile : Profile
-    spec : EnsembleSpec
-    samples : int
-        Ensemble size n, >= 2.
-    seed : int
-        Seed of ``numpy.random.default_rng``; the same seed gives the same result.
-    percentiles : sequence of float
-        Percentiles to report [%], each in [0, 100].
-    level : ModelLevel
-    step_m : float
-        Largest distance step of the integrator [m].
-    chunk : int
-        Samples integrated at once; memory grows with it, not with ``samples``.
-    with_spearman : bool
-        Compute the rank correlations (costs a sort per column).
-
-    Returns
-    -------
-    EnsembleSummary
+    ``percentiles`` are in [%]; ``with_spearman`` adds the rank correlations
+    (a sort per column).  Other parameters as in :func:`simulate`.
     """
-    n = int(in_range("samples", samples, "-", 2, MAX_SAMPLES))
-    size = int(in_range("chunk", chunk, "-", 1, MAX_SAMPLES))
     pct = tuple(in_range(f"percentiles[{i}]", p, "%", 0.0, 100.0)
                 for i, p in enumerate(percentiles))
-    rng = np.random.default_rng(int(in_range("seed", seed, "-", 0)))
-    inputs = spec.sample(rng, n)
-    runs = [integrate_distance(profile, inputs.take(slice(i, i + size)), level, step_m=step_m)
-            for i in range(0, n, size)]
-    run = EnsembleRun(
-        chainage_m=profile.chainage_m,
-        speed_mps=np.concatenate([r.speed_mps for r in runs]),
-        time_s=np.concatenate([r.time_s for r in runs]),
-        arrived=np.concatenate([r.arrived for r in runs]),
-        stop_chainage_m=np.concatenate([r.stop_chainage_m for r in runs]),
-        mass_kg=np.asarray(inputs.mass_kg, dtype=float),
-    )
+    inputs, run = simulate(profile, spec, samples, seed, level, step_m, chunk)
     return summarise(profile, run, inputs if with_spearman else None, pct, seed)
 
 
@@ -195,18 +221,14 @@ def summarise(
     profile: Profile,
     run: EnsembleRun,
     inputs: SampleSet | None,
-    percentiles: Sequence[float],
-    seed: int,
+    percentiles_pct: Sequence[float],
+    seed: int | Sequence[int],
 ) -> EnsembleSummary:
     """Percentiles, arrival probability and (if ``inputs``) rank correlations of a run."""
     speed = np.where(run.arrived, run.speed_mps, 0.0)
     energy = np.where(run.arrived, run.energy_j, 0.0)
-    q = np.asarray(percentiles, dtype=float)
-    arrived_any = run.arrived.any(axis=0)
-    with np.errstate(all="ignore"):
-        time = np.full((q.size, run.chainage_m.size), np.nan)
-        if arrived_any.any():
-            time[:, arrived_any] = np.nanpercentile(run.time_s[:, arrived_any], q, axis=0)
+    k = run.chainage_m.size
+    table = percentiles(np.hstack((speed, energy, run.time_s)), percentiles_pct)
     spearman = {}
     if inputs is not None:
         outputs = {"speed": speed, "time": np.where(run.arrived, run.time_s, np.inf),
@@ -216,16 +238,48 @@ def summarise(
     return EnsembleSummary(
         chainage_name=profile.chainage_names,
         chainage_m=run.chainage_m,
-        percentiles=tuple(float(p) for p in q),
-        speed_mps=np.percentile(speed, q, axis=0),
-        time_s=time,
-        energy_j=np.percentile(energy, q, axis=0),
+        percentiles=tuple(float(p) for p in percentiles_pct),
+        speed_mps=table[:, :k],
+        time_s=table[:, 2 * k:],
+        energy_j=table[:, k:2 * k],
         arrival_probability=run.arrived.mean(axis=0),
         stop_chainage_m=stops[np.isfinite(stops)],
         spearman=spearman,
         samples=int(run.speed_mps.shape[0]),
-        seed=int(seed),
+        seed=seed if isinstance(seed, int) else tuple(seed),
     )
+
+
+def percentiles(values: np.ndarray, percentiles_pct: Sequence[float]) -> np.ndarray:
+    """Linear-interpolation percentiles of each column over its finite entries.
+
+    Equal to ``numpy.nanpercentile(values, q, axis=0)`` (method "linear"), with
+    one partial sort per group of columns that share a count of finite entries.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n, k)
+        NaN marks a missing entry.
+    percentiles_pct : sequence of float
+        Percentiles [%], each in [0, 100].
+
+    Returns
+    -------
+    ndarray, shape (len(percentiles_pct), k)
+        NaN for a column without finite entries.
+    """
+    q = np.asarray(percentiles_pct, dtype=float) / 100.0
+    count = np.isfinite(values).sum(axis=0)
+    out = np.full((q.size, values.shape[1]), np.nan)
+    for c in np.unique(count[count > 0]):
+        # columns with c finite entries: partition once around the ranks needed (NaN last)
+        columns = np.flatnonzero(count == c)
+        position = q * (c - 1)
+        low = np.floor(position).astype(int)
+        high = np.minimum(low + 1, c - 1)
+        part = np.partition(values[:, columns], np.union1d(low, high), axis=0)
+        out[:, columns] = part[low] + (position - low)[:, None] * (part[high] - part[low])
+    return out
 
 
 def rank_correlations(inputs: SampleSet, output: np.ndarray) -> dict[str, np.ndarray]:

@@ -259,16 +259,17 @@ def paper_profile() -> Profile:
 
 
 def default_yard() -> Profile:
-    """The embedded default yard: the paper's 60 m section followed by a retarder
-    zone, a switch zone, a second retarder and the classification track.
+    """The embedded default yard: the paper's 60 m section, the first retarder, a
+    switch zone, the second retarder, and the classification track down to the
+    coupling point.
 
     Geometry is illustrative, typical of a medium hump; replace it with a
     survey of your own yard.
     """
     return Profile.from_arrays(
-        section_length_m=[60.0, 30.0, 60.0, 50.0, 60.0, 140.0],
-        section_gradient_permille=[18.0, 12.0, 8.0, 6.0, 2.5, 1.5],
-        section_extra_resistance_permille=[0.0, 0.0, 0.5, 0.0, 0.3, 0.0],
+        section_length_m=[60.0, 30.0, 60.0, 10.0, 40.0, 60.0, 140.0],
+        section_gradient_permille=[18.0, 12.0, 8.0, 6.0, 2.0, 1.5, 1.2],
+        section_extra_resistance_permille=[0.0, 0.0, 0.5, 0.0, 0.0, 0.3, 0.0],
         chainage_name=[
             "retarder_1_entry",
             "retarder_1_exit",
@@ -279,5 +280,5 @@ def default_yard() -> Profile:
             "switch_4",
             "coupling_point",
         ],
-        chainage_m=[60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 380.0],
+        chainage_m=[60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0],
     )

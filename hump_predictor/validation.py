@@ -125,7 +125,7 @@ def permille(field: str, value: float, low: float, high: float) -> float:
     float
         The checked value in per mille [‰].
     """
-    number = in_range(field, value, "permille", low, high)
+    number = finite(field, value, "permille")
     if 0.0 < abs(number) < RATIO_SUSPECT_PERMILLE:
         raise InputError(
             field,
@@ -134,4 +134,4 @@ def permille(field: str, value: float, low: float, high: float) -> float:
             f"per mille, not a ratio: {number:g} looks like {number * 1000:g} permille "
             f"given as a ratio; use a value in [{low:g}, {high:g}] permille",
         )
-    return number
+    return in_range(field, number, "permille", low, high)

@@ -71,7 +71,8 @@ def test_simulate_profile_file_and_history(tmp_path: Path) -> None:
     data = json.loads(out.stdout)
     assert [c["name"] for c in data["chainages"]] == list(default_yard().chainage_names)
     rows = list(csv.DictReader(history.open()))
-    assert rows[0]["chainage_m"] == "0" and float(rows[-1]["chainage_m"]) == pytest.approx(400)
+    last = default_yard().chainage_m[-1]
+    assert rows[0]["chainage_m"] == "0" and float(rows[-1]["chainage_m"]) == pytest.approx(last)
     speeds = [float(r["speed_mps"]) for r in rows]
     assert speeds[0] == pytest.approx(0.5) and max(speeds) > 4.0
 

@@ -63,7 +63,7 @@ def test_drag_closed_form_single_section(mass_kg: float, wind_mps: float) -> Non
     v, t = exact.section_speed(0.5, 60.0, coef.a_static[0, 0], coef.drag[0], wind_mps)
     run = integrate_distance(profile, samples)
     print(f"m={mass_kg:.0f} u={wind_mps:+.0f}: ours {run.speed_mps[0, 0]:.7f} exact {v:.7f}")
-    assert abs(run.speed_mps[0, 0] - v) < 1e-5
+    assert abs(run.speed_mps[0, 0] - v) < ACCURATE_TOL_MPS / 3
     assert abs(run.time_s[0, 0] - t) < TIME_TOL_S
 
 

@@ -64,7 +64,7 @@ def test_profile_shorter_than_current_position() -> None:
     rejects(lambda: integrate_distance(paper_profile(), samples, start_chainage_m=75.0),
             "start_chainage_m = 75.0 [m]")
     rejects(lambda: integrate_distance(paper_profile(), samples, start_chainage_m=60.0),
-            "before the profile end 60 m")
+            "before the last report chainage 60 m")
 
 
 @pytest.mark.parametrize("value", [0.018, -0.018, 0.05])

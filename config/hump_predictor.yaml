@@ -1,0 +1,162 @@
+# hump_predictor_node parameters: the embedded default yard.
+#
+# Every key: meaning [unit], accepted range, default, and whether it is read-only.
+# Gradients and resistances are in per mille (18 means 18 permille, never 0.018);
+# a value below 0.1 permille is refused as a probable ratio. Masses are in kg.
+# A value out of range, of the wrong type or in the wrong unit makes the node
+# refuse to start, naming the key.
+hump_predictor:
+  ros__parameters:
+
+    # The hump profile: sections from the release point, and the fixed report chainages.
+    # Structural (read-only): change them in this file and restart.
+    profile:
+      # Length of each profile section, from the release point [m]. Range [0, 5000]. Default [60.0, 30.0, 60.0, 10.0, 40.0, 60.0, 140.0]. Read-only.
+      section_length_m: [60.0, 30.0, 60.0, 10.0, 40.0, 60.0, 140.0]
+      # Gradient of each section [permille], positive downhill, negative for a counter-slope; 18 means 18 permille, never 0.018. Range [-80, 80]. Default [18.0, 12.0, 8.0, 6.0, 2.0, 1.5, 1.2]. Read-only.
+      section_gradient_permille: [18.0, 12.0, 8.0, 6.0, 2.0, 1.5, 1.2]
+      # Switch and curve resistance added on each section [permille]. Range [0, 20]. Default [0.0, 0.0, 0.5, 0.0, 0.0, 0.3, 0.0]. Read-only.
+      section_extra_resistance_permille: [0.0, 0.0, 0.5, 0.0, 0.0, 0.3, 0.0]
+      # Names of the fixed report chainages (retarders, switches, coupling point) [-]. Default ["retarder_1_entry", "retarder_1_exit", "switch_1", "switch_2", "retarder_2_entry", "switch_3", "switch_4", "coupling_point"]. Read-only.
+      chainage_name: ["retarder_1_entry", "retarder_1_exit", "switch_1", "switch_2", "retarder_2_entry", "switch_3", "switch_4", "coupling_point"]
+      # Report chainages, strictly increasing [m from the release point]. Range [0, 5000]. Default [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]. Read-only.
+      chainage_m: [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]
+    # Direction of motion down the hump, clockwise from true north [deg]; used to project the wind onto the track. Range [0, 360]. Default 180.0. Read-only.
+    track_bearing_deg: 180.0
+    # Configure and activate the lifecycle node at start-up, without a lifecycle manager [-]. Default true. Read-only.
+    autostart: true
+
+    # Physical constants.
+    physics:
+      # Gravitational acceleration g [m/s^2]. Range [9.7, 9.9]. Default 9.81. Read-only.
+      gravity_mps2: 9.81
+      # Air density rho [kg/m^3]. Range [0.9, 1.5]. Default 1.225.
+      air_density_kgpm3: 1.225
+
+    # Cut properties used unless a release overrides them.
+    vehicle:
+      # Rotating-mass coefficient kappa, m_eff = m (1 + kappa) [-]. Range [0, 0.5]. Default 0.06.
+      kappa: 0.06
+      # Frontal area A of a cut unless the release overrides it [m^2]. Range [1, 30]. Default 9.5.
+      frontal_area_m2: 9.5
+      # Drag coefficient C_D of a cut unless the release overrides it [-]. Range [0.1, 5]. Default 1.2.
+      drag_coefficient: 1.2
+
+    # The Monte Carlo ensemble run for every release.
+    ensemble:
+      # Monte Carlo samples per release [-]. Range [100, 200000]. Default 10000.
+      samples: 10000
+      # Base seed; a release's ensemble is seeded with (seed, sequence) [-]. Range [0, 2.14748e+09]. Default 0.
+      seed: 0
+      # Largest integration step of the accurate method [m]. Range [0.5, 50]. Default 12.0.
+      step_m: 12.0
+      # Standard deviation of the release radar [m/s]. Range [0, 1]. Default 0.03.
+      release_speed_sigma_mps: 0.03
+      # Standard deviation of the weighed mass [%]. Range [0, 20]. Default 1.0.
+      mass_sigma_pct: 1.0
+      # Standard deviation of the surveyed gradient, common to all sections [permille]. Range [0, 5]. Default 0.3.
+      gradient_sigma_permille: 0.3
+
+    # Wind handling: averaging, staleness, and the fallback used when wind is stale or missing.
+    wind:
+      # Averaging window of the anemometer samples [s]. Range [1, 3600]. Default 60.0.
+      window_s: 60.0
+      # Age of the newest valid wind sample after which it is stale [s]. Range [1, 3600]. Default 30.0.
+      stale_after_s: 30.0
+      # A wind sample stamped further than this in the future is rejected [s]. Range [0, 60]. Default 2.0.
+      future_tolerance_s: 2.0
+      # Smallest standard deviation of the sampled track wind [m/s]. Range [0, 10]. Default 0.5.
+      sigma_floor_mps: 0.5
+      # Share of the mean gust excess (gust - mean) added as wind spread [-]. Range [0, 2]. Default 0.5.
+      gust_factor: 0.5
+      # Mean track wind assumed when wind is stale or missing [m/s], positive = tailwind. Range [-30, 30]. Default 0.0.
+      fallback_mean_mps: 0.0
+      # Standard deviation of the fallback track wind [m/s]; wide on purpose. Range [0.5, 30]. Default 6.0.
+      fallback_sigma_mps: 6.0
+      # The fallback wind is truncated to +/- this [m/s]. Range [1, 60]. Default 15.0.
+      fallback_limit_mps: 15.0
+
+    # Release validation and the release-topic STALE timer.
+    release:
+      # No release for this long turns the release diagnostics STALE [s]. Range [1, 86400]. Default 300.0.
+      stale_after_s: 300.0
+      # A release stamped further than this in the future is rejected [s]. Range [0, 600]. Default 5.0.
+      future_tolerance_s: 5.0
+      # Recent cuts kept for duplicate detection and measurement matching [-]. Range [8, 100000]. Default 256.
+      history: 256
+
+    # Decision limits: coupling speed, arrival probability, retarders, catch-up headway.
+    decision:
+      # Report chainage where cuts couple [-]. Default "coupling_point".
+      coupling_chainage_name: "coupling_point"
+      # Largest acceptable coupling speed [m/s] (about 5 km/h). Range [0.1, 10]. Default 1.5.
+      max_coupling_speed_mps: 1.5
+      # OVERSPEED_RISK when P(coupling speed > limit) exceeds this [-]. Range [0, 1]. Default 0.05.
+      max_overspeed_probability: 0.05
+      # LOW_ARRIVAL_PROBABILITY when P(reaching the coupling chainage) is below this [-]. Range [0, 1]. Default 0.95.
+      min_arrival_probability: 0.95
+      # Report chainages of the retarders; each brings a faster cut to its exit speed, and the first one's energy demand is published [-]. Default ["retarder_1_entry", "retarder_2_entry"].
+      retarder_chainage_names: ["retarder_1_entry", "retarder_2_entry"]
+      # Target exit speed of each retarder, same order; downstream predictions assume it [m/s]. Range [0.3, 15]. Default [3.5, 1.6].
+      retarder_exit_speeds_mps: [3.5, 1.6]
+      # Switch chainages checked for catch-up between successive cuts [-]. Default ["switch_1", "switch_2", "switch_3", "switch_4"].
+      switch_chainage_names: ["switch_1", "switch_2", "switch_3", "switch_4"]
+      # CATCH_UP_RISK when the P5 time gap to the preceding cut at a switch is below this [s]. Range [0, 600]. Default 6.0.
+      min_headway_s: 6.0
+
+    # Seasonal resistance calibration. Update at runtime with set_parameters:
+    # switch calibration.active_season, replace one season's values (atomically),
+    # or set calibration.file to a season YAML written by `hump-predictor calibrate`.
+    calibration:
+      # Seasons that have a calibration; each gets calibration.<season>.* parameters [-]. Default ["winter", "spring", "summer", "autumn"]. Read-only.
+      seasons: ["winter", "spring", "summer", "autumn"]
+      # Season whose calibration is used for the next release [-]. Default "summer".
+      active_season: "summer"
+      # Path of a season calibration YAML to load now (see config/season_example.yaml); empty = none [-]. Default "".
+      file: ""
+      # LOADING_UNKNOWN cuts use a mixture of the loaded and empty priors with this loaded share [-]. Range [0, 1]. Default 0.5.
+      unknown_loaded_share: 0.5
+      winter:
+        # Identifier of the winter calibration, stamped on every envelope [-]. Default "default-winter".
+        calibration_id: "default-winter"
+        # Mean equivalent resistance f_eq of empty cuts in winter [permille]. Range [0, 30]. Default 2.6.
+        empty_resistance_mean_permille: 2.6
+        # Standard deviation of f_eq of empty cuts in winter [permille]. Range [0, 10]. Default 0.8.
+        empty_resistance_std_permille: 0.8
+        # Mean equivalent resistance f_eq of loaded cuts in winter [permille]. Range [0, 30]. Default 1.8.
+        loaded_resistance_mean_permille: 1.8
+        # Standard deviation of f_eq of loaded cuts in winter [permille]. Range [0, 10]. Default 0.5.
+        loaded_resistance_std_permille: 0.5
+      spring:
+        # Identifier of the spring calibration, stamped on every envelope [-]. Default "default-spring".
+        calibration_id: "default-spring"
+        # Mean equivalent resistance f_eq of empty cuts in spring [permille]. Range [0, 30]. Default 2.1.
+        empty_resistance_mean_permille: 2.1
+        # Standard deviation of f_eq of empty cuts in spring [permille]. Range [0, 10]. Default 0.7.
+        empty_resistance_std_permille: 0.7
+        # Mean equivalent resistance f_eq of loaded cuts in spring [permille]. Range [0, 30]. Default 1.5.
+        loaded_resistance_mean_permille: 1.5
+        # Standard deviation of f_eq of loaded cuts in spring [permille]. Range [0, 10]. Default 0.45.
+        loaded_resistance_std_permille: 0.45
+      summer:
+        # Identifier of the summer calibration, stamped on every envelope [-]. Default "default-summer".
+        calibration_id: "default-summer"
+        # Mean equivalent resistance f_eq of empty cuts in summer [permille]. Range [0, 30]. Default 1.9.
+        empty_resistance_mean_permille: 1.9
+        # Standard deviation of f_eq of empty cuts in summer [permille]. Range [0, 10]. Default 0.67.
+        empty_resistance_std_permille: 0.67
+        # Mean equivalent resistance f_eq of loaded cuts in summer [permille]. Range [0, 30]. Default 1.3.
+        loaded_resistance_mean_permille: 1.3
+        # Standard deviation of f_eq of loaded cuts in summer [permille]. Range [0, 10]. Default 0.4.
+        loaded_resistance_std_permille: 0.4
+      autumn:
+        # Identifier of the autumn calibration, stamped on every envelope [-]. Default "default-autumn".
+        calibration_id: "default-autumn"
+        # Mean equivalent resistance f_eq of empty cuts in autumn [permille]. Range [0, 30]. Default 2.2.
+        empty_resistance_mean_permille: 2.2
+        # Standard deviation of f_eq of empty cuts in autumn [permille]. Range [0, 10]. Default 0.7.
+        empty_resistance_std_permille: 0.7
+        # Mean equivalent resistance f_eq of loaded cuts in autumn [permille]. Range [0, 30]. Default 1.5.
+        loaded_resistance_mean_permille: 1.5
+        # Standard deviation of f_eq of loaded cuts in autumn [permille]. Range [0, 10]. Default 0.45.
+        loaded_resistance_std_permille: 0.45

@@ -1,0 +1,157 @@
+"""Drive hump_predictor_node in its own process over real DDS.
+
+``NodeProcess`` starts ``python -m hump_predictor.node`` with a parameter file;
+``YardClient`` is an rclpy node in the test process that publishes wind,
+releases and measurements, collects envelopes and diagnostics, and calls the
+node's parameter and lifecycle services.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement, WindObservation
+from lifecycle_msgs.srv import ChangeState, GetState
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from hump_predictor.node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_PARAMS = ROOT / "config" / "hump_predictor.yaml"
+
+
+def write_params(path: Path, overrides: dict[str, object]) -> Path:
+    """The default parameter file with dotted ``overrides`` applied; returns ``path``."""
+    data = yaml.safe_load(DEFAULT_PARAMS.read_text())
+    params = data["hump_predictor"]["ros__parameters"]
+    for name, value in overrides.items():
+        node = params
+        *parents, leaf = name.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+class NodeProcess:
+    """hump_predictor_node as a subprocess; stop() returns its exit code and output."""
+
+    def __init__(self, params_file: Path, extra_args: tuple[str, ...] = ()) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "hump_predictor.node", "--ros-args", "--params-file",
+             str(params_file), *extra_args],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+    def stop(self, sig: int = signal.SIGINT, timeout_s: float = 15.0) -> tuple[int, str]:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        try:
+            out, _ = self.proc.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, _ = self.proc.communicate()
+        return self.proc.returncode, out
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+
+class YardClient:
+    """The test's side of the yard: publishers, subscribers and service clients."""
+
+    def __init__(self, name: str = "yard_client") -> None:
+        self.node = Node(name)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.envelopes: list[SpeedEnvelope] = []
+        self.diagnostics: list[DiagnosticArray] = []
+        n = self.node
+        self.wind_pub = n.create_publisher(WindObservation, "wind", WIND_QOS)
+        self.release_pub = n.create_publisher(ReleaseEvent, "release", EVENT_QOS)
+        self.measure_pub = n.create_publisher(SpeedMeasurement, "measured_speed", EVENT_QOS)
+        n.create_subscription(SpeedEnvelope, "envelope", self.envelopes.append, ENVELOPE_QOS)
+        n.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 50)
+        self.set_params = n.create_client(SetParameters, "/hump_predictor/set_parameters")
+        self.set_atomic = n.create_client(SetParametersAtomically,
+                                          "/hump_predictor/set_parameters_atomically")
+        self.get_params = n.create_client(GetParameters, "/hump_predictor/get_parameters")
+        self.change_state = n.create_client(ChangeState, "/hump_predictor/change_state")
+        self.get_state = n.create_client(GetState, "/hump_predictor/get_state")
+
+    def spin_until(self, condition: Callable[[], bool], timeout_s: float = 15.0) -> bool:
+        """Spin until ``condition()`` holds or the timeout passes; returns whether it held."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return condition()
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    def wait_for_node(self, timeout_s: float = 30.0) -> None:
+        """Until the node's services answer and its subscriptions have matched ours."""
+        ok = self.spin_until(lambda: self.get_state.service_is_ready()
+                             and self.release_pub.get_subscription_count() > 0
+                             and self.wind_pub.get_subscription_count() > 0
+                             and self.measure_pub.get_subscription_count() > 0, timeout_s)
+        assert ok, "hump_predictor_node did not come up"
+        assert self.state() == "active"
+
+    def call(self, client: rclpy.client.Client, request: object, timeout_s: float = 10.0):
+        assert client.wait_for_service(timeout_sec=timeout_s), client.srv_name
+        future = client.call_async(request)
+        assert self.spin_until(future.done, timeout_s), f"no answer from {client.srv_name}"
+        return future.result()
+
+    def state(self) -> str:
+        return self.call(self.get_state, GetState.Request()).current_state.label
+
+    def transition(self, label: str) -> bool:
+        request = ChangeState.Request()
+        request.transition.label = label
+        return self.call(self.change_state, request).success
+
+    def set_parameters(self, values: dict[str, object], atomic: bool = True):
+        params = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+        if atomic:
+            return self.call(self.set_atomic,
+                             SetParametersAtomically.Request(parameters=params)).result
+        return self.call(self.set_params, SetParameters.Request(parameters=params)).results
+
+    def parameters(self, names: list[str]) -> dict[str, object]:
+        reply = self.call(self.get_params, GetParameters.Request(names=names))
+        return {name: Parameter.from_parameter_msg(ParameterMsg(name=name, value=value)).value
+                for name, value in zip(names, reply.values, strict=True)}
+
+    def diagnostic_values(self) -> dict[str, dict[str, str]]:
+        """The newest diagnostics: status name -> {key: value}, plus '<name>.level'."""
+        if not self.diagnostics:
+            return {}
+        out = {}
+        for status in self.diagnostics[-1].status:
+            values = {kv.key: kv.value for kv in status.values}
+            values["level"] = str(int.from_bytes(status.level, "little") if isinstance(
+                status.level, bytes) else status.level)
+            values["message"] = status.message
+            values["hardware_id"] = status.hardware_id
+            out[status.name] = values
+        return out
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
