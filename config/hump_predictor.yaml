@@ -13,7 +13,7 @@ hump_predictor:
     profile:
       # Length of each profile section, from the release point [m]. Range [0, 5000]. Default [60.0, 30.0, 60.0, 10.0, 40.0, 60.0, 140.0]. Read-only.
       section_length_m: [60.0, 30.0, 60.0, 10.0, 40.0, 60.0, 140.0]
-      # Gradient of each section [permille], positive downhill, negative for a counter-slope; 18 means 18 permille, never 0.018. Range [-80, 80]. Default [18.0, 12.0, 8.0, 6.0, 2.0, 1.5, 1.2]. Read-only.
+      # Gradient of each section, positive downhill, negative for a counter-slope; 18 means 18 permille, never 0.018 [permille]. Range [-80, 80]. Default [18.0, 12.0, 8.0, 6.0, 2.0, 1.5, 1.2]. Read-only.
       section_gradient_permille: [18.0, 12.0, 8.0, 6.0, 2.0, 1.5, 1.2]
       # Switch and curve resistance added on each section [permille]. Range [0, 20]. Default [0.0, 0.0, 0.5, 0.0, 0.0, 0.3, 0.0]. Read-only.
       section_extra_resistance_permille: [0.0, 0.0, 0.5, 0.0, 0.0, 0.3, 0.0]
@@ -21,7 +21,7 @@ hump_predictor:
       chainage_name: ["retarder_1_entry", "retarder_1_exit", "switch_1", "switch_2", "retarder_2_entry", "switch_3", "switch_4", "coupling_point"]
       # Report chainages, strictly increasing [m from the release point]. Range [0, 5000]. Default [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]. Read-only.
       chainage_m: [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]
-    # Direction of motion down the hump, clockwise from true north [deg]; used to project the wind onto the track. Range [0, 360]. Default 180.0. Read-only.
+    # Direction of motion down the hump, clockwise from true north; projects the wind onto the track [deg]. Range [0, 360]. Default 180.0. Read-only.
     track_bearing_deg: 180.0
     # Configure and activate the lifecycle node at start-up, without a lifecycle manager [-]. Default true. Read-only.
     autostart: true
@@ -69,9 +69,9 @@ hump_predictor:
       sigma_floor_mps: 0.5
       # Share of the mean gust excess (gust - mean) added as wind spread [-]. Range [0, 2]. Default 0.5.
       gust_factor: 0.5
-      # Mean track wind assumed when wind is stale or missing [m/s], positive = tailwind. Range [-30, 30]. Default 0.0.
+      # Mean track wind assumed when wind is stale or missing, positive = tailwind [m/s]. Range [-30, 30]. Default 0.0.
       fallback_mean_mps: 0.0
-      # Standard deviation of the fallback track wind [m/s]; wide on purpose. Range [0.5, 30]. Default 6.0.
+      # Standard deviation of the fallback track wind, wide on purpose [m/s]. Range [0.5, 30]. Default 6.0.
       fallback_sigma_mps: 6.0
       # The fallback wind is truncated to +/- this [m/s]. Range [1, 60]. Default 15.0.
       fallback_limit_mps: 15.0
@@ -89,7 +89,7 @@ hump_predictor:
     decision:
       # Report chainage where cuts couple [-]. Default "coupling_point".
       coupling_chainage_name: "coupling_point"
-      # Largest acceptable coupling speed [m/s] (about 5 km/h). Range [0.1, 10]. Default 1.5.
+      # Largest acceptable coupling speed, 1.5 m/s is about 5 km/h [m/s]. Range [0.1, 10]. Default 1.5.
       max_coupling_speed_mps: 1.5
       # OVERSPEED_RISK when P(coupling speed > limit) exceeds this [-]. Range [0, 1]. Default 0.05.
       max_overspeed_probability: 0.05
@@ -114,7 +114,7 @@ hump_predictor:
       active_season: "summer"
       # Path of a season calibration YAML to load now (see config/season_example.yaml); empty = none [-]. Default "".
       file: ""
-      # LOADING_UNKNOWN cuts use a mixture of the loaded and empty priors with this loaded share [-]. Range [0, 1]. Default 0.5.
+      # LOADING_UNKNOWN cuts draw f_eq from a mixture of the loaded and empty priors with this loaded share, widened to 10 % above the wider prior [-]. Range [0, 1]. Default 0.5.
       unknown_loaded_share: 0.5
       winter:
         # Identifier of the winter calibration, stamped on every envelope [-]. Default "default-winter".

@@ -3,8 +3,8 @@
 A calibration gives, for one season, a gamma distribution of the equivalent
 resistance f_eq [permille] per loading state, and an identifier stamped on
 every envelope it produces.  A cut of unknown loading draws from a mixture of
-the loaded and empty priors: wider than either, so an unknown cut is never
-predicted with the confidence of a known one.
+the loaded and empty priors, widened to be at least 10 % wider than either,
+so an unknown cut is never predicted with the confidence of a known one.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from .distributions import Distribution, Gamma, Mixture, check_support
@@ -22,6 +23,7 @@ from .inputs import RESISTANCE_LIMIT_PERMILLE
 from .validation import InputError, in_range, permille
 
 SEASON_NAME = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
+UNKNOWN_WIDER = 1.1  # unknown loading: at least 10 % wider than the wider known prior
 
 
 @dataclass(frozen=True)
@@ -47,8 +49,7 @@ class SeasonCalibration:
             return self.empty
         if loading is Loading.LOADED:
             return self.loaded
-        share = float(unknown_loaded_share)
-        return Mixture((self.loaded, self.empty), (share, 1.0 - share))
+        return unknown_loading_prior(self.loaded, self.empty, float(unknown_loaded_share))
 
     def as_parameters(self) -> dict[str, object]:
         """The ``calibration.<season>.*`` parameter values of this calibration."""
@@ -60,6 +61,24 @@ class SeasonCalibration:
             f"{prefix}.loaded_resistance_mean_permille": self.loaded.mean,
             f"{prefix}.loaded_resistance_std_permille": self.loaded.std,
         }
+
+
+def unknown_loading_prior(loaded: Gamma, empty: Gamma, loaded_share: float) -> Mixture:
+    """The f_eq prior of a cut whose loading is unknown [permille].
+
+    A mixture of the loaded and empty priors with weights ``loaded_share`` and
+    ``1 - loaded_share``, both components widened by one common factor, just
+    enough that the mixture's standard deviation is at least
+    ``UNKNOWN_WIDER`` times that of the wider prior (never narrowed).
+    """
+    weights = (loaded_share, 1.0 - loaded_share)
+    parts = (loaded, empty)
+    mean = sum(w * g.mean for w, g in zip(weights, parts, strict=True))
+    between = sum(w * (g.mean - mean) ** 2 for w, g in zip(weights, parts, strict=True))
+    within = sum(w * g.std**2 for w, g in zip(weights, parts, strict=True))
+    target = (UNKNOWN_WIDER * max(loaded.std, empty.std)) ** 2
+    factor = max(1.0, np.sqrt(max(target - between, 0.0) / within))
+    return Mixture(tuple(Gamma(g.mean, g.std * factor) for g in parts), weights)
 
 
 def season_from_parameters(season: str, values: Mapping[str, object]) -> SeasonCalibration:

@@ -76,8 +76,8 @@ def _static() -> list[ParameterSpec]:
           "Length of each profile section, from the release point [m]", 0.0, 5000.0, True),
         p("profile.section_gradient_permille",
           [float(x) for x in mapping["section_gradient_permille"]],
-          "Gradient of each section [permille], positive downhill, negative for a "
-          "counter-slope; 18 means 18 permille, never 0.018", -80.0, 80.0, True),
+          "Gradient of each section, positive downhill, negative for a counter-slope; 18 "
+          "means 18 permille, never 0.018 [permille]", -80.0, 80.0, True),
         p("profile.section_extra_resistance_permille",
           [float(x) for x in mapping["section_extra_resistance_permille"]],
           "Switch and curve resistance added on each section [permille]", 0.0, 20.0, True),
@@ -88,8 +88,8 @@ def _static() -> list[ParameterSpec]:
           "Report chainages, strictly increasing [m from the release point]", 0.0, 5000.0,
           True),
         p("track_bearing_deg", 180.0,
-          "Direction of motion down the hump, clockwise from true north [deg]; used to "
-          "project the wind onto the track", 0.0, 360.0, True),
+          "Direction of motion down the hump, clockwise from true north; projects the wind "
+          "onto the track [deg]", 0.0, 360.0, True),
         p("autostart", True,
           "Configure and activate the lifecycle node at start-up, without a lifecycle "
           "manager [-]", read_only=True),
@@ -126,10 +126,10 @@ def _static() -> list[ParameterSpec]:
         p("wind.gust_factor", 0.5,
           "Share of the mean gust excess (gust - mean) added as wind spread [-]", 0.0, 2.0),
         p("wind.fallback_mean_mps", 0.0,
-          "Mean track wind assumed when wind is stale or missing [m/s], positive = tailwind",
+          "Mean track wind assumed when wind is stale or missing, positive = tailwind [m/s]",
           -30.0, 30.0),
         p("wind.fallback_sigma_mps", 6.0,
-          "Standard deviation of the fallback track wind [m/s]; wide on purpose", 0.5, 30.0),
+          "Standard deviation of the fallback track wind, wide on purpose [m/s]", 0.5, 30.0),
         p("wind.fallback_limit_mps", 15.0,
           "The fallback wind is truncated to +/- this [m/s]", 1.0, 60.0),
         # -- releases --
@@ -143,7 +143,7 @@ def _static() -> list[ParameterSpec]:
         p("decision.coupling_chainage_name", "coupling_point",
           "Report chainage where cuts couple [-]"),
         p("decision.max_coupling_speed_mps", 1.5,
-          "Largest acceptable coupling speed [m/s] (about 5 km/h)", 0.1, 10.0),
+          "Largest acceptable coupling speed, 1.5 m/s is about 5 km/h [m/s]", 0.1, 10.0),
         p("decision.max_overspeed_probability", 0.05,
           "OVERSPEED_RISK when P(coupling speed > limit) exceeds this [-]", 0.0, 1.0),
         p("decision.min_arrival_probability", 0.95,
@@ -170,8 +170,8 @@ def _static() -> list[ParameterSpec]:
           "Path of a season calibration YAML to load now (see config/season_example.yaml); "
           "empty = none [-]"),
         p("calibration.unknown_loaded_share", 0.5,
-          "LOADING_UNKNOWN cuts use a mixture of the loaded and empty priors with this "
-          "loaded share [-]", 0.0, 1.0),
+          "LOADING_UNKNOWN cuts draw f_eq from a mixture of the loaded and empty priors "
+          "with this loaded share, widened to 10 % above the wider prior [-]", 0.0, 1.0),
     ]
 
 

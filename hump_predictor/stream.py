@@ -39,6 +39,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from .events import Measurement, Release, WindSample
+from .profile import Profile
 from .synthetic import SEASONS, SyntheticStream, generate_stream, write_jsonl
 from .validation import InputError, in_range
 
@@ -53,6 +54,8 @@ MEASUREMENT_TOPIC = "measured_speed"
 EVENT_QUEUE_DEPTH = 1000
 EXIT_INPUT_ERROR = 2
 MAX_RATE = 10_000.0
+MAX_JITTER_S = 4.0
+JITTER_SHARE = 0.2
 _POLL_S = 0.05
 
 
@@ -230,12 +233,44 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="ROS arguments to the end of the line, e.g. -r __ns:=/yard")
 
 
+def stream_from_args(args: argparse.Namespace, profile: Profile | None = None) -> SyntheticStream:
+    """The stream that the ``synth-stream`` flags describe.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed :func:`add_arguments` flags; ``start_s`` None means the current time.
+    profile : Profile, optional
+        The yard (already loaded from ``--profile``); the default yard otherwise.
+
+    Returns
+    -------
+    SyntheticStream
+        Release jitter is a fifth of the interval, at most 4 s.
+    """
+    start_s = time.time() if args.start_s is None else args.start_s
+    return generate_stream(
+        start_s, args.duration_s, seed=args.seed, season=args.season,
+        track_bearing_deg=args.track_bearing_deg, release_interval_s=args.release_interval_s,
+        release_jitter_s=min(MAX_JITTER_S, JITTER_SHARE * args.release_interval_s),
+        profile=profile,
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     """Generate the stream the flags describe and publish it; returns the exit status.
 
     Raises :class:`~hump_predictor.validation.InputError` for a bad flag (the CLI turns it
-    into exit status 2); Ctrl-C ends the publishing cleanly with status 0.
+    into exit status 2); Ctrl-C (or SIGTERM) ends the publishing cleanly with status 0.
     """
+    try:
+        return _run(args)
+    except KeyboardInterrupt:
+        print("synth-stream: interrupted", file=sys.stderr, flush=True)
+        return 0
+
+
+def _run(args: argparse.Namespace) -> int:
     rate = in_range("--rate", args.rate, "-", 0.0, MAX_RATE, low_open=True)
     wait_s = in_range("--wait-for-subscribers-s", args.wait_for_subscribers_s, "s", 0.0, 3600.0)
     profile = None
@@ -245,12 +280,7 @@ def run(args: argparse.Namespace) -> int:
         profile = load_profile(args.profile)
     if args.truth_out:
         open(args.truth_out, "w").close()  # fail now, not after the wait for subscribers
-    start_s = time.time() if args.start_s is None else args.start_s
-    stream = generate_stream(
-        start_s, args.duration_s, seed=args.seed, season=args.season,
-        track_bearing_deg=args.track_bearing_deg, release_interval_s=args.release_interval_s,
-        release_jitter_s=min(4.0, 0.2 * args.release_interval_s), profile=profile,
-    )
+    stream = stream_from_args(args, profile)
 
     def write_truth(t0_wall_s: float) -> None:
         if not args.truth_out:
@@ -269,10 +299,10 @@ def run(args: argparse.Namespace) -> int:
     # SIGTERM is treated the same way.
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _interrupt) if main_thread else None
-    rclpy.init(args=[NODE_NAME, "--ros-args", *(args.ros_args or [])],
-               signal_handler_options=rclpy.SignalHandlerOptions.NO)
     node = None
     try:
+        rclpy.init(args=[NODE_NAME, "--ros-args", *(args.ros_args or [])],
+                   signal_handler_options=rclpy.SignalHandlerOptions.NO)
         node = rclpy.create_node(NODE_NAME)
         node.get_logger().info(
             f"{len(stream.releases)} releases, {len(stream.measurements)} measurements, "
@@ -282,8 +312,6 @@ def run(args: argparse.Namespace) -> int:
                                 on_start=write_truth)
         print(f"published {result.releases} releases, {result.measurements} measurements, "
               f"{result.wind} wind samples", flush=True)
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr, flush=True)
     finally:
         if node is not None:
             node.destroy_node()

@@ -56,8 +56,8 @@ def finite(field: str, value: float, unit: str) -> float:
     float
         The value, converted to float.
     """
-    if isinstance(value, bool):
-        raise InputError(field, value, unit, "a number, not a boolean")
+    if isinstance(value, bool | str | bytes):
+        raise InputError(field, value, unit, f"a finite number, not a {type(value).__name__}")
     try:
         number = float(value)
     except (TypeError, ValueError):

@@ -114,7 +114,8 @@ def test_sample_set_names_the_bad_element() -> None:
 
 
 def test_boolean_is_not_a_number() -> None:
-    rejects(lambda: Cut(kappa=True), "kappa", "not a boolean")
+    rejects(lambda: Cut(kappa=True), "kappa", "not a bool")
+    rejects(lambda: Cut(kappa="0.06"), "kappa", "not a str")
 
 
 def test_factorial_levels_checked() -> None:
