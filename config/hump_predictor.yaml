@@ -93,6 +93,8 @@ hump_predictor:
       max_coupling_speed_mps: 1.5
       # OVERSPEED_RISK when P(coupling speed > limit) exceeds this [-]. Range [0, 1]. Default 0.05.
       max_overspeed_probability: 0.05
+      # STALL_RISK when P(stopping before the coupling chainage) exceeds this [-]. Range [0, 1]. Default 0.01.
+      max_stall_probability: 0.01
       # LOW_ARRIVAL_PROBABILITY when P(reaching the coupling chainage) is below this [-]. Range [0, 1]. Default 0.95.
       min_arrival_probability: 0.95
       # Report chainages of the retarders; each brings a faster cut to its exit speed, and the first one's energy demand is published [-]. Default ["retarder_1_entry", "retarder_2_entry"].

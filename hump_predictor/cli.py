@@ -222,6 +222,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_synth_stream(args: argparse.Namespace) -> int:
+    from .stream import main as stream_main  # ROS is loaded only for this command
+
+    return stream_main(args.rest)
+
+
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="roll one cut; defaults are the paper's Table 1 baseline")
     p.add_argument("--mass-t", type=float, default=68.0, help="cut mass [t] (default 68)")
@@ -266,6 +272,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="fewer repetitions and loop samples")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_bench)
+    p = sub.add_parser("synth-stream", help="publish a synthetic yard stream over DDS",
+                       add_help=False)
+    p.set_defaults(func=_cmd_synth_stream, forward=True)
     p = sub.add_parser("figures", help="write PNG figures equivalent to the paper's")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=_cmd_figures)
@@ -275,7 +284,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, rest = parser.parse_known_args(argv)
+    if getattr(args, "forward", False):
+        args.rest = rest  # the ROS commands parse their own flags (and --ros-args)
+    elif rest:
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)

@@ -41,6 +41,7 @@ class DecisionConfig:
     coupling_index: int
     max_coupling_speed_mps: float
     max_overspeed_probability: float
+    max_stall_probability: float
     min_arrival_probability: float
     retarder_indices: tuple[int, ...]
     retarder_exit_speeds_mps: tuple[float, ...]
@@ -123,6 +124,7 @@ class PredictorConfig:
                                   checked["decision.coupling_chainage_name"]),
             max_coupling_speed_mps=checked["decision.max_coupling_speed_mps"],
             max_overspeed_probability=checked["decision.max_overspeed_probability"],
+            max_stall_probability=checked["decision.max_stall_probability"],
             min_arrival_probability=checked["decision.min_arrival_probability"],
             retarder_indices=retarders,
             retarder_exit_speeds_mps=tuple(exits),

@@ -1,4 +1,4 @@
-"""PNG figures equivalent to the paper's Figs. 4-8, drawn headless (Agg)."""
+"""PNG figures equivalent to the paper's Figs. 4-9, drawn headless (Agg)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,17 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .studies import factorial_study, response_surface, table2, wind_histories
+from . import paper
+from .ensemble import rank_correlations, simulate
+from .profile import paper_profile
+from .studies import (
+    TABLE4_SEED,
+    factorial_study,
+    response_surface,
+    table2,
+    table4_spec,
+    wind_histories,
+)
 
 _WIND_STYLE = {-12.0: ("tab:blue", "12 m/s headwind"), 0.0: ("tab:gray", "calm"),
                12.0: ("tab:red", "12 m/s tailwind")}
@@ -37,9 +47,9 @@ def fig4_levels(out: Path) -> Path:
         ax.bar_label(bars, fmt="%.2f", fontsize=7)
     ax.set_xticks(x, labels)
     ax.set_ylabel("end speed at 60 m [m/s]")
-    ax.set_ylim(2.5, 5.0)
+    ax.set_ylim(2.5, 5.2)
     ax.set_title("Fig. 4: end speed by model level")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="upper center", ncol=3, fontsize=8)
     return _save(fig, out / "fig4_model_levels.png")
 
 
@@ -101,7 +111,41 @@ def fig8_surface(out: Path) -> Path:
     return _save(fig, out / "fig8_response_surface.png")
 
 
+def fig9_monte_carlo(out: Path) -> tuple[Path, Path]:
+    """Histogram of the Table 4 end speeds, and their rank correlations with the inputs."""
+    spec = table4_spec()
+    inputs, run = simulate(paper_profile(), spec, paper.TABLE4_SAMPLES, TABLE4_SEED)
+    speed = run.speed_mps[:, -1]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.hist(speed, bins=50, color="tab:blue", alpha=0.8)
+    for q, style in zip(np.percentile(speed, [5, 50, 95]), (":", "-", ":"), strict=True):
+        ax.axvline(q, color="black", linestyle=style, linewidth=1)
+        ax.text(q, ax.get_ylim()[1] * 0.95, f" {q:.3f}", fontsize=8)
+    ax.set_xlabel("end speed at 60 m [m/s]")
+    ax.set_ylabel("samples")
+    ax.set_title(f"Fig. 9: Monte Carlo end speed, {paper.TABLE4_SAMPLES} samples "
+                 "(P5, P50, P95 marked)")
+    hist = _save(fig, out / "fig9_monte_carlo_histogram.png")
+    rho = rank_correlations(inputs, speed[:, None])
+    labels = {"gradient_offset_permille": "gradient", "wind_mps": "wind",
+              "resistance_permille": "resistance", "mass_kg": "mass", "kappa": "kappa",
+              "frontal_area_m2": "frontal area", "drag_coefficient": "C_D",
+              "release_speed_mps": "release speed"}
+    names = sorted(rho, key=lambda k: abs(rho[k][0]))
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    values = [rho[k][0] for k in names]
+    bars = ax.barh([labels.get(k, k) for k in names], values,
+                   color=["tab:red" if v < 0 else "tab:blue" for v in values])
+    ax.bar_label(bars, fmt="%+.3f", fontsize=8, padding=2)
+    ax.axvline(0, color="black", linewidth=0.8)
+    ax.set_xlim(-0.5, 0.9)
+    ax.set_xlabel("Spearman rank correlation with end speed [-]")
+    ax.set_title("Rank correlations of the Monte Carlo inputs")
+    return hist, _save(fig, out / "fig9b_rank_correlations.png")
+
+
 def write_figures(out: Path) -> list[Path]:
     """Write every figure into ``out`` (created if needed); return the paths."""
     out.mkdir(parents=True, exist_ok=True)
-    return [fig4_levels(out), *fig5_6_histories(out), fig7_factorial(out), fig8_surface(out)]
+    return [fig4_levels(out), *fig5_6_histories(out), fig7_factorial(out), fig8_surface(out),
+            *fig9_monte_carlo(out)]

@@ -17,7 +17,6 @@ import numpy as np
 
 from .config import PredictorConfig
 from .distributions import Distribution, Fixed, TruncatedNormal
-from .dynamics import EnsembleRun
 from .ensemble import EnsembleSpec, percentiles, simulate, summarise
 from .envelope import Envelope, Status, guard
 from .events import Loading, Measurement, Release, WindSample
@@ -252,7 +251,7 @@ class Predictor:
         switch_times = run.time_s[:, list(dec.switch_indices)] if dec.switch_indices else \
             np.empty((run.time_s.shape[0], 0))
         gap = self._catch_up_gap(release.stamp_s, switch_times, seed)
-        status = _status(release, wind, run, summary.arrival_probability, overspeed, gap, cfg)
+        status = _status(release, wind, summary.arrival_probability, overspeed, gap, cfg)
         envelope = Envelope(
             cut_id=release.cut_id,
             stamp_s=release.stamp_s,
@@ -383,9 +382,8 @@ def _measured(value: float, sigma: float, lower: float) -> Distribution:
     return TruncatedNormal(value, sigma, max(value - 5 * sigma, lower), value + 5 * sigma)
 
 
-def _status(release: Release, wind: WindEstimate, run: EnsembleRun,
-            arrival: np.ndarray, overspeed: float, gap: float,
-            cfg: PredictorConfig) -> Status:
+def _status(release: Release, wind: WindEstimate, arrival: np.ndarray, overspeed: float,
+            gap: float, cfg: PredictorConfig) -> Status:
     dec = cfg.decision
     status = Status.OK
     if wind.status is WindStatus.STALE:
@@ -398,7 +396,7 @@ def _status(release: Release, wind: WindEstimate, run: EnsembleRun,
         status |= Status.OVERRIDE_APPLIED
     if overspeed > dec.max_overspeed_probability:
         status |= Status.OVERSPEED_RISK
-    if not run.arrived[:, dec.coupling_index].all():
+    if 1.0 - arrival[dec.coupling_index] > dec.max_stall_probability:
         status |= Status.STALL_RISK
     if arrival[dec.coupling_index] < dec.min_arrival_probability:
         status |= Status.LOW_ARRIVAL_PROBABILITY

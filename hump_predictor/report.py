@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 from . import paper
-from .studies import factorial_study, table2, verification
+from .studies import factorial_study, table2, table4, verification
+
+SPEARMAN_KEYS = {"gradient": "gradient_offset_permille", "wind": "wind_mps",
+                 "resistance": "resistance_permille", "mass": "mass_kg", "kappa": "kappa",
+                 "area": "frontal_area_m2", "cd": "drag_coefficient", "v0": "release_speed_mps"}
 
 
 def reproduce_data() -> dict:
@@ -33,6 +37,26 @@ def reproduce_data() -> dict:
             for row in table2()
         ],
         "factorial": {**fact.main, **fact.interaction},
+        "monte_carlo": monte_carlo_data(),
+    }
+
+
+def monte_carlo_data() -> dict:
+    """Table 4 recomputed: percentiles at 60 m and Spearman correlations with end speed."""
+    mc = table4()
+
+    def pct(values) -> dict:
+        return {"p5": float(values[0, -1]), "p50": float(values[1, -1]),
+                "p95": float(values[2, -1])}
+
+    speed_rho = mc.spearman["speed"]
+    return {
+        "samples": mc.samples,
+        "seed": mc.seed,
+        "speed_mps": pct(mc.speed_mps),
+        "time_s": pct(mc.time_s),
+        "energy_J": pct(mc.energy_j),
+        "spearman": {key: float(speed_rho[field][-1]) for key, field in SPEARMAN_KEYS.items()},
     }
 
 
@@ -84,4 +108,17 @@ def reproduce_text(data: dict) -> str:
             + "ours     paper      diff"]
     for name, value in data["factorial"].items():
         out.append(f"  {name:40} " + _diff(value, paper.FACTORIAL.get(name), "9.4f"))
+    mc = data["monte_carlo"]
+    out += ["", f"Table 4: Monte Carlo, {mc['samples']} samples, seed {mc['seed']}"
+            + " " * 14 + "ours     paper      diff"]
+    for key, label, scale, fmt in (("speed_mps", "end speed [m/s]", 1.0, "9.3f"),
+                                   ("time_s", "travel time [s]", 1.0, "9.2f"),
+                                   ("energy_J", "end kinetic energy [MJ]", 1e-6, "9.3f")):
+        for i, p in enumerate(("p5", "p50", "p95")):
+            ours = mc[key][p] * scale
+            theirs = paper.TABLE4[key][i] * scale
+            out.append(f"  {label:26} {p.upper():>4}          " + _diff(ours, theirs, fmt))
+    for name, value in mc["spearman"].items():
+        out.append(f"  Spearman rho, {name:16}           "
+                   + _diff(value, paper.SPEARMAN.get(name), "9.3f"))
     return "\n".join(out)

@@ -45,6 +45,7 @@ from .validation import InputError, in_range
 
 if TYPE_CHECKING:
     from rclpy.node import Node
+    from rclpy.publisher import Publisher
     from rclpy.qos import QoSProfile
 
 NODE_NAME = "synthetic_stream"
@@ -117,7 +118,7 @@ class PublishResult:
     acknowledged: bool
 
 
-def wait_for_subscriber(node: Node, publisher: object, timeout_s: float) -> bool:
+def wait_for_subscriber(node: Node, publisher: Publisher, timeout_s: float) -> bool:
     """Wait until ``publisher`` has at least one subscription, at most ``timeout_s`` [s]."""
     deadline = time.monotonic() + timeout_s
     while publisher.get_subscription_count() < 1:
@@ -221,8 +222,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="mean time between releases [s of stream time] (default 20)")
     parser.add_argument("--season", choices=SEASONS, default="summer",
                         help="season of the hidden truth (default summer)")
-    parser.add_argument("--track-bearing-deg", type=float, default=0.0,
-                        help="direction of motion, clockwise from north [deg] (default 0)")
+    parser.add_argument("--track-bearing-deg", type=float, default=180.0,
+                        help="direction of motion, clockwise from north [deg] (default 180, "
+                             "as config/hump_predictor.yaml)")
     parser.add_argument("--start-s", type=float, default=None,
                         help="stream start [s since epoch] (default: now)")
     parser.add_argument("--profile", help="profile YAML; the embedded default yard otherwise")
@@ -249,12 +251,18 @@ def stream_from_args(args: argparse.Namespace, profile: Profile | None = None) -
         Release jitter is a fifth of the interval, at most 4 s.
     """
     start_s = time.time() if args.start_s is None else args.start_s
-    return generate_stream(
-        start_s, args.duration_s, seed=args.seed, season=args.season,
-        track_bearing_deg=args.track_bearing_deg, release_interval_s=args.release_interval_s,
-        release_jitter_s=min(MAX_JITTER_S, JITTER_SHARE * args.release_interval_s),
-        profile=profile,
-    )
+    try:
+        return generate_stream(
+            start_s, args.duration_s, seed=args.seed, season=args.season,
+            track_bearing_deg=args.track_bearing_deg, release_interval_s=args.release_interval_s,
+            release_jitter_s=min(MAX_JITTER_S, JITTER_SHARE * args.release_interval_s),
+            profile=profile,
+        )
+    except InputError as err:
+        if err.field not in vars(args):
+            raise
+        flag = "--" + err.field.replace("_", "-")  # name the flag the user typed
+        raise InputError(flag, err.value, err.unit, err.expected) from None
 
 
 def run(args: argparse.Namespace) -> int:

@@ -9,7 +9,7 @@ import numpy as np
 from . import paper
 from .distributions import Triangular, Uniform
 from .dynamics import integrate_distance
-from .ensemble import EnsembleSpec
+from .ensemble import EnsembleSpec, EnsembleSummary, run_ensemble
 from .exact import eq5_speed
 from .factorial import FactorialResult, run_factorial
 from .inputs import Cut, Environment, ModelLevel, SampleSet, Scenario
@@ -17,6 +17,7 @@ from .profile import Profile, paper_profile
 from .simulation import Method, RunResult, simulate
 
 BASELINE = Scenario()  # Table 1
+TABLE4_SEED = 2024
 
 
 @dataclass(frozen=True)
@@ -207,6 +208,12 @@ def wind_histories(
         )
         for wind in winds_mps
     }
+
+
+def table4(samples: int = paper.TABLE4_SAMPLES, seed: int = TABLE4_SEED,
+           spec: EnsembleSpec | None = None) -> EnsembleSummary:
+    """Table 4: the Monte Carlo ensemble over Table 1's ranges on the 60 m section."""
+    return run_ensemble(paper_profile(), spec or table4_spec(), samples, seed)
 
 
 def table4_spec() -> EnsembleSpec:

@@ -24,14 +24,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from .distributions import Gamma
 from .dynamics import integrate_distance
 from .events import Loading, Measurement, Release, WindSample
 from .inputs import MAX_WIND_MPS, SampleSet
+from .parameters import defaults
 from .profile import Profile, default_yard
 from .validation import InputError, finite, in_range
+from .wind import along_track_mps
 
 SEASONS = ("winter", "spring", "summer", "autumn")
 """Season names accepted by the generator."""
@@ -43,36 +44,6 @@ MAX_DURATION_S = 30 * 86_400.0
 
 Event = WindSample | Release | Measurement
 """One event of the stream."""
-
-
-def along_track_mps(
-    speed_mps: ArrayLike, direction_from_deg: ArrayLike, track_bearing_deg: ArrayLike
-) -> float | np.ndarray:
-    """Project the wind onto the track: the along-track component, positive = tailwind.
-
-    ``u_w = -speed * cos(direction_from - track_bearing)``.  A wind blowing *from* the
-    direction the cut is heading towards (``direction_from == track_bearing``) is a pure
-    headwind (``-speed``); one from behind is a tailwind (``+speed``); a crosswind gives 0.
-
-    Parameters
-    ----------
-    speed_mps : float or array_like
-        Wind speed [m/s], >= 0; any shape broadcastable with the other arguments.
-    direction_from_deg : float or array_like
-        Direction the wind blows from, clockwise from true north [deg].
-    track_bearing_deg : float or array_like
-        Direction of motion of the cuts, clockwise from true north [deg].
-
-    Returns
-    -------
-    float or ndarray
-        Along-track wind [m/s], positive = tailwind; a float for scalar inputs, otherwise
-        an array of the broadcast shape.
-    """
-    angle = np.radians(np.asarray(direction_from_deg, dtype=float)
-                       - np.asarray(track_bearing_deg, dtype=float))
-    result = -np.asarray(speed_mps, dtype=float) * np.cos(angle)
-    return float(result) if result.ndim == 0 else result
 
 
 def _loading_key(loading: Loading | str) -> Loading:
@@ -515,13 +486,30 @@ def _resolve_detectors(profile: Profile, detectors: Sequence[str] | None) -> dic
     return {n: positions[n] for n in sorted(names, key=positions.__getitem__)}
 
 
+def _retarder_caps(profile: Profile, exits: Mapping[str, float] | None) -> dict[int, float]:
+    if exits is None:  # the node's default retarders, where the profile has them
+        values = defaults()
+        exits = {name: speed for name, speed in zip(
+            values["decision.retarder_chainage_names"],
+            values["decision.retarder_exit_speeds_mps"], strict=True)
+            if name in profile.chainage_names}
+    caps = {}
+    for name, speed in exits.items():
+        if name not in profile.chainage_names:
+            raise InputError("retarder_exits_mps", name, "-",
+                             f"a report chainage of the profile {list(profile.chainage_names)}")
+        caps[profile.chainage_names.index(name)] = in_range(
+            f"retarder_exits_mps[{name}]", speed, "m/s", 0.3, 15.0)
+    return caps
+
+
 def generate_stream(
     start_s: float,
     duration_s: float,
     *,
     seed: int = 0,
     season: str = "summer",
-    track_bearing_deg: float = 0.0,
+    track_bearing_deg: float = 180.0,
     release_interval_s: float = 20.0,
     release_jitter_s: float = 4.0,
     profile: Profile | None = None,
@@ -532,6 +520,7 @@ def generate_stream(
     noise: SensorNoise | None = None,
     wind_window_s: float = 30.0,
     gravity_mps2: float = 9.81,
+    retarder_exits_mps: Mapping[str, float] | None = None,
 ) -> SyntheticStream:
     """Generate a synthetic yard stream and its truth.
 
@@ -575,6 +564,11 @@ def generate_stream(
         Averaging window of the true along-track wind before a release [s], in (0, 3600].
     gravity_mps2 : float
         g [m/s^2].
+    retarder_exits_mps : mapping of str to float, optional
+        Retarders of the yard: report chainage name -> exit speed [m/s] they bring a
+        faster cut to, as the real retarders do to the true cuts.  By default the node's
+        default ``decision.retarder_chainage_names`` and ``..._exit_speeds_mps`` that the
+        profile has; an empty mapping means free rolling through them.
 
     Returns
     -------
@@ -658,6 +652,7 @@ def generate_stream(
                       resistance_permille=resistance, gradient_offset_permille=0.0,
                       wind_mps=wind_at_release, air_density_kgpm3=truth.air_density_kgpm3),
             gravity_mps2=gravity_mps2,
+            speed_caps_mps=_retarder_caps(profile, retarder_exits_mps),
         )
         true_speed, true_time = run.speed_mps[:, columns], run.time_s[:, columns]
         stop = run.stop_chainage_m

@@ -17,6 +17,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .config import WindConfig
 from .distributions import Distribution, Fixed, TruncatedNormal
@@ -35,27 +36,33 @@ class WindStatus(enum.Enum):
 
 
 def along_track_mps(
-    speed_mps: np.ndarray | float, direction_from_deg: np.ndarray | float,
-    track_bearing_deg: float,
-) -> np.ndarray | float:
-    """Project a wind onto the track: positive when it blows in the direction of motion.
+    speed_mps: ArrayLike, direction_from_deg: ArrayLike, track_bearing_deg: ArrayLike
+) -> float | np.ndarray:
+    """Project the wind onto the track: the along-track component, positive = tailwind.
+
+    ``u_w = -speed * cos(direction_from - track_bearing)``.  A wind blowing *from* the
+    direction the cut is heading towards (``direction_from == track_bearing``) is a pure
+    headwind (``-speed``); one from behind is a tailwind (``+speed``); a crosswind gives 0.
 
     Parameters
     ----------
-    speed_mps : float or ndarray
-        Wind speed [m/s].
-    direction_from_deg : float or ndarray
+    speed_mps : float or array_like
+        Wind speed [m/s], >= 0; any shape broadcastable with the other arguments.
+    direction_from_deg : float or array_like
         Direction the wind blows from, clockwise from true north [deg].
-    track_bearing_deg : float
-        Direction of motion, clockwise from true north [deg].
+    track_bearing_deg : float or array_like
+        Direction of motion of the cuts, clockwise from true north [deg].
 
     Returns
     -------
     float or ndarray
-        Track-aligned wind [m/s], positive = tailwind.
+        Along-track wind [m/s], positive = tailwind; a float for scalar inputs, otherwise
+        an array of the broadcast shape.
     """
-    return -np.asarray(speed_mps) * np.cos(np.radians(np.asarray(direction_from_deg)
-                                                      - track_bearing_deg))
+    angle = np.radians(np.asarray(direction_from_deg, dtype=float)
+                       - np.asarray(track_bearing_deg, dtype=float))
+    result = -np.asarray(speed_mps, dtype=float) * np.cos(angle)
+    return float(result) if result.ndim == 0 else result
 
 
 @dataclass(frozen=True)

@@ -110,6 +110,8 @@ def test_figures_are_written_as_png(tmp_path: Path) -> None:
     paths = [Path(p) for p in out.stdout.split()]
     assert {p.name for p in paths} >= {"fig4_model_levels.png", "fig5_speed_distance.png",
                                        "fig6_speed_time.png", "fig7_factorial_effects.png",
-                                       "fig8_response_surface.png"}
+                                       "fig8_response_surface.png",
+                                       "fig9_monte_carlo_histogram.png",
+                                       "fig9b_rank_correlations.png"}
     for path in paths:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000

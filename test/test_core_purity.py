@@ -30,6 +30,11 @@ ROS_ADAPTER_MODULES = frozenset({
 })
 
 
+# The command-line front end dispatches some commands (synth-stream, record, live replay) to
+# adapter modules. It may import them inside a command's function only, so importing the
+# CLI, and running its pure commands, still loads no ROS (checked at run time below).
+LAZY_DISPATCHERS = frozenset({"cli.py"})
+
 IMPORT_FUNCS = {"__import__", "import_module"}
 
 
@@ -52,7 +57,12 @@ def forbidden_imports(path: Path, root: Path = ROOT) -> list[str]:
     """'line: module' for each import of ROS (or of an adapter module) in the file."""
     adapters = _adapter_names()
     problems = []
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+    tree = ast.parse(path.read_text(), filename=str(path))
+    lazy = set()
+    if path.name in LAZY_DISPATCHERS:
+        lazy = {id(n) for f in ast.walk(tree) if isinstance(f, ast.FunctionDef)
+                for n in ast.walk(f)}
+    for node in ast.walk(tree):
         modules: list[str] = []
         if isinstance(node, ast.Import):
             modules = [a.name for a in node.names]
@@ -78,7 +88,8 @@ def forbidden_imports(path: Path, root: Path = ROOT) -> list[str]:
             modules = [node.args[0].value]
         for module in modules:
             sub = module.removeprefix("hump_predictor.")
-            if is_forbidden(module) or (module.startswith("hump_predictor.") and sub in adapters):
+            adapter = module.startswith("hump_predictor.") and sub in adapters
+            if is_forbidden(module) or (adapter and id(node) not in lazy):
                 problems.append(f"{path.relative_to(root)}:{node.lineno}: {module}")
     return problems
 
@@ -113,6 +124,18 @@ def test_checker_catches_ros_imports(tmp_path):
         "rclpy.node", "std_msgs.msg", "hump_predictor_msgs.msg", "hump_predictor.node",
         "hump_predictor.conversions", "rclpy", "hump_predictor.ros_io",
     })
+
+
+def test_only_the_cli_may_dispatch_lazily(tmp_path):
+    src = tmp_path / "cli.py"
+    src.write_text("import rclpy\nfrom . import stream\n"
+                   "def run():\n    from .stream import main\n    import rclpy.node\n")
+    found = sorted(p.split(": ", 1)[1] for p in forbidden_imports(src, root=tmp_path))
+    assert found == ["hump_predictor.stream", "rclpy", "rclpy.node"]
+    other = tmp_path / "dynamics.py"
+    other.write_text("def run():\n    from .stream import main\n")
+    assert [p.split(": ", 1)[1] for p in forbidden_imports(other, root=tmp_path)] == [
+        "hump_predictor.stream"]
 
 
 def _module_name(path: Path) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import signal
 import subprocess
@@ -14,7 +15,6 @@ import pytest
 import rclpy
 import yaml
 
-from helpers.node_harness import NodeProcess, YardClient, write_params
 from hump_predictor.config import PredictorConfig, parameters_from_file
 from hump_predictor.conversions import (
     envelope_from_msg,
@@ -25,6 +25,7 @@ from hump_predictor.conversions import (
 from hump_predictor.envelope import Status
 from hump_predictor.events import Loading, Measurement, Release, WindSample
 from hump_predictor.predictor import Predictor
+from hump_predictor.ros_io import NodeProcess, YardClient, write_params
 
 pytestmark = pytest.mark.dds
 SAMPLES = 2000  # small ensembles keep the suite quick; the figures use 10,000
@@ -305,3 +306,29 @@ def test_bad_parameter_file_refuses_to_start(tmp_path: Path, override: dict,
     assert out.returncode == 2
     assert "refusing to start" in out.stderr and fragment in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_a_synthetic_stream_replayed_over_dds(node, tmp_path: Path) -> None:
+    """synth-stream in a third process: every release answered, every reading scored."""
+    _, client = node
+    truth = tmp_path / "truth.jsonl"
+    stream = subprocess.run(
+        [sys.executable, "-m", "hump_predictor.stream", "--duration-s", "200", "--rate", "20",
+         "--seed", "5", "--release-interval-s", "15", "--truth-out", str(truth)],
+        capture_output=True, text=True, timeout=120)
+    assert stream.returncode == 0, stream.stderr
+    records = [json.loads(line) for line in truth.read_text().splitlines()]
+    cuts = {r["cut_id"] for r in records}
+    assert len(cuts) >= 10
+    assert client.spin_until(lambda: {e.cut_id for e in client.envelopes} >= cuts, 30.0)
+    assert len(client.envelopes) == len(cuts)  # one envelope per release, no duplicates
+    readings = sum(sum(1 for v in r["speed_mps"].values() if v is not None and math.isfinite(v))
+                   for r in records)
+
+    def scored() -> bool:
+        rel = client.diagnostic_values().get("hump_predictor: releases", {})
+        return int(rel.get("measurements_scored", "0")) == readings
+
+    assert client.spin_until(scored, 15.0)
+    validation = client.diagnostic_values()["hump_predictor: validation"]
+    assert sum(int(v) for k, v in validation.items() if k.endswith(".n")) == readings

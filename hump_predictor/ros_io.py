@@ -1,7 +1,7 @@
-"""Drive hump_predictor_node in its own process over real DDS.
+"""The yard's side of hump_predictor_node, for the demo, the benchmarks and the tests.
 
-``NodeProcess`` starts ``python -m hump_predictor.node`` with a parameter file;
-``YardClient`` is an rclpy node in the test process that publishes wind,
+``NodeProcess`` starts ``python -m hump_predictor.node`` with a parameter file
+in its own process; ``YardClient`` is an rclpy node that publishes wind,
 releases and measurements, collects envelopes and diagnostics, and calls the
 node's parameter and lifecycle services.
 """
@@ -11,6 +11,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -26,10 +27,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from hump_predictor.node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
+from .node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
 
-ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_PARAMS = ROOT / "config" / "hump_predictor.yaml"
+DEFAULT_PARAMS = Path(__file__).resolve().parents[1] / "config" / "hump_predictor.yaml"
 
 
 def write_params(path: Path, overrides: dict[str, object]) -> Path:
@@ -47,32 +47,42 @@ def write_params(path: Path, overrides: dict[str, object]) -> Path:
 
 
 class NodeProcess:
-    """hump_predictor_node as a subprocess; stop() returns its exit code and output."""
+    """hump_predictor_node as a subprocess; stop() returns its exit code and output.
+
+    The node's output goes to a temporary file, never to a pipe that nobody
+    reads (a full pipe would block the node).
+    """
 
     def __init__(self, params_file: Path, extra_args: tuple[str, ...] = ()) -> None:
+        self._log = tempfile.TemporaryFile(mode="w+")
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "hump_predictor.node", "--ros-args", "--params-file",
              str(params_file), *extra_args],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            stdout=self._log, stderr=subprocess.STDOUT, text=True)
 
     def stop(self, sig: int = signal.SIGINT, timeout_s: float = 15.0) -> tuple[int, str]:
+        """Signal the node, wait for it, and return (exit code, combined output)."""
         if self.proc.poll() is None:
             self.proc.send_signal(sig)
         try:
-            out, _ = self.proc.communicate(timeout=timeout_s)
+            self.proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            out, _ = self.proc.communicate()
-        return self.proc.returncode, out
+            self.proc.wait()
+        self._log.seek(0)
+        output = self._log.read()
+        self._log.close()
+        return self.proc.returncode, output
 
     def alive(self) -> bool:
+        """Whether the process is still running."""
         return self.proc.poll() is None
 
 
 class YardClient:
     """The test's side of the yard: publishers, subscribers and service clients."""
 
-    def __init__(self, name: str = "yard_client") -> None:
+    def __init__(self, name: str = "yard_client", on_envelope: Callable | None = None) -> None:
         self.node = Node(name)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
@@ -82,7 +92,8 @@ class YardClient:
         self.wind_pub = n.create_publisher(WindObservation, "wind", WIND_QOS)
         self.release_pub = n.create_publisher(ReleaseEvent, "release", EVENT_QOS)
         self.measure_pub = n.create_publisher(SpeedMeasurement, "measured_speed", EVENT_QOS)
-        n.create_subscription(SpeedEnvelope, "envelope", self.envelopes.append, ENVELOPE_QOS)
+        n.create_subscription(SpeedEnvelope, "envelope", on_envelope or self.envelopes.append,
+                              ENVELOPE_QOS)
         n.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 50)
         self.set_params = n.create_client(SetParameters, "/hump_predictor/set_parameters")
         self.set_atomic = n.create_client(SetParametersAtomically,
@@ -101,6 +112,7 @@ class YardClient:
         return condition()
 
     def spin_for(self, seconds: float) -> None:
+        """Spin for ``seconds`` [s]."""
         self.spin_until(lambda: False, seconds)
 
     def wait_for_node(self, timeout_s: float = 30.0) -> None:
@@ -109,24 +121,30 @@ class YardClient:
                              and self.release_pub.get_subscription_count() > 0
                              and self.wind_pub.get_subscription_count() > 0
                              and self.measure_pub.get_subscription_count() > 0, timeout_s)
-        assert ok, "hump_predictor_node did not come up"
-        assert self.state() == "active"
+        if not ok or self.state() != "active":
+            raise TimeoutError("hump_predictor_node did not come up active")
 
     def call(self, client: rclpy.client.Client, request: object, timeout_s: float = 10.0):
-        assert client.wait_for_service(timeout_sec=timeout_s), client.srv_name
+        """Call a service and wait for its answer; raises TimeoutError."""
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise TimeoutError(f"{client.srv_name} not available")
         future = client.call_async(request)
-        assert self.spin_until(future.done, timeout_s), f"no answer from {client.srv_name}"
+        if not self.spin_until(future.done, timeout_s):
+            raise TimeoutError(f"no answer from {client.srv_name}")
         return future.result()
 
     def state(self) -> str:
+        """The node's lifecycle state label."""
         return self.call(self.get_state, GetState.Request()).current_state.label
 
     def transition(self, label: str) -> bool:
+        """Ask for a lifecycle transition (configure, activate, deactivate, ...)."""
         request = ChangeState.Request()
         request.transition.label = label
         return self.call(self.change_state, request).success
 
     def set_parameters(self, values: dict[str, object], atomic: bool = True):
+        """Set parameters through the node's services; returns the service result(s)."""
         params = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
         if atomic:
             return self.call(self.set_atomic,
@@ -134,6 +152,7 @@ class YardClient:
         return self.call(self.set_params, SetParameters.Request(parameters=params)).results
 
     def parameters(self, names: list[str]) -> dict[str, object]:
+        """Current values of the named parameters."""
         reply = self.call(self.get_params, GetParameters.Request(names=names))
         return {name: Parameter.from_parameter_msg(ParameterMsg(name=name, value=value)).value
                 for name, value in zip(names, reply.values, strict=True)}
@@ -153,5 +172,6 @@ class YardClient:
         return out
 
     def close(self) -> None:
+        """Destroy the client node."""
         self.executor.shutdown()
         self.node.destroy_node()

@@ -1,0 +1,154 @@
+"""Latency and load of hump_predictor_node over DDS on loopback; prints figures.
+
+Starts the node in its own process on the default yard (10,000 samples, 8
+chainages), then measures, from a second process:
+
+- latency: release published -> its envelope received, one release at a time;
+- sustained load: releases at a fixed rate, every one answered, latency over time;
+- burst: many releases within one second, every one answered (no silent loss);
+- the node's peak resident memory (VmHWM).
+
+Figures are printed, never asserted: the machines are shared and noisy.
+Usage: python benchmarks/node_load.py [--quick] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+
+from hump_predictor.conversions import release_to_msg, wind_to_msg
+from hump_predictor.events import Loading, Release, WindSample
+from hump_predictor.ros_io import DEFAULT_PARAMS, NodeProcess, YardClient
+
+
+class Probe:
+    """Publishes releases and records when each envelope comes back."""
+
+    def __init__(self) -> None:
+        self.sent: dict[str, float] = {}
+        self.received: dict[str, float] = {}
+        self.duplicates = 0
+        self.client = YardClient("load_probe", on_envelope=self._on_envelope)
+        self.sequence = 0
+
+    def _on_envelope(self, msg) -> None:
+        if msg.cut_id in self.received:
+            self.duplicates += 1
+        self.received[msg.cut_id] = time.perf_counter()
+
+    def release(self, loading: Loading = Loading.LOADED) -> str:
+        self.sequence += 1
+        cut = f"L{self.sequence:06d}"
+        now = time.time()
+        msg = release_to_msg(Release(now, cut, self.sequence, 0.9, 60_000.0, 1, loading))
+        self.sent[cut] = time.perf_counter()
+        self.client.release_pub.publish(msg)
+        return cut
+
+    def latencies_ms(self, cuts: list[str]) -> np.ndarray:
+        return np.array([(self.received[c] - self.sent[c]) * 1e3 for c in cuts
+                         if c in self.received])
+
+
+def peak_rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def summary(values: np.ndarray) -> dict:
+    if values.size == 0:
+        return {"n": 0}
+    return {"n": int(values.size), "p50_ms": float(np.percentile(values, 50)),
+            "p99_ms": float(np.percentile(values, 99)), "max_ms": float(values.max())}
+
+
+def run(quick: bool) -> dict:
+    rclpy.init()
+    node = NodeProcess(DEFAULT_PARAMS)
+    probe = Probe()
+    client = probe.client
+    out: dict = {"samples": 10_000, "chainages": 8}
+    try:
+        client.wait_for_node()
+        start = time.time() - 30
+        for i in range(30):  # a measured wind, so the envelope is the normal one
+            client.wind_pub.publish(wind_to_msg(WindSample(start + i, "a", 4.0, 30.0, 7.0)))
+        client.spin_for(1.0)
+        # 1. latency, one at a time
+        cuts = []
+        for _ in range(30 if quick else 200):
+            cuts.append(probe.release())
+            client.spin_until(lambda c=cuts[-1]: c in probe.received, 5.0)
+            client.spin_for(0.02)
+        out["latency"] = summary(probe.latencies_ms(cuts))
+        # 2. sustained rate
+        rate, seconds = 10.0, (10.0 if quick else 60.0)
+        cuts = []
+        t0 = time.perf_counter()
+        for k in range(int(rate * seconds)):
+            while time.perf_counter() < t0 + k / rate:
+                client.executor.spin_once(timeout_sec=0.002)
+            cuts.append(probe.release())
+        client.spin_until(lambda: all(c in probe.received for c in cuts), 30.0)
+        lat = probe.latencies_ms(cuts)
+        tail = lat[-max(1, len(lat) // 10):]
+        out["sustained"] = {"rate_per_s": rate, "seconds": seconds, "sent": len(cuts),
+                            "answered": int(sum(c in probe.received for c in cuts)),
+                            **summary(lat),
+                            "last_10pct_p50_ms": float(np.percentile(tail, 50)) if len(tail)
+                            else None}
+        # 3. burst
+        burst = 60
+        cuts = []
+        t0 = time.perf_counter()
+        for k in range(burst):
+            while time.perf_counter() < t0 + k / burst:
+                pass
+            cuts.append(probe.release())
+        client.spin_until(lambda: all(c in probe.received for c in cuts), 30.0)
+        out["burst"] = {"sent": burst, "within_s": 1.0,
+                        "answered": int(sum(c in probe.received for c in cuts)),
+                        **summary(probe.latencies_ms(cuts))}
+        out["duplicated_envelopes"] = probe.duplicates
+        out["node_peak_rss_mb"] = peak_rss_mb(node.proc.pid)
+    finally:
+        client.close()
+        node.stop()
+        rclpy.try_shutdown()
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="10 s sustained, 30 latency runs")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    data = run(args.quick)
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return
+    lat, sus, bur = data["latency"], data["sustained"], data["burst"]
+    print(f"node: {data['samples']} samples, {data['chainages']} chainages, DDS on loopback")
+    print(f"latency release->envelope: p50 {lat['p50_ms']:.1f} ms, p99 {lat['p99_ms']:.1f} ms "
+          f"(n={lat['n']})")
+    print(f"sustained {sus['rate_per_s']:.0f}/s for {sus['seconds']:.0f} s: "
+          f"{sus['answered']}/{sus['sent']} answered, p50 {sus['p50_ms']:.1f} ms, "
+          f"p99 {sus['p99_ms']:.1f} ms, last 10 % p50 {sus['last_10pct_p50_ms']:.1f} ms")
+    print(f"burst {bur['sent']} in {bur['within_s']:.0f} s: {bur['answered']}/{bur['sent']} "
+          f"answered, p50 {bur['p50_ms']:.0f} ms, max {bur['max_ms']:.0f} ms")
+    print(f"duplicated envelopes: {data['duplicated_envelopes']}; node peak RSS "
+          f"{data['node_peak_rss_mb']:.0f} MB")
+
+
+if __name__ == "__main__":
+    main()

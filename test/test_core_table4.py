@@ -1,0 +1,46 @@
+"""Table 4 of the paper: the 3,500-sample Monte Carlo, with the issue's tolerances."""
+
+from __future__ import annotations
+
+import pytest
+
+from hump_predictor import paper
+from hump_predictor.report import SPEARMAN_KEYS
+from hump_predictor.studies import TABLE4_SEED, table4
+
+TOLERANCE = {"speed_mps": 0.03, "time_s": 0.3, "energy_J": 0.01e6}
+SPEARMAN_TOL = 0.03
+
+
+def check(seed: int) -> list[str]:
+    mc = table4(seed=seed)
+    failures = []
+    for key, values in (("speed_mps", mc.speed_mps), ("time_s", mc.time_s),
+                        ("energy_J", mc.energy_j)):
+        for i, p in enumerate(("P5", "P50", "P95")):
+            ours, theirs = float(values[i, -1]), paper.TABLE4[key][i]
+            line = (f"seed {seed} {key} {p}: ours {ours:.4f} paper {theirs:.4f} "
+                    f"diff {ours - theirs:+.4f}")
+            print(line)
+            if abs(ours - theirs) > TOLERANCE[key]:
+                failures.append(line)
+    for name, theirs in paper.SPEARMAN.items():
+        ours = float(mc.spearman["speed"][SPEARMAN_KEYS[name]][-1])
+        line = f"seed {seed} spearman {name}: ours {ours:.3f} paper {theirs:.3f}"
+        print(line)
+        if abs(ours - theirs) > SPEARMAN_TOL:
+            failures.append(line)
+    assert mc.samples == paper.TABLE4_SAMPLES
+    assert mc.arrival_probability[-1] == 1.0
+    return failures
+
+
+def test_table4_at_the_fixed_seed() -> None:
+    failures = check(TABLE4_SEED)
+    assert not failures, "\n".join(failures)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7, 42, 1234])
+def test_table4_at_other_seeds(seed: int) -> None:
+    failures = check(seed)
+    assert not failures, "\n".join(failures)
