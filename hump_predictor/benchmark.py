@@ -29,15 +29,15 @@ from .inputs import ModelLevel, SampleSet
 from .profile import Profile, default_yard, paper_profile
 from .studies import table4_spec
 
+MOVING_MPS = 0.3  # below this a cut is crawling to a stop; its error is reported apart
+
 
 def per_sample_loop(profile: Profile, samples: SampleSet, dt_s: float = 0.01) -> np.ndarray:
-    """End speed of each sample by the paper's scheme, scalar code [m/s], shape (n,).
-
-    Only the end of the profile is reported, as a spreadsheet column would.
-    """
+    """Speed of each sample at the last report chainage by the paper's scheme, in scalar
+    code, as a spreadsheet column would compute it [m/s], shape (n,)."""
     coef = coefficients(profile, samples, ModelLevel.WIND, 9.81)
     edges = profile.boundaries_m.tolist()
-    end = edges[-1]
+    end = float(profile.chainage_m[-1])
     out = np.full(samples.size, np.nan)
     for i in range(samples.size):
         a_sections = coef.a_static[i].tolist()
@@ -65,6 +65,7 @@ class Row:
     measured_samples: int
     seconds: float
     max_deviation_mps: float
+    max_deviation_moving_mps: float
 
     @property
     def seconds_full(self) -> float:
@@ -92,12 +93,15 @@ def compare(
     inputs = spec.sample(np.random.default_rng(seed), samples)
     reference = integrate_distance(profile, inputs, step_m=0.25).speed_mps[:, -1]
 
-    def deviation(values: np.ndarray, count: int) -> float:
+    def deviation(values: np.ndarray, count: int) -> tuple[float, float]:
+        """Largest |error| over all arriving samples, and over those at >= 0.3 m/s."""
         ref = reference[:count]
-        both = np.isfinite(values) & np.isfinite(ref)
         if not np.array_equal(np.isfinite(values), np.isfinite(ref)):
-            return float("inf")  # disagreement on which samples arrive
-        return float(np.max(np.abs(values[both] - ref[both]), initial=0.0))
+            return float("inf"), float("inf")  # disagreement on which samples arrive
+        both = np.isfinite(ref)
+        error = np.abs(values[both] - ref[both])
+        moving = ref[both] >= MOVING_MPS
+        return float(np.max(error, initial=0.0)), float(np.max(error[moving], initial=0.0))
 
     subset = inputs.take(slice(0, loop_samples))
     t_loop, v_loop = _timed(lambda: per_sample_loop(profile, subset), 1)
@@ -105,10 +109,10 @@ def compare(
     t_eng, v_eng = _timed(lambda: integrate_distance(profile, inputs).speed_mps[:, -1], 7)
     return [
         Row("per-sample loop (paper, dt 0.01 s)", samples, loop_samples, t_loop,
-            deviation(v_loop, loop_samples)),
+            *deviation(v_loop, loop_samples)),
         Row("vectorised time-stepping (dt 0.01 s)", samples, samples, t_vec,
-            deviation(v_vec, samples)),
-        Row("engine (RK4 in distance)", samples, samples, t_eng, deviation(v_eng, samples)),
+            *deviation(v_vec, samples)),
+        Row("engine (RK4 in distance)", samples, samples, t_eng, *deviation(v_eng, samples)),
     ]
 
 
@@ -138,7 +142,8 @@ def run_benchmarks(quick: bool = False) -> dict:
             "chainages": len(profile.chainages),
             "rows": [{"method": r.method, "measured_samples": r.measured_samples,
                       "seconds": r.seconds_full, "speedup_vs_loop": base / r.seconds_full,
-                      "max_deviation_mps": r.max_deviation_mps} for r in rows],
+                      "max_deviation_mps": r.max_deviation_mps,
+                      "max_deviation_moving_mps": r.max_deviation_moving_mps} for r in rows],
         })
     latency = envelope_latency(default_yard(), spec, 10_000, 7 if quick else 21)
     out["envelope_10000_default_yard_ms"] = {
@@ -170,12 +175,14 @@ def format_benchmarks(data: dict) -> str:
     lines = []
     for case in data["cases"]:
         lines.append(f"{case['case']}: {case['samples']} samples, {case['chainages']} chainages")
-        lines.append(f"  {'method':40} {'time [s]':>10} {'speed-up':>10} {'max dev [m/s]':>14}")
+        lines.append(f"  {'method':38} {'time [s]':>9} {'speed-up':>9} {'max dev [m/s]':>13}"
+                     f" {'at >=0.3 m/s':>13}")
         for r in case["rows"]:
             note = "" if r["measured_samples"] == case["samples"] else (
                 f"  (measured on {r['measured_samples']}, scaled)")
-            lines.append(f"  {r['method']:40} {r['seconds']:10.4f} {r['speedup_vs_loop']:9.0f}x "
-                         f"{r['max_deviation_mps']:14.2e}{note}")
+            lines.append(f"  {r['method']:38} {r['seconds']:9.4f} {r['speedup_vs_loop']:8.0f}x "
+                         f"{r['max_deviation_mps']:13.2e} {r['max_deviation_moving_mps']:13.2e}"
+                         f"{note}")
     env = data["envelope_10000_default_yard_ms"]
     lines.append(f"10,000-sample envelope on the default yard: median {env['median']:.1f} ms, "
                  f"p90 {env['p90']:.1f} ms")
