@@ -1,26 +1,22 @@
-"""The one mapping between hump_predictor_msgs messages and core values.
+"""Core values to hump_predictor_msgs and diagnostic_msgs messages.
 
-Stamps become float seconds since the epoch; every unit is already SI in both
-worlds, so no value is rescaled here.
+The other direction, message to core value, is in :mod:`hump_predictor.events`
+(``*_from_msg``): it only reads fields, so it serves rclpy messages and the
+messages of a bag read with rosbags alike, without ROS.  Stamps are float
+seconds since the epoch; every unit is SI in both worlds, so nothing is rescaled.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement, WindObservation
 
-from .envelope import Envelope, Status
-from .events import Loading, Measurement, Release, WindSample
+from .envelope import Envelope
+from .events import Measurement, Release, WindSample
 from .predictor import DiagnosticReport
-
-
-def stamp_to_s(stamp: Time) -> float:
-    """A ROS time to seconds since the epoch [s]."""
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def s_to_stamp(seconds: float) -> Time:
@@ -32,13 +28,6 @@ def s_to_stamp(seconds: float) -> Time:
     return Time(sec=min(int(sec), 2**31 - 1), nanosec=int(nanosec))
 
 
-def wind_from_msg(msg: WindObservation) -> WindSample:
-    """WindObservation -> WindSample."""
-    return WindSample(stamp_s=stamp_to_s(msg.header.stamp), anemometer_id=msg.header.frame_id,
-                      speed_mps=msg.speed, direction_from_deg=msg.direction_from,
-                      gust_mps=msg.gust)
-
-
 def wind_to_msg(sample: WindSample) -> WindObservation:
     """WindSample -> WindObservation."""
     msg = WindObservation()
@@ -48,15 +37,6 @@ def wind_to_msg(sample: WindSample) -> WindObservation:
     msg.direction_from = float(sample.direction_from_deg)
     msg.gust = float(sample.gust_mps)
     return msg
-
-
-def release_from_msg(msg: ReleaseEvent) -> Release:
-    """ReleaseEvent -> Release; an unknown loading_state value maps to UNKNOWN."""
-    loading = Loading(msg.loading_state) if msg.loading_state in (0, 1, 2) else Loading.UNKNOWN
-    return Release(stamp_s=stamp_to_s(msg.header.stamp), cut_id=msg.cut_id,
-                   sequence=int(msg.sequence), speed_mps=msg.speed, mass_kg=msg.mass,
-                   wagon_count=int(msg.wagon_count), loading=loading,
-                   frontal_area_m2=msg.frontal_area, drag_coefficient=msg.drag_coefficient)
 
 
 def release_to_msg(release: Release) -> ReleaseEvent:
@@ -72,13 +52,6 @@ def release_to_msg(release: Release) -> ReleaseEvent:
     msg.frontal_area = float(release.frontal_area_m2)
     msg.drag_coefficient = float(release.drag_coefficient)
     return msg
-
-
-def measurement_from_msg(msg: SpeedMeasurement) -> Measurement:
-    """SpeedMeasurement -> Measurement."""
-    return Measurement(stamp_s=stamp_to_s(msg.header.stamp), cut_id=msg.cut_id,
-                       detector_id=msg.detector_id, chainage_m=msg.chainage,
-                       speed_mps=msg.speed)
 
 
 def measurement_to_msg(measurement: Measurement) -> SpeedMeasurement:
@@ -115,30 +88,6 @@ def envelope_to_msg(envelope: Envelope) -> SpeedEnvelope:
     msg.samples = int(envelope.samples)
     msg.status = int(envelope.status)
     return msg
-
-
-def envelope_from_msg(msg: SpeedEnvelope) -> Envelope:
-    """SpeedEnvelope -> Envelope."""
-    return Envelope(
-        cut_id=msg.cut_id,
-        stamp_s=stamp_to_s(msg.header.stamp),
-        chainage_name=tuple(msg.chainage_name),
-        chainage_m=np.asarray(msg.chainage, dtype=float),
-        speed_mps=np.array([msg.speed_p05, msg.speed_p50, msg.speed_p95], dtype=float),
-        time_s=np.array([msg.time_p05, msg.time_p50, msg.time_p95], dtype=float),
-        energy_j=np.array([msg.energy_p05, msg.energy_p50, msg.energy_p95], dtype=float),
-        arrival_probability=np.asarray(msg.arrival_probability, dtype=float),
-        wind_along_track_mps=msg.wind_along_track,
-        coupling_speed_limit_mps=msg.coupling_speed_limit,
-        coupling_overspeed_probability=msg.coupling_overspeed_probability,
-        retarder_energy_p50_j=msg.retarder_energy_p50,
-        retarder_energy_p95_j=msg.retarder_energy_p95,
-        catch_up_gap_p05_s=msg.catch_up_gap_p05,
-        season=msg.season,
-        calibration_id=msg.calibration_id,
-        samples=int(msg.samples),
-        status=Status(int(msg.status)),
-    )
 
 
 _LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN,

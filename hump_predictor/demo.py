@@ -21,9 +21,8 @@ import numpy as np
 import rclpy
 from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement
 
-from .conversions import envelope_from_msg, measurement_from_msg, release_from_msg
-from .envelope import Envelope, Status
-from .events import Release
+from .envelope import Envelope, Status, envelope_from_msg
+from .events import Release, measurement_from_msg, release_from_msg
 from .node import EVENT_QOS
 from .ros_io import DEFAULT_PARAMS, NodeProcess, YardClient
 

@@ -1,7 +1,8 @@
 """Yard events as the core sees them: plain values with units, no ROS types.
 
-:mod:`hump_predictor.conversions` maps the hump_predictor_msgs messages to and
-from these.  Times are seconds since the Unix epoch [s] (the message stamps).
+The ``*_from_msg`` readers take any object with the hump_predictor_msgs fields
+(an rclpy message, or one read from a bag by rosbags); the other direction is in
+:mod:`hump_predictor.conversions`.  Times are seconds since the Unix epoch [s].
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import Any
 
 
 class Loading(enum.IntEnum):
@@ -102,3 +104,31 @@ class Measurement:
     detector_id: str
     chainage_m: float
     speed_mps: float
+
+
+def stamp_to_s(stamp: Any) -> float:
+    """A ROS time to seconds since the epoch [s]."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def wind_from_msg(msg: Any) -> WindSample:
+    """WindObservation -> WindSample."""
+    return WindSample(stamp_s=stamp_to_s(msg.header.stamp), anemometer_id=msg.header.frame_id,
+                      speed_mps=msg.speed, direction_from_deg=msg.direction_from,
+                      gust_mps=msg.gust)
+
+
+def release_from_msg(msg: Any) -> Release:
+    """ReleaseEvent -> Release; an unknown loading_state value maps to UNKNOWN."""
+    loading = Loading(msg.loading_state) if msg.loading_state in (0, 1, 2) else Loading.UNKNOWN
+    return Release(stamp_s=stamp_to_s(msg.header.stamp), cut_id=msg.cut_id,
+                   sequence=int(msg.sequence), speed_mps=msg.speed, mass_kg=msg.mass,
+                   wagon_count=int(msg.wagon_count), loading=loading,
+                   frontal_area_m2=msg.frontal_area, drag_coefficient=msg.drag_coefficient)
+
+
+def measurement_from_msg(msg: Any) -> Measurement:
+    """SpeedMeasurement -> Measurement."""
+    return Measurement(stamp_s=stamp_to_s(msg.header.stamp), cut_id=msg.cut_id,
+                       detector_id=msg.detector_id, chainage_m=msg.chainage,
+                       speed_mps=msg.speed)

@@ -35,13 +35,8 @@ from rclpy.qos import (
 
 from .calibration import load_season_file
 from .config import PredictorConfig, check_value
-from .conversions import (
-    diagnostics_to_msg,
-    envelope_to_msg,
-    measurement_from_msg,
-    release_from_msg,
-    wind_from_msg,
-)
+from .conversions import diagnostics_to_msg, envelope_to_msg
+from .events import measurement_from_msg, release_from_msg, wind_from_msg
 from .parameters import DEFAULT_SEASONS, ParameterSpec, parameter_table
 from .predictor import Predictor
 from .validation import InputError

@@ -16,13 +16,8 @@ import rclpy
 import yaml
 
 from hump_predictor.config import PredictorConfig, parameters_from_file
-from hump_predictor.conversions import (
-    envelope_from_msg,
-    measurement_to_msg,
-    release_to_msg,
-    wind_to_msg,
-)
-from hump_predictor.envelope import Status
+from hump_predictor.conversions import measurement_to_msg, release_to_msg, wind_to_msg
+from hump_predictor.envelope import Status, envelope_from_msg
 from hump_predictor.events import Loading, Measurement, Release, WindSample
 from hump_predictor.predictor import Predictor
 from hump_predictor.ros_io import NodeProcess, YardClient, write_params

@@ -123,3 +123,11 @@ def test_updates_are_validated_as_a_whole() -> None:
         config.updated({"decision.retarder_exit_speeds_mps": [3.0]})
     new = config.updated({"calibration.active_season": "winter", "ensemble.samples": 500})
     assert new.active.season == "winter" and new["ensemble.samples"] == 500
+
+
+def test_the_example_season_file_loads() -> None:
+    from hump_predictor.calibration import load_season_file
+
+    season = load_season_file(CONFIG.parent / "season_example.yaml")
+    assert season.season == "winter" and season.calibration_id == "example-winter"
+    assert (season.empty.mean, season.loaded.std) == (2.6, 0.5)

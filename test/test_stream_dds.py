@@ -27,7 +27,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
 
 from hump_predictor import stream as synth
-from hump_predictor.conversions import stamp_to_s
+from hump_predictor.events import stamp_to_s
 
 ROOT = Path(__file__).resolve().parents[1]
 DEADLINE_S = 40.0  # a safety net against a hung publisher, not a timing assertion
