@@ -106,6 +106,13 @@ hump_predictor:
       # CATCH_UP_RISK when the P5 time gap to the preceding cut at a switch is below this [s]. Range [0, 600]. Default 6.0.
       min_headway_s: 6.0
 
+    # Online rollability update: a measured speed refines the cut's prediction ahead.
+    update:
+      # Publish an updated envelope (UPDATED_FROM_MEASUREMENT) after each measured speed of a cut, for the chainages ahead of the detector [-]. Default true.
+      enabled: true
+      # Standard deviation of a detector's speed error, the likelihood of the update [m/s]. Range [0.005, 2]. Default 0.05.
+      detector_sigma_mps: 0.05
+
     # Seasonal resistance calibration. Update at runtime with set_parameters:
     # switch calibration.active_season, replace one season's values (atomically),
     # or set calibration.file to a season YAML written by `hump-predictor calibrate`.

@@ -48,6 +48,11 @@ class DecisionConfig:
     switch_indices: tuple[int, ...]
     min_headway_s: float
 
+    @property
+    def speed_caps_mps(self) -> dict[int, float]:
+        """Retarder exit speeds by report chainage index [m/s]."""
+        return dict(zip(self.retarder_indices, self.retarder_exit_speeds_mps, strict=True))
+
 
 @dataclass(frozen=True)
 class PredictorConfig:

@@ -279,7 +279,8 @@ def integrate_distance(
     speed_caps_mps : dict of int to float, optional
         Retarders modelled as bringing a faster cut to a target speed: report
         chainage index -> exit speed [m/s].  The speed reported at that
-        chainage is the entry speed; the cut leaves it at min(v, cap).
+        chainage is the entry speed; the cut leaves it at min(v, cap).  A start
+        at a retarder's chainage starts from its exit.
 
     Returns
     -------
@@ -306,9 +307,13 @@ def integrate_distance(
     w = samples.release_speed_mps**2
     t = np.broadcast_to(np.asarray(start_time_s, dtype=float), (n,)).copy()
     skipped_cols = int((~ahead).sum())
-    caps = {index - skipped_cols: in_range(f"speed_caps_mps[{index}]", cap, "m/s", 0.0,
-                                           MAX_SPEED_MPS)
-            for index, cap in (speed_caps_mps or {}).items() if index >= skipped_cols}
+    caps = {}
+    for index, cap in (speed_caps_mps or {}).items():
+        limit = in_range(f"speed_caps_mps[{index}]", cap, "m/s", 0.0, MAX_SPEED_MPS)
+        if index >= skipped_cols:
+            caps[index - skipped_cols] = limit
+        elif profile.chainage_m[index] == nodes[0]:  # starting at a retarder: leave it
+            w = np.minimum(w, limit**2)
     v, a1 = accel(w, coef.a_static[:, section[0]])
     hist = [(t.copy(), v, a1)] if keep_history else []
     current = section[0]

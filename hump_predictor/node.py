@@ -246,6 +246,8 @@ class HumpPredictorNode(LifecycleNode):
 
     def _on_measurement(self, msg: SpeedMeasurement) -> None:
         outcome = self._predictor.on_measurement(measurement_from_msg(msg), self._now_s())
+        if outcome.updated is not None:
+            self._envelope_pub.publish(envelope_to_msg(outcome.updated))
         if outcome.rejected:
             self.get_logger().debug(f"measurement of {msg.cut_id!r} not scored: "
                                     f"{outcome.rejected}")

@@ -163,6 +163,13 @@ def _static() -> list[ParameterSpec]:
         p("decision.min_headway_s", 6.0,
           "CATCH_UP_RISK when the P5 time gap to the preceding cut at a switch is below "
           "this [s]", 0.0, 600.0),
+        # -- online rollability update --
+        p("update.enabled", True,
+          "Publish an updated envelope (UPDATED_FROM_MEASUREMENT) after each measured speed "
+          "of a cut, for the chainages ahead of the detector [-]"),
+        p("update.detector_sigma_mps", 0.05,
+          "Standard deviation of a detector's speed error, the likelihood of the update "
+          "[m/s]", 0.005, 2.0),
         # -- calibration --
         p("calibration.seasons", list(DEFAULT_SEASONS),
           "Seasons that have a calibration; each gets calibration.<season>.* parameters [-]",

@@ -17,16 +17,19 @@ import numpy as np
 
 from .config import PredictorConfig
 from .distributions import Distribution, Fixed, TruncatedNormal
+from .dynamics import EnsembleRun
 from .ensemble import EnsembleSpec, percentiles, simulate, summarise
 from .envelope import Envelope, Status, guard
 from .events import Loading, Measurement, Release, WindSample
-from .inputs import MAX_MASS_KG, MAX_SPEED_MPS, MIN_MASS_KG
+from .inputs import MAX_MASS_KG, MAX_SPEED_MPS, MIN_MASS_KG, SampleSet
 from .metrics import RunningMetrics
+from .update import Posterior, update
 from .wind import WindEstimate, WindEstimator, WindStatus
 
 PERCENTILES = (5.0, 50.0, 95.0)
 MAX_CUT_ID_LENGTH = 64
 MAX_WAGONS = 200
+UPDATE_HISTORY = 32  # cuts whose ensemble inputs are kept for the online update
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,10 @@ class MatchOutcome:
     inside : bool
         P5 <= measured <= P95.
     loading, season : str
+    updated : Envelope or None
+        The envelope updated from this measurement (UPDATED_FROM_MEASUREMENT), if any.
+    posterior : Posterior or None
+        The cut's f_eq before and after the measurement.
     """
 
     rejected: str | None
@@ -73,6 +80,8 @@ class MatchOutcome:
     inside: bool = False
     loading: str = ""
     season: str = ""
+    updated: Envelope | None = None
+    posterior: Posterior | None = None
 
 
 @dataclass(frozen=True)
@@ -108,6 +117,9 @@ class Predictor:
         self.counters: Counter[str] = Counter()
         self.metrics: dict[tuple[str, str], RunningMetrics] = {}
         self._recent: OrderedDict[str, _CutRecord] = OrderedDict()
+        # the ensemble inputs of the cuts still expected at a detector: (spec, seed, wind)
+        self._specs: OrderedDict[str, tuple[EnsembleSpec, tuple[int, int], WindEstimate]] = \
+            OrderedDict()
         self._sequences: OrderedDict[int, None] = OrderedDict()
         self._last_sequence: int | None = None
         self._previous_switch_times: tuple[float, np.ndarray] | None = None
@@ -231,47 +243,15 @@ class Predictor:
     def _predict(self, release: Release, wind: WindEstimate) -> tuple[Envelope, np.ndarray]:
         cfg = self._config
         dec = cfg.decision
-        profile = cfg.profile
         spec = self.spec_for(release, wind)
         seed = (int(cfg["ensemble.seed"]), int(release.sequence))
-        inputs, run = simulate(
-            profile, spec, int(cfg["ensemble.samples"]), seed,
-            step_m=float(cfg["ensemble.step_m"]),
-            speed_caps_mps=dict(zip(dec.retarder_indices, dec.retarder_exit_speeds_mps,
-                                    strict=True)),
-        )
-        summary = summarise(profile, run, None, PERCENTILES, 0)
-        speed = np.where(run.arrived, run.speed_mps, 0.0)
-        coupling = speed[:, dec.coupling_index]
-        overspeed = float(np.mean(coupling > dec.max_coupling_speed_mps))
-        entry = speed[:, dec.retarder_indices[0]]
-        excess = np.maximum(entry**2 - dec.retarder_exit_speeds_mps[0] ** 2, 0.0)
-        demand = 0.5 * inputs.mass_kg * (1.0 + inputs.kappa) * excess
-        demand_pct = percentiles(demand[:, None], (50.0, 95.0))
-        switch_times = run.time_s[:, list(dec.switch_indices)] if dec.switch_indices else \
-            np.empty((run.time_s.shape[0], 0))
+        inputs, run = simulate(cfg.profile, spec, int(cfg["ensemble.samples"]), seed,
+                               step_m=float(cfg["ensemble.step_m"]),
+                               speed_caps_mps=dec.speed_caps_mps)
+        switch_times = run.time_s[:, list(dec.switch_indices)]
         gap = self._catch_up_gap(release.stamp_s, switch_times, seed)
-        status = _status(release, wind, summary.arrival_probability, overspeed, gap, cfg)
-        envelope = Envelope(
-            cut_id=release.cut_id,
-            stamp_s=release.stamp_s,
-            chainage_name=profile.chainage_names,
-            chainage_m=profile.chainage_m,
-            speed_mps=summary.speed_mps,
-            time_s=summary.time_s,
-            energy_j=summary.energy_j,
-            arrival_probability=summary.arrival_probability,
-            wind_along_track_mps=wind.mean_mps,
-            coupling_speed_limit_mps=dec.max_coupling_speed_mps,
-            coupling_overspeed_probability=overspeed,
-            retarder_energy_p50_j=float(demand_pct[0, 0]),
-            retarder_energy_p95_j=float(demand_pct[1, 0]),
-            catch_up_gap_p05_s=gap,
-            season=cfg.active.season,
-            calibration_id=cfg.active.calibration_id,
-            samples=int(cfg["ensemble.samples"]),
-            status=status,
-        )
+        envelope = envelope_of(release, wind, inputs, run, gap, cfg)
+        self._specs[release.cut_id] = (spec, seed, wind)
         return envelope, switch_times
 
     def _catch_up_gap(self, stamp_s: float, switch_times: np.ndarray,
@@ -296,6 +276,8 @@ class Predictor:
             self._recent.popitem(last=False)
         while len(self._sequences) > limit:
             self._sequences.popitem(last=False)
+        while len(self._specs) > UPDATE_HISTORY:
+            self._specs.popitem(last=False)
         self._previous_switch_times = (release.stamp_s, switch_times)
 
     # -- measurements ----------------------------------------------------------------------
@@ -323,7 +305,38 @@ class Predictor:
         key = (loading, env.season)
         self.metrics.setdefault(key, RunningMetrics()).add(error, inside)
         self.counters["measurements_scored"] += 1
-        return MatchOutcome(None, (p05, p50, p95), error, inside, loading, env.season)
+        updated, posterior = self._update(record, m)
+        return MatchOutcome(None, (p05, p50, p95), error, inside, loading, env.season,
+                            updated, posterior)
+
+    def _update(self, record: _CutRecord, m: Measurement) -> tuple[Envelope | None,
+                                                                     Posterior | None]:
+        """The online update of one cut from one measured speed (counted, never raised)."""
+        cfg = self._config
+        kept = self._specs.get(record.release.cut_id)
+        if not cfg["update.enabled"] or kept is None:
+            return None, None
+        spec, seed, wind = kept
+        try:
+            post, run, posterior, reason = update(
+                cfg, record.release, spec, seed, m, float(cfg["update.detector_sigma_mps"]))
+            if reason:
+                self.counters[f"update_skipped.{reason}"] += 1
+                return None, None
+            envelope = envelope_of(record.release, wind, post, run,
+                                   record.envelope.catch_up_gap_p05_s, cfg,
+                                   Status.UPDATED_FROM_MEASUREMENT)
+        except Exception as err:  # an update must never take the node down
+            self.counters["update_failures"] += 1
+            self._last_failure = (m.stamp_s, f"update of {m.cut_id}: {type(err).__name__}: {err}")
+            return None, None
+        problems = guard(envelope)
+        if problems:
+            self.counters["guard_failures"] += 1
+            self._last_failure = (m.stamp_s, f"update of {m.cut_id}: guard: {problems}")
+            return None, None
+        self.counters["updates"] += 1
+        return envelope, posterior
 
     def _check_measurement(self, m: Measurement) -> str | None:
         if not isinstance(m.cut_id, str) or not m.cut_id or len(m.cut_id) > MAX_CUT_ID_LENGTH:
@@ -373,6 +386,40 @@ class Predictor:
             DiagnosticReport("validation", "OK", f"{len(self.metrics)} classes scored",
                              metrics),
         ]
+
+
+def envelope_of(release: Release, wind: WindEstimate, inputs: SampleSet, run: EnsembleRun,
+                gap_s: float, cfg: PredictorConfig, extra: Status = Status.OK) -> Envelope:
+    """Percentiles, decisions and flags of one cut's ensemble ``run`` of ``inputs``."""
+    dec = cfg.decision
+    summary = summarise(cfg.profile, run, None, PERCENTILES, 0)
+    speed = np.where(run.arrived, run.speed_mps, 0.0)
+    overspeed = float(np.mean(speed[:, dec.coupling_index] > dec.max_coupling_speed_mps))
+    entry = speed[:, dec.retarder_indices[0]]
+    excess = np.maximum(entry**2 - dec.retarder_exit_speeds_mps[0] ** 2, 0.0)
+    demand = percentiles((0.5 * inputs.mass_kg * (1.0 + inputs.kappa) * excess)[:, None],
+                         (50.0, 95.0))
+    return Envelope(
+        cut_id=release.cut_id,
+        stamp_s=release.stamp_s,
+        chainage_name=cfg.profile.chainage_names,
+        chainage_m=cfg.profile.chainage_m,
+        speed_mps=summary.speed_mps,
+        time_s=summary.time_s,
+        energy_j=summary.energy_j,
+        arrival_probability=summary.arrival_probability,
+        wind_along_track_mps=wind.mean_mps,
+        coupling_speed_limit_mps=dec.max_coupling_speed_mps,
+        coupling_overspeed_probability=overspeed,
+        retarder_energy_p50_j=float(demand[0, 0]),
+        retarder_energy_p95_j=float(demand[1, 0]),
+        catch_up_gap_p05_s=gap_s,
+        season=cfg.active.season,
+        calibration_id=cfg.active.calibration_id,
+        samples=int(run.speed_mps.shape[0]),
+        status=extra | _status(release, wind, summary.arrival_probability, overspeed, gap_s,
+                               cfg),
+    )
 
 
 def _measured(value: float, sigma: float, lower: float) -> Distribution:
