@@ -194,7 +194,7 @@ def _pct_keys(summary: EnsembleSummary) -> list[str]:
 def _cmd_mc(args: argparse.Namespace) -> int:
     profile = load_profile(args.profile) if args.profile else paper_profile()
     spec = load_spec(args.distributions)
-    summary = run_ensemble(profile, spec, args.samples, args.seed)
+    summary = run_ensemble(profile, spec, args.samples, args.seed, sampling=args.sampling)
     if args.json:
         print(json.dumps(summary_to_json(summary), indent=2))
         return 0
@@ -226,6 +226,62 @@ def _cmd_synth_stream(args: argparse.Namespace) -> int:
     from .stream import main as stream_main  # ROS is loaded only for this command
 
     return stream_main(args.rest)
+
+
+def _cmd_record(args: argparse.Namespace) -> int:
+    from .record import main as record_main  # ROS is loaded only for this command
+
+    return record_main(args.rest)
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .replay import build_parser as replay_parser
+    from .replay import run_offline
+
+    options = replay_parser().parse_args(args.rest)
+    if options.offline:
+        return run_offline(options)  # pure: no ROS loaded
+    from .replay_live import run as run_live  # ROS is loaded only for the live replay
+
+    return run_live(options)
+
+
+def _cmd_synth(args: argparse.Namespace) -> int:
+    from .bag import synth_bag
+
+    result = synth_bag(args.out, days=args.days, seasons=args.seasons, seed=args.seed,
+                       duration_s=args.duration_s, start_s=args.start_s,
+                       release_interval_s=args.release_interval_s, storage=args.storage,
+                       profile=load_profile(args.profile) if args.profile else None,
+                       track_bearing_deg=args.track_bearing_deg)
+    print(f"wrote {result.bag} ({result.days} day(s): {result.releases} releases, "
+          f"{result.measurements} measurements, {result.wind} wind samples) and {result.truth}")
+    return 0
+
+
+def _add_synth(sub: argparse._SubParsersAction) -> None:
+    from .bag import DEFAULT_START_S, STORAGES  # no rosbags import until a bag is written
+    from .synthetic import SEASONS
+
+    p = sub.add_parser("synth", help="write synthetic recorded yard days to a rosbag2 bag, "
+                                     "with a truth sidecar <OUT>.truth.jsonl")
+    p.add_argument("out", help="bag directory to create (must not exist)")
+    p.add_argument("--days", type=int, default=1, help="recorded days (default 1)")
+    p.add_argument("--seasons", nargs="+", choices=SEASONS, default=["summer"],
+                   help="seasons of the days, cycled (default summer)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--duration-s", type=float, default=3600.0,
+                   help="span of the releases per day [s] (default 3600)")
+    p.add_argument("--start-s", type=float, default=DEFAULT_START_S,
+                   help="start of the first day [s since epoch] (default 2026-01-05 06:00 UTC)")
+    p.add_argument("--release-interval-s", type=float, default=20.0,
+                   help="mean time between releases [s] (default 20)")
+    p.add_argument("--storage", choices=STORAGES, default="mcap",
+                   help="rosbag2 storage (default mcap)")
+    p.add_argument("--track-bearing-deg", type=float, default=180.0,
+                   help="direction of motion, clockwise from north [deg] (default 180)")
+    p.add_argument("--profile", help="profile YAML; the embedded default yard otherwise")
+    p.set_defaults(func=_cmd_synth)
 
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
@@ -266,6 +322,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--profile", help="profile YAML; the paper's 60 m section by default")
     p.add_argument("--distributions", help="input distributions YAML; Table 4's by default")
+    p.add_argument("--sampling", choices=["random", "lhs"], default="random",
+                   help="independent draws, or a Latin hypercube paired to independence")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_mc)
     p = sub.add_parser("bench", help="time the per-sample loop, vectorised stepping and engine")
@@ -275,6 +333,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("synth-stream", help="publish a synthetic yard stream over DDS",
                        add_help=False)
     p.set_defaults(func=_cmd_synth_stream, forward=True)
+    _add_synth(sub)
+    p = sub.add_parser("record", help="record yard topics to a rosbag2 bag over DDS",
+                       add_help=False)
+    p.set_defaults(func=_cmd_record, forward=True)
+    p = sub.add_parser("replay", help="replay a recorded bag: over DDS, or --offline through "
+                                      "the predictor", add_help=False)
+    p.set_defaults(func=_cmd_replay, forward=True)
     p = sub.add_parser("figures", help="write PNG figures equivalent to the paper's")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=_cmd_figures)

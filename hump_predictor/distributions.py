@@ -31,6 +31,11 @@ class Distribution:
         """Smallest and largest value a draw can take (or its 1e-9 tail quantiles)."""
         raise NotImplementedError
 
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """Quantile function: the values at probabilities ``u`` in (0, 1), same shape."""
+        raise InputError("distribution", describe(self), "-",
+                         "a family with a quantile function for Latin hypercube sampling")
+
     @property
     def mean(self) -> float:
         """Expected value."""
@@ -53,6 +58,9 @@ class Fixed(Distribution):
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return np.full(n, float(self.value))
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return np.full(np.shape(u), float(self.value))
 
     def support(self) -> tuple[float, float]:
         return (self.value, self.value)
@@ -79,6 +87,9 @@ class Uniform(Distribution):
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return rng.uniform(self.low, self.high, n)
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return self.low + np.asarray(u) * (self.high - self.low)
 
     def support(self) -> tuple[float, float]:
         return (self.low, self.high)
@@ -108,6 +119,13 @@ class Triangular(Distribution):
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return rng.triangular(self.low, self.mode, self.high, n)
 
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        a, c, b = self.low, self.mode, self.high
+        u = np.asarray(u)
+        split = (c - a) / (b - a)
+        return np.where(u < split, a + np.sqrt(u * (b - a) * (c - a)),
+                        b - np.sqrt((1 - u) * (b - a) * (b - c)))
+
     def support(self) -> tuple[float, float]:
         return (self.low, self.high)
 
@@ -134,6 +152,9 @@ class Normal(Distribution):
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return rng.normal(self.mu, self.sigma, n)
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return self.mu + self.sigma * special.ndtri(np.asarray(u))
 
     def support(self) -> tuple[float, float]:
         z = stats.norm.ppf(1 - TAIL)
@@ -170,11 +191,16 @@ class TruncatedNormal(Distribution):
         return stats.truncnorm(a, b, loc=self.mu, scale=self.sigma)
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        return self.ppf(rng.random(n))
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
         # inverse CDF on the lower half-line, mirrored for an upper tail, stays accurate
         a, b = (self.low - self.mu) / self.sigma, (self.high - self.mu) / self.sigma
         sign = -1.0 if a > 0 else 1.0
         lo, hi = (-b, -a) if sign < 0 else (a, b)
-        z = special.ndtri(rng.uniform(special.ndtr(lo), special.ndtr(hi), n))
+        p_lo, p_hi = special.ndtr(lo), special.ndtr(hi)
+        u = np.asarray(u)
+        z = special.ndtri(p_lo + (u if sign > 0 else 1 - u) * (p_hi - p_lo))
         return np.clip(self.mu + sign * self.sigma * z, self.low, self.high)
 
     def support(self) -> tuple[float, float]:
@@ -207,6 +233,10 @@ class LogNormal(Distribution):
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         m, s = self._log_params()
         return rng.lognormal(m, s, n)
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        m, s = self._log_params()
+        return np.exp(m + s * special.ndtri(np.asarray(u)))
 
     def support(self) -> tuple[float, float]:
         m, s = self._log_params()
@@ -246,6 +276,9 @@ class Gamma(Distribution):
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return rng.gamma(self.shape, self.scale, n)
 
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return stats.gamma(self.shape, scale=self.scale).ppf(np.asarray(u))
+
     def support(self) -> tuple[float, float]:
         dist = stats.gamma(self.shape, scale=self.scale)
         return (0.0, float(dist.ppf(1 - TAIL)))
@@ -274,6 +307,9 @@ class Empirical(Distribution):
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return rng.choice(np.asarray(self.values, dtype=float), size=n, replace=True)
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return np.quantile(np.asarray(self.values, dtype=float), np.asarray(u))
 
     def support(self) -> tuple[float, float]:
         return (float(min(self.values)), float(max(self.values)))

@@ -30,7 +30,8 @@ from .inputs import (
 from .profile import Profile
 from .validation import InputError, in_range
 
-DEFAULT_CHUNK = 16_384  # samples integrated together; bounds memory for large ensembles
+DEFAULT_CHUNK = 16_384
+IMAN_CONOVER_ROUNDS = 4  # samples integrated together; bounds memory for large ensembles
 MAX_SAMPLES = 10_000_000
 
 # Field -> (unit, low, high) that every draw must respect.
@@ -82,9 +83,24 @@ class EnsembleSpec:
             unit, low, high = _RANGES[f.name]
             check_support(f.name, getattr(self, f.name), unit, low, high)
 
-    def sample(self, rng: np.random.Generator, n: int) -> SampleSet:
-        """Draw ``n`` samples of every input."""
-        return SampleSet(**{f.name: getattr(self, f.name).sample(rng, n) for f in fields(self)})
+    def sample(self, rng: np.random.Generator, n: int, method: str = "random") -> SampleSet:
+        """Draw ``n`` samples of every input.
+
+        ``method`` is ``random`` (independent draws) or ``lhs``: a Latin hypercube
+        (each input's n draws fall one in each of n equal-probability strata),
+        paired by the Iman-Conover method so that the sample rank correlation
+        between inputs is close to zero, as it is for independent inputs in the
+        limit.  Percentiles and rank correlations of a given n then vary much
+        less from seed to seed.
+        """
+        if method == "random":
+            return SampleSet(**{f.name: getattr(self, f.name).sample(rng, n)
+                                for f in fields(self)})
+        if method != "lhs":
+            raise InputError("sampling", method, "-", "'random' or 'lhs'")
+        columns = {f.name: getattr(self, f.name).ppf((rng.permutation(n) + rng.random(n)) / n)
+                   for f in fields(self)}
+        return SampleSet(**decorrelate(columns))
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, object]) -> EnsembleSpec:
@@ -146,6 +162,7 @@ def simulate(
     step_m: float = DEFAULT_STEP_M,
     chunk: int = DEFAULT_CHUNK,
     speed_caps_mps: dict[int, float] | None = None,
+    sampling: str = "random",
 ) -> tuple[SampleSet, EnsembleRun]:
     """Sample ``spec`` and integrate every sample over ``profile``, ``chunk`` at a time.
 
@@ -165,6 +182,8 @@ def simulate(
     speed_caps_mps : dict, optional
         Retarder exit speeds by report chainage index [m/s]; see
         :func:`~hump_predictor.dynamics.integrate_distance`.
+    sampling : str
+        ``random`` or ``lhs``; see :meth:`EnsembleSpec.sample`.
 
     Returns
     -------
@@ -180,7 +199,7 @@ def simulate(
         if isinstance(part, bool) or not isinstance(part, int | np.integer) or part < 0:
             raise InputError(f"seed[{i}]", part, "-", "a non-negative integer")
     rng = np.random.default_rng(entropy)
-    inputs = spec.sample(rng, n)
+    inputs = spec.sample(rng, n, sampling)
     runs = [integrate_distance(profile, inputs.take(slice(i, i + size)), level, step_m=step_m,
                                speed_caps_mps=speed_caps_mps)
             for i in range(0, n, size)]
@@ -195,6 +214,29 @@ def simulate(
     return inputs, run
 
 
+def decorrelate(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Reorder the varying columns so their sample rank correlations are near zero.
+
+    After Iman and Conover (1982), with rank scores so that it is the rank
+    (Spearman) correlation that is removed: the ranks are whitened by the inverse
+    Cholesky factor of their correlation, and each column is rearranged to the
+    ranks of its whitened scores; a few rounds remove what the integer ranks
+    leave.  The values of each column (its marginal sample) are unchanged.
+    """
+    varying = [k for k, v in columns.items() if np.ptp(v) > 0]
+    if len(varying) < 2:
+        return columns
+    n = columns[varying[0]].size
+    out = dict(columns)
+    for _ in range(IMAN_CONOVER_ROUNDS):  # each round removes most of what is left
+        scores = rankdata(np.column_stack([out[k] for k in varying]), axis=0) - (n + 1) / 2
+        lower = np.linalg.cholesky(np.corrcoef(scores, rowvar=False))
+        white = np.linalg.solve(lower, scores.T).T
+        for j, key in enumerate(varying):
+            out[key] = np.sort(out[key])[np.argsort(np.argsort(white[:, j]))]
+    return out
+
+
 def run_ensemble(
     profile: Profile,
     spec: EnsembleSpec,
@@ -205,6 +247,7 @@ def run_ensemble(
     step_m: float = DEFAULT_STEP_M,
     chunk: int = DEFAULT_CHUNK,
     with_spearman: bool = True,
+    sampling: str = "random",
 ) -> EnsembleSummary:
     """Sample, integrate and summarise: :func:`simulate` then :func:`summarise`.
 
@@ -213,7 +256,8 @@ def run_ensemble(
     """
     pct = tuple(in_range(f"percentiles[{i}]", p, "%", 0.0, 100.0)
                 for i, p in enumerate(percentiles))
-    inputs, run = simulate(profile, spec, samples, seed, level, step_m, chunk)
+    inputs, run = simulate(profile, spec, samples, seed, level, step_m, chunk,
+                           sampling=sampling)
     return summarise(profile, run, inputs if with_spearman else None, pct, seed)
 
 

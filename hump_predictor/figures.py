@@ -14,6 +14,7 @@ from . import paper
 from .ensemble import rank_correlations, simulate
 from .profile import paper_profile
 from .studies import (
+    TABLE4_SAMPLING,
     TABLE4_SEED,
     factorial_study,
     response_surface,
@@ -114,7 +115,8 @@ def fig8_surface(out: Path) -> Path:
 def fig9_monte_carlo(out: Path) -> tuple[Path, Path]:
     """Histogram of the Table 4 end speeds, and their rank correlations with the inputs."""
     spec = table4_spec()
-    inputs, run = simulate(paper_profile(), spec, paper.TABLE4_SAMPLES, TABLE4_SEED)
+    inputs, run = simulate(paper_profile(), spec, paper.TABLE4_SAMPLES, TABLE4_SEED,
+                           sampling=TABLE4_SAMPLING)
     speed = run.speed_mps[:, -1]
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ax.hist(speed, bins=50, color="tab:blue", alpha=0.8)

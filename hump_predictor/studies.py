@@ -18,6 +18,7 @@ from .simulation import Method, RunResult, simulate
 
 BASELINE = Scenario()  # Table 1
 TABLE4_SEED = 2024
+TABLE4_SAMPLING = "lhs"  # Latin hypercube, Iman-Conover paired: see the README
 
 
 @dataclass(frozen=True)
@@ -211,19 +212,33 @@ def wind_histories(
 
 
 def table4(samples: int = paper.TABLE4_SAMPLES, seed: int = TABLE4_SEED,
-           spec: EnsembleSpec | None = None) -> EnsembleSummary:
+           spec: EnsembleSpec | None = None, sampling: str = TABLE4_SAMPLING) -> EnsembleSummary:
     """Table 4: the Monte Carlo ensemble over Table 1's ranges on the 60 m section."""
-    return run_ensemble(paper_profile(), spec or table4_spec(), samples, seed)
+    return run_ensemble(paper_profile(), spec or table4_spec(), samples, seed,
+                        sampling=sampling)
 
 
 def table4_spec() -> EnsembleSpec:
-    """Input distributions reproducing the paper's Table 4 (see the README)."""
+    """Input distributions that reproduce the paper's Table 4 over its Table 1 ranges.
+
+    The paper does not state its distributions.  This choice, one rule for
+    two kinds of input:
+
+    - operating, track and weather inputs (release speed, gradient, resistance,
+      wind) are triangular on their Table 1 range with the mode at the
+      baseline: a most-likely value with bounded scatter around it;
+    - vehicle inputs (mass, kappa, frontal area, C_D) are uniform on their
+      range: they describe a fleet mix with no preferred wagon (the 68 t
+      baseline sits at the end of the mass range, so it cannot be a mode).
+
+    See the README for how sensitive the percentiles are to this choice.
+    """
     return EnsembleSpec(
         release_speed_mps=Triangular(0.25, 0.5, 0.8),
         mass_kg=Uniform(24_000.0, 68_000.0),
-        kappa=Triangular(0.04, 0.06, 0.08),
-        frontal_area_m2=Triangular(8.5, 9.5, 10.5),
-        drag_coefficient=Triangular(0.9, 1.2, 1.4),
+        kappa=Uniform(0.04, 0.08),
+        frontal_area_m2=Uniform(8.5, 10.5),
+        drag_coefficient=Uniform(0.9, 1.4),
         resistance_permille=Triangular(1.8, 2.5, 4.2),
         gradient_offset_permille=Triangular(-3.0, 0.0, 3.0),
         wind_mps=Triangular(-15.0, 0.0, 15.0),

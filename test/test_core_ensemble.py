@@ -15,6 +15,7 @@ from hump_predictor.ensemble import EnsembleSpec, rank_correlations, run_ensembl
 from hump_predictor.inputs import Cut, Environment, ModelLevel, Scenario
 from hump_predictor.profile import Profile, default_yard, paper_profile
 from hump_predictor.simulation import simulate
+from hump_predictor.validation import InputError
 
 SPEC = EnsembleSpec(
     release_speed_mps=Uniform(0.25, 0.8),
@@ -125,3 +126,26 @@ def test_summary_percentiles_are_ordered_and_energies_consistent() -> None:
     assert np.all(np.diff(summary.time_s[:, arrived_all], axis=0) >= 0)
     assert np.all(np.diff(summary.time_s[2], axis=0)[arrived_all[1:]] > 0)
     assert set(summary.spearman) == {"speed", "time", "energy"}
+
+
+def test_latin_hypercube_is_stratified_and_paired_to_independence() -> None:
+    spec = EnsembleSpec(release_speed_mps=Uniform(0.25, 0.8), mass_kg=Uniform(24_000, 68_000),
+                        wind_mps=Triangular(-15.0, 0.0, 15.0),
+                        resistance_permille=Triangular(1.8, 2.5, 4.2))
+    n = 2000
+    lhs = spec.sample(np.random.default_rng(3), n, "lhs")
+    # one draw in each of n equal-probability strata, for every input
+    strata = np.floor((lhs.release_speed_mps - 0.25) / 0.55 * n).astype(int)
+    assert sorted(strata.tolist()) == list(range(n))
+    columns = np.column_stack([lhs.release_speed_mps, lhs.mass_kg, lhs.wind_mps,
+                               lhs.resistance_permille])
+    ranks = np.argsort(np.argsort(columns, axis=0), axis=0)
+    off = np.corrcoef(ranks, rowvar=False)[~np.eye(4, dtype=bool)]
+    assert np.max(np.abs(off)) < 0.01  # random draws of this size scatter by about 0.02
+    plain = spec.sample(np.random.default_rng(3), n)
+    raw = np.corrcoef(np.argsort(np.argsort(np.column_stack(
+        [plain.release_speed_mps, plain.mass_kg, plain.wind_mps]), axis=0), axis=0),
+        rowvar=False)[~np.eye(3, dtype=bool)]
+    assert np.max(np.abs(raw)) > np.max(np.abs(off))
+    with pytest.raises(InputError, match="'random' or 'lhs'"):
+        spec.sample(np.random.default_rng(3), n, "sobol")
