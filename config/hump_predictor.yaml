@@ -116,9 +116,13 @@ hump_predictor:
     # Seasonal resistance calibration. Update at runtime with set_parameters:
     # switch calibration.active_season, replace one season's values (atomically),
     # or set calibration.file to a season YAML written by `hump-predictor calibrate`.
+    # With locked: true all of that is refused at runtime (set it where the DDS domain
+    # is not trusted; docs/security.md).
     calibration:
       # Seasons that have a calibration; each gets calibration.<season>.* parameters [-]. Default ["winter", "spring", "summer", "autumn"]. Read-only.
       seasons: ["winter", "spring", "summer", "autumn"]
+      # Refuse every runtime change of the calibration.* parameters through set_parameters (anyone on the DDS domain can call it; see docs/security.md); recalibrate by restarting with a new parameter file [-]. Default false. Read-only.
+      locked: false
       # Season whose calibration is used for the next release [-]. Default "summer".
       active_season: "summer"
       # Path of a season calibration YAML to load now (see config/season_example.yaml); empty = none [-]. Default "".

@@ -143,9 +143,11 @@ class PredictorConfig:
         """A new configuration with ``changes`` applied, validated as a whole.
 
         Raises InputError (and changes nothing) if any change, or the result, is invalid,
-        or if a read-only parameter would change.
+        if a read-only parameter would change, or if a calibration.* parameter would change
+        while calibration.locked is true.
         """
         table = parameter_table(self.values["calibration.seasons"])
+        locked = self.values["calibration.locked"]
         for name, value in changes.items():
             spec = table.get(name)
             if spec is None:
@@ -153,6 +155,10 @@ class PredictorConfig:
             if spec.read_only and check_value(spec, value) != self.values[name]:
                 raise InputError(name, value, "-", "no change: the parameter is read-only "
                                  "(structural); restart the node with a new parameter file")
+            if locked and name.startswith("calibration.") and value != self.values[name]:
+                raise InputError(name, value, "-", "no change: calibration is locked "
+                                 "(calibration.locked: true); restart the node with a new "
+                                 "parameter file")
         return PredictorConfig.from_parameters({**self.values, **changes})
 
 

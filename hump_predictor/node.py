@@ -119,7 +119,7 @@ class HumpPredictorNode(LifecycleNode):
             out.append(p)
         named = {p.name for p in out}
         for p in parameters:
-            if p.name == "calibration.file" and p.value:
+            if p.name == "calibration.file" and p.value and not self._config["calibration.locked"]:
                 try:
                     calibration = load_season_file(p.value)
                 except InputError:
@@ -132,11 +132,12 @@ class HumpPredictorNode(LifecycleNode):
         """Validate the whole batch; on success it takes effect from the next release."""
         try:
             changes = {p.name: p.value for p in parameters}
+            base = self._pending or self._config
+            pending = base.updated(changes)  # read-only and lock checks before any file is read
             path = changes.get("calibration.file")
             if path:
                 load_season_file(path)
-            base = self._pending or self._config
-            self._pending = base.updated(changes)
+            self._pending = pending
             return SetParametersResult(successful=True)
         except InputError as err:
             return SetParametersResult(successful=False, reason=str(err))

@@ -174,6 +174,10 @@ def _static() -> list[ParameterSpec]:
         p("calibration.seasons", list(DEFAULT_SEASONS),
           "Seasons that have a calibration; each gets calibration.<season>.* parameters [-]",
           read_only=True),
+        p("calibration.locked", False,
+          "Refuse every runtime change of the calibration.* parameters through set_parameters "
+          "(anyone on the DDS domain can call it; see docs/security.md); recalibrate by "
+          "restarting with a new parameter file [-]", read_only=True),
         p("calibration.active_season", "summer",
           "Season whose calibration is used for the next release [-]"),
         p("calibration.file", "",

@@ -277,6 +277,9 @@ def test_clean_shutdown_exits_zero(ros, params: Path, sig: int) -> None:
     client = YardClient("shutdown_probe")
     try:
         client.wait_for_node()
+    except TimeoutError:
+        process.stop(signal.SIGKILL)
+        raise
     finally:
         client.close()
     code, output = process.stop(sig)
