@@ -16,9 +16,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .config import parameters_from_file
+from .config import PredictorConfig, parameters_from_file
 from .ensemble import EnsembleSpec, EnsembleSummary, run_ensemble
 from .inputs import MAX_MASS_KG, MIN_MASS_KG, Cut, Environment, ModelLevel, Scenario
+from .parameters import defaults
 from .profile import Chainage, Profile, Section, paper_profile
 from .simulation import Method, RunResult, simulate
 from .validation import InputError, in_range
@@ -222,6 +223,63 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from . import coasting
+    from .bag import read_bag
+    from .calibration import load_season_file, write_season_file
+    from .figures import calibration_figures
+
+    config = PredictorConfig.from_parameters(parameters_from_file(args.params)) if \
+        args.params else PredictorConfig.from_parameters(defaults())
+    events = [value for path in args.bags for _, _, value in
+              read_bag(path, required=("release", "measured_speed"))]
+    runs = coasting.runs_from_events(events, config, season=args.season)
+    split = coasting.split_runs(runs, args.split, args.calibration_fraction, args.seed)
+    calib = [r for r in runs if r.key in set(split.calibration_ids)]
+    valid = [r for r in runs if r.key in set(split.validation_ids)]
+    fits, _ = coasting.fit_classes(calib, config)
+    if not fits:
+        raise InputError("bags", args.bags, "-", f"at least {coasting.MIN_RUNS_PER_CLASS} "
+                         "measured runs of a known loading state in one season")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    calibrations = coasting.calibrations_from(fits, config, args.calibration_id)
+    provenance = {"bags": [str(b) for b in args.bags], "split": {
+        "by": split.by, "seed": split.seed, "calibration_fraction": split.calibration_fraction,
+        "calibration_runs": list(split.calibration_ids),
+        "validation_runs": list(split.validation_ids)},
+        "fits": [vars(f) for f in fits]}
+    for season, cal in calibrations.items():
+        write_season_file(cal, out / f"season_{season}.yaml", provenance)
+    scored = coasting.validate(valid, config, calibrations, events)
+    with open(out / "validation.csv", "w", newline="") as handle:
+        if scored.rows:
+            writer = csv.DictWriter(handle, fieldnames=list(scored.rows[0]))
+            writer.writeheader()
+            writer.writerows(scored.rows)
+    calibration_figures(scored.rows, out)
+    print(f"{len(runs)} runs: {len(calib)} calibrate, {len(valid)} kept blind "
+          f"(split by {split.by}, seed {split.seed}; recorded in the season files)")
+    for fit in fits:
+        print(f"  {fit.season:8} {fit.loading:7} f_eq {fit.mean_permille:.3f} +/- "
+              f"{fit.std_permille:.3f} permille from {fit.runs} runs")
+    print("Blind validation (measured - predicted P50) by loading state and wind class:")
+    for (loading, wind), m in sorted(scored.by_class.items()):
+        print(f"  {loading:8} {wind:9} n={m.count:4d} bias {m.bias_mps:+.3f} MAE {m.mae_mps:.3f} "
+              f"RMSE {m.rmse_mps:.3f} m/s, P5-P95 coverage {m.coverage:.0%}")
+    for warning in coasting.identifiability_warnings(coasting.profile_consistency(calib, config)):
+        print(f"WARNING: {warning}")
+    if args.champion:
+        champion = {cal.season: cal for cal in map(load_season_file, args.champion)}
+        for season in sorted(calibrations.keys() - champion.keys()):
+            print(f"champion: no {season} file given; the parameters' {season} prior is the "
+                  "champion there")
+        verdict = coasting.compare(coasting.validate(valid, config, champion, events), scored)
+        print(f"champion/challenger: {'SWAP' if verdict.swap else 'KEEP'} - {verdict.reason}")
+    print(f"wrote {out}/season_*.yaml, validation.csv and validation_*.png")
+    return 0
+
+
 def _cmd_synth_stream(args: argparse.Namespace) -> int:
     from .stream import main as stream_main  # ROS is loaded only for this command
 
@@ -249,11 +307,17 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 def _cmd_synth(args: argparse.Namespace) -> int:
     from .bag import synth_bag
 
-    result = synth_bag(args.out, days=args.days, seasons=args.seasons, seed=args.seed,
-                       duration_s=args.duration_s, start_s=args.start_s,
-                       release_interval_s=args.release_interval_s, storage=args.storage,
-                       profile=load_profile(args.profile) if args.profile else None,
-                       track_bearing_deg=args.track_bearing_deg)
+    profile = load_profile(args.profile) if args.profile else None
+    try:
+        result = synth_bag(args.out, days=args.days, seasons=args.seasons, seed=args.seed,
+                           duration_s=args.duration_s, start_s=args.start_s,
+                           release_interval_s=args.release_interval_s, storage=args.storage,
+                           profile=profile, track_bearing_deg=args.track_bearing_deg)
+    except InputError as err:
+        if err.field not in vars(args):
+            raise
+        flag = "--" + err.field.replace("_", "-")  # name the flag the user typed
+        raise InputError(flag, err.value, err.unit, err.expected) from None
     print(f"wrote {result.bag} ({result.days} day(s): {result.releases} releases, "
           f"{result.measurements} measurements, {result.wind} wind samples) and {result.truth}")
     return 0
@@ -330,6 +394,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="fewer repetitions and loop samples")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_bench)
+    p = sub.add_parser("calibrate", help="fit seasonal resistance priors from recorded bags, "
+                       "and validate them on runs kept blind")
+    p.add_argument("bags", nargs="+", help="rosbag2 directories with release, measured_speed "
+                   "and wind")
+    p.add_argument("--split", choices=["day", "run"], default="day",
+                   help="keep whole days blind, or single runs (default day)")
+    p.add_argument("--calibration-fraction", type=float, default=0.5,
+                   help="share of days (or runs) used to calibrate (default 0.5)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the split (default 0)")
+    p.add_argument("--season", help="season of every run; by default from the release date")
+    p.add_argument("--params", help="node parameter file (profile, retarders, ...)")
+    p.add_argument("--calibration-id", default="calibrated", help="prefix of the new ids")
+    p.add_argument("--champion", nargs="*", default=[],
+                   help="season files in force, compared with the new ones on the blind runs")
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(func=_cmd_calibrate)
     p = sub.add_parser("synth-stream", help="publish a synthetic yard stream over DDS",
                        add_help=False)
     p.set_defaults(func=_cmd_synth_stream, forward=True)

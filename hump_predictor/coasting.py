@@ -395,9 +395,9 @@ def compare(champion: Scored, challenger: Scored, target_coverage: float = 0.90)
     calibrated = abs(cov_b - target_coverage) <= abs(cov_a - target_coverage) + 0.02
     swap = bool(better and calibrated)
     if swap:
-        reason = f"challenger RMSE {rmse_b:.3f} < {rmse_a:.3f} m/s, coverage {cov_b:.0%}"
+        reason = f"challenger RMSE {rmse_b:.4f} < {rmse_a:.4f} m/s, coverage {cov_b:.0%}"
     elif not better:
-        reason = f"challenger RMSE {rmse_b:.3f} m/s is not below the champion's {rmse_a:.3f}"
+        reason = f"challenger RMSE {rmse_b:.4f} m/s is not below the champion's {rmse_a:.4f}"
     else:
         reason = (f"challenger coverage {cov_b:.0%} is further from {target_coverage:.0%} "
                   f"than the champion's {cov_a:.0%}")

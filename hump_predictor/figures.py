@@ -151,3 +151,41 @@ def write_figures(out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     return [fig4_levels(out), *fig5_6_histories(out), fig7_factorial(out), fig8_surface(out),
             *fig9_monte_carlo(out)]
+
+
+def calibration_figures(rows: list[dict], out: Path) -> list[Path]:
+    """Blind validation plots: measured against predicted speed, and the residuals
+    against wind, mass, release speed and chainage, coloured by loading state."""
+    out.mkdir(parents=True, exist_ok=True)
+    colours = {"loaded": "tab:blue", "empty": "tab:orange", "unknown": "tab:gray"}
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for loading, colour in colours.items():
+        pick = [r for r in rows if r["loading"] == loading]
+        if pick:
+            ax.errorbar([r["predicted_p50_mps"] for r in pick], [r["measured_mps"] for r in pick],
+                        xerr=[[r["predicted_p50_mps"] - r["predicted_p05_mps"] for r in pick],
+                              [r["predicted_p95_mps"] - r["predicted_p50_mps"] for r in pick]],
+                        fmt="o", ms=3, alpha=0.5, color=colour, elinewidth=0.5, label=loading)
+    top = max([r["measured_mps"] for r in rows] + [r["predicted_p95_mps"] for r in rows] + [1])
+    ax.plot([0, top], [0, top], color="black", linewidth=0.8)
+    ax.set_xlabel("predicted speed, P50 with P5-P95 [m/s]")
+    ax.set_ylabel("measured speed [m/s]")
+    ax.set_title("Blind validation: measured against predicted")
+    ax.legend()
+    paths = [_save(fig, out / "validation_measured_vs_predicted.png")]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharey=True)
+    for ax, (key, label) in zip(axes.ravel(), (
+            ("wind_mps", "track wind [m/s], + = tailwind"), ("mass_kg", "cut mass [kg]"),
+            ("release_speed_mps", "release speed [m/s]"),
+            ("chainage_m", "detector chainage [m]")), strict=True):
+        for loading, colour in colours.items():
+            pick = [r for r in rows if r["loading"] == loading]
+            ax.scatter([r[key] for r in pick], [r["error_mps"] for r in pick], s=6, alpha=0.5,
+                       color=colour, label=loading)
+        ax.axhline(0, color="black", linewidth=0.8)
+        ax.set_xlabel(label)
+        ax.set_ylabel("measured - predicted P50 [m/s]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Blind validation residuals")
+    paths.append(_save(fig, out / "validation_residuals.png"))
+    return paths

@@ -29,7 +29,7 @@ from .wind import WindEstimate, WindEstimator, WindStatus
 PERCENTILES = (5.0, 50.0, 95.0)
 MAX_CUT_ID_LENGTH = 64
 MAX_WAGONS = 200
-UPDATE_HISTORY = 32  # cuts whose ensemble inputs are kept for the online update
+UPDATE_HISTORY = 16  # cuts whose ensembles are kept for the online update (~2 MB each)
 
 
 @dataclass(frozen=True)
@@ -117,9 +117,9 @@ class Predictor:
         self.counters: Counter[str] = Counter()
         self.metrics: dict[tuple[str, str], RunningMetrics] = {}
         self._recent: OrderedDict[str, _CutRecord] = OrderedDict()
-        # the ensemble inputs of the cuts still expected at a detector: (spec, seed, wind)
-        self._specs: OrderedDict[str, tuple[EnsembleSpec, tuple[int, int], WindEstimate]] = \
-            OrderedDict()
+        # the cuts still expected at a detector: spec, seed, wind and their ensemble
+        self._specs: OrderedDict[str, tuple[EnsembleSpec, tuple[int, int], WindEstimate,
+                                            tuple[SampleSet, EnsembleRun]]] = OrderedDict()
         self._sequences: OrderedDict[int, None] = OrderedDict()
         self._last_sequence: int | None = None
         self._previous_switch_times: tuple[float, np.ndarray] | None = None
@@ -251,7 +251,7 @@ class Predictor:
         switch_times = run.time_s[:, list(dec.switch_indices)]
         gap = self._catch_up_gap(release.stamp_s, switch_times, seed)
         envelope = envelope_of(release, wind, inputs, run, gap, cfg)
-        self._specs[release.cut_id] = (spec, seed, wind)
+        self._specs[release.cut_id] = (spec, seed, wind, (inputs, run))
         return envelope, switch_times
 
     def _catch_up_gap(self, stamp_s: float, switch_times: np.ndarray,
@@ -316,10 +316,11 @@ class Predictor:
         kept = self._specs.get(record.release.cut_id)
         if not cfg["update.enabled"] or kept is None:
             return None, None
-        spec, seed, wind = kept
+        spec, seed, wind, ensemble = kept
         try:
             post, run, posterior, reason = update(
-                cfg, record.release, spec, seed, m, float(cfg["update.detector_sigma_mps"]))
+                cfg, record.release, spec, seed, m, float(cfg["update.detector_sigma_mps"]),
+                ensemble)
             if reason:
                 self.counters[f"update_skipped.{reason}"] += 1
                 return None, None

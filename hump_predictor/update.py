@@ -75,6 +75,7 @@ def update(
     seed: tuple[int, int],
     measurement: Measurement,
     detector_sigma_mps: float,
+    release_run: tuple[SampleSet, EnsembleRun] | None = None,
 ) -> tuple[SampleSet | None, EnsembleRun | None, Posterior | None, str | None]:
     """The posterior ensemble of one cut after one measured speed.
 
@@ -89,6 +90,9 @@ def update(
         Speed [m/s] at a chainage [m] before the last report chainage.
     detector_sigma_mps : float
         Standard deviation of the detector's speed error [m/s], > 0.
+    release_run : (SampleSet, EnsembleRun), optional
+        The release-time ensemble itself; reused when the detector stands at a
+        report chainage (it is drawn again otherwise).
 
     Returns
     -------
@@ -110,7 +114,11 @@ def update(
             for i, v in cfg.decision.speed_caps_mps.items()}
     n = int(cfg["ensemble.samples"])
     step = float(cfg["ensemble.step_m"])
-    inputs, run = simulate(aug, spec, n, seed, step_m=step, speed_caps_mps=caps)
+    if release_run is not None and not inserted:
+        inputs, run = release_run
+        n = inputs.size
+    else:
+        inputs, run = simulate(aug, spec, n, seed, step_m=step, speed_caps_mps=caps)
     v_det = run.speed_mps[:, det]
     reached = np.isfinite(v_det)
     if not reached.any():

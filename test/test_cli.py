@@ -115,3 +115,33 @@ def test_figures_are_written_as_png(tmp_path: Path) -> None:
                                        "fig9b_rank_correlations.png"}
     for path in paths:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000
+
+
+def test_calibrate_writes_a_season_file_the_node_accepts(tmp_path: Path) -> None:
+    from hump_predictor.calibration import load_season_file
+    from hump_predictor.config import PredictorConfig
+    from hump_predictor.parameters import defaults
+
+    bag = tmp_path / "days"
+    out = cli("synth", str(bag), "--days", "2", "--seasons", "summer", "--duration-s", "2400",
+              "--seed", "4", "--release-interval-s", "45")
+    assert out.returncode == 0, out.stderr
+    result = tmp_path / "calibration"
+    out = cli("calibrate", str(bag), "--season", "summer", "--seed", "1", "--out", str(result),
+              "--champion", str(Path(__file__).parents[1] / "config" / "season_example.yaml"))
+    assert out.returncode == 0, out.stderr
+    assert "kept blind" in out.stdout and "champion/challenger:" in out.stdout
+    season = load_season_file(result / "season_summer.yaml")
+    assert season.calibration_id == "calibrated-summer"
+    assert abs(season.loaded.mean - 1.3) < 0.2 and abs(season.empty.mean - 1.9) < 0.2
+    config = PredictorConfig.from_parameters(defaults())
+    assert config.updated(season.as_parameters()).calibrations["summer"] == season
+    rows = list(csv.DictReader((result / "validation.csv").open()))
+    assert rows and {"measured_mps", "predicted_p50_mps", "wind_class"} <= set(rows[0])
+    for name in ("validation_measured_vs_predicted.png", "validation_residuals.png"):
+        assert (result / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_calibrate_rejects_a_bag_without_measurements(tmp_path: Path) -> None:
+    out = cli("calibrate", str(tmp_path / "missing"), "--out", str(tmp_path / "o"))
+    assert out.returncode == 2 and "Traceback" not in out.stderr

@@ -27,7 +27,7 @@ def days():
     split = coasting.split_runs(runs, "day", 0.5, seed=3)
     calib = [r for r in runs if r.key in set(split.calibration_ids)]
     valid = [r for r in runs if r.key in set(split.validation_ids)]
-    fits, estimates = coasting.fit_classes(calib, config)
+    fits, _estimates = coasting.fit_classes(calib, config)
     calibrations = coasting.calibrations_from(fits, config, "test")
     scored = coasting.validate(valid, config, calibrations, events)
     return config, events, runs, split, calib, valid, fits, calibrations, scored
@@ -65,7 +65,7 @@ def test_blind_validation_coverage_is_85_to_95_percent(days) -> None:
           f"RMSE {np.sqrt((errors**2).mean()):.3f} m/s, P5-P95 coverage {inside:.4f}")
     assert len(errors) > 100
     assert 0.85 <= inside <= 0.95
-    classes = {key for key in scored.by_class}
+    classes = set(scored.by_class)
     assert {("loaded", "calm"), ("empty", "calm")} <= classes
 
 
@@ -83,7 +83,7 @@ def test_survey_error_is_flagged_and_a_true_profile_is_not(days) -> None:
 
 
 def test_champion_challenger(days) -> None:
-    config, events, _, _, _, valid, _, calibrations, scored = days
+    config, events, _, _, _, valid, _, _calibrations, scored = days
     bad = {"summer": SeasonCalibration("summer", "bad", Gamma(3.2, 0.6), Gamma(2.4, 0.4))}
     champion = coasting.validate(valid, config, bad, events)
     verdict = coasting.compare(champion, scored)
