@@ -30,19 +30,17 @@ setup:
 test: setup
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) -m pytest $(PYTEST_ARGS)
 
-# The node arrives with issue 5; until then the demo only sets up.
+# The live node on the embedded default yard, fed by a synthetic yard stream.
 demo: setup
-	@if [ -f hump_predictor/node.py ]; then \
-	    $(VPY) -m hump_predictor.demo $(DEMO_ARGS); \
-	else \
-	    echo "hump_predictor_node is not implemented yet (issue 5); setup is complete."; \
-	fi
+	$(VPY) -m hump_predictor.demo $(DEMO_ARGS)
 
 lint: setup
 	$(VPY) -m ruff check .
 
 bench: setup
 	$(VENV)/bin/hump-predictor bench $(BENCH_ARGS)
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) benchmarks/node_load.py
+	$(VPY) benchmarks/replay_speed.py
 
 # Build folders and setup stamps; keeps .venv (the next setup re-checks each step).
 clean:
