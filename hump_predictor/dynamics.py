@@ -330,20 +330,23 @@ def integrate_distance(
             w_new = _rk4(w, a1, h, a_sec, drag, wind)
             # a cut slowing to a crawl or a stop: sqrt(w) is not smooth there, so its step
             # is split so that each piece is short against the distance w takes to vanish
-            slowing = moving & (w_new < w)
-            pieces = np.ones(n, dtype=int)
-            if slowing.any():
-                scale = np.maximum(w_new, 0.0) * h / np.maximum(w - w_new, 1e-300)
-                need = np.ceil(REFINE_PER_SCALE * h / np.maximum(scale, 1e-300))
-                need = np.clip(need, 1, REFINE_MAX_PIECES)
-                pieces = np.where(slowing, 2 ** np.ceil(np.log2(need)), 1)
-                # a cut that stops in this step reports no speed: 8 pieces place the stop
-                pieces = np.where(slowing & (w_new <= 0.0), 4, pieces)
+            slowing = np.flatnonzero(moving & (w_new < w))
+            pieces = np.ones(slowing.size, dtype=int)
+            if slowing.size:
+                w0, w1 = w[slowing], w_new[slowing]
+                scale = np.maximum(w1, 0.0) * h / np.maximum(w0 - w1, 1e-300)
+                need = np.clip(np.ceil(REFINE_PER_SCALE * h / np.maximum(scale, 1e-300)), 1,
+                               REFINE_MAX_PIECES)
+                pieces = (2 ** np.ceil(np.log2(need))).astype(int)
+                # a cut that stops in this step reports no speed: 4 pieces place the stop
+                pieces[w1 <= 0.0] = 4
             fine = []
-            for count in np.unique(pieces[pieces > 1]):
-                idx = np.flatnonzero(pieces == count)
+            refine = pieces > 1
+            if refine.any():  # one call, at the largest count needed: fewer, larger array ops
+                idx = slowing[refine]
                 w_end, dt_fine, stop_fine, still = _sub_steps(
-                    w[idx], a1[idx], h, a_sec[idx], drag[idx], wind[idx], nodes[j], int(count))
+                    w[idx], a1[idx], h, a_sec[idx], drag[idx], wind[idx], nodes[j],
+                    int(pieces.max()))
                 w_new[idx] = w_end
                 fine.append((idx, dt_fine))
                 if not still.all():

@@ -196,6 +196,27 @@ def test_season_file_loaded_through_a_parameter(node, tmp_path: Path) -> None:
     assert client.envelopes[0].calibration_id == "yard-2026-winter-v2"
 
 
+def test_a_file_written_by_calibrate_is_accepted_through_set_parameters(node,
+                                                                         tmp_path: Path) -> None:
+    """The season file ``hump-predictor calibrate`` writes (same writer) loads into the node."""
+    from hump_predictor.calibration import SeasonCalibration, write_season_file
+    from hump_predictor.distributions import Gamma
+
+    _, client = node
+    path = tmp_path / "season_summer.yaml"
+    write_season_file(SeasonCalibration("summer", "calibrated-summer", Gamma(1.88, 0.58),
+                                        Gamma(1.31, 0.30)), path, {"split": {"by": "day"}})
+    result = client.set_parameters({"calibration.file": str(path)})
+    assert result.successful, result.reason
+    values = client.parameters(["calibration.summer.calibration_id",
+                                "calibration.summer.loaded_resistance_std_permille"])
+    assert values == {"calibration.summer.calibration_id": "calibrated-summer",
+                      "calibration.summer.loaded_resistance_std_permille": 0.30}
+    client.release_pub.publish(release_to_msg(release(1, now_s())))
+    assert client.spin_until(lambda: len(client.envelopes) == 1)
+    assert client.envelopes[0].calibration_id == "calibrated-summer"
+
+
 def test_bad_messages_are_counted_and_do_not_crash_the_node(node) -> None:
     process, client = node
     t = now_s()
