@@ -20,7 +20,7 @@ import yaml
 from .distributions import Distribution, Gamma, Mixture, check_support
 from .events import Loading
 from .inputs import RESISTANCE_LIMIT_PERMILLE
-from .validation import InputError, in_range, permille
+from .validation import InputError, in_range, permille, read_yaml
 
 SEASON_NAME = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
 UNKNOWN_WIDER = 1.1  # unknown loading: at least 10 % wider than the wider known prior
@@ -116,13 +116,7 @@ def load_season_file(path: str | Path) -> SeasonCalibration:
     The file holds ``season``, ``calibration_id`` and, for ``empty`` and
     ``loaded``, ``resistance_mean_permille`` and ``resistance_std_permille``.
     """
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except OSError as err:
-        raise InputError("calibration.file", str(path), "file",
-                         f"a readable YAML file ({err.strerror})") from None
-    except yaml.YAMLError as err:
-        raise InputError("calibration.file", str(path), "file", f"valid YAML ({err})") from None
+    data = read_yaml("calibration.file", path)
     if not isinstance(data, dict):
         raise InputError("calibration.file", str(path), "file", "a YAML mapping")
     season = check_season_name("season", data.get("season"))

@@ -14,7 +14,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .config import PredictorConfig, parameters_from_file
 from .ensemble import EnsembleSpec, EnsembleSummary, run_ensemble
@@ -22,7 +21,7 @@ from .inputs import MAX_MASS_KG, MIN_MASS_KG, Cut, Environment, ModelLevel, Scen
 from .parameters import defaults
 from .profile import Chainage, Profile, Section, paper_profile
 from .simulation import Method, RunResult, simulate
-from .validation import InputError, in_range
+from .validation import InputError, in_range, read_yaml
 
 EXIT_INPUT_ERROR = 2
 
@@ -35,19 +34,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_yaml(flag: str, path: str) -> object:
-    try:
-        return yaml.safe_load(Path(path).read_text())
-    except OSError as err:
-        raise InputError(flag, path, "file", f"a readable YAML file ({err.strerror})") from None
-    except yaml.YAMLError as err:
-        raise InputError(flag, path, "file", f"valid YAML ({err})") from None
-
-
 def load_profile(path: str) -> Profile:
     """Read a profile YAML file (the keys of :meth:`Profile.from_mapping`), or a node
     parameter file, whose ``profile.*`` parameters are used."""
-    data = _read_yaml("--profile", path)
+    data = read_yaml("--profile", path)
     if isinstance(data, dict) and "section_length_m" not in data:
         values = parameters_from_file(path)
         data = {k.removeprefix("profile."): v for k, v in values.items()
@@ -154,7 +144,7 @@ def load_spec(path: str | None) -> EnsembleSpec:
 
     if path is None:
         return table4_spec()
-    data = _read_yaml("--distributions", path)
+    data = read_yaml("--distributions", path)
     if not isinstance(data, dict):
         raise InputError("--distributions", path, "file", "a YAML mapping of field: distribution")
     return EnsembleSpec.from_mapping(data)

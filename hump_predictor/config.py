@@ -13,13 +13,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
 from .calibration import SeasonCalibration, check_season_name, season_from_parameters
 from .distributions import Distribution, TruncatedNormal
 from .parameters import ParameterSpec, parameter_table
 from .profile import Profile
-from .validation import InputError, finite, in_range, permille
+from .validation import InputError, finite, in_range, permille, read_yaml
 
 
 @dataclass(frozen=True)
@@ -224,13 +222,7 @@ def parameters_from_file(path: str | Path, node_name: str = "hump_predictor") ->
     Nested mappings under ``ros__parameters`` become dotted names, as ROS 2
     reads them; a ``/**`` section applies too.
     """
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except OSError as err:
-        raise InputError("params-file", str(path), "file",
-                         f"a readable YAML file ({err.strerror})") from None
-    except yaml.YAMLError as err:
-        raise InputError("params-file", str(path), "file", f"valid YAML ({err})") from None
+    data = read_yaml("params-file", path)
     if not isinstance(data, dict):
         raise InputError("params-file", str(path), "file", "a mapping of node names")
     values: dict[str, object] = {}

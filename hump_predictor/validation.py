@@ -10,6 +10,9 @@ trust their inputs.
 from __future__ import annotations
 
 import math
+from pathlib import Path
+
+import yaml
 
 # |x| below this, in a field that expects per mille, almost certainly is a
 # ratio (0.018 typed for 18 permille): the paper's "18 vs 0.018" warning.
@@ -135,3 +138,14 @@ def permille(field: str, value: float, low: float, high: float) -> float:
             f"given as a ratio; use a value in [{low:g}, {high:g}] permille",
         )
     return in_range(field, number, "permille", low, high)
+
+
+def read_yaml(field: str, path: str | Path) -> object:
+    """The content of a YAML file; an unreadable or invalid file is an InputError on ``field``."""
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except OSError as err:
+        raise InputError(field, str(path), "file",
+                         f"a readable YAML file ({err.strerror})") from None
+    except yaml.YAMLError as err:
+        raise InputError(field, str(path), "file", f"valid YAML ({err})") from None
