@@ -341,12 +341,11 @@ def integrate_distance(
                 # a cut that stops in this step reports no speed: 4 pieces place the stop
                 pieces[w1 <= 0.0] = 4
             fine = []
-            refine = pieces > 1
-            if refine.any():  # one call, at the largest count needed: fewer, larger array ops
-                idx = slowing[refine]
+            # one call per piece count: a sample's result must not depend on its batch
+            for count in np.unique(pieces[pieces > 1]):
+                idx = slowing[pieces == count]
                 w_end, dt_fine, stop_fine, still = _sub_steps(
-                    w[idx], a1[idx], h, a_sec[idx], drag[idx], wind[idx], nodes[j],
-                    int(pieces.max()))
+                    w[idx], a1[idx], h, a_sec[idx], drag[idx], wind[idx], nodes[j], int(count))
                 w_new[idx] = w_end
                 fine.append((idx, dt_fine))
                 if not still.all():

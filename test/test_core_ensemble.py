@@ -149,3 +149,16 @@ def test_latin_hypercube_is_stratified_and_paired_to_independence() -> None:
     assert np.max(np.abs(raw)) > np.max(np.abs(off))
     with pytest.raises(InputError, match="'random' or 'lhs'"):
         spec.sample(np.random.default_rng(3), n, "sobol")
+
+
+def test_a_sample_does_not_depend_on_its_batch() -> None:
+    """Chunks, threads and sub-stepping must never couple samples."""
+    samples = draw(3000, seed=12)
+    profile = default_yard()
+    whole = integrate_distance(profile, samples)
+    slow = np.flatnonzero(~whole.arrived[:, -1] | (whole.speed_mps[:, -1] < 1.0))
+    assert slow.size >= 3  # sub-stepped samples, the ones a batch could couple
+    for i in (0, *slow[:3]):
+        alone = integrate_distance(profile, samples.take(slice(i, i + 1)))
+        np.testing.assert_array_equal(alone.speed_mps[0], whole.speed_mps[i])
+        np.testing.assert_array_equal(alone.time_s[0], whole.time_s[i])
