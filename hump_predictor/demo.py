@@ -81,7 +81,12 @@ class Display:
 
     def on_envelope(self, msg: SpeedEnvelope) -> None:
         env = envelope_from_msg(msg)
-        self.envelopes[env.cut_id] = env
+        if env.status & Status.UPDATED_FROM_MEASUREMENT:
+            ahead = env.chainage_name[-1]
+            print(f"UPDATED {env.cut_id} from a measurement: {ahead} now "
+                  + "/".join(f"{v:.2f}" for v in env.speed_mps[:, -1]) + " m/s", flush=True)
+            return
+        self.envelopes[env.cut_id] = env  # measurements are scored against this one
         print(f"ENVELOPE {env.cut_id}", flush=True)
         print("\n".join(format_envelope(env)), flush=True)
 

@@ -7,7 +7,8 @@ normal detector error of ``detector_sigma_mps``: a Bayesian update of every
 uncertain input, the resistance f_eq of the cut's loading-class prior first
 among them.  The posterior samples (resampled by weight) are then rolled on
 from the detector, starting at the measured speed (with its error) and the
-measured time since release.  Chainages up to the detector carry the
+measured time since release (or, if that time is implausible for the cut, the
+posterior's own arrival times).  Chainages up to the detector carry the
 posterior of the release-time run; those beyond it, the restarted run.
 """
 
@@ -141,8 +142,12 @@ def update(
     post = inputs.take(picked)
     start_speed = np.maximum(measurement.speed_mps
                              + detector_sigma_mps * rng.standard_normal(n), 1e-3)
+    # the detector's clock, unless it is implausible for this cut (a clock offset, or a
+    # replay at a changed rate): then the posterior's own arrival times
     elapsed = measurement.stamp_s - release.stamp_s
-    start_time = elapsed if 0.0 < elapsed < MAX_ELAPSED_S else run.time_s[picked, det]
+    predicted = run.time_s[picked, det]
+    plausible = 0.5 * np.min(predicted) <= elapsed <= 2.0 * np.max(predicted)
+    start_time = elapsed if plausible and elapsed < MAX_ELAPSED_S else predicted
     onward = integrate_distance(profile, replace(post, release_speed_mps=start_speed),
                                 gravity_mps2=float(cfg["physics.gravity_mps2"]), step_m=step,
                                 start_chainage_m=c, start_time_s=start_time,
