@@ -331,16 +331,27 @@ def test_a_synthetic_stream_replayed_over_dds(node, tmp_path: Path) -> None:
     """synth-stream in a third process: every release answered, every reading scored."""
     _, client = node
     truth = tmp_path / "truth.jsonl"
-    stream = subprocess.run(
+    stream = subprocess.Popen(
         [sys.executable, "-m", "hump_predictor.stream", "--duration-s", "200", "--rate", "20",
          "--seed", "5", "--release-interval-s", "15", "--truth-out", str(truth)],
-        capture_output=True, text=True, timeout=120)
-    assert stream.returncode == 0, stream.stderr
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        # keep spinning while it publishes: a KEEP_LAST queue unread would drop envelopes
+        assert client.spin_until(lambda: stream.poll() is not None, 120.0)
+    finally:
+        if stream.poll() is None:
+            stream.kill()
+    assert stream.wait() == 0, stream.stderr.read()
     records = [json.loads(line) for line in truth.read_text().splitlines()]
     cuts = {r["cut_id"] for r in records}
     assert len(cuts) >= 10
     assert client.spin_until(lambda: {e.cut_id for e in client.envelopes} >= cuts, 30.0)
-    assert len(client.envelopes) == len(cuts)  # one envelope per release, no duplicates
+    client.spin_for(1.0)
+    at_release = [e for e in client.envelopes
+                  if not Status(e.status) & Status.UPDATED_FROM_MEASUREMENT]
+    updated = [e for e in client.envelopes if Status(e.status) & Status.UPDATED_FROM_MEASUREMENT]
+    assert sorted(e.cut_id for e in at_release) == sorted(cuts)  # one per release, no duplicate
+    assert updated and {e.cut_id for e in updated} <= cuts  # and the online updates
     readings = sum(sum(1 for v in r["speed_mps"].values() if v is not None and math.isfinite(v))
                    for r in records)
 
