@@ -117,12 +117,22 @@ class YardClient:
 
     def wait_for_node(self, timeout_s: float = 30.0) -> None:
         """Until the node's services answer and its subscriptions have matched ours."""
+        deadline = time.monotonic() + timeout_s
         ok = self.spin_until(lambda: self.get_state.service_is_ready()
                              and self.release_pub.get_subscription_count() > 0
                              and self.wind_pub.get_subscription_count() > 0
                              and self.measure_pub.get_subscription_count() > 0, timeout_s)
-        if not ok or self.state() != "active":
-            raise TimeoutError("hump_predictor_node did not come up active")
+        # A node of the same name that has just exited stays in discovery for a while, so
+        # "ready" can mean the old one: ask again until the new one answers.
+        while ok and time.monotonic() < deadline:
+            try:
+                if self.call(self.get_state, GetState.Request(), timeout_s=2.0) \
+                        .current_state.label == "active":
+                    return
+            except TimeoutError:
+                pass
+            self.spin_for(0.2)
+        raise TimeoutError("hump_predictor_node did not come up active")
 
     def call(self, client: rclpy.client.Client, request: object, timeout_s: float = 10.0):
         """Call a service and wait for its answer; raises TimeoutError."""
