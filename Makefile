@@ -32,7 +32,7 @@ test: setup
 
 # The live node on the embedded default yard, fed by a synthetic yard stream.
 demo: setup
-	$(VPY) -m hump_predictor.demo $(DEMO_ARGS)
+	$(VPY) -m hump_predictor.ros_demo $(DEMO_ARGS)
 
 lint: setup
 	$(VPY) -m ruff check .

@@ -23,7 +23,7 @@ ROS_ADAPTER_MODULES = frozenset({
     "node.py",
     "conversions.py",
     "ros_io.py",
-    "demo.py",
+    "ros_demo.py",
     "stream.py",
     "record.py",
     "replay_live.py",

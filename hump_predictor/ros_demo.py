@@ -127,7 +127,7 @@ def summary(display: Display, client: YardClient) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the demo; returns 0 (also after Ctrl-C)."""
-    parser = argparse.ArgumentParser(prog="hump_predictor.demo",
+    parser = argparse.ArgumentParser(prog="hump_predictor.ros_demo",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--duration-s", type=float, default=60.0,
                         help="wall time of the demo [s] (default 60)")
