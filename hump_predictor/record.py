@@ -18,7 +18,6 @@ stores the fully qualified names.  Recording stops on Ctrl-C, SIGTERM or after
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 import time
@@ -147,22 +146,10 @@ def run(args: argparse.Namespace) -> int:
         role_of(topic)
     duration = None if args.duration_s is None else in_range(
         "--duration-s", args.duration_s, "s", 0.0, 30 * 86_400.0, low_open=True)
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from .ros_io import ros_session
 
-    stop = threading.Event()
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = {}
-    if main_thread:  # a flag, not an exception: a write is never cut in half
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, lambda signum, frame: stop.set())
-    node = executor = None
-    try:
-        rclpy.init(args=[NODE_NAME, "--ros-args", *(args.ros_args or [])],
-                   signal_handler_options=rclpy.SignalHandlerOptions.NO)
-        node = rclpy.create_node(NODE_NAME)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+    stop = threading.Event()  # a flag, not an exception: a write is never cut in half
+    with ros_session(NODE_NAME, args.ros_args or [], on_signal=stop.set) as (node, executor):
         with BagWriter(args.out, args.storage) as writer:
             recorder = Recorder(node, writer, args.topics)
             print(f"recording {' '.join(recorder.topic_names)} to {args.out}", flush=True)
@@ -174,14 +161,6 @@ def run(args: argparse.Namespace) -> int:
         counts = ", ".join(f"{n} {c}" for n, c in recorder.counts.items())
         print(f"recorded {sum(recorder.counts.values())} messages ({counts}) to {args.out}",
               flush=True)
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     return 0
 
 

@@ -33,9 +33,7 @@ for this; an exact guarantee would need the node to report what it has handled.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -241,18 +239,9 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace, records: list[RawRecord], rate: float, wait_s: float,
          settle_s: float) -> int:
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from .ros_io import ros_session
 
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _interrupt) if main_thread else None
-    node = executor = None
-    try:
-        rclpy.init(args=[NODE_NAME, "--ros-args", *(args.ros_args or [])],
-                   signal_handler_options=rclpy.SignalHandlerOptions.NO)
-        node = rclpy.create_node(NODE_NAME)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+    with ros_session(NODE_NAME, args.ros_args or []) as (node, executor):
         result = publish_records(node, executor, records, fast=args.fast, rate=rate,
                                  wait_for_subscribers_s=wait_s,
                                  subscribers=args.subscribers, sync_node=args.sync_node,
@@ -263,16 +252,6 @@ def _run(args: argparse.Namespace, records: list[RawRecord], rate: float, wait_s
         print(f"published {counts.get('wind', 0)} wind, {counts.get('release', 0)} release, "
               f"{counts.get('measured_speed', 0)} measured_speed messages "
               f"({result.span_s:.0f} s recorded) in {result.wall_s:.2f} s ({mode})", flush=True)
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
     return 0
 
 
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt

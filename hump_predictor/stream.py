@@ -30,9 +30,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import signal
 import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -300,18 +298,11 @@ def _run(args: argparse.Namespace) -> int:
             record["rate"] = rate
         write_jsonl(args.truth_out, records)
 
-    import rclpy
+    from .ros_io import ros_session
 
-    # Without rclpy's handlers Ctrl-C raises KeyboardInterrupt wherever the loop is (a
-    # handler of rclpy's would invalidate the context under a pending publish instead);
-    # SIGTERM is treated the same way.
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _interrupt) if main_thread else None
-    node = None
-    try:
-        rclpy.init(args=[NODE_NAME, "--ros-args", *(args.ros_args or [])],
-                   signal_handler_options=rclpy.SignalHandlerOptions.NO)
-        node = rclpy.create_node(NODE_NAME)
+    # Without rclpy's handlers Ctrl-C raises KeyboardInterrupt wherever the loop is; SIGTERM
+    # is treated the same way (see ros_session).
+    with ros_session(NODE_NAME, args.ros_args or []) as (node, _):
         node.get_logger().info(
             f"{len(stream.releases)} releases, {len(stream.measurements)} measurements, "
             f"{len(stream.wind)} wind samples over {stream.end_s - stream.start_s:.0f} s "
@@ -320,17 +311,7 @@ def _run(args: argparse.Namespace) -> int:
                                 on_start=write_truth)
         print(f"published {result.releases} releases, {result.measurements} measurements, "
               f"{result.wind} wind samples", flush=True)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
     return 0
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
