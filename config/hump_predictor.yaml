@@ -48,8 +48,8 @@ hump_predictor:
       samples: 10000
       # Base seed; a release's ensemble is seeded with (seed, sequence) [-]. Range [0, 2.14748e+09]. Default 0.
       seed: 0
-      # Largest integration step of the accurate method [m]. Range [0.5, 50]. Default 12.0.
-      step_m: 12.0
+      # Largest integration step of the accurate method [m]. Range [0.5, 50]. Default 20.0.
+      step_m: 20.0
       # Standard deviation of the release radar [m/s]. Range [0, 1]. Default 0.03.
       release_speed_sigma_mps: 0.03
       # Standard deviation of the weighed mass [%]. Range [0, 20]. Default 1.0.

@@ -91,7 +91,8 @@ def compare(
     is scaled to the full count (it is linear in the count by construction).
     """
     inputs = spec.sample(np.random.default_rng(seed), samples)
-    reference = integrate_distance(profile, inputs, step_m=0.25).speed_mps[:, -1]
+    reference = integrate_distance(profile, inputs, step_m=0.25,
+                                   state_dtype=np.float64).speed_mps[:, -1]
 
     def deviation(values: np.ndarray, count: int) -> tuple[float, float]:
         """Largest |error| over all arriving samples, and over those at >= 0.3 m/s."""

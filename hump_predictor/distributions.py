@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy import special, stats
@@ -206,11 +207,13 @@ class TruncatedNormal(Distribution):
     def support(self) -> tuple[float, float]:
         return (self.low, self.high)
 
-    @property
+    # cached: building scipy's frozen distribution costs ~2 ms, and a season's or the
+    # fallback wind's distribution is asked for its moments at every release
+    @cached_property
     def mean(self) -> float:
         return float(self._frozen().mean())
 
-    @property
+    @cached_property
     def std(self) -> float:
         return float(self._frozen().std())
 

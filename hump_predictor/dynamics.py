@@ -38,20 +38,24 @@ from .profile import Profile
 from .validation import InputError, in_range
 
 DEFAULT_STEP_M = 20.0
-# A slowing cut's step is split into up to REFINE_MAX_PIECES pieces, REFINE_PER_SCALE per
-# distance over which its w = v^2 would fall to zero at the step's mean rate: near a stop
-# the drag term is not smooth in w, and v = sqrt(w) amplifies the errors of w.  Measured
-# (benchmark): <= 1e-4 m/s for cuts moving at >= 0.3 m/s; <= 5e-4 m/s for slower crawlers.
-REFINE_PER_SCALE = 1.0
-REFINE_MAX_PIECES = 8
+# The accurate method carries its state in single precision by default: over a default
+# grid (~25 steps) the rounding (~1e-6 m/s) is far below the 1e-4 m/s bar, and numpy's
+# ufuncs run 1.5-3x faster on float32.  Times are summed in float64.  A fine-step
+# reference needs float64: over 1,000+ steps float32 rounding accumulates to ~1e-4 m/s.
+STATE_DTYPE = np.float32
+# A slowing cut's step is refined as finely as REFINE_PER_SCALE equal pieces per distance
+# over which its w = v^2 would fall to zero at the step's mean rate (at most
+# REFINE_MAX_PIECES), in pieces that halve towards the step's end: near a stop the drag
+# term is not smooth in w, and v = sqrt(w) amplifies the errors of w.  Measured over
+# 10,000-sample ensembles on the default yard (benchmark): <= 5e-5 m/s for cuts moving at
+# >= 0.3 m/s; <= 4e-4 m/s for slower crawlers.
+REFINE_PER_SCALE = 2.0
+REFINE_MAX_PIECES = 16
 DEFAULT_DT_S = 0.01
 DEFAULT_MAX_TIME_S = 3600.0
 # The first steps after release are graded, h_max / 2**k, so the drag term,
 # which is not smooth in w at v -> 0, is resolved while v is small.
-_START_GRADING = (16, 16, 8, 4, 2)
-# Two-point Gauss-Legendre nodes and weights on [0, 1] for the time quadrature.
-_GL_X = (0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0))
-_GL_W = (0.5, 0.5)
+_START_GRADING = (16, 8, 4, 2)
 
 
 @dataclass(frozen=True)
@@ -252,6 +256,7 @@ def integrate_distance(
     start_chainage_m: float = 0.0,
     start_time_s: float | np.ndarray = 0.0,
     speed_caps_mps: dict[int, float] | None = None,
+    state_dtype: type[np.floating] = STATE_DTYPE,
 ) -> EnsembleRun:
     """Integrate all samples at once over the profile (the accurate method).
 
@@ -281,6 +286,9 @@ def integrate_distance(
         chainage index -> exit speed [m/s].  The speed reported at that
         chainage is the entry speed; the cut leaves it at min(v, cap).  A start
         at a retarder's chainage starts from its exit.
+    state_dtype : numpy.float32 or numpy.float64
+        Precision of the integrated state; see STATE_DTYPE.  float64 for
+        references at fine steps.
 
     Returns
     -------
@@ -289,6 +297,8 @@ def integrate_distance(
         ``stop_chainage_m`` says where.  Report chainages at or before the
         start are not integrated: NaN and ``arrived`` False.
     """
+    if state_dtype not in (np.float32, np.float64):
+        raise InputError("state_dtype", state_dtype, "-", "numpy.float32 or numpy.float64")
     coef = coefficients(profile, samples, level, gravity_mps2)
     nodes, section = distance_grid(profile, step_m, start_chainage_m)
     ahead = profile.chainage_m > nodes[0]
@@ -298,13 +308,15 @@ def integrate_distance(
     time_out = np.full((n, k), np.nan)
     stop = np.full(n, np.nan)
     moving = np.ones(n, dtype=bool)
-    drag, wind = coef.drag, coef.wind_mps
+    drag = coef.drag.astype(state_dtype)
+    wind = coef.wind_mps.astype(state_dtype)
+    a_static = np.ascontiguousarray(coef.a_static.T, dtype=state_dtype)  # a row per section
 
     def accel(w: np.ndarray, a_static: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         v = np.sqrt(np.maximum(w, 0.0))
         return v, acceleration(v, a_static, drag, wind)
 
-    w = samples.release_speed_mps**2
+    w = (samples.release_speed_mps**2).astype(state_dtype)
     t = np.broadcast_to(np.asarray(start_time_s, dtype=float), (n,)).copy()
     skipped_cols = int((~ahead).sum())
     caps = {}
@@ -314,40 +326,32 @@ def integrate_distance(
             caps[index - skipped_cols] = limit
         elif profile.chainage_m[index] == nodes[0]:  # starting at a retarder: leave it
             w = np.minimum(w, limit**2)
-    v, a1 = accel(w, coef.a_static[:, section[0]])
+    v, a1 = accel(w, a_static[section[0]])
     hist = [(t.copy(), v, a1)] if keep_history else []
     current = section[0]
-    a_sec = coef.a_static[:, current]
+    a_sec = a_static[current]
     out_col = 0
     all_moving = True
     with np.errstate(invalid="ignore", divide="ignore"):
         for j in range(nodes.size - 1):
-            h = nodes[j + 1] - nodes[j]
+            h = float(nodes[j + 1] - nodes[j])
             if section[j] != current:
                 current = section[j]
-                a_sec = coef.a_static[:, current]
+                a_sec = a_static[current]
                 v, a1 = accel(w, a_sec)
             w_new = _rk4(w, a1, h, a_sec, drag, wind)
             # a cut slowing to a crawl or a stop: sqrt(w) is not smooth there, so its step
             # is split so that each piece is short against the distance w takes to vanish
-            slowing = np.flatnonzero(moving & (w_new < w))
-            pieces = np.ones(slowing.size, dtype=int)
-            if slowing.size:
-                w0, w1 = w[slowing], w_new[slowing]
-                scale = np.maximum(w1, 0.0) * h / np.maximum(w0 - w1, 1e-300)
-                need = np.clip(np.ceil(REFINE_PER_SCALE * h / np.maximum(scale, 1e-300)), 1,
-                               REFINE_MAX_PIECES)
-                pieces = (2 ** np.ceil(np.log2(need))).astype(int)
-                # a cut that stops in this step reports no speed: 4 pieces place the stop
-                pieces[w1 <= 0.0] = 4
-            fine = []
-            # one call per piece count: a sample's result must not depend on its batch
-            for count in np.unique(pieces[pieces > 1]):
-                idx = slowing[pieces == count]
+            idx = np.flatnonzero(moving & (REFINE_PER_SCALE * (w - w_new) > w_new))
+            fine = None
+            if idx.size:
+                # one call for every piece count; each sample's sub-steps use only its own
+                # values and count, so a sample's result never depends on its batch
                 w_end, dt_fine, stop_fine, still = _sub_steps(
-                    w[idx], a1[idx], h, a_sec[idx], drag[idx], wind[idx], nodes[j], int(count))
+                    w[idx], a1[idx], h, a_sec[idx], drag[idx], wind[idx], nodes[j],
+                    _pieces(w[idx], w_new[idx]))
                 w_new[idx] = w_end
-                fine.append((idx, dt_fine))
+                fine = (idx, dt_fine)
                 if not still.all():
                     stop[idx] = np.where(still, stop[idx], stop_fine)
                     moving[idx] &= still
@@ -356,8 +360,8 @@ def integrate_distance(
                 w_new = np.where(moving, w_new, 0.0)
             v_new, a_end = accel(w_new, a_sec)
             dt = _step_time(h, w, w_new, v, v_new, a1, a_end)
-            for idx, dt_fine in fine:
-                dt[idx] = dt_fine
+            if fine is not None:
+                dt[fine[0]] = fine[1]
             t = t + dt if all_moving else np.where(moving, t + dt, t)
             w, v, a1 = w_new, v_new, a_end
             if keep_history:
@@ -392,8 +396,8 @@ def integrate_distance(
     )
 
 
-def _rk4(w: np.ndarray, a1: np.ndarray, h: float, a_static: np.ndarray, drag: np.ndarray,
-         wind: np.ndarray) -> np.ndarray:
+def _rk4(w: np.ndarray, a1: np.ndarray, h: float | np.ndarray, a_static: np.ndarray,
+         drag: np.ndarray, wind: np.ndarray) -> np.ndarray:
     """One classical RK4 step of dw/ds = 2 a(sqrt(w)) from ``w`` [m^2/s^2] over ``h`` [m].
 
     ``a1`` is the acceleration at the start [m/s^2]; stages clip w at 0.
@@ -408,11 +412,31 @@ def _rk4(w: np.ndarray, a1: np.ndarray, h: float, a_static: np.ndarray, drag: np
     return w + (h / 3.0) * (a1 + 2.0 * (a2 + a3) + a4)
 
 
+def _pieces(w0: np.ndarray, w1: np.ndarray) -> np.ndarray:
+    """Sub-steps for crawling cuts whose w falls from ``w0`` to ``w1`` [m^2/s^2] in a step.
+
+    A power of two, at most REFINE_MAX_PIECES: REFINE_PER_SCALE pieces per distance over
+    which w would vanish at the step's mean rate, (w0 - w1) / w1 of them per step; 4 for
+    a cut that stops in the step, which places the stop.
+    """
+    with np.errstate(divide="ignore"):
+        need = REFINE_PER_SCALE * (w0 - w1) / np.maximum(w1, 0.0)
+    need = np.clip(np.ceil(need), 2, REFINE_MAX_PIECES)
+    pieces = (2 ** np.ceil(np.log2(need))).astype(int)
+    pieces[w1 <= 0.0] = 4
+    return pieces
+
+
 def _sub_steps(
     w: np.ndarray, a1: np.ndarray, h: float, a_static: np.ndarray, drag: np.ndarray,
-    wind: np.ndarray, start_m: float, count: int,
+    wind: np.ndarray, start_m: float, count: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Cross one grid step of ``h`` [m] from ``start_m`` [m] in ``count`` sub-steps.
+    """Cross one grid step of ``h`` [m] from ``start_m`` [m] in graded pieces.
+
+    Sample i, with ``count[i]`` = 2**L, takes pieces h/2, h/4, ..., h/2**L, h/2**L: as
+    fine as ``count[i]`` equal pieces at the end of the step, where a slowing cut's w is
+    smallest, in L + 1 pieces.  All samples advance together; a sample whose pieces are
+    done, or that has stopped, is held.
 
     Returns
     -------
@@ -425,28 +449,31 @@ def _sub_steps(
     moving : ndarray of bool
         Still moving at the end of the step.
     """
-    hs = h / count
+    pieces = np.log2(count).astype(int) + 1
     dt = np.zeros_like(w)
     stop = np.full_like(w, np.nan)
     moving = np.ones(w.shape, dtype=bool)
     v = np.sqrt(w)
-    for i in range(count):
+    for i in range(int(pieces.max())):
+        active = moving & (pieces > i)
+        hs = np.where(pieces - 1 > i, h * 0.5 ** (i + 1), h * 0.5**i).astype(w.dtype)
         w_new = _rk4(w, a1, hs, a_static, drag, wind)
-        stopped = moving & (w_new <= 0.0)
+        stopped = active & (w_new <= 0.0)
         if stopped.any():
             frac = np.clip(w / (w - w_new), 0.0, 1.0)
-            stop = np.where(stopped, start_m + (i + frac) * hs, stop)
+            stop = np.where(stopped, start_m + h * (1.0 - 0.5**i) + frac * hs, stop)
             moving &= ~stopped
-        w_new = np.where(moving, w_new, 0.0)
+            active &= ~stopped
+        w_new = np.where(active, w_new, np.where(stopped, 0.0, w))
         v_new = np.sqrt(w_new)
         a_end = acceleration(v_new, a_static, drag, wind)
-        dt += np.where(moving, _step_time(hs, w, w_new, v, v_new, a1, a_end), 0.0)
+        dt += np.where(active, _step_time(hs, w, w_new, v, v_new, a1, a_end), 0.0)
         w, v, a1 = w_new, v_new, a_end
     return w, dt, stop, moving
 
 
 def _step_time(
-    h: float,
+    h: float | np.ndarray,
     w0: np.ndarray,
     w1: np.ndarray,
     v0: np.ndarray,
@@ -459,33 +486,31 @@ def _step_time(
     ``w`` is the cubic Hermite interpolant of the end values ``w0``, ``w1``
     [m^2/s^2] (speeds ``v0``, ``v1`` [m/s]) and slopes ``2 a0``, ``2 a1``
     (``a`` in [m/s^2]).  Substituting y = sqrt(L(s)), with L the linear
-    interpolant, removes the 1/sqrt singularity of a slow cut: the result is
-    exact for linear w (constant acceleration) and smooth otherwise.
+    interpolant, removes the 1/sqrt singularity of a slow cut and leaves
+    ``2 h / (v0 + v1)`` times the integral over [0, 1] of a smooth ratio that is
+    exactly 1 at both ends.  Simpson's rule therefore needs w at one point only,
+    ``tau = (3 v0 + v1) / (4 (v0 + v1))``, and is exact for linear w (constant
+    acceleration) and for a ratio cubic in the substituted variable.
     """
-    inv = 1.0 / (v0 + v1)
-    dv = v1 - v0
+    total_speed = v0 + v1
+    inv = 1.0 / total_speed
+    tau = (0.5 * total_speed + v0) * inv
+    tau *= 0.5
     dw = w1 - w0
     c1 = (2.0 * h) * a0
     c3 = (2.0 * h) * (a0 + a1) - 2.0 * dw
     c2 = dw - c1 - c3
-    total = np.zeros_like(w0)
-    for x, weight in zip(_GL_X, _GL_W, strict=True):
-        y = v0 + x * dv
-        tau = (y + v0) * inv
-        tau *= x
-        w_tau = c3 * tau  # Horner: w0 + tau (c1 + tau (c2 + tau c3))
-        w_tau += c2
-        w_tau *= tau
-        w_tau += c1
-        w_tau *= tau
-        w_tau += w0
-        np.maximum(w_tau, 1e-300, out=w_tau)
-        np.sqrt(w_tau, out=w_tau)
-        y /= w_tau
-        y *= weight
-        total += y
-    total *= inv
-    total *= 2.0 * h
+    w_mid = c3 * tau  # Horner: w0 + tau (c1 + tau (c2 + tau c3))
+    w_mid += c2
+    w_mid *= tau
+    w_mid += c1
+    w_mid *= tau
+    w_mid += w0
+    np.maximum(w_mid, 1e-30, out=w_mid)  # 1e-30: representable in float32
+    np.sqrt(w_mid, out=w_mid)
+    total = 1.0 / w_mid
+    total += inv
+    total *= (2.0 / 3.0) * h
     return total
 
 

@@ -106,7 +106,7 @@ def _static() -> list[ParameterSpec]:
         p("ensemble.samples", 10_000, "Monte Carlo samples per release [-]", 100, 200_000),
         p("ensemble.seed", 0,
           "Base seed; a release's ensemble is seeded with (seed, sequence) [-]", 0, 2**31 - 1),
-        p("ensemble.step_m", 12.0, "Largest integration step of the accurate method [m]",
+        p("ensemble.step_m", 20.0, "Largest integration step of the accurate method [m]",
           0.5, 50.0),
         p("ensemble.release_speed_sigma_mps", 0.03,
           "Standard deviation of the release radar [m/s]", 0.0, 1.0),

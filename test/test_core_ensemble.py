@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.stats import spearmanr
 
 from hump_predictor import exact
 from hump_predictor.distributions import Fixed, Triangular, Uniform
 from hump_predictor.dynamics import coefficients, integrate_distance
-from hump_predictor.ensemble import EnsembleSpec, rank_correlations, run_ensemble
+from hump_predictor.ensemble import EnsembleSpec, percentiles, rank_correlations, run_ensemble
 from hump_predictor.inputs import Cut, Environment, ModelLevel, Scenario
 from hump_predictor.profile import Profile, default_yard, paper_profile
 from hump_predictor.simulation import simulate
@@ -162,3 +165,21 @@ def test_a_sample_does_not_depend_on_its_batch() -> None:
         alone = integrate_distance(profile, samples.take(slice(i, i + 1)))
         np.testing.assert_array_equal(alone.speed_mps[0], whole.speed_mps[i])
         np.testing.assert_array_equal(alone.time_s[0], whole.time_s[i])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 400), st.integers(1, 6), st.floats(0.0, 0.9), st.integers(0, 2**32 - 1))
+def test_percentiles_equal_numpy_nanpercentile(n: int, k: int, missing: float, seed: int) -> None:
+    """Over the finite entries of each column; float32 sorting leaves ~1e-7 relative."""
+    rng = np.random.default_rng(seed)
+    values = rng.gamma(2.0, 3.0, (n, k))
+    values[rng.random((n, k)) < missing] = np.nan
+    values[rng.random((n, k)) < 0.05] = np.inf  # not finite: left out like NaN
+    q = [0.0, 5.0, 50.0, 95.0, 100.0]
+    finite = np.where(np.isfinite(values), values, np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
+        expected = np.nanpercentile(finite, q, axis=0)
+    got = percentiles(values, q)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(expected))
+    np.testing.assert_allclose(got, expected, rtol=3e-7, atol=0)

@@ -9,10 +9,15 @@ from hump_predictor import exact
 from hump_predictor.dynamics import coefficients, integrate_distance, integrate_time
 from hump_predictor.inputs import Cut, Environment, ModelLevel, SampleSet, Scenario
 from hump_predictor.profile import Profile, default_yard, paper_profile
+from hump_predictor.validation import InputError
 from reference import reference_run
 
 ACCURATE_TOL_MPS = 1e-4  # the issue's bar for the accurate method
 TIME_TOL_S = 1e-3
+# Where the method is exact (constant acceleration), only rounding is left: the accurate
+# method carries its state in float32 (~6e-8 relative), and sums times in float64.
+ROUNDING_MPS = 1e-6
+ROUNDING_S = 1e-5
 
 
 def one(mass_kg: float = 68_000.0, wind_mps: float = 0.0, v0: float = 0.5, **cut) -> SampleSet:
@@ -21,13 +26,24 @@ def one(mass_kg: float = 68_000.0, wind_mps: float = 0.0, v0: float = 0.5, **cut
                                             release_speed_mps=v0))
 
 
+def yard_cuts(n: int, min_speed_mps: float, wind_mps: float, seed: int) -> SampleSet:
+    """``n`` cuts released at [min_speed_mps, 2) m/s into ``wind_mps``, light to heavy."""
+    rng = np.random.default_rng(seed)
+    return SampleSet(release_speed_mps=rng.uniform(min_speed_mps, 2.0, n),
+                     mass_kg=rng.uniform(24_000, 90_000, n), kappa=0.06,
+                     frontal_area_m2=9.5, drag_coefficient=1.2,
+                     resistance_permille=rng.uniform(1.0, 2.0, n),
+                     gradient_offset_permille=0.0, wind_mps=wind_mps,
+                     air_density_kgpm3=1.225)
+
+
 def test_eq5_zero_drag_single_section() -> None:
     run = integrate_distance(paper_profile(), one(drag_coefficient=0.0))
     expected = exact.eq5_speed(0.5, 0.018, 0.0025, 0.06, 60.0)
     assert expected == pytest.approx(4.178968, abs=5e-7)
-    assert run.speed_mps[0, 0] == pytest.approx(expected, abs=1e-10)
+    assert run.speed_mps[0, 0] == pytest.approx(expected, abs=ROUNDING_MPS)
     accel = 9.81 * (0.018 - 0.0025) / 1.06
-    assert run.time_s[0, 0] == pytest.approx(exact.eq5_time(0.5, expected, accel), abs=1e-9)
+    assert run.time_s[0, 0] == pytest.approx(exact.eq5_time(0.5, expected, accel), abs=ROUNDING_S)
 
 
 def test_eq5_zero_drag_every_chainage_of_a_multisection_profile() -> None:
@@ -49,8 +65,8 @@ def test_eq5_zero_drag_every_chainage_of_a_multisection_profile() -> None:
         v_end = np.sqrt(v**2 + 2 * accel * (bounds[k + 1] - start))
         t += exact.eq5_time(v, v_end, accel)
         v, start = v_end, bounds[k + 1]
-    np.testing.assert_allclose(run.speed_mps[0], expected_v, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(run.time_s[0], expected_t, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(run.speed_mps[0], expected_v, rtol=0, atol=ROUNDING_MPS)
+    np.testing.assert_allclose(run.time_s[0], expected_t, rtol=0, atol=ROUNDING_S)
 
 
 @pytest.mark.parametrize("mass_kg", [24_000.0, 68_000.0])
@@ -91,22 +107,35 @@ def test_closed_form_chained_over_long_descending_profile_with_tailwind_faster_t
 
 @pytest.mark.parametrize("wind_mps", [-15.0, 0.0, 15.0])
 def test_accurate_within_1e4_of_converged_reference_on_default_yard(wind_mps: float) -> None:
-    rng = np.random.default_rng(7)
-    n = 6
-    samples = SampleSet(release_speed_mps=rng.uniform(0.25, 2.0, n),
-                        mass_kg=rng.uniform(24_000, 90_000, n), kappa=0.06,
-                        frontal_area_m2=9.5, drag_coefficient=1.2,
-                        resistance_permille=rng.uniform(1.0, 2.0, n),
-                        gradient_offset_permille=0.0, wind_mps=wind_mps,
-                        air_density_kgpm3=1.225)
+    samples = yard_cuts(6, 0.25, wind_mps, seed=7)
     profile = default_yard()
     run = integrate_distance(profile, samples)
-    for i in range(n):
+    for i in range(samples.size):
         speeds, times = reference_run(profile, samples, i)
         np.testing.assert_array_equal(np.isnan(speeds), ~run.arrived[i])
         ok = ~np.isnan(speeds)
         assert np.max(np.abs(run.speed_mps[i, ok] - speeds[ok]), initial=0) < ACCURATE_TOL_MPS
         assert np.max(np.abs(run.time_s[i, ok] - times[ok]), initial=0) < TIME_TOL_S
+
+
+@pytest.mark.parametrize("wind_mps", [-15.0, 15.0])
+def test_fine_step_float64_engine_is_a_converged_reference(wind_mps: float) -> None:
+    """The benchmark's reference (0.25 m steps, float64) against DOP853 at rtol 1e-12."""
+    samples = yard_cuts(4, 0.3, wind_mps, seed=11)
+    profile = default_yard()
+    run = integrate_distance(profile, samples, step_m=0.25, state_dtype=np.float64)
+    for i in range(samples.size):
+        speeds, times = reference_run(profile, samples, i)
+        ok = ~np.isnan(speeds)
+        moving = ok & (speeds >= 0.3)
+        np.testing.assert_array_equal(ok, run.arrived[i])
+        assert np.max(np.abs(run.speed_mps[i, moving] - speeds[moving]), initial=0) < 1e-6
+        assert np.max(np.abs(run.time_s[i, ok] - times[ok]), initial=0) < 1e-4
+
+
+def test_state_precision_is_checked() -> None:
+    with pytest.raises(InputError, match="state_dtype"):
+        integrate_distance(paper_profile(), one(), state_dtype=np.float16)
 
 
 def test_paper_method_converges_to_reference_at_first_order() -> None:
