@@ -16,7 +16,7 @@ unexport PYTHONPATH AMENT_PREFIX_PATH CMAKE_PREFIX_PATH COLCON_PREFIX_PATH LD_LI
 # DDS traffic of tests and the demo stays on this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all setup test demo lint bench clean distclean
+.PHONY: all setup test demo lint bench fuzz clean distclean
 .DEFAULT_GOAL := test
 
 all: test
@@ -41,6 +41,11 @@ bench: setup
 	$(VENV)/bin/hump-predictor bench $(BENCH_ARGS)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) benchmarks/node_load.py
 	$(VPY) benchmarks/replay_speed.py
+
+# The long fuzz run of issue 7: 20,000 hostile messages per input topic (make test sends 2,000).
+fuzz: setup
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) -m pytest -s test/test_fuzz_dds.py \
+		--fuzz-messages 20000
 
 # Build folders and setup stamps; keeps .venv (the next setup re-checks each step).
 clean:

@@ -82,6 +82,8 @@ hump_predictor:
       stale_after_s: 300.0
       # A release stamped further than this in the future is rejected [s]. Range [0, 600]. Default 5.0.
       future_tolerance_s: 5.0
+      # A release stamped longer than this before it is received is rejected (old_stamp): its cut is already well down the hump; 0 = no limit, for replaying recorded days to a live node [s]. Range [0, 86400]. Default 60.0.
+      max_age_s: 60.0
       # Recent cuts kept for duplicate detection and measurement matching [-]. Range [8, 100000]. Default 256.
       history: 256
 
@@ -113,16 +115,16 @@ hump_predictor:
       # Standard deviation of a detector's speed error, the likelihood of the update [m/s]. Range [0.005, 2]. Default 0.05.
       detector_sigma_mps: 0.05
 
-    # Seasonal resistance calibration. Update at runtime with set_parameters:
-    # switch calibration.active_season, replace one season's values (atomically),
-    # or set calibration.file to a season YAML written by `hump-predictor calibrate`.
-    # With locked: true all of that is refused at runtime (set it where the DDS domain
-    # is not trusted; docs/security.md).
+    # Seasonal resistance calibration. Locked by default: anyone on the DDS domain can call
+    # set_parameters (docs/security.md). With locked: false, update it at runtime with
+    # set_parameters: switch calibration.active_season, replace one season's values
+    # (atomically), or set calibration.file to a season YAML written by
+    # `hump-predictor calibrate`.
     calibration:
       # Seasons that have a calibration; each gets calibration.<season>.* parameters [-]. Default ["winter", "spring", "summer", "autumn"]. Read-only.
       seasons: ["winter", "spring", "summer", "autumn"]
-      # Refuse every runtime change of the calibration.* parameters through set_parameters (anyone on the DDS domain can call it; see docs/security.md); recalibrate by restarting with a new parameter file [-]. Default false. Read-only.
-      locked: false
+      # Refuse every runtime change of the calibration.* parameters through set_parameters (anyone on the DDS domain can call it; see docs/security.md); false is the explicit unlock that allows runtime season switches and updates [-]. Default true. Read-only.
+      locked: true
       # Season whose calibration is used for the next release [-]. Default "summer".
       active_season: "summer"
       # Path of a season calibration YAML to load now (see config/season_example.yaml); empty = none [-]. Default "".

@@ -66,7 +66,8 @@ class Release:
     mass_kg : float
         Cut mass [kg].
     wagon_count : int
-    loading : Loading
+    loading : Loading or int
+        An int only for a received loading_state outside LOADING_*; refused.
     frontal_area_m2 : float
         Override [m^2]; NaN means use the configured value.
     drag_coefficient : float
@@ -79,7 +80,7 @@ class Release:
     speed_mps: float
     mass_kg: float
     wagon_count: int
-    loading: Loading
+    loading: Loading | int
     frontal_area_m2: float = math.nan
     drag_coefficient: float = math.nan
 
@@ -107,7 +108,9 @@ class Measurement:
 
 
 def stamp_to_s(stamp: Any) -> float:
-    """A ROS time to seconds since the epoch [s]."""
+    """A ROS time to seconds since the epoch [s]; NaN if nanosec is not below 1e9."""
+    if not 0 <= stamp.nanosec < 1_000_000_000:
+        return math.nan
     return stamp.sec + stamp.nanosec * 1e-9
 
 
@@ -119,8 +122,10 @@ def wind_from_msg(msg: Any) -> WindSample:
 
 
 def release_from_msg(msg: Any) -> Release:
-    """ReleaseEvent -> Release; an unknown loading_state value maps to UNKNOWN."""
-    loading = Loading(msg.loading_state) if msg.loading_state in (0, 1, 2) else Loading.UNKNOWN
+    """ReleaseEvent -> Release; a loading_state outside LOADING_* stays a bare int, refused
+    by the predictor as bad_loading_state (never silently taken as unknown)."""
+    state = int(msg.loading_state)
+    loading = Loading(state) if state in {m.value for m in Loading} else state
     return Release(stamp_s=stamp_to_s(msg.header.stamp), cut_id=msg.cut_id,
                    sequence=int(msg.sequence), speed_mps=msg.speed, mass_kg=msg.mass,
                    wagon_count=int(msg.wagon_count), loading=loading,

@@ -137,6 +137,10 @@ def _static() -> list[ParameterSpec]:
           "No release for this long turns the release diagnostics STALE [s]", 1.0, 86_400.0),
         p("release.future_tolerance_s", 5.0,
           "A release stamped further than this in the future is rejected [s]", 0.0, 600.0),
+        p("release.max_age_s", 60.0,
+          "A release stamped longer than this before it is received is rejected (old_stamp): "
+          "its cut is already well down the hump; 0 = no limit, for replaying recorded days "
+          "to a live node [s]", 0.0, 86_400.0),
         p("release.history", 256,
           "Recent cuts kept for duplicate detection and measurement matching [-]", 8, 100_000),
         # -- decisions --
@@ -174,10 +178,10 @@ def _static() -> list[ParameterSpec]:
         p("calibration.seasons", list(DEFAULT_SEASONS),
           "Seasons that have a calibration; each gets calibration.<season>.* parameters [-]",
           read_only=True),
-        p("calibration.locked", False,
+        p("calibration.locked", True,
           "Refuse every runtime change of the calibration.* parameters through set_parameters "
-          "(anyone on the DDS domain can call it; see docs/security.md); recalibrate by "
-          "restarting with a new parameter file [-]", read_only=True),
+          "(anyone on the DDS domain can call it; see docs/security.md); false is the explicit "
+          "unlock that allows runtime season switches and updates [-]", read_only=True),
         p("calibration.active_season", "summer",
           "Season whose calibration is used for the next release [-]"),
         p("calibration.file", "",

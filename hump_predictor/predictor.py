@@ -184,14 +184,18 @@ class Predictor:
         return ReleaseOutcome(envelope, wind=wind)
 
     def _check_release(self, r: Release, now_s: float) -> str | None:
-        if not isinstance(r.cut_id, str) or not r.cut_id.strip() or len(r.cut_id) > \
-                MAX_CUT_ID_LENGTH or not r.cut_id.isprintable():
+        if not _good_id(r.cut_id):
             return "bad_cut_id"
         numbers = (r.stamp_s, r.speed_mps, r.mass_kg)
         if not all(math.isfinite(x) for x in numbers) or r.stamp_s <= 0:
             return "non_finite"
         if r.stamp_s > now_s + float(self._config["release.future_tolerance_s"]):
             return "future_stamp"
+        max_age_s = float(self._config["release.max_age_s"])
+        if max_age_s > 0 and r.stamp_s < now_s - max_age_s:
+            return "old_stamp"
+        if not isinstance(r.loading, Loading):
+            return "bad_loading_state"
         if not 0 < r.speed_mps <= MAX_SPEED_MPS:
             return "bad_speed"
         if not MIN_MASS_KG <= r.mass_kg <= MAX_MASS_KG:
@@ -340,8 +344,10 @@ class Predictor:
         return envelope, posterior
 
     def _check_measurement(self, m: Measurement) -> str | None:
-        if not isinstance(m.cut_id, str) or not m.cut_id or len(m.cut_id) > MAX_CUT_ID_LENGTH:
+        if not _good_id(m.cut_id):
             return "bad_cut_id"
+        if not _good_id(m.detector_id):
+            return "bad_detector_id"
         if not all(math.isfinite(x) for x in (m.stamp_s, m.chainage_m, m.speed_mps)):
             return "non_finite"
         if not 0 <= m.speed_mps <= MAX_SPEED_MPS:
@@ -421,6 +427,12 @@ def envelope_of(release: Release, wind: WindEstimate, inputs: SampleSet, run: En
         status=extra | _status(release, wind, summary.arrival_probability, overspeed, gap_s,
                                cfg),
     )
+
+
+def _good_id(text: object) -> bool:
+    """A cut or detector id: a printable, non-blank string of at most MAX_CUT_ID_LENGTH."""
+    return (isinstance(text, str) and bool(text.strip()) and len(text) <= MAX_CUT_ID_LENGTH
+            and text.isprintable())
 
 
 def _measured(value: float, sigma: float, lower: float) -> Distribution:

@@ -6,7 +6,8 @@ topics ``wind``, ``release`` and ``measured_speed`` (the type decides the topic,
 ``--ros-args -r __ns:=/yard`` works as for the node).  Keeping the recorded stamps makes a
 live replay give the envelopes the offline replay gives (``replay --offline``): the node's
 future-stamp checks compare with its wall clock, and recorded stamps lie in the past, which
-passes; wind staleness is judged against the release stamp, not the clock.
+passes once the node runs with ``release.max_age_s: 0.0`` (no age limit); wind staleness is
+judged against the release stamp, not the clock.
 
 ``--rate R`` (default 1): each message is sent ``(t - t_first) / R`` after the start, ``t``
 its receive time; wind with the node's WIND_QOS (best effort), events with EVENT_QOS.  This

@@ -121,7 +121,8 @@ class WindEstimator:
         Returns
         -------
         str or None
-            ``non_finite``, ``negative_speed``, ``implausible_speed``, ``bad_gust``,
+            ``non_finite``, ``bad_direction`` (outside [-360, 720] deg),
+            ``negative_speed``, ``implausible_speed``, ``bad_gust``,
             ``future_stamp`` or ``out_of_order``; None when kept.
         """
         values = (sample.stamp_s, sample.speed_mps, sample.direction_from_deg)
@@ -129,6 +130,8 @@ class WindEstimator:
             return "non_finite"
         if sample.stamp_s <= 0:
             return "non_finite"
+        if not -360.0 <= sample.direction_from_deg <= 720.0:
+            return "bad_direction"
         if sample.speed_mps < 0:
             return "negative_speed"
         if sample.speed_mps > MAX_PLAUSIBLE_WIND_MPS:

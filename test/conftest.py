@@ -9,3 +9,9 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 if not os.environ.get("ROS_DOMAIN_ID"):
     # 1..101, from the pid, so parallel sessions are unlikely to share a domain.
     os.environ["ROS_DOMAIN_ID"] = str(os.getpid() % 101 + 1)
+
+
+def pytest_addoption(parser) -> None:
+    parser.addoption("--fuzz-messages", type=int, default=2000,
+                     help="fuzzed messages per input topic in test_fuzz_dds.py (issue 7: "
+                          ">= 2,000 by default; `make fuzz` sends 20,000)")

@@ -134,7 +134,7 @@ def test_calibrate_writes_a_season_file_the_node_accepts(tmp_path: Path) -> None
     season = load_season_file(result / "season_summer.yaml")
     assert season.calibration_id == "calibrated-summer"
     assert abs(season.loaded.mean - 1.3) < 0.2 and abs(season.empty.mean - 1.9) < 0.2
-    config = PredictorConfig.from_parameters(defaults())
+    config = PredictorConfig.from_parameters({**defaults(), "calibration.locked": False})
     assert config.updated(season.as_parameters()).calibrations["summer"] == season
     rows = list(csv.DictReader((result / "validation.csv").open()))
     assert rows and {"measured_mps", "predicted_p50_mps", "wind_class"} <= set(rows[0])

@@ -60,13 +60,14 @@ def test_wind_rejections_by_reason() -> None:
              (WindSample(t, "a", -1.0, 0.0), "negative_speed"),
              (WindSample(t, "a", 90.0, 0.0), "implausible_speed"),
              (WindSample(t, "a", 5.0, 0.0, 3.0), "bad_gust"),
+             (WindSample(t, "a", 5.0, 1e9), "bad_direction"),
              (WindSample(t + 60, "a", 5.0, 0.0), "future_stamp")]
     for sample, reason in cases:
         assert p.on_wind(sample, t) == reason
     assert p.on_wind(WindSample(t, "a", 5.0, 0.0), t) is None
     assert p.on_wind(WindSample(t - 1, "a", 5.0, 0.0), t) == "out_of_order"
     assert p.counters["wind_rejected.out_of_order"] == 1
-    assert sum(v for k, v in p.counters.items() if k.startswith("wind_rejected")) == 6
+    assert sum(v for k, v in p.counters.items() if k.startswith("wind_rejected")) == len(cases) + 1
 
 
 def test_stale_and_missing_wind_use_the_wide_fallback_never_calm() -> None:
@@ -103,13 +104,33 @@ def test_duplicates_gaps_and_out_of_order_are_counted() -> None:
                                                                  "bad_cut_id"),
     ("cut_id", "bad\nid", "bad_cut_id"), ("frontal_area_m2", 0.0, "bad_frontal_area"),
     ("drag_coefficient", 9.0, "bad_drag_coefficient"), ("t", T0 + 1000, "future_stamp"),
-    ("t", math.nan, "non_finite"), ("t", -5.0, "non_finite"),
+    ("t", math.nan, "non_finite"), ("t", -5.0, "non_finite"), ("t", T0 + 100 - 61, "old_stamp"),
+    ("loading", 7, "bad_loading_state"),
 ])
 def test_bad_releases_are_rejected_by_reason(field: str, value: object, reason: str) -> None:
     p = make()
     outcome = p.on_release(rel(1, **{field: value}), T0 + 100)
     assert outcome.envelope is None and outcome.rejected == reason
     assert p.counters[f"release_rejected.{reason}"] == 1
+
+
+def test_release_age_limit_can_be_switched_off_for_recorded_days() -> None:
+    p = make(**{"release.max_age_s": 0.0})
+    assert p.on_release(rel(1, t=T0 - 86_400), T0 + 100).envelope is not None
+
+
+def test_message_conversion_keeps_bad_loading_states_and_stamps_visible() -> None:
+    from types import SimpleNamespace as Msg
+
+    from hump_predictor.events import release_from_msg, stamp_to_s
+
+    assert math.isnan(stamp_to_s(Msg(sec=5, nanosec=1_000_000_000)))
+    assert stamp_to_s(Msg(sec=5, nanosec=500_000_000)) == 5.5
+    msg = Msg(header=Msg(stamp=Msg(sec=1, nanosec=0)), cut_id="C1", sequence=1, speed=1.0,
+              mass=60_000.0, wagon_count=1, loading_state=9, frontal_area=math.nan,
+              drag_coefficient=math.nan)
+    assert release_from_msg(msg).loading == 9
+    assert release_from_msg(Msg(**{**vars(msg), "loading_state": 1})).loading is Loading.EMPTY
 
 
 def test_computation_failure_is_counted_and_nothing_is_published(monkeypatch) -> None:
@@ -222,6 +243,9 @@ def test_measurements_are_matched_interpolated_and_scored() -> None:
     assert p.on_measurement(Measurement(T0, "C1", "r2", 10.0, 4.0), T0).rejected == \
         "outside_envelope"
     assert p.on_measurement(Measurement(T0, "C1", "r3", 9e9, 4.0), T0).rejected == "bad_chainage"
+    for detector in ("", " ", "d" * 65, "d\x00"):
+        assert p.on_measurement(Measurement(T0, "C1", detector, mid, 4.0),
+                                T0).rejected == "bad_detector_id"
     m = p.metrics[("loaded", "summer")]
     assert m.count == 1 and m.bias_mps == pytest.approx(0.1) and m.rmse_mps == pytest.approx(0.1)
 
@@ -235,7 +259,7 @@ def test_release_diagnostics_go_stale_when_the_topic_is_silent() -> None:
 
 
 def test_reconfigure_takes_effect_from_the_next_release() -> None:
-    p = make()
+    p = make(**{"calibration.locked": False})
     a = p.on_release(rel(1), T0 + 100).envelope
     p.reconfigure(p.config.updated({"calibration.active_season": "winter"}))
     b = p.on_release(rel(2), T0 + 100).envelope

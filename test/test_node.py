@@ -35,7 +35,9 @@ def ros():
 
 @pytest.fixture
 def params(tmp_path: Path) -> Path:
-    return write_params(tmp_path / "params.yaml", {"ensemble.samples": SAMPLES})
+    # unlocked: these tests switch seasons and load season files at runtime
+    return write_params(tmp_path / "params.yaml",
+                        {"ensemble.samples": SAMPLES, "calibration.locked": False})
 
 
 @pytest.fixture

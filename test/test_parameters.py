@@ -111,7 +111,8 @@ def test_check_value_names_field_value_and_unit(name: str, value: object,
 
 
 def test_updates_are_validated_as_a_whole() -> None:
-    config = PredictorConfig.from_parameters(parameters_from_file(CONFIG))
+    config = PredictorConfig.from_parameters({**parameters_from_file(CONFIG),
+                                              "calibration.locked": False})
     with pytest.raises(InputError, match="monsoon"):
         config.updated({"ensemble.samples": 500, "calibration.active_season": "monsoon"})
     assert config["ensemble.samples"] == 10_000  # unchanged

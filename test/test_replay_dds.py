@@ -57,7 +57,9 @@ def wait_for_line(log, text: str, proc: subprocess.Popen, timeout_s: float = 30.
 @pytest.fixture(scope="module")
 def session(tmp_path_factory: pytest.TempPathFactory):
     tmp = tmp_path_factory.mktemp("live")
-    params = write_params(tmp / "params.yaml", {"ensemble.samples": SAMPLES})
+    # the recorded day lies in the past: a live node replaying it takes old release stamps
+    params = write_params(tmp / "params.yaml", {"ensemble.samples": SAMPLES,
+                                                "release.max_age_s": 0.0})
     offline = replay_offline(BAG, params)
     rclpy.init()
     node = NodeProcess(params)

@@ -264,9 +264,9 @@ def test_permissive_without_an_enclave_runs_unsecured(keystore: Path, tmp_path: 
 
 # -- without DDS-Security: what a stranger on the domain can do -----------------------------------
 def test_the_calibration_lock_refuses_changes_not_repeats() -> None:
-    base = PredictorConfig.from_parameters(parameters_from_file(DEFAULT_PARAMS))
-    assert base["calibration.locked"] is False  # the shipped default: see docs/security.md
-    locked = PredictorConfig.from_parameters({**base.values, "calibration.locked": True})
+    locked = PredictorConfig.from_parameters(parameters_from_file(DEFAULT_PARAMS))
+    assert locked["calibration.locked"] is True  # the shipped default: see docs/security.md
+    base = PredictorConfig.from_parameters({**locked.values, "calibration.locked": False})
     for change in ({"calibration.active_season": "winter"},
                    {"calibration.summer.loaded_resistance_mean_permille": 1.4},
                    {"calibration.summer.calibration_id": "forged"},
