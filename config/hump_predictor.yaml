@@ -82,7 +82,7 @@ hump_predictor:
       stale_after_s: 300.0
       # A release stamped further than this in the future is rejected [s]. Range [0, 600]. Default 5.0.
       future_tolerance_s: 5.0
-      # A release stamped longer than this before it is received is rejected (old_stamp): its cut is already well down the hump; 0 = no limit, for replaying recorded days to a live node [s]. Range [0, 86400]. Default 60.0.
+      # A release stamped longer than this before it is received is rejected (old_stamp): its cut is already well down the hump; 0 = no limit, for replaying recorded days to a live node; otherwise at least 1 [s]. Range [0, 86400]. Default 60.0.
       max_age_s: 60.0
       # Recent cuts kept for duplicate detection and measurement matching [-]. Range [8, 100000]. Default 256.
       history: 256

@@ -103,6 +103,9 @@ class PredictorConfig:
         if active not in calibrations:
             raise InputError("calibration.active_season", active, "-",
                              f"one of the calibrated seasons {seasons}")
+        if 0.0 < checked["release.max_age_s"] < 1.0:  # shorter than transport jitter
+            raise InputError("release.max_age_s", checked["release.max_age_s"], "s",
+                             "0 (no age limit) or at least 1 s")
         limit = checked["wind.fallback_limit_mps"]
         fallback = TruncatedNormal(checked["wind.fallback_mean_mps"],
                                    checked["wind.fallback_sigma_mps"], -limit, limit)

@@ -108,7 +108,18 @@ class HumpPredictorNode(LifecycleNode):
             raise _startup_error(spec, _override_of(self, spec.name), err) from None
 
     def _pre_set_parameters(self, parameters: list[Parameter]) -> list[Parameter]:
-        """Accept 18 for a double, and expand calibration.file into its season's values."""
+        """Accept 18 for a double, and expand calibration.file into its season's values.
+
+        Never raises: rclpy runs this inside its parameter service, where an exception
+        would end the node.  Anything it cannot make sense of goes on unchanged, for
+        rclpy's type checks and ``_on_set_parameters`` to refuse with a reason.
+        """
+        try:
+            return self._expand(parameters)
+        except Exception:  # a hostile batch (a list for a path, ...): refused later
+            return parameters
+
+    def _expand(self, parameters: list[Parameter]) -> list[Parameter]:
         out = []
         for p in parameters:
             spec = self._table.get(p.name)
@@ -119,7 +130,8 @@ class HumpPredictorNode(LifecycleNode):
             out.append(p)
         named = {p.name for p in out}
         for p in parameters:
-            if p.name == "calibration.file" and p.value and not self._config["calibration.locked"]:
+            if p.name == "calibration.file" and isinstance(p.value, str) and p.value \
+                    and not self._config["calibration.locked"]:
                 try:
                     calibration = load_season_file(p.value)
                 except InputError:

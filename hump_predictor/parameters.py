@@ -140,7 +140,7 @@ def _static() -> list[ParameterSpec]:
         p("release.max_age_s", 60.0,
           "A release stamped longer than this before it is received is rejected (old_stamp): "
           "its cut is already well down the hump; 0 = no limit, for replaying recorded days "
-          "to a live node [s]", 0.0, 86_400.0),
+          "to a live node; otherwise at least 1 [s]", 0.0, 86_400.0),
         p("release.history", 256,
           "Recent cuts kept for duplicate detection and measurement matching [-]", 8, 100_000),
         # -- decisions --

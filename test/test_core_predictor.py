@@ -13,6 +13,7 @@ from hump_predictor.envelope import Status, guard
 from hump_predictor.events import Loading, Measurement, Release, WindSample
 from hump_predictor.parameters import defaults
 from hump_predictor.predictor import Predictor
+from hump_predictor.validation import InputError
 from hump_predictor.wind import WindStatus, along_track_mps
 
 T0 = 1_800_000_000.0
@@ -117,6 +118,8 @@ def test_bad_releases_are_rejected_by_reason(field: str, value: object, reason: 
 def test_release_age_limit_can_be_switched_off_for_recorded_days() -> None:
     p = make(**{"release.max_age_s": 0.0})
     assert p.on_release(rel(1, t=T0 - 86_400), T0 + 100).envelope is not None
+    with pytest.raises(InputError, match="or at least 1 s"):
+        make(**{"release.max_age_s": 0.001})
 
 
 def test_message_conversion_keeps_bad_loading_states_and_stamps_visible() -> None:

@@ -162,6 +162,8 @@ def test_rejected_batches_leave_every_value_unchanged(node) -> None:
         {"ensemble.samples": 5000, "calibration.summer.loaded_resistance_std_permille": -1.0},
         {"track_bearing_deg": 90.0},
         {"calibration.file": "/nonexistent/season.yaml"},
+        {"calibration.file": ["a"]},  # once crashed the node inside rclpy's service
+        {"calibration.file": "/"},
     ]
     reasons = []
     for batch in bad_batches:
