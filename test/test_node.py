@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 
 from hump_predictor.config import PredictorConfig, parameters_from_file
@@ -24,13 +23,6 @@ from hump_predictor.ros_io import NodeProcess, YardClient, write_params
 
 pytestmark = pytest.mark.dds
 SAMPLES = 2000  # small ensembles keep the suite quick; the figures use 10,000
-
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.try_shutdown()
 
 
 @pytest.fixture

@@ -122,13 +122,6 @@ def seen(client: YardClient, cut_id: str) -> bool:
 
 # -- fixtures ----------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.try_shutdown()
-
-
-@pytest.fixture(scope="module")
 def keystore(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A complete keystore made by scripts/make_keystore.sh for this run's domain."""
     if shutil.which("openssl") is None or shutil.which("bash") is None:
