@@ -43,11 +43,13 @@ class Probe:
             self.duplicates += 1
         self.received[msg.cut_id] = time.perf_counter()
 
-    def release(self, loading: Loading = Loading.LOADED) -> str:
+    def release(self, valid: bool = True) -> str:
+        """A release stamped now; an invalid one (a negative mass) must be counted, not lost."""
         self.sequence += 1
         cut = f"L{self.sequence:06d}"
         now = time.time()
-        msg = release_to_msg(Release(now, cut, self.sequence, 0.9, 60_000.0, 1, loading))
+        mass = 60_000.0 if valid else -5.0
+        msg = release_to_msg(Release(now, cut, self.sequence, 0.9, mass, 1, Loading.LOADED))
         self.sent[cut] = time.perf_counter()
         self.client.release_pub.publish(msg)
         return cut
@@ -94,14 +96,20 @@ def run(quick: bool) -> dict:
         rate, seconds = 10.0, (10.0 if quick else 60.0)
         cuts = []
         t0 = time.perf_counter()
+        invalid = 0
         for k in range(int(rate * seconds)):
             while time.perf_counter() < t0 + k / rate:
                 client.executor.spin_once(timeout_sec=0.002)
+            if k % 20 == 19:  # one in twenty is invalid: counted, never answered
+                probe.release(valid=False)
+                invalid += 1
+                continue
             cuts.append(probe.release())
         client.spin_until(lambda: all(c in probe.received for c in cuts), 30.0)
         lat = probe.latencies_ms(cuts)
         tail = lat[-max(1, len(lat) // 10):]
-        out["sustained"] = {"rate_per_s": rate, "seconds": seconds, "sent": len(cuts),
+        out["sustained"] = {"rate_per_s": rate, "seconds": seconds, "sent": len(cuts) + invalid,
+                            "invalid": invalid,
                             "answered": int(sum(c in probe.received for c in cuts)),
                             **summary(lat),
                             "last_10pct_p50_ms": float(np.percentile(tail, 50)) if len(tail)
@@ -113,11 +121,23 @@ def run(quick: bool) -> dict:
         for k in range(burst):
             while time.perf_counter() < t0 + k / burst:
                 pass
+            if k % 10 == 9:
+                probe.release(valid=False)
+                invalid += 1
+                continue
             cuts.append(probe.release())
         client.spin_until(lambda: all(c in probe.received for c in cuts), 30.0)
-        out["burst"] = {"sent": burst, "within_s": 1.0,
+        out["burst"] = {"sent": burst, "within_s": 1.0, "invalid": burst - len(cuts),
                         "answered": int(sum(c in probe.received for c in cuts)),
                         **summary(probe.latencies_ms(cuts))}
+        client.spin_for(1.5)  # the next diagnostics count everything
+        counts = client.diagnostic_values().get("hump_predictor: releases", {})
+        out["releases_received"] = int(counts.get("releases_received", 0))
+        out["releases_sent"] = probe.sequence
+        out["rejections_counted"] = int(counts.get("release_rejected.bad_mass", 0))
+        out["invalid_sent"] = invalid
+        out["envelopes_counted"] = int(counts.get("envelopes", 0))
+        out["envelopes_received"] = len(probe.received)
         out["duplicated_envelopes"] = probe.duplicates
         out["node_peak_rss_mb"] = peak_rss_mb(node.proc.pid)
     finally:
@@ -142,10 +162,17 @@ def main() -> None:
     print(f"latency release->envelope: p50 {lat['p50_ms']:.1f} ms, p99 {lat['p99_ms']:.1f} ms "
           f"(n={lat['n']})")
     print(f"sustained {sus['rate_per_s']:.0f}/s for {sus['seconds']:.0f} s: "
-          f"{sus['answered']}/{sus['sent']} answered, p50 {sus['p50_ms']:.1f} ms, "
+          f"{sus['answered']}/{sus['sent'] - sus['invalid']} valid answered "
+          f"({sus['invalid']} invalid), p50 {sus['p50_ms']:.1f} ms, "
           f"p99 {sus['p99_ms']:.1f} ms, last 10 % p50 {sus['last_10pct_p50_ms']:.1f} ms")
-    print(f"burst {bur['sent']} in {bur['within_s']:.0f} s: {bur['answered']}/{bur['sent']} "
-          f"answered, p50 {bur['p50_ms']:.0f} ms, max {bur['max_ms']:.0f} ms")
+    print(f"burst {bur['sent']} in {bur['within_s']:.0f} s: {bur['answered']}/"
+          f"{bur['sent'] - bur['invalid']} valid answered ({bur['invalid']} invalid), "
+          f"p50 {bur['p50_ms']:.0f} ms, max {bur['max_ms']:.0f} ms")
+    lost = data["releases_sent"] - data["envelopes_received"] - data["rejections_counted"]
+    print(f"every release: {data['releases_received']}/{data['releases_sent']} received by the "
+          f"node, {data['envelopes_received']} envelopes ({data['envelopes_counted']} counted), "
+          f"{data['rejections_counted']}/{data['invalid_sent']} invalid counted as rejected; "
+          f"silent losses {lost}")
     print(f"duplicated envelopes: {data['duplicated_envelopes']}; node peak RSS "
           f"{data['node_peak_rss_mb']:.0f} MB")
 

@@ -200,6 +200,9 @@ def simulate(
             raise InputError(f"seed[{i}]", part, "-", "a non-negative integer")
     rng = np.random.default_rng(entropy)
     inputs = spec.sample(rng, n, sampling)
+    if n <= size:  # one chunk: no slicing, no copies
+        return inputs, integrate_distance(profile, inputs, level, step_m=step_m,
+                                          speed_caps_mps=speed_caps_mps)
     runs = [integrate_distance(profile, inputs.take(slice(i, i + size)), level, step_m=step_m,
                                speed_caps_mps=speed_caps_mps)
             for i in range(0, n, size)]
