@@ -250,8 +250,8 @@ class HumpPredictorNode(LifecycleNode):
             self._envelope_pub.publish(envelope_to_msg(outcome.envelope))
         elif outcome.rejected:
             self.get_logger().warning(
-                f"release {release.cut_id!r} (sequence {release.sequence}) rejected: "
-                f"{outcome.rejected}")
+                f"release (sequence {release.sequence}) rejected, {outcome.rejected}: "
+                f"{outcome.detail}")
         else:
             self.get_logger().error(
                 f"no envelope for release {release.cut_id!r}: {'; '.join(outcome.problems)}; "
@@ -262,8 +262,8 @@ class HumpPredictorNode(LifecycleNode):
         if outcome.updated is not None:
             self._envelope_pub.publish(envelope_to_msg(outcome.updated))
         if outcome.rejected:
-            self.get_logger().debug(f"measurement of {msg.cut_id!r} not scored: "
-                                    f"{outcome.rejected}")
+            self.get_logger().debug(f"measurement not scored, {outcome.rejected}: "
+                                    f"{outcome.detail}")
 
     def _publish_diagnostics(self) -> None:
         now = self._now_s()

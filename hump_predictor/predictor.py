@@ -40,7 +40,9 @@ class ReleaseOutcome:
     ----------
     envelope : Envelope or None
     rejected : str or None
-        Reason the release was refused (``duplicate`` included).
+        Reason the release was refused (``duplicate`` included), the diagnostics key.
+    detail : str
+        The refused field, its value and what was expected, with the unit, for the log.
     problems : tuple of str
         Guard findings or the computation error, when no envelope came out.
     wind : WindEstimate or None
@@ -49,6 +51,7 @@ class ReleaseOutcome:
 
     envelope: Envelope | None
     rejected: str | None = None
+    detail: str = ""
     problems: tuple[str, ...] = ()
     wind: WindEstimate | None = None
 
@@ -60,7 +63,7 @@ class MatchOutcome:
     Attributes
     ----------
     rejected : str or None
-        Why it could not be scored.
+        Why it could not be scored, the diagnostics key.
     predicted_mps : tuple of float
         Interpolated P5, P50, P95 at the detector chainage [m/s].
     error_mps : float
@@ -72,6 +75,8 @@ class MatchOutcome:
         The envelope updated from this measurement (UPDATED_FROM_MEASUREMENT), if any.
     posterior : Posterior or None
         The cut's f_eq before and after the measurement.
+    detail : str
+        For a refused reading: the field, its value and what was expected, with the unit.
     """
 
     rejected: str | None
@@ -82,6 +87,7 @@ class MatchOutcome:
     season: str = ""
     updated: Envelope | None = None
     posterior: Posterior | None = None
+    detail: str = ""
 
 
 @dataclass(frozen=True)
@@ -158,13 +164,14 @@ class Predictor:
             Receive time [s since epoch].
         """
         self.counters["releases_received"] += 1
-        reason = self._check_release(release, now_s)
-        if reason is None and (release.cut_id in self._recent
-                               or release.sequence in self._sequences):
-            reason = "duplicate"
-        if reason:
-            self.counters[f"release_rejected.{reason}"] += 1
-            return ReleaseOutcome(None, rejected=reason)
+        refusal = self._check_release(release, now_s)
+        if refusal is None and (release.cut_id in self._recent
+                                or release.sequence in self._sequences):
+            refusal = ("duplicate", f"cut_id {release.cut_id!r} or sequence "
+                       f"{release.sequence} was already predicted")
+        if refusal:
+            self.counters[f"release_rejected.{refusal[0]}"] += 1
+            return ReleaseOutcome(None, rejected=refusal[0], detail=refusal[1])
         self._last_release_s = now_s
         self._track_sequence(release.sequence, now_s)
         wind = self.wind.estimate(release.stamp_s)
@@ -183,29 +190,44 @@ class Predictor:
         self.counters["envelopes"] += 1
         return ReleaseOutcome(envelope, wind=wind)
 
-    def _check_release(self, r: Release, now_s: float) -> str | None:
+    def _check_release(self, r: Release, now_s: float) -> tuple[str, str] | None:
+        """(diagnostics key, what is wrong with which field, in its unit), or None."""
         if not _good_id(r.cut_id):
-            return "bad_cut_id"
-        numbers = (r.stamp_s, r.speed_mps, r.mass_kg)
-        if not all(math.isfinite(x) for x in numbers) or r.stamp_s <= 0:
-            return "non_finite"
-        if r.stamp_s > now_s + float(self._config["release.future_tolerance_s"]):
-            return "future_stamp"
+            return "bad_cut_id", f"cut_id = {_shown(r.cut_id)}: {ID_RULE}"
+        for name, value, unit in (("stamp", r.stamp_s, "s since the epoch"),
+                                  ("speed", r.speed_mps, "m/s"), ("mass", r.mass_kg, "kg")):
+            if not math.isfinite(value):
+                return "non_finite", f"{name} = {value} {unit}: expected a finite number"
+        if r.stamp_s <= 0:
+            return "non_finite", f"stamp = {r.stamp_s} s: expected a time after the epoch"
+        tolerance_s = float(self._config["release.future_tolerance_s"])
+        if r.stamp_s > now_s + tolerance_s:
+            return "future_stamp", (f"stamp {r.stamp_s - now_s:.3f} s ahead of the node's "
+                                    f"clock: expected at most release.future_tolerance_s = "
+                                    f"{tolerance_s:g} s")
         max_age_s = float(self._config["release.max_age_s"])
         if max_age_s > 0 and r.stamp_s < now_s - max_age_s:
-            return "old_stamp"
+            return "old_stamp", (f"stamp {now_s - r.stamp_s:.3f} s old when received: expected "
+                                 f"at most release.max_age_s = {max_age_s:g} s")
         if not isinstance(r.loading, Loading):
-            return "bad_loading_state"
+            return "bad_loading_state", (f"loading_state = {r.loading}: expected 0 (unknown), "
+                                         "1 (empty) or 2 (loaded)")
         if not 0 < r.speed_mps <= MAX_SPEED_MPS:
-            return "bad_speed"
+            return "bad_speed", (f"speed = {r.speed_mps:g} m/s: expected (0, {MAX_SPEED_MPS:g}] "
+                                 "m/s")
         if not MIN_MASS_KG <= r.mass_kg <= MAX_MASS_KG:
-            return "bad_mass"
+            hint = (" (tonnes given as kg?)" if MIN_MASS_KG <= r.mass_kg * 1000 <= MAX_MASS_KG
+                    else "")
+            return "bad_mass", (f"mass = {r.mass_kg:g} kg: expected [{MIN_MASS_KG:g}, "
+                                f"{MAX_MASS_KG:g}] kg{hint}")
         if not 1 <= r.wagon_count <= MAX_WAGONS:
-            return "bad_wagon_count"
+            return "bad_wagon_count", f"wagon_count = {r.wagon_count}: expected 1-{MAX_WAGONS}"
         if not (math.isnan(r.frontal_area_m2) or 1.0 <= r.frontal_area_m2 <= 30.0):
-            return "bad_frontal_area"
+            return "bad_frontal_area", (f"frontal_area = {r.frontal_area_m2:g} m^2: expected "
+                                        "[1, 30] m^2, or NaN for the configured value")
         if not (math.isnan(r.drag_coefficient) or 0.1 <= r.drag_coefficient <= 5.0):
-            return "bad_drag_coefficient"
+            return "bad_drag_coefficient", (f"drag_coefficient = {r.drag_coefficient:g}: "
+                                            "expected [0.1, 5], or NaN for the configured value")
         return None
 
     def _track_sequence(self, sequence: int, now_s: float) -> None:
@@ -288,18 +310,21 @@ class Predictor:
     def on_measurement(self, m: Measurement, now_s: float) -> MatchOutcome:
         """Score a measured speed against its cut's release-time envelope."""
         self.counters["measurements_received"] += 1
-        reason = self._check_measurement(m)
-        record = self._recent.get(m.cut_id) if reason is None else None
-        if reason is None and record is None:
-            reason = "unknown_cut"
-        if reason is None and m.detector_id in record.measured:
-            reason = "duplicate"
+        refusal = self._check_measurement(m)
+        record = self._recent.get(m.cut_id) if refusal is None else None
+        if refusal is None and record is None:
+            refusal = ("unknown_cut", f"cut_id {m.cut_id!r}: no recent release of that cut")
+        if refusal is None and m.detector_id in record.measured:
+            refusal = ("duplicate", f"detector {m.detector_id!r} already reported cut "
+                       f"{m.cut_id!r}")
         env = record.envelope if record else None
-        if reason is None and not env.chainage_m[0] <= m.chainage_m <= env.chainage_m[-1]:
-            reason = "outside_envelope"
-        if reason:
-            self.counters[f"measurement_rejected.{reason}"] += 1
-            return MatchOutcome(rejected=reason)
+        if refusal is None and not env.chainage_m[0] <= m.chainage_m <= env.chainage_m[-1]:
+            refusal = ("outside_envelope", f"chainage = {m.chainage_m:g} m: expected "
+                       f"[{env.chainage_m[0]:g}, {env.chainage_m[-1]:g}] m, the report "
+                       "chainages")
+        if refusal:
+            self.counters[f"measurement_rejected.{refusal[0]}"] += 1
+            return MatchOutcome(rejected=refusal[0], detail=refusal[1])
         record.measured.add(m.detector_id)
         p05, p50, p95 = (float(np.interp(m.chainage_m, env.chainage_m, env.speed_mps[i]))
                          for i in range(3))
@@ -343,17 +368,23 @@ class Predictor:
         self.counters["updates"] += 1
         return envelope, posterior
 
-    def _check_measurement(self, m: Measurement) -> str | None:
+    def _check_measurement(self, m: Measurement) -> tuple[str, str] | None:
+        """(diagnostics key, what is wrong with which field, in its unit), or None."""
         if not _good_id(m.cut_id):
-            return "bad_cut_id"
+            return "bad_cut_id", f"cut_id = {_shown(m.cut_id)}: {ID_RULE}"
         if not _good_id(m.detector_id):
-            return "bad_detector_id"
-        if not all(math.isfinite(x) for x in (m.stamp_s, m.chainage_m, m.speed_mps)):
-            return "non_finite"
+            return "bad_detector_id", f"detector_id = {_shown(m.detector_id)}: {ID_RULE}"
+        for name, value, unit in (("stamp", m.stamp_s, "s since the epoch"),
+                                  ("chainage", m.chainage_m, "m"), ("speed", m.speed_mps, "m/s")):
+            if not math.isfinite(value):
+                return "non_finite", f"{name} = {value} {unit}: expected a finite number"
         if not 0 <= m.speed_mps <= MAX_SPEED_MPS:
-            return "bad_speed"
-        if not 0 < m.chainage_m <= self._config.profile.length_m:
-            return "bad_chainage"
+            return "bad_speed", (f"speed = {m.speed_mps:g} m/s: expected [0, {MAX_SPEED_MPS:g}] "
+                                 "m/s")
+        length = self._config.profile.length_m
+        if not 0 < m.chainage_m <= length:
+            return "bad_chainage", (f"chainage = {m.chainage_m:g} m: expected (0, {length:g}] m "
+                                    "from the release point")
         return None
 
     # -- diagnostics -----------------------------------------------------------------------
@@ -427,6 +458,15 @@ def envelope_of(release: Release, wind: WindEstimate, inputs: SampleSet, run: En
         status=extra | _status(release, wind, summary.arrival_probability, overspeed, gap_s,
                                cfg),
     )
+
+
+ID_RULE = f"expected 1-{MAX_CUT_ID_LENGTH} printable characters, not all blank"
+
+
+def _shown(text: object) -> str:
+    """A received id for a log line: quoted, and cut short when huge."""
+    shown = repr(text)
+    return shown if len(shown) <= 80 else f"{shown[:60]}... ({len(str(text))} characters)"
 
 
 def _good_id(text: object) -> bool:

@@ -115,6 +115,38 @@ def test_bad_releases_are_rejected_by_reason(field: str, value: object, reason: 
     assert p.counters[f"release_rejected.{reason}"] == 1
 
 
+@pytest.mark.parametrize(("field", "value", "fragments"), [
+    ("mass_kg", 68.0, ("mass = 68 kg", "[5000, 5e+06] kg", "tonnes given as kg")),
+    ("speed_mps", 45.0, ("speed = 45 m/s", "(0, 30] m/s")),
+    ("speed_mps", math.nan, ("speed = nan m/s", "finite")),
+    ("frontal_area_m2", 0.5, ("frontal_area = 0.5 m^2", "[1, 30] m^2")),
+    ("t", T0 + 1000, ("900.000 s ahead", "release.future_tolerance_s = 5 s")),
+    ("t", T0 + 100 - 61, ("61.000 s old", "release.max_age_s = 60 s")),
+    ("loading", 7, ("loading_state = 7", "2 (loaded)")),
+    ("cut_id", "x" * 500, ("... (500 characters)", "1-64 printable characters")),
+])
+def test_a_rejected_release_says_which_field_which_value_and_the_unit(
+        field: str, value: object, fragments: tuple[str, ...]) -> None:
+    outcome = make().on_release(rel(1, **{field: value}), T0 + 100)
+    assert outcome.envelope is None
+    for fragment in fragments:
+        assert fragment in outcome.detail, outcome.detail
+    assert len(outcome.detail) < 200  # a huge id is cut short in the log line
+
+
+def test_a_rejected_measurement_says_which_field_which_value_and_the_unit() -> None:
+    p = make()
+    assert p.on_release(rel(1), T0 + 100).envelope is not None
+    cases = [(Measurement(T0, "C1", "r", 9e9, 4.0), "chainage = 9e+09 m: expected (0, 400] m"),
+             (Measurement(T0, "C1", "r", 130.0, -1.0), "speed = -1 m/s: expected [0, 30] m/s"),
+             (Measurement(T0, "C1", "", 130.0, 4.0), "detector_id = ''"),
+             (Measurement(T0, "C9", "r", 130.0, 4.0), "cut_id 'C9': no recent release"),
+             (Measurement(T0, "C1", "r", 10.0, 4.0), "chainage = 10 m: expected [60, 340] m")]
+    for m, fragment in cases:
+        outcome = p.on_measurement(m, T0 + 101)
+        assert outcome.rejected and fragment in outcome.detail, outcome.detail
+
+
 def test_release_age_limit_can_be_switched_off_for_recorded_days() -> None:
     p = make(**{"release.max_age_s": 0.0})
     assert p.on_release(rel(1, t=T0 - 86_400), T0 + 100).envelope is not None
