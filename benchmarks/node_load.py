@@ -23,40 +23,9 @@ from pathlib import Path
 import numpy as np
 import rclpy
 
-from hump_predictor.conversions import release_to_msg, wind_to_msg
-from hump_predictor.events import Loading, Release, WindSample
-from hump_predictor.ros_io import DEFAULT_PARAMS, NodeProcess, YardClient
-
-
-class Probe:
-    """Publishes releases and records when each envelope comes back."""
-
-    def __init__(self) -> None:
-        self.sent: dict[str, float] = {}
-        self.received: dict[str, float] = {}
-        self.duplicates = 0
-        self.client = YardClient("load_probe", on_envelope=self._on_envelope)
-        self.sequence = 0
-
-    def _on_envelope(self, msg) -> None:
-        if msg.cut_id in self.received:
-            self.duplicates += 1
-        self.received[msg.cut_id] = time.perf_counter()
-
-    def release(self, valid: bool = True) -> str:
-        """A release stamped now; an invalid one (a negative mass) must be counted, not lost."""
-        self.sequence += 1
-        cut = f"L{self.sequence:06d}"
-        now = time.time()
-        mass = 60_000.0 if valid else -5.0
-        msg = release_to_msg(Release(now, cut, self.sequence, 0.9, mass, 1, Loading.LOADED))
-        self.sent[cut] = time.perf_counter()
-        self.client.release_pub.publish(msg)
-        return cut
-
-    def latencies_ms(self, cuts: list[str]) -> np.ndarray:
-        return np.array([(self.received[c] - self.sent[c]) * 1e3 for c in cuts
-                         if c in self.received])
+from hump_predictor.conversions import wind_to_msg
+from hump_predictor.events import WindSample
+from hump_predictor.ros_io import DEFAULT_PARAMS, NodeProcess, ReleaseProbe
 
 
 def peak_rss_mb(pid: int) -> float:
@@ -76,7 +45,7 @@ def summary(values: np.ndarray) -> dict:
 def run(quick: bool) -> dict:
     rclpy.init()
     node = NodeProcess(DEFAULT_PARAMS)
-    probe = Probe()
+    probe = ReleaseProbe("load_probe")
     client = probe.client
     out: dict = {"samples": 10_000, "chainages": 8}
     try:
@@ -89,7 +58,7 @@ def run(quick: bool) -> dict:
         cuts = []
         for _ in range(30 if quick else 200):
             cuts.append(probe.release())
-            client.spin_until(lambda c=cuts[-1]: c in probe.received, 5.0)
+            client.spin_until(lambda c=cuts[-1]: c in probe.got, 5.0)
             client.spin_for(0.02)
         out["latency"] = summary(probe.latencies_ms(cuts))
         # 2. sustained rate
@@ -105,12 +74,12 @@ def run(quick: bool) -> dict:
                 invalid += 1
                 continue
             cuts.append(probe.release())
-        client.spin_until(lambda: all(c in probe.received for c in cuts), 30.0)
+        client.spin_until(lambda: all(c in probe.got for c in cuts), 30.0)
         lat = probe.latencies_ms(cuts)
         tail = lat[-max(1, len(lat) // 10):]
         out["sustained"] = {"rate_per_s": rate, "seconds": seconds, "sent": len(cuts) + invalid,
                             "invalid": invalid,
-                            "answered": int(sum(c in probe.received for c in cuts)),
+                            "answered": int(sum(c in probe.got for c in cuts)),
                             **summary(lat),
                             "last_10pct_p50_ms": float(np.percentile(tail, 50)) if len(tail)
                             else None}
@@ -126,9 +95,9 @@ def run(quick: bool) -> dict:
                 invalid += 1
                 continue
             cuts.append(probe.release())
-        client.spin_until(lambda: all(c in probe.received for c in cuts), 30.0)
+        client.spin_until(lambda: all(c in probe.got for c in cuts), 30.0)
         out["burst"] = {"sent": burst, "within_s": 1.0, "invalid": burst - len(cuts),
-                        "answered": int(sum(c in probe.received for c in cuts)),
+                        "answered": int(sum(c in probe.got for c in cuts)),
                         **summary(probe.latencies_ms(cuts))}
         client.spin_for(1.5)  # the next diagnostics count everything
         counts = client.diagnostic_values().get("hump_predictor: releases", {})
@@ -137,8 +106,9 @@ def run(quick: bool) -> dict:
         out["rejections_counted"] = int(counts.get("release_rejected.bad_mass", 0))
         out["invalid_sent"] = invalid
         out["envelopes_counted"] = int(counts.get("envelopes", 0))
-        out["envelopes_received"] = len(probe.received)
+        out["envelopes_received"] = sum(len(t) for t in probe.got.values())
         out["duplicated_envelopes"] = probe.duplicates
+        out["guard_failures_received"] = len(probe.guard_problems)
         out["node_peak_rss_mb"] = peak_rss_mb(node.proc.pid)
     finally:
         client.close()
@@ -173,7 +143,8 @@ def main() -> None:
           f"node, {data['envelopes_received']} envelopes ({data['envelopes_counted']} counted), "
           f"{data['rejections_counted']}/{data['invalid_sent']} invalid counted as rejected; "
           f"silent losses {lost}")
-    print(f"duplicated envelopes: {data['duplicated_envelopes']}; node peak RSS "
+    print(f"duplicated envelopes: {data['duplicated_envelopes']}; envelopes failing the guard: "
+          f"{data['guard_failures_received']}; node peak RSS "
           f"{data['node_peak_rss_mb']:.0f} MB")
 
 

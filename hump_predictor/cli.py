@@ -427,10 +427,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)
-    except InputError as err:
-        print(f"hump-predictor: error: {err}", file=sys.stderr)
-        return EXIT_INPUT_ERROR
-    except OSError as err:
+    except (InputError, OSError) as err:
         print(f"hump-predictor: error: {err}", file=sys.stderr)
         return EXIT_INPUT_ERROR
 

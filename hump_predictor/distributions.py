@@ -141,11 +141,24 @@ class Triangular(Distribution):
 
 
 @dataclass(frozen=True)
-class Normal(Distribution):
-    """Normal with ``mean`` and standard deviation ``std`` (>= 0)."""
+class _ByMoments(Distribution):
+    """A family given by its own mean ``mu`` and standard deviation ``sigma``."""
 
     mu: float
     sigma: float
+
+    @property
+    def mean(self) -> float:
+        return float(self.mu)
+
+    @property
+    def std(self) -> float:
+        return float(self.sigma)
+
+
+@dataclass(frozen=True)
+class Normal(_ByMoments):
+    """Normal with ``mean`` and standard deviation ``std`` (>= 0)."""
 
     def __post_init__(self) -> None:
         finite("normal.mean", self.mu, "field unit")
@@ -160,14 +173,6 @@ class Normal(Distribution):
     def support(self) -> tuple[float, float]:
         z = stats.norm.ppf(1 - TAIL)
         return (self.mu - z * self.sigma, self.mu + z * self.sigma)
-
-    @property
-    def mean(self) -> float:
-        return float(self.mu)
-
-    @property
-    def std(self) -> float:
-        return float(self.sigma)
 
 
 @dataclass(frozen=True)
@@ -219,11 +224,8 @@ class TruncatedNormal(Distribution):
 
 
 @dataclass(frozen=True)
-class LogNormal(Distribution):
+class LogNormal(_ByMoments):
     """Log-normal given by the ``mean`` and ``std`` of the variable itself (both > 0)."""
-
-    mu: float
-    sigma: float
 
     def __post_init__(self) -> None:
         in_range("lognormal.mean", self.mu, "field unit", 0.0, None, low_open=True)
@@ -246,21 +248,10 @@ class LogNormal(Distribution):
         z = stats.norm.ppf(1 - TAIL)
         return (float(np.exp(m - z * s)), float(np.exp(m + z * s)))
 
-    @property
-    def mean(self) -> float:
-        return float(self.mu)
-
-    @property
-    def std(self) -> float:
-        return float(self.sigma)
-
 
 @dataclass(frozen=True)
-class Gamma(Distribution):
+class Gamma(_ByMoments):
     """Gamma given by its ``mean`` and ``std`` (both > 0): shape (mean/std)^2."""
-
-    mu: float
-    sigma: float
 
     def __post_init__(self) -> None:
         in_range("gamma.mean", self.mu, "field unit", 0.0, None, low_open=True)
@@ -285,14 +276,6 @@ class Gamma(Distribution):
     def support(self) -> tuple[float, float]:
         dist = stats.gamma(self.shape, scale=self.scale)
         return (0.0, float(dist.ppf(1 - TAIL)))
-
-    @property
-    def mean(self) -> float:
-        return float(self.mu)
-
-    @property
-    def std(self) -> float:
-        return float(self.sigma)
 
 
 @dataclass(frozen=True)

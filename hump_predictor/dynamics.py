@@ -345,11 +345,11 @@ def integrate_distance(
             idx = np.flatnonzero(moving & (REFINE_PER_SCALE * (w - w_new) > w_new))
             fine = None
             if idx.size:
-                # one call for every piece count; each sample's sub-steps use only its own
-                # values and count, so a sample's result never depends on its batch
+                # one call for every refinement level; each sample's sub-steps use only its
+                # own values and level, so a sample's result never depends on its batch
                 w_end, dt_fine, stop_fine, still = _sub_steps(
                     w[idx], a1[idx], h, a_sec[idx], drag[idx], wind[idx], nodes[j],
-                    _pieces(w[idx], w_new[idx]))
+                    _levels(w[idx], w_new[idx]))
                 w_new[idx] = w_end
                 fine = (idx, dt_fine)
                 if not still.all():
@@ -412,30 +412,29 @@ def _rk4(w: np.ndarray, a1: np.ndarray, h: float | np.ndarray, a_static: np.ndar
     return w + (h / 3.0) * (a1 + 2.0 * (a2 + a3) + a4)
 
 
-def _pieces(w0: np.ndarray, w1: np.ndarray) -> np.ndarray:
-    """Sub-steps for crawling cuts whose w falls from ``w0`` to ``w1`` [m^2/s^2] in a step.
+def _levels(w0: np.ndarray, w1: np.ndarray) -> np.ndarray:
+    """Refinement levels L of crawling cuts whose w falls from ``w0`` to ``w1`` [m^2/s^2].
 
-    A power of two, at most REFINE_MAX_PIECES: REFINE_PER_SCALE pieces per distance over
-    which w would vanish at the step's mean rate, (w0 - w1) / w1 of them per step; 4 for
-    a cut that stops in the step, which places the stop.
+    As fine as 2**L equal pieces, with 2**L <= REFINE_MAX_PIECES: REFINE_PER_SCALE pieces
+    per distance over which w would vanish at the step's mean rate, (w0 - w1) / w1 of them
+    per step; L = 2 for a cut that stops in the step, which places the stop.
     """
     with np.errstate(divide="ignore"):
         need = REFINE_PER_SCALE * (w0 - w1) / np.maximum(w1, 0.0)
-    need = np.clip(np.ceil(need), 2, REFINE_MAX_PIECES)
-    pieces = (2 ** np.ceil(np.log2(need))).astype(int)
-    pieces[w1 <= 0.0] = 4
-    return pieces
+    levels = np.ceil(np.log2(np.clip(np.ceil(need), 2, REFINE_MAX_PIECES))).astype(int)
+    levels[w1 <= 0.0] = 2
+    return levels
 
 
 def _sub_steps(
     w: np.ndarray, a1: np.ndarray, h: float, a_static: np.ndarray, drag: np.ndarray,
-    wind: np.ndarray, start_m: float, count: np.ndarray,
+    wind: np.ndarray, start_m: float, levels: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Cross one grid step of ``h`` [m] from ``start_m`` [m] in graded pieces.
 
-    Sample i, with ``count[i]`` = 2**L, takes pieces h/2, h/4, ..., h/2**L, h/2**L: as
-    fine as ``count[i]`` equal pieces at the end of the step, where a slowing cut's w is
-    smallest, in L + 1 pieces.  All samples advance together; a sample whose pieces are
+    Sample i, at ``levels[i]`` = L, takes pieces h/2, h/4, ..., h/2**L, h/2**L: as fine
+    as 2**L equal pieces at the end of the step, where a slowing cut's w is smallest, in
+    L + 1 pieces.  All samples advance together; a sample whose pieces are
     done, or that has stopped, is held.
 
     Returns
@@ -449,7 +448,7 @@ def _sub_steps(
     moving : ndarray of bool
         Still moving at the end of the step.
     """
-    pieces = np.log2(count).astype(int) + 1
+    pieces = levels + 1
     dt = np.zeros_like(w)
     stop = np.full_like(w, np.nan)
     moving = np.ones(w.shape, dtype=bool)

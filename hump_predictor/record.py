@@ -41,31 +41,6 @@ def role_of(topic: str) -> str:
     return role
 
 
-def bag_qos(qos: Any) -> Any:
-    """An rclpy QoSProfile as rosbags' Qos (the offered QoS stored in the bag)."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
-    from rosbags.interfaces import (
-        Qos,
-        QosDurability,
-        QosHistory,
-        QosLiveliness,
-        QosReliability,
-        QosTime,
-    )
-
-    zero = QosTime(0, 0)
-    return Qos(
-        history=QosHistory.KEEP_ALL if qos.history == HistoryPolicy.KEEP_ALL
-        else QosHistory.KEEP_LAST,
-        depth=int(qos.depth),
-        reliability=QosReliability.BEST_EFFORT if qos.reliability ==
-        ReliabilityPolicy.BEST_EFFORT else QosReliability.RELIABLE,
-        durability=QosDurability.TRANSIENT_LOCAL if qos.durability ==
-        DurabilityPolicy.TRANSIENT_LOCAL else QosDurability.VOLATILE,
-        deadline=zero, lifespan=zero, liveliness=QosLiveliness.AUTOMATIC,
-        liveliness_lease_duration=zero, avoid_ros_namespace_conventions=False)
-
-
 def _types_and_qos() -> dict[str, tuple[type, Any]]:
     from hump_predictor_msgs.msg import (
         ReleaseEvent,
@@ -93,7 +68,7 @@ class Recorder:
     """
 
     def __init__(self, node: Any, writer: BagWriter, topics: Sequence[str]) -> None:
-        from .bag import ROLE_TYPES
+        from .bag import ROLE_TYPES, role_qos
 
         table = _types_and_qos()
         self.node = node
@@ -106,7 +81,8 @@ class Recorder:
             name = node.resolve_topic_name(topic)  # fully qualified, after remapping
             if name in self.counts:
                 raise InputError("--topics", topic, "-", "each topic once")
-            writer.add_topic(name, ROLE_TYPES[role], [bag_qos(qos)])
+            # stored as offered by the node (test_replay_dds checks role_qos against it)
+            writer.add_topic(name, ROLE_TYPES[role], [role_qos(role)])
             self.counts[name] = 0
             self.subscriptions.append(node.create_subscription(
                 msg_type, topic, self._callback(name), qos, raw=True))

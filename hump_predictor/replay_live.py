@@ -41,13 +41,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from .bag import INPUT_ROLES, TYPE_ROLES, RawRecord, read_raw
+from .stream import wait_until
 from .validation import InputError, in_range
 
 NODE_NAME = "hump_predictor_replay"
 MAX_RATE = 100_000.0
 FAST_DEPTH = 1000
 DISCOVERY_SETTLE_S = 0.5  # after matching: lets the node's best-effort reader match us too
-_POLL_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -73,15 +73,6 @@ class LiveReplayResult:
     span_s: float
     synced: bool
     acknowledged: bool
-
-
-def _wait(condition: Any, timeout_s: float, node: Any) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        if time.monotonic() >= deadline or not node.context.ok():
-            return False
-        time.sleep(_POLL_S)
-    return True
 
 
 class _Sync:
@@ -173,7 +164,7 @@ def publish_records(node: Any, executor: Any, records: list[RawRecord], *, fast:
     acked = True
     sync = None
     try:
-        matched = _wait(lambda: all(p.get_subscription_count() >= subscribers
+        matched = wait_until(lambda: all(p.get_subscription_count() >= subscribers
                                     for p in publishers.values()),
                         wait_for_subscribers_s, node)
         if not matched:

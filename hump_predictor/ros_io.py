@@ -3,7 +3,8 @@
 ``NodeProcess`` starts ``python -m hump_predictor.node`` with a parameter file
 in its own process; ``YardClient`` is an rclpy node that publishes wind,
 releases and measurements, collects envelopes and diagnostics, and calls the
-node's parameter and lifecycle services.
+node's parameter and lifecycle services; ``ReleaseProbe`` times releases against their
+envelopes.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
+import numpy as np
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
@@ -29,6 +31,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from .conversions import release_to_msg
+from .envelope import envelope_from_msg, guard
+from .events import Loading, Release
 from .node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
 
 DEFAULT_PARAMS = Path(__file__).resolve().parents[1] / "config" / "hump_predictor.yaml"
@@ -187,6 +192,70 @@ class YardClient:
         """Destroy the client node."""
         self.executor.shutdown()
         self.node.destroy_node()
+
+
+class ReleaseProbe:
+    """Publishes releases stamped now and records every envelope that comes back, for the
+    load benchmark and the fault tests.
+
+    Attributes
+    ----------
+    client : YardClient
+    releases : dict
+        Cut id -> the Release published.
+    sent : dict
+        Cut id -> ``time.perf_counter()`` at publishing [s].
+    got : dict
+        Cut id -> ``time.perf_counter()`` of every envelope received for it [s].
+    messages : dict
+        Cut id -> the last SpeedEnvelope received for it.
+    guard_problems : list
+        (cut id, problems) of every received envelope that fails the output guard.
+    """
+
+    def __init__(self, name: str = "release_probe") -> None:
+        self.client = YardClient(name, on_envelope=self._on_envelope)
+        self.sequence = 0
+        self.releases: dict[str, Release] = {}
+        self.sent: dict[str, float] = {}
+        self.got: dict[str, list[float]] = {}
+        self.messages: dict[str, SpeedEnvelope] = {}
+        self.guard_problems: list[tuple[str, list[str]]] = []
+
+    def _on_envelope(self, msg: SpeedEnvelope) -> None:
+        self.got.setdefault(msg.cut_id, []).append(time.perf_counter())
+        self.messages[msg.cut_id] = msg
+        problems = guard(envelope_from_msg(msg))
+        if problems:
+            self.guard_problems.append((msg.cut_id, problems))
+
+    def release(self, valid: bool = True) -> str:
+        """Publish a release stamped now; an invalid one (a negative mass) must be refused
+        and counted.  Returns its cut id."""
+        self.sequence += 1
+        cut = f"L{self.sequence:06d}"
+        r = Release(time.time(), cut, self.sequence, 0.9, 60_000.0 if valid else -5.0, 1,
+                    Loading.LOADED)
+        self.releases[cut] = r
+        self.sent[cut] = time.perf_counter()
+        self.client.release_pub.publish(release_to_msg(r))
+        return cut
+
+    @property
+    def duplicates(self) -> int:
+        """Envelopes received beyond the first for a cut."""
+        return sum(len(times) - 1 for times in self.got.values())
+
+    def latencies_ms(self, cuts: Sequence[str]) -> np.ndarray:
+        """Publish-to-first-envelope latency of each answered cut of ``cuts`` [ms]."""
+        return np.array([(self.got[c][0] - self.sent[c]) * 1e3 for c in cuts
+                         if c in self.got])
+
+    def spin_to(self, deadline: float) -> None:
+        """Take envelopes until ``deadline`` (``time.perf_counter()``) [s]: a reader that
+        is not read drops the oldest silently."""
+        while (left := deadline - time.perf_counter()) > 0:
+            self.client.executor.spin_once(timeout_sec=min(left, 0.05))
 
 
 def _interrupt(signum: int, frame: object) -> None:

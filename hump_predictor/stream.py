@@ -43,7 +43,6 @@ from .validation import InputError, in_range
 
 if TYPE_CHECKING:
     from rclpy.node import Node
-    from rclpy.publisher import Publisher
     from rclpy.qos import QoSProfile
 
 NODE_NAME = "synthetic_stream"
@@ -116,10 +115,11 @@ class PublishResult:
     acknowledged: bool
 
 
-def wait_for_subscriber(node: Node, publisher: Publisher, timeout_s: float) -> bool:
-    """Wait until ``publisher`` has at least one subscription, at most ``timeout_s`` [s]."""
+def wait_until(condition: Callable[[], bool], timeout_s: float, node: Node) -> bool:
+    """Poll ``condition`` (discovery runs in the middleware's threads) until it holds, at
+    most ``timeout_s`` [s] or until rclpy shuts down; returns whether it held."""
     deadline = time.monotonic() + timeout_s
-    while publisher.get_subscription_count() < 1:
+    while not condition():
         if time.monotonic() >= deadline or not node.context.ok():
             return False
         time.sleep(_POLL_S)
@@ -172,7 +172,7 @@ def publish_stream(
     measurement_pub = node.create_publisher(SpeedMeasurement, MEASUREMENT_TOPIC, event_qos())
     counts = {WindSample: 0, Release: 0, Measurement: 0}
     try:
-        found = wait_for_subscriber(node, release_pub, wait_s)
+        found = wait_until(lambda: release_pub.get_subscription_count() >= 1, wait_s, node)
         if not found:
             log.warning(f"no subscriber on {release_pub.topic_name} after {wait_s:g} s; "
                         "publishing anyway")
@@ -331,10 +331,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
     try:
         return run(args)
-    except InputError as err:
-        print(f"synth-stream: error: {err}", file=sys.stderr)
-        return EXIT_INPUT_ERROR
-    except OSError as err:
+    except (InputError, OSError) as err:
         print(f"synth-stream: error: {err}", file=sys.stderr)
         return EXIT_INPUT_ERROR
 

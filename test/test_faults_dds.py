@@ -22,55 +22,20 @@ import numpy as np
 import pytest
 
 from hump_predictor.config import PredictorConfig, parameters_from_file
-from hump_predictor.conversions import measurement_to_msg, release_to_msg, wind_to_msg
-from hump_predictor.envelope import Status, envelope_from_msg, guard
-from hump_predictor.events import Loading, Measurement, Release, WindSample
+from hump_predictor.conversions import measurement_to_msg, wind_to_msg
+from hump_predictor.envelope import Status, envelope_from_msg
+from hump_predictor.events import Measurement, WindSample
 from hump_predictor.predictor import Predictor
-from hump_predictor.ros_io import NodeProcess, YardClient, write_params
+from hump_predictor.ros_io import NodeProcess, ReleaseProbe, YardClient, write_params
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 SAMPLES = 2000
 LEVEL = {"OK": "0", "WARN": "1", "ERROR": "2", "STALE": "3"}
 
 
-class Stream:
-    """Releases with unique ids and sequence numbers; envelopes received, by cut."""
-
-    def __init__(self) -> None:
-        self.client = YardClient("load_client", on_envelope=self.on_envelope)
-        self.sequence = 0
-        self.sent: dict[str, float] = {}  # cut -> perf_counter at publish
-        self.got: dict[str, list[float]] = {}  # cut -> perf_counter of every envelope
-        self.messages: dict[str, object] = {}
-        self.releases: dict[str, Release] = {}
-
-    def on_envelope(self, msg) -> None:
-        self.got.setdefault(msg.cut_id, []).append(time.perf_counter())
-        self.messages[msg.cut_id] = msg
-        assert guard(envelope_from_msg(msg)) == [], msg.cut_id
-
-    def release(self, valid: bool = True) -> str:
-        self.sequence += 1
-        cut = f"R{self.sequence:05d}"
-        r = Release(time.time(), cut, self.sequence, 1.0, 60_000.0 if valid else -5.0, 1,
-                    Loading.LOADED)
-        self.releases[cut] = r
-        self.sent[cut] = time.perf_counter()
-        self.client.release_pub.publish(release_to_msg(r))
-        return cut
-
-    def latencies_ms(self, cuts: list[str]) -> np.ndarray:
-        return np.array([(self.got[c][0] - self.sent[c]) * 1e3 for c in cuts if c in self.got])
-
-    def spin_to(self, deadline: float) -> None:
-        """Take envelopes until ``deadline`` (perf_counter) [s]: a reader not read drops."""
-        while (left := deadline - time.perf_counter()) > 0:
-            self.client.executor.spin_once(timeout_sec=min(left, 0.05))
-
-
-def start(params: Path) -> tuple[NodeProcess, YardClient, Stream]:
+def start(params: Path) -> tuple[NodeProcess, YardClient, ReleaseProbe]:
     process = NodeProcess(params)
-    stream = Stream()
+    stream = ReleaseProbe("load_client")
     stream.client.wait_for_node()
     return process, stream.client, stream
 
@@ -107,6 +72,7 @@ def test_burst_and_sustained_load_every_release_answered_or_counted(ros, params:
         code, output = process.stop()
     assert sorted(stream.got) == sorted(valid)  # invalid releases: no envelope
     assert all(len(v) == 1 for v in stream.got.values())  # exactly one each
+    assert stream.guard_problems == []
     invalid = len(burst) + len(sustained) - len(valid)
     assert counts["releases_received"] == "160"
     assert counts["release_rejected.bad_mass"] == str(invalid)
@@ -152,6 +118,7 @@ def test_kill_9_mid_stream_then_restart(ros, params: Path) -> None:
         code, output = process.stop()
     assert code == 0 and "Traceback" not in output, output[-2000:]
     assert all(len(v) == 1 for v in stream.got.values())  # no cut has two envelopes
+    assert stream.guard_problems == []
     assert all(c in stream.got for c in before)
     # the restarted node's first envelope is the core's for the same first release
     core = Predictor(PredictorConfig.from_parameters(parameters_from_file(params)), time.time())
@@ -211,3 +178,4 @@ def test_sensor_dropout_and_recovery(ros, tmp_path: Path) -> None:
         client.close()
         code, output = process.stop()
     assert code == 0 and "Traceback" not in output, output[-2000:]
+    assert stream.guard_problems == []

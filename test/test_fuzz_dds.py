@@ -76,14 +76,15 @@ class Fuzz:
         if problems:
             self.guard_problems.append((msg.cut_id, problems))
 
-    def send(self, kind: str, spec: dict) -> None:
+    def send(self, kind: str, spec: dict, fuzzed: bool = True) -> object:
+        """Publish one message and give the twin the same; returns the twin's outcome."""
         msg = self.sender.build(kind, spec)
         # the twin gets what the node gets: CDR strings end at the first NUL character
         seen = deserialize_message(serialize_message(msg), type(msg))
         now = time.time()
         if kind == "wind":
             self.wind_pub.publish(msg)
-            self.twin.on_wind(wind_from_msg(seen), now)
+            outcome = self.twin.on_wind(wind_from_msg(seen), now)
             time.sleep(0.0005)  # the node's wind reader is best effort: never flood it
         elif kind == "release":
             self.client.release_pub.publish(msg)
@@ -92,9 +93,11 @@ class Fuzz:
                 self.cut_ids.append(seen.cut_id)
         else:
             self.client.measure_pub.publish(msg)
-            self.twin.on_measurement(measurement_from_msg(seen), now)
+            outcome = self.twin.on_measurement(measurement_from_msg(seen), now)
         self.sent[kind] += 1
-        self.fuzzed[kind] += 1
+        if fuzzed:
+            self.fuzzed[kind] += 1
+        return outcome
 
     def probe(self, exact: bool) -> None:
         """A valid release; with ``exact``, its envelope must equal the twin's."""
@@ -103,12 +106,8 @@ class Fuzz:
         spec = {"stamp": ("now", 0.0, 0), "cut_id": cut, "sequence": "fresh", "speed": 1.1,
                 "mass": 62_000.0, "wagon_count": 2, "loading_state": 2,
                 "frontal_area": math.nan, "drag_coefficient": math.nan}
-        msg = self.sender.build("release", spec)
-        self.client.release_pub.publish(msg)
-        outcome = self.twin.on_release(release_from_msg(msg), time.time())
+        outcome = self.send("release", spec, fuzzed=False)
         assert outcome.envelope is not None, outcome
-        self.cut_ids.append(cut)
-        self.sent["release"] += 1
         self.probes[cut] = outcome.envelope if exact else None
 
     def node_counters(self) -> dict[str, int]:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -26,6 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message, serialize_message
 
 from helpers import msg_samples
+from helpers.processes import stop
 
 HELPERS = Path(__file__).parent / "helpers"
 DISCOVERY_TIMEOUT_S = 10.0
@@ -119,16 +119,6 @@ def _output(path: Path) -> str:
     return path.read_text(errors="replace") if path.exists() else "<no output>"
 
 
-def _stop(proc: subprocess.Popen) -> int:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=10)
-    return proc.returncode
-
 
 @pytest.mark.dds
 def test_all_messages_over_dds(tmp_path):
@@ -194,7 +184,7 @@ def test_all_messages_over_dds(tmp_path):
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
-        rc = _stop(proc)
+        rc = stop(proc)
 
     for type_name, msg in received.items():
         assert type(msg).__name__ == type_name

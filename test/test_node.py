@@ -173,6 +173,13 @@ def test_rejected_batches_leave_every_value_unchanged(node) -> None:
     assert client.parameters(["wind.window_s"])["wind.window_s"] == 45.0
 
 
+def next_calibration_id(client: YardClient) -> str:
+    """The calibration_id stamped on the envelope of a release published now."""
+    client.release_pub.publish(release_to_msg(release(1, now_s())))
+    assert client.spin_until(lambda: len(client.envelopes) == 1)
+    return client.envelopes[0].calibration_id
+
+
 def test_season_file_loaded_through_a_parameter(node, tmp_path: Path) -> None:
     _, client = node
     season = tmp_path / "winter.yaml"
@@ -187,9 +194,7 @@ def test_season_file_loaded_through_a_parameter(node, tmp_path: Path) -> None:
                                 "calibration.winter.empty_resistance_mean_permille"])
     assert values == {"calibration.winter.calibration_id": "yard-2026-winter-v2",
                       "calibration.winter.empty_resistance_mean_permille": 3.1}
-    client.release_pub.publish(release_to_msg(release(1, now_s())))
-    assert client.spin_until(lambda: len(client.envelopes) == 1)
-    assert client.envelopes[0].calibration_id == "yard-2026-winter-v2"
+    assert next_calibration_id(client) == "yard-2026-winter-v2"
 
 
 def test_a_file_written_by_calibrate_is_accepted_through_set_parameters(node,
@@ -208,9 +213,7 @@ def test_a_file_written_by_calibrate_is_accepted_through_set_parameters(node,
                                 "calibration.summer.loaded_resistance_std_permille"])
     assert values == {"calibration.summer.calibration_id": "calibrated-summer",
                       "calibration.summer.loaded_resistance_std_permille": 0.30}
-    client.release_pub.publish(release_to_msg(release(1, now_s())))
-    assert client.spin_until(lambda: len(client.envelopes) == 1)
-    assert client.envelopes[0].calibration_id == "calibrated-summer"
+    assert next_calibration_id(client) == "calibrated-summer"
 
 
 def test_bad_messages_are_counted_and_do_not_crash_the_node(node) -> None:

@@ -32,6 +32,7 @@ from pathlib import Path
 import pytest
 import rclpy
 
+from helpers.processes import stop
 from hump_predictor.config import PredictorConfig, parameters_from_file
 from hump_predictor.conversions import release_to_msg
 from hump_predictor.events import Loading, Release
@@ -105,15 +106,6 @@ def wait_active(log: Path, proc: subprocess.Popen, timeout_s: float = 30.0) -> f
         time.sleep(0.05)
     raise AssertionError(f"the node did not come up active:\n{log.read_text()}")
 
-
-def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(timeout=15)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
 
 
 def seen(client: YardClient, cut_id: str) -> bool:
@@ -252,7 +244,7 @@ def test_permissive_without_an_enclave_runs_unsecured(keystore: Path, tmp_path: 
             assert proc.poll() is None
             assert "SECURITY ERROR" in log.read_text()  # rcl's note, hidden in a warning
         finally:
-            stop(proc)
+            stop(proc, signal.SIGINT, 15.0)
 
 
 # -- without DDS-Security: what a stranger on the domain can do -----------------------------------
@@ -438,7 +430,7 @@ def test_a_stranger_on_another_host(hosts: Hosts, tmp_path: Path, profile: bool)
             # a client on the yard host, started afterwards, sees the latest envelopes
             local = run_probe(env, "LOCAL1", 950, [], wait_s=20.0, prefix=hosts.on_yard())
         finally:
-            stop(node)
+            stop(node, signal.SIGINT, 15.0)
     assert local["matched"] and local["own_envelope"]
     if profile:
         assert stranger["wait_ended"] - active_at > 2.5  # the node was up all along

@@ -12,7 +12,6 @@ import argparse
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -26,6 +25,7 @@ from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, WindObservat
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
 
+from helpers.processes import stop
 from hump_predictor import stream as synth
 from hump_predictor.events import stamp_to_s
 
@@ -50,15 +50,6 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 def _same(a: float, b: float) -> bool:
     return (math.isnan(a) and math.isnan(b)) or a == b
 
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=10)
 
 
 def test_cli_hook_registers_synth_stream():
@@ -156,7 +147,7 @@ def test_stream_over_dds(tmp_path):
         rc = proc.wait(timeout=10)
     finally:
         if proc is not None:
-            _stop(proc)
+            stop(proc)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -18,6 +18,8 @@ from builtin_interfaces.msg import Time
 from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, WindObservation
 from hypothesis import strategies as st
 
+from hump_predictor.conversions import s_to_stamp
+
 INT32 = (-(2**31), 2**31 - 1)
 UINT32_MAX = 2**32 - 1
 
@@ -106,10 +108,7 @@ class Sender:
     @staticmethod
     def stamp(spec: tuple) -> Time:
         kind, a, b = spec
-        if kind == "abs":
-            return Time(sec=a, nanosec=b)
-        t = time.time() + a
-        return Time(sec=math.floor(t), nanosec=int((t - math.floor(t)) * 1e9) % 10**9)
+        return Time(sec=a, nanosec=b) if kind == "abs" else s_to_stamp(time.time() + a)
 
     def build(self, kind: str, spec: dict):
         """The ROS message of ``spec``; ``kind`` is wind, release or measurement."""
