@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from . import paper
-from .studies import factorial_study, table2, table4, verification
+from .studies import factorial_study, table2, table4, table4_sensitivity, verification
 
 SPEARMAN_KEYS = {"gradient": "gradient_offset_permille", "wind": "wind_mps",
                  "resistance": "resistance_permille", "mass": "mass_kg", "kappa": "kappa",
@@ -38,6 +38,7 @@ def reproduce_data() -> dict:
         ],
         "factorial": {**fact.main, **fact.interaction},
         "monte_carlo": monte_carlo_data(),
+        "monte_carlo_sensitivity": sensitivity_data(),
     }
 
 
@@ -58,6 +59,23 @@ def monte_carlo_data() -> dict:
         "energy_J": pct(mc.energy_j),
         "spearman": {key: float(speed_rho[field][-1]) for key, field in SPEARMAN_KEYS.items()},
     }
+
+
+def sensitivity_data() -> list[dict]:
+    """Table 4 at 60 m under other defensible distribution choices (random draws)."""
+    rows = []
+    for name, mc in table4_sensitivity().items():
+        rho = mc.spearman["speed"]
+        rows.append({
+            "distributions": name, "samples": mc.samples,
+            "speed_mps": {p: float(mc.speed_mps[i, -1]) for i, p in
+                          enumerate(("p5", "p50", "p95"))},
+            "time_p50_s": float(mc.time_s[1, -1]),
+            "energy_p50_J": float(mc.energy_j[1, -1]),
+            "spearman": {k: float(rho[SPEARMAN_KEYS[k]][-1])
+                         for k in ("gradient", "wind", "resistance")},
+        })
+    return rows
 
 
 def _diff(ours: float, theirs: float | None, fmt: str) -> str:
@@ -121,4 +139,13 @@ def reproduce_text(data: dict) -> str:
     for name, value in mc["spearman"].items():
         out.append(f"  Spearman rho, {name:16}           "
                    + _diff(value, paper.SPEARMAN.get(name), "9.3f"))
+    rows = data["monte_carlo_sensitivity"]
+    out += ["", f"Table 4 sensitivity to the distributions, {rows[0]['samples']} random draws "
+            "each: speed P5/P50/P95 [m/s], time P50 [s], energy P50 [MJ], rho gradient/"
+            "wind/resistance"]
+    for row in rows:
+        v, rho = row["speed_mps"], row["spearman"]
+        out.append(f"  {row['distributions']:61} {v['p5']:.3f} {v['p50']:.3f} {v['p95']:.3f}"
+                   f"  {row['time_p50_s']:.2f}  {row['energy_p50_J'] / 1e6:.3f}"
+                   f"  {rho['gradient']:+.3f} {rho['wind']:+.3f} {rho['resistance']:+.3f}")
     return "\n".join(out)

@@ -7,7 +7,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import paper
-from .distributions import Triangular, Uniform
+from .distributions import Distribution, Triangular, TruncatedNormal, Uniform
 from .dynamics import integrate_distance
 from .ensemble import EnsembleSpec, EnsembleSummary, run_ensemble
 from .exact import eq5_speed
@@ -231,15 +231,58 @@ def table4_spec() -> EnsembleSpec:
       range: they describe a fleet mix with no preferred wagon (the 68 t
       baseline sits at the end of the mass range, so it cannot be a mode).
 
-    See the README for how sensitive the percentiles are to this choice.
+    See :func:`table4_sensitivity` and the README for how sensitive the percentiles are
+    to this choice.
     """
-    return EnsembleSpec(
-        release_speed_mps=Triangular(0.25, 0.5, 0.8),
-        mass_kg=Uniform(24_000.0, 68_000.0),
-        kappa=Uniform(0.04, 0.08),
-        frontal_area_m2=Uniform(8.5, 10.5),
-        drag_coefficient=Uniform(0.9, 1.4),
-        resistance_permille=Triangular(1.8, 2.5, 4.2),
-        gradient_offset_permille=Triangular(-3.0, 0.0, 3.0),
-        wind_mps=Triangular(-15.0, 0.0, 15.0),
-    )
+    return _spec_of(_kinds("triangular", "uniform"))
+
+
+# Table 1: baseline and range of every input Table 4 varies
+_TABLE1 = {"release_speed_mps": (0.5, 0.25, 0.8), "mass_kg": (68_000.0, 24_000.0, 68_000.0),
+           "kappa": (0.06, 0.04, 0.08), "frontal_area_m2": (9.5, 8.5, 10.5),
+           "drag_coefficient": (1.2, 0.9, 1.4), "resistance_permille": (2.5, 1.8, 4.2),
+           "gradient_offset_permille": (0.0, -3.0, 3.0), "wind_mps": (0.0, -15.0, 15.0)}
+_OPERATING = ("release_speed_mps", "resistance_permille", "gradient_offset_permille",
+              "wind_mps")
+SENSITIVITY_SAMPLES = 200_000
+
+
+def _kinds(operating: str, vehicle: str, mass: str | None = None) -> dict[str, str]:
+    """The family of every Table 1 input: one for the operating inputs, one for the
+    vehicle's, and optionally another for the mass."""
+    kinds = {k: operating if k in _OPERATING else vehicle for k in _TABLE1}
+    return {**kinds, "mass_kg": mass or vehicle}
+
+
+def _spec_of(kind: dict[str, str]) -> EnsembleSpec:
+    """Each Table 1 input as ``uniform``, ``triangular`` (mode at the baseline) or
+    ``normal`` (truncated to the range, sigma a quarter of it, centred on the baseline)."""
+    def one(name: str) -> Distribution:
+        base, low, high = _TABLE1[name]
+        if kind[name] == "uniform":
+            return Uniform(low, high)
+        if kind[name] == "triangular":
+            return Triangular(low, base, high)
+        return TruncatedNormal(base, (high - low) / 4.0, low, high)
+
+    return EnsembleSpec(**{name: one(name) for name in _TABLE1})
+
+
+def table4_sensitivity(samples: int = SENSITIVITY_SAMPLES,
+                       seed: int = TABLE4_SEED) -> dict[str, EnsembleSummary]:
+    """Table 4 under defensible distribution choices, ``samples`` random draws each.
+
+    Returns the summaries by the name the README's sensitivity table gives them; the
+    chosen set is :func:`table4_spec`.
+    """
+    sets = {
+        "all uniform": _kinds("uniform", "uniform"),
+        "all triangular, mode at baseline (mass mode 68 t)": _kinds("triangular", "triangular"),
+        "triangular, mass uniform": _kinds("triangular", "triangular", "uniform"),
+        "chosen: operating triangular, vehicle uniform": _kinds("triangular", "uniform"),
+        "truncated normal sigma = range/4, mass uniform": _kinds("normal", "normal", "uniform"),
+        "operating truncated normal sigma = range/4, vehicle uniform": _kinds("normal",
+                                                                               "uniform"),
+    }
+    return {name: run_ensemble(paper_profile(), _spec_of(kinds), samples, seed)
+            for name, kinds in sets.items()}

@@ -6,7 +6,7 @@ import pytest
 
 from hump_predictor import paper
 from hump_predictor.report import SPEARMAN_KEYS
-from hump_predictor.studies import TABLE4_SEED, table4
+from hump_predictor.studies import TABLE4_SEED, table4, table4_sensitivity
 
 TOLERANCE = {"speed_mps": 0.03, "time_s": 0.3, "energy_J": 0.01e6}
 SPEARMAN_TOL = 0.03
@@ -46,3 +46,21 @@ def test_table4_at_the_fixed_seed() -> None:
 def test_table4_at_other_seeds(seed: int) -> None:
     failures = check(seed)
     assert not failures, "\n".join(failures)
+
+
+def test_the_distribution_choice_matters_and_uniform_is_too_wide() -> None:
+    """The README's sensitivity table, at 50,000 draws: the chosen set stays within
+    Table 4's speed tolerance, and uniform inputs widen the P5-P95 spread beyond it."""
+    rows = table4_sensitivity(samples=50_000)
+    chosen = rows["chosen: operating triangular, vehicle uniform"]
+    uniform = rows["all uniform"]
+    for i in range(3):
+        ours, theirs = float(chosen.speed_mps[i, -1]), paper.TABLE4["speed_mps"][i]
+        print(f"chosen speed P{(5, 50, 95)[i]}: ours {ours:.3f} paper {theirs:.3f}")
+        assert abs(ours - theirs) <= TOLERANCE["speed_mps"]
+    spread = {name: float(mc.speed_mps[2, -1] - mc.speed_mps[0, -1])
+              for name, mc in rows.items()}
+    paper_spread = paper.TABLE4["speed_mps"][2] - paper.TABLE4["speed_mps"][0]
+    print(f"P5-P95 spread [m/s]: {spread}, paper {paper_spread:.3f}")
+    assert spread["all uniform"] - paper_spread > 0.3
+    assert float(uniform.speed_mps[0, -1]) < paper.TABLE4["speed_mps"][0] - 0.2
