@@ -32,7 +32,7 @@ test: setup
 
 # The live node on the embedded default yard, fed by a synthetic yard stream.
 demo: setup
-	$(VPY) -m hump_predictor.ros_demo $(DEMO_ARGS)
+	$(VPY) -m hump_predictor.ros.demo $(DEMO_ARGS)
 
 lint: setup
 	$(VPY) -m ruff check .
@@ -44,7 +44,7 @@ bench: setup
 
 # The long fuzz run of issue 7: 20,000 hostile messages per input topic (make test sends 2,000).
 fuzz: setup
-	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) -m pytest -s test/test_fuzz_dds.py \
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) -m pytest -s test/dds/test_fuzz.py \
 		--fuzz-messages 20000
 
 # Build folders and setup stamps; keeps .venv (the next setup re-checks each step).

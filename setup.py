@@ -25,8 +25,8 @@ setup(
     python_requires=">=3.10",
     entry_points={
         "console_scripts": [
-            "hump-predictor = hump_predictor.cli:main",
-            "hump_predictor_node = hump_predictor.node:main",
+            "hump-predictor = hump_predictor.cli.main:main",
+            "hump_predictor_node = hump_predictor.ros.node:main",
         ],
     },
 )

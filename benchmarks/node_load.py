@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 import rclpy
 
-from hump_predictor.conversions import wind_to_msg
-from hump_predictor.events import WindSample
-from hump_predictor.ros_io import DEFAULT_PARAMS, NodeProcess, ReleaseProbe
+from hump_predictor.ros.conversions import wind_to_msg
+from hump_predictor.ros.harness import DEFAULT_PARAMS, NodeProcess, ReleaseProbe
+from hump_predictor.service.events import WindSample
 
 
 def peak_rss_mb(pid: int) -> float:

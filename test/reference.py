@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from hump_predictor.dynamics import coefficients
-from hump_predictor.inputs import ModelLevel, SampleSet
-from hump_predictor.profile import Profile
+from hump_predictor.physics.dynamics import coefficients
+from hump_predictor.physics.inputs import ModelLevel, SampleSet
+from hump_predictor.physics.profile import Profile
 
 
 def reference_run(

@@ -18,7 +18,7 @@ from builtin_interfaces.msg import Time
 from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, WindObservation
 from hypothesis import strategies as st
 
-from hump_predictor.conversions import s_to_stamp
+from hump_predictor.ros.conversions import s_to_stamp
 
 INT32 = (-(2**31), 2**31 - 1)
 UINT32_MAX = 2**32 - 1

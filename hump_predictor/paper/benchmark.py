@@ -1,0 +1,192 @@
+"""Side-by-side speed and accuracy of three ways to run the ensemble.
+
+1. ``per-sample loop``: the paper's explicit time-stepping written as a
+   spreadsheet would do it, one sample at a time in plain Python scalars.
+2. ``vectorised time-stepping``: the same scheme on arrays
+   (:func:`~hump_predictor.physics.dynamics.integrate_time`).
+3. ``engine``: RK4 in distance on a shared grid
+   (:func:`~hump_predictor.physics.dynamics.integrate_distance`).
+
+All three run in one process on the same samples; deviations are measured
+against the engine at a 0.25 m step, which the tests check against scipy's
+DOP853 at rtol 1e-12.  Figures are printed, never asserted: the machines are
+shared and noisy.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from hump_predictor.paper.studies import table4_spec
+from hump_predictor.physics.dynamics import coefficients, integrate_distance, integrate_time
+from hump_predictor.physics.inputs import ModelLevel, SampleSet
+from hump_predictor.physics.profile import Profile, default_yard, paper_profile
+from hump_predictor.uncertainty.ensemble import EnsembleSpec, run_ensemble
+
+MOVING_MPS = 0.3  # below this a cut is crawling to a stop; its error is reported apart
+
+
+def per_sample_loop(profile: Profile, samples: SampleSet, dt_s: float = 0.01) -> np.ndarray:
+    """Speed of each sample at the last report chainage by the paper's scheme, in scalar
+    code, as a spreadsheet column would compute it [m/s], shape (n,)."""
+    coef = coefficients(profile, samples, ModelLevel.WIND, 9.81)
+    edges = profile.boundaries_m.tolist()
+    end = float(profile.chainage_m[-1])
+    out = np.full(samples.size, np.nan)
+    for i in range(samples.size):
+        a_sections = coef.a_static[i].tolist()
+        drag, wind = float(coef.drag[i]), float(coef.wind_mps[i])
+        s, v, section = 0.0, float(samples.release_speed_mps[i]), 0
+        while v > 0.0:
+            while s >= edges[section + 1] and section < len(a_sections) - 1:
+                section += 1
+            q = v - wind
+            v_new = v + (a_sections[section] - drag * q * abs(q)) * dt_s
+            s_new = s + v_new * dt_s
+            if s_new >= end:
+                out[i] = v + (end - s) / (s_new - s) * (v_new - v)
+                break
+            s, v = s_new, v_new
+    return out
+
+
+@dataclass(frozen=True)
+class Row:
+    """One method's figures."""
+
+    method: str
+    samples: int
+    measured_samples: int
+    seconds: float
+    max_deviation_mps: float
+    max_deviation_moving_mps: float
+
+    @property
+    def seconds_full(self) -> float:
+        """Time for all samples [s], scaled linearly when only a subset was measured."""
+        return self.seconds * self.samples / self.measured_samples
+
+
+def _timed(func: Callable[[], np.ndarray], repeat: int) -> tuple[float, np.ndarray]:
+    best, result = np.inf, None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = func()
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def compare(
+    profile: Profile, spec: EnsembleSpec, samples: int, loop_samples: int, seed: int = 1
+) -> list[Row]:
+    """Run the three methods on the same ``samples`` draws and return their figures.
+
+    The per-sample loop runs on the first ``loop_samples`` draws only; its time
+    is scaled to the full count (it is linear in the count by construction).
+    """
+    inputs = spec.sample(np.random.default_rng(seed), samples)
+    reference = integrate_distance(profile, inputs, step_m=0.25,
+                                   state_dtype=np.float64).speed_mps[:, -1]
+
+    def deviation(values: np.ndarray, count: int) -> tuple[float, float]:
+        """Largest |error| over all arriving samples, and over those at >= 0.3 m/s."""
+        ref = reference[:count]
+        if not np.array_equal(np.isfinite(values), np.isfinite(ref)):
+            return float("inf"), float("inf")  # disagreement on which samples arrive
+        both = np.isfinite(ref)
+        error = np.abs(values[both] - ref[both])
+        moving = ref[both] >= MOVING_MPS
+        return float(np.max(error, initial=0.0)), float(np.max(error[moving], initial=0.0))
+
+    subset = inputs.take(slice(0, loop_samples))
+    t_loop, v_loop = _timed(lambda: per_sample_loop(profile, subset), 1)
+    t_vec, v_vec = _timed(lambda: integrate_time(profile, inputs).speed_mps[:, -1], 1)
+    t_eng, v_eng = _timed(lambda: integrate_distance(profile, inputs).speed_mps[:, -1], 7)
+    return [
+        Row("per-sample loop (paper, dt 0.01 s)", samples, loop_samples, t_loop,
+            *deviation(v_loop, loop_samples)),
+        Row("vectorised time-stepping (dt 0.01 s)", samples, samples, t_vec,
+            *deviation(v_vec, samples)),
+        Row("engine (RK4 in distance)", samples, samples, t_eng, *deviation(v_eng, samples)),
+    ]
+
+
+def envelope_latency(profile: Profile, spec: EnsembleSpec, samples: int,
+                     repeat: int = 21) -> np.ndarray:
+    """Wall times [s] of full envelopes (sampling, integration, percentiles), shape (repeat,)."""
+    times = []
+    for seed in range(repeat):
+        start = time.perf_counter()
+        run_ensemble(profile, spec, samples, seed, with_spearman=False)
+        times.append(time.perf_counter() - start)
+    return np.asarray(times)
+
+
+def run_benchmarks(quick: bool = False) -> dict:
+    """Every figure of ``hump-predictor bench``, as a dict."""
+    spec = table4_spec()
+    cases = [("paper 60 m section", paper_profile(), 3500, 500 if quick else 3500),
+             ("default yard, 8 chainages", default_yard(), 10_000, 200 if quick else 1000)]
+    out = {"cases": []}
+    for name, profile, n, loop_n in cases:
+        rows = compare(profile, spec, n, loop_n)
+        base = rows[0].seconds_full
+        out["cases"].append({
+            "case": name,
+            "samples": n,
+            "chainages": len(profile.chainages),
+            "rows": [{"method": r.method, "measured_samples": r.measured_samples,
+                      "seconds": r.seconds_full, "speedup_vs_loop": base / r.seconds_full,
+                      "max_deviation_mps": r.max_deviation_mps,
+                      "max_deviation_moving_mps": r.max_deviation_moving_mps} for r in rows],
+        })
+    latency = envelope_latency(default_yard(), spec, 10_000, 7 if quick else 21)
+    out["envelope_10000_default_yard_ms"] = {
+        "median": float(np.median(latency) * 1e3),
+        "p90": float(np.percentile(latency, 90) * 1e3),
+    }
+    out["peak_rss_mb_100000_samples"] = peak_rss_mb(100_000)
+    return out
+
+
+def peak_rss_mb(samples: int) -> float:
+    """Peak resident memory [MB] of a fresh process that runs one ``samples`` ensemble
+    with rank correlations on the default yard (imports included)."""
+    code = (
+        "import resource\n"
+        "from hump_predictor.uncertainty.ensemble import run_ensemble\n"
+        "from hump_predictor.physics.profile import default_yard\n"
+        "from hump_predictor.paper.studies import table4_spec\n"
+        f"run_ensemble(default_yard(), table4_spec(), {int(samples)}, 0)\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=600)
+    return int(out.stdout.split()[-1]) / 1024.0
+
+
+def format_benchmarks(data: dict) -> str:
+    """Plain-text table of :func:`run_benchmarks`."""
+    lines = []
+    for case in data["cases"]:
+        lines.append(f"{case['case']}: {case['samples']} samples, {case['chainages']} chainages")
+        lines.append(f"  {'method':38} {'time [s]':>9} {'speed-up':>9} {'max dev [m/s]':>13}"
+                     f" {'at >=0.3 m/s':>13}")
+        for r in case["rows"]:
+            note = "" if r["measured_samples"] == case["samples"] else (
+                f"  (measured on {r['measured_samples']}, scaled)")
+            lines.append(f"  {r['method']:38} {r['seconds']:9.4f} {r['speedup_vs_loop']:8.0f}x "
+                         f"{r['max_deviation_mps']:13.2e} {r['max_deviation_moving_mps']:13.2e}"
+                         f"{note}")
+    env = data["envelope_10000_default_yard_ms"]
+    lines.append(f"10,000-sample envelope on the default yard: median {env['median']:.1f} ms, "
+                 f"p90 {env['p90']:.1f} ms")
+    lines.append("peak RSS of a 100,000-sample ensemble with rank correlations: "
+                 f"{data['peak_rss_mb_100000_samples']:.0f} MB")
+    return "\n".join(lines)

@@ -1,0 +1,599 @@
+"""The force balance of the seed paper and the two integrators built on it.
+
+Eq. 1-4 of the paper, with ``sin(alpha) ~= i`` and ``cos(alpha) ~= 1``::
+
+    m (1 + kappa) dv/dt = m g (i - f_eq - f_extra) - 1/2 rho C_D A (v - u_w)|v - u_w|
+    ds/dt = v
+
+Dividing by the effective mass gives ``dv/dt = a_static - d (v - u_w)|v - u_w|``
+with ``a_static = g (i - f) / (1 + kappa)`` [m/s^2] (piecewise constant along
+the profile) and ``d = rho C_D A / (2 m (1 + kappa))`` [1/m].  Both integrators
+call :func:`acceleration`, the only implementation of that balance.
+
+Methods
+-------
+``accurate`` (default), :func:`integrate_distance`
+    Classical RK4 on ``w = v^2`` in distance, ``dw/ds = 2 a``, on a grid shared
+    by all samples.  Every section boundary and report chainage is a grid node,
+    so the piecewise-constant gradient never falls inside a step (where RK4
+    would drop to first order) and outputs need no interpolation.  ``w`` is
+    smooth where ``v`` is not (near release), and the time ``dt = ds / v`` is
+    integrated by a quadrature that is exact when ``w`` is linear in ``s``,
+    so a slow release does not spoil travel times.
+``paper``, :func:`integrate_time`
+    The paper's explicit time-stepping: velocity first, then position with the
+    new velocity (semi-implicit Euler), ``dt = 0.01 s``; states at report
+    chainages are linearly interpolated between the two states around them.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from hump_predictor.checks import InputError, in_range
+from hump_predictor.physics.inputs import MAX_SPEED_MPS, ModelLevel, SampleSet
+from hump_predictor.physics.profile import Profile
+
+DEFAULT_STEP_M = 20.0
+# The accurate method carries its state in single precision by default: over a default
+# grid (~25 steps) the rounding (~1e-6 m/s) is far below the 1e-4 m/s bar, and numpy's
+# ufuncs run 1.5-3x faster on float32.  Times are summed in float64.  A fine-step
+# reference needs float64: over 1,000+ steps float32 rounding accumulates to ~1e-4 m/s.
+STATE_DTYPE = np.float32
+# A slowing cut's step is refined as finely as REFINE_PER_SCALE equal pieces per distance
+# over which its w = v^2 would fall to zero at the step's mean rate (at most
+# REFINE_MAX_PIECES), in pieces that halve towards the step's end: near a stop the drag
+# term is not smooth in w, and v = sqrt(w) amplifies the errors of w.  Measured over
+# 10,000-sample ensembles on the default yard (benchmark): <= 5e-5 m/s for cuts moving at
+# >= 0.3 m/s; <= 4e-4 m/s for slower crawlers.
+REFINE_PER_SCALE = 2.0
+REFINE_MAX_PIECES = 16
+DEFAULT_DT_S = 0.01
+DEFAULT_MAX_TIME_S = 3600.0
+# The first steps after release are graded, h_max / 2**k, so the drag term,
+# which is not smooth in w at v -> 0, is resolved while v is small.
+_START_GRADING = (16, 8, 4, 2)
+
+
+@dataclass(frozen=True)
+class Coefficients:
+    """Per-sample coefficients of the force balance.
+
+    Attributes
+    ----------
+    a_static : ndarray, shape (n, n_sections)
+        Gravity minus mechanical resistance per unit effective mass [m/s^2].
+    drag : ndarray, shape (n,)
+        Aerodynamic coefficient d = rho C_D A / (2 m (1 + kappa)) [1/m].
+    wind_mps : ndarray, shape (n,)
+        Track-aligned wind u_w [m/s], positive = tailwind.
+    """
+
+    a_static: np.ndarray
+    drag: np.ndarray
+    wind_mps: np.ndarray
+
+
+def coefficients(
+    profile: Profile, samples: SampleSet, level: ModelLevel, gravity_mps2: float
+) -> Coefficients:
+    """Reduce validated inputs to the coefficients of the force balance.
+
+    Parameters
+    ----------
+    profile : Profile
+        Sections and their gradients.
+    samples : SampleSet
+        Per-sample inputs, n samples.
+    level : ModelLevel
+        IDEAL drops resistance, rotating inertia and drag; CONSTANT drops drag.
+    gravity_mps2 : float
+        g [m/s^2].
+
+    Returns
+    -------
+    Coefficients
+    """
+    grade = profile.gradient_ratio[None, :] + samples.gradient_offset_permille[:, None] / 1000.0
+    if level is ModelLevel.IDEAL:
+        n = samples.size
+        return Coefficients(
+            a_static=gravity_mps2 * np.broadcast_to(grade, (n, grade.shape[1])).copy(),
+            drag=np.zeros(n),
+            wind_mps=np.zeros(n),
+        )
+    inertia = 1.0 + samples.kappa
+    resistance = (
+        samples.resistance_permille[:, None] / 1000.0 + profile.extra_resistance_ratio[None, :]
+    )
+    a_static = gravity_mps2 * (grade - resistance) / inertia[:, None]
+    if level is ModelLevel.CONSTANT:
+        drag = np.zeros(samples.size)
+    else:
+        drag = (
+            0.5
+            * samples.air_density_kgpm3
+            * samples.drag_coefficient
+            * samples.frontal_area_m2
+            / (samples.mass_kg * inertia)
+        )
+    return Coefficients(a_static=a_static, drag=drag, wind_mps=samples.wind_mps.copy())
+
+
+def acceleration(
+    speed_mps: np.ndarray, a_static: np.ndarray, drag: np.ndarray, wind_mps: np.ndarray
+) -> np.ndarray:
+    """The force balance, Eq. 1 divided by the effective mass.
+
+    Parameters
+    ----------
+    speed_mps : ndarray, shape (n,)
+        Cut speed v [m/s].
+    a_static : ndarray, shape (n,)
+        Gravity minus resistance per unit effective mass on the current section [m/s^2].
+    drag : ndarray, shape (n,)
+        Aerodynamic coefficient d [1/m].
+    wind_mps : ndarray, shape (n,)
+        Track-aligned wind u_w [m/s], positive = tailwind.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        dv/dt [m/s^2].  The signed product keeps the drag direction: a tailwind
+        faster than the cut pushes it, with no jump at v = u_w.
+    """
+    relative = speed_mps - wind_mps
+    return a_static - drag * relative * np.abs(relative)
+
+
+@dataclass(frozen=True)
+class History:
+    """States along the run, one column per grid node or time step.
+
+    Attributes
+    ----------
+    time_s, chainage_m, speed_mps, acceleration_mps2 : ndarray, shape (n, n_nodes)
+        Elapsed time [s], position [m], speed [m/s] and dv/dt [m/s^2].  A sample
+        that has stopped keeps its last state.
+    """
+
+    time_s: np.ndarray
+    chainage_m: np.ndarray
+    speed_mps: np.ndarray
+    acceleration_mps2: np.ndarray
+
+
+@dataclass(frozen=True)
+class EnsembleRun:
+    """States of n samples at the profile's k report chainages.
+
+    Attributes
+    ----------
+    chainage_m : ndarray, shape (k,)
+        Report chainages [m].
+    speed_mps : ndarray, shape (n, k)
+        Speed at each chainage [m/s]; NaN where the sample did not arrive.
+    time_s : ndarray, shape (n, k)
+        Time after release [s]; NaN where the sample did not arrive.
+    arrived : ndarray of bool, shape (n, k)
+        Whether the sample reached each chainage.
+    stop_chainage_m : ndarray, shape (n,)
+        Where a sample stopped [m]; NaN if it reached the end of the profile.
+    mass_kg : ndarray, shape (n,)
+        Sample masses [kg], for the energies.
+    history : History or None
+        Full states, when requested.
+    """
+
+    chainage_m: np.ndarray
+    speed_mps: np.ndarray
+    time_s: np.ndarray
+    arrived: np.ndarray
+    stop_chainage_m: np.ndarray
+    mass_kg: np.ndarray
+    history: History | None = None
+
+    @property
+    def energy_j(self) -> np.ndarray:
+        """Translational kinetic energy 1/2 m v^2 at each chainage [J], shape (n, k)."""
+        return 0.5 * self.mass_kg[:, None] * self.speed_mps**2
+
+
+def distance_grid(
+    profile: Profile, step_m: float, start_chainage_m: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """The shared integration grid of the accurate method.
+
+    Parameters
+    ----------
+    profile : Profile
+    step_m : float
+        Largest step h_max [m], > 0.
+    start_chainage_m : float
+        Where integration starts [m], in [0, profile length).
+
+    Returns
+    -------
+    nodes : ndarray, shape (m + 1,)
+        Grid chainages [m] from the start to the last report chainage; contains
+        every section boundary and report chainage in between.
+    section : ndarray of int, shape (m,)
+        Section index of each interval.
+    """
+    step = in_range("step_m", step_m, "m", 0.0, 100.0, low_open=True)
+    start = in_range("start_chainage_m", start_chainage_m, "m", 0.0, profile.length_m)
+    last = float(profile.chainage_m[-1])
+    if start >= last:
+        raise InputError("start_chainage_m", start_chainage_m, "m",
+                         f"a position before the last report chainage {last:g} m")
+    # nothing beyond the last report chainage is needed
+    breaks = np.union1d(profile.boundaries_m, profile.chainage_m)
+    breaks = breaks[breaks <= profile.chainage_m[-1]]
+    breaks = np.concatenate(([start], breaks[breaks > start]))
+    graded = start + np.cumsum([step / k for k in _START_GRADING])
+    nodes = [start]
+    for left, right in itertools.pairwise(breaks):
+        if left == start:
+            nodes.extend(graded[graded < right - 1e-9 * step].tolist())
+            left = nodes[-1]
+        count = max(1, int(np.ceil((right - left) / step - 1e-9)))
+        nodes.extend(np.linspace(left, right, count + 1)[1:].tolist())
+    grid = np.asarray(nodes)
+    midpoints = 0.5 * (grid[:-1] + grid[1:])
+    return grid, profile.section_index(midpoints)
+
+
+def integrate_distance(
+    profile: Profile,
+    samples: SampleSet,
+    level: ModelLevel = ModelLevel.WIND,
+    gravity_mps2: float = 9.81,
+    step_m: float = DEFAULT_STEP_M,
+    keep_history: bool = False,
+    start_chainage_m: float = 0.0,
+    start_time_s: float | np.ndarray = 0.0,
+    speed_caps_mps: dict[int, float] | None = None,
+    state_dtype: type[np.floating] = STATE_DTYPE,
+) -> EnsembleRun:
+    """Integrate all samples at once over the profile (the accurate method).
+
+    Parameters
+    ----------
+    profile : Profile
+        Sections and report chainages.
+    samples : SampleSet
+        n validated samples.
+    level : ModelLevel
+        Which terms of the force balance to keep.
+    gravity_mps2 : float
+        g [m/s^2].
+    step_m : float
+        Largest distance step [m]; the default meets 1e-4 m/s against a
+        converged reference (see the tests and the benchmark).
+    keep_history : bool
+        Also return the states at every grid node.
+    start_chainage_m : float
+        Where the samples are [m]; ``samples.release_speed_mps`` is their speed
+        there.  0 (the release point) unless restarting from a measurement.
+        Must lie before the last report chainage.
+    start_time_s : float or ndarray, shape (n,)
+        Time since release at the start [s].
+    speed_caps_mps : dict of int to float, optional
+        Retarders modelled as bringing a faster cut to a target speed: report
+        chainage index -> exit speed [m/s].  The speed reported at that
+        chainage is the entry speed; the cut leaves it at min(v, cap).  A start
+        at a retarder's chainage starts from its exit.
+    state_dtype : numpy.float32 or numpy.float64
+        Precision of the integrated state; see STATE_DTYPE.  float64 for
+        references at fine steps.
+
+    Returns
+    -------
+    EnsembleRun
+        A stall is a result: ``arrived`` is False from the stop onwards and
+        ``stop_chainage_m`` says where.  Report chainages at or before the
+        start are not integrated: NaN and ``arrived`` False.
+    """
+    if state_dtype not in (np.float32, np.float64):
+        raise InputError("state_dtype", state_dtype, "-", "numpy.float32 or numpy.float64")
+    coef = coefficients(profile, samples, level, gravity_mps2)
+    nodes, section = distance_grid(profile, step_m, start_chainage_m)
+    ahead = profile.chainage_m > nodes[0]
+    report = np.searchsorted(nodes, profile.chainage_m[ahead])
+    n, k = samples.size, report.size
+    speed_out = np.full((n, k), np.nan)
+    time_out = np.full((n, k), np.nan)
+    stop = np.full(n, np.nan)
+    moving = np.ones(n, dtype=bool)
+    drag = coef.drag.astype(state_dtype)
+    wind = coef.wind_mps.astype(state_dtype)
+    a_static = np.ascontiguousarray(coef.a_static.T, dtype=state_dtype)  # a row per section
+
+    def accel(w: np.ndarray, a_static: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        v = np.sqrt(np.maximum(w, 0.0))
+        return v, acceleration(v, a_static, drag, wind)
+
+    w = (samples.release_speed_mps**2).astype(state_dtype)
+    t = np.broadcast_to(np.asarray(start_time_s, dtype=float), (n,)).copy()
+    skipped_cols = int((~ahead).sum())
+    caps = {}
+    for index, cap in (speed_caps_mps or {}).items():
+        limit = in_range(f"speed_caps_mps[{index}]", cap, "m/s", 0.0, MAX_SPEED_MPS)
+        if index >= skipped_cols:
+            caps[index - skipped_cols] = limit
+        elif profile.chainage_m[index] == nodes[0]:  # starting at a retarder: leave it
+            w = np.minimum(w, limit**2)
+    v, a1 = accel(w, a_static[section[0]])
+    hist = [(t.copy(), v, a1)] if keep_history else []
+    current = section[0]
+    a_sec = a_static[current]
+    out_col = 0
+    all_moving = True
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for j in range(nodes.size - 1):
+            h = float(nodes[j + 1] - nodes[j])
+            if section[j] != current:
+                current = section[j]
+                a_sec = a_static[current]
+                v, a1 = accel(w, a_sec)
+            w_new = _rk4(w, a1, h, a_sec, drag, wind)
+            # a cut slowing to a crawl or a stop: sqrt(w) is not smooth there, so its step
+            # is split so that each piece is short against the distance w takes to vanish
+            idx = np.flatnonzero(moving & (REFINE_PER_SCALE * (w - w_new) > w_new))
+            fine = None
+            if idx.size:
+                # one call for every refinement level; each sample's sub-steps use only its
+                # own values and level, so a sample's result never depends on its batch
+                w_end, dt_fine, stop_fine, still = _sub_steps(
+                    w[idx], a1[idx], h, a_sec[idx], drag[idx], wind[idx], nodes[j],
+                    _levels(w[idx], w_new[idx]))
+                w_new[idx] = w_end
+                fine = (idx, dt_fine)
+                if not still.all():
+                    stop[idx] = np.where(still, stop[idx], stop_fine)
+                    moving[idx] &= still
+                    all_moving = False
+            if not all_moving:
+                w_new = np.where(moving, w_new, 0.0)
+            v_new, a_end = accel(w_new, a_sec)
+            dt = _step_time(h, w, w_new, v, v_new, a1, a_end)
+            if fine is not None:
+                dt[fine[0]] = fine[1]
+            t = t + dt if all_moving else np.where(moving, t + dt, t)
+            w, v, a1 = w_new, v_new, a_end
+            if keep_history:
+                hist.append((t.copy(), v, a_end))
+            while out_col < k and report[out_col] == j + 1:
+                speed_out[:, out_col] = np.where(moving, v, np.nan)
+                time_out[:, out_col] = np.where(moving, t, np.nan)
+                if out_col in caps:
+                    w = np.minimum(w, caps[out_col] ** 2)
+                    v, a1 = accel(w, a_sec)
+                out_col += 1
+    history = None
+    if keep_history:
+        times, speeds, accs = (np.stack(col, axis=1) for col in zip(*hist, strict=True))
+        history = History(
+            time_s=times,
+            chainage_m=np.broadcast_to(nodes, times.shape).copy(),
+            speed_mps=speeds,
+            acceleration_mps2=accs,
+        )
+    skipped = np.full((n, skipped_cols), np.nan)
+    speed_out = np.hstack((skipped, speed_out))
+    time_out = np.hstack((skipped, time_out))
+    return EnsembleRun(
+        chainage_m=profile.chainage_m,
+        speed_mps=speed_out,
+        time_s=time_out,
+        arrived=np.isfinite(speed_out),
+        stop_chainage_m=stop,
+        mass_kg=np.asarray(samples.mass_kg, dtype=float),
+        history=history,
+    )
+
+
+def _rk4(w: np.ndarray, a1: np.ndarray, h: float | np.ndarray, a_static: np.ndarray,
+         drag: np.ndarray, wind: np.ndarray) -> np.ndarray:
+    """One classical RK4 step of dw/ds = 2 a(sqrt(w)) from ``w`` [m^2/s^2] over ``h`` [m].
+
+    ``a1`` is the acceleration at the start [m/s^2]; stages clip w at 0.
+    """
+
+    def accel(x: np.ndarray) -> np.ndarray:
+        return acceleration(np.sqrt(np.maximum(x, 0.0)), a_static, drag, wind)
+
+    a2 = accel(w + h * a1)
+    a3 = accel(w + h * a2)
+    a4 = accel(w + 2.0 * h * a3)
+    return w + (h / 3.0) * (a1 + 2.0 * (a2 + a3) + a4)
+
+
+def _levels(w0: np.ndarray, w1: np.ndarray) -> np.ndarray:
+    """Refinement levels L of crawling cuts whose w falls from ``w0`` to ``w1`` [m^2/s^2].
+
+    As fine as 2**L equal pieces, with 2**L <= REFINE_MAX_PIECES: REFINE_PER_SCALE pieces
+    per distance over which w would vanish at the step's mean rate, (w0 - w1) / w1 of them
+    per step; L = 2 for a cut that stops in the step, which places the stop.
+    """
+    with np.errstate(divide="ignore"):
+        need = REFINE_PER_SCALE * (w0 - w1) / np.maximum(w1, 0.0)
+    levels = np.ceil(np.log2(np.clip(np.ceil(need), 2, REFINE_MAX_PIECES))).astype(int)
+    levels[w1 <= 0.0] = 2
+    return levels
+
+
+def _sub_steps(
+    w: np.ndarray, a1: np.ndarray, h: float, a_static: np.ndarray, drag: np.ndarray,
+    wind: np.ndarray, start_m: float, levels: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Cross one grid step of ``h`` [m] from ``start_m`` [m] in graded pieces.
+
+    Sample i, at ``levels[i]`` = L, takes pieces h/2, h/4, ..., h/2**L, h/2**L: as fine
+    as 2**L equal pieces at the end of the step, where a slowing cut's w is smallest, in
+    L + 1 pieces.  All samples advance together; a sample whose pieces are
+    done, or that has stopped, is held.
+
+    Returns
+    -------
+    w_end : ndarray
+        w at the end of the step [m^2/s^2]; 0 where the cut stopped.
+    dt : ndarray
+        Time taken [s] (until the stop, for stopped cuts).
+    stop : ndarray
+        Where the cut stopped [m]; NaN if it did not.
+    moving : ndarray of bool
+        Still moving at the end of the step.
+    """
+    pieces = levels + 1
+    dt = np.zeros_like(w)
+    stop = np.full_like(w, np.nan)
+    moving = np.ones(w.shape, dtype=bool)
+    v = np.sqrt(w)
+    for i in range(int(pieces.max())):
+        active = moving & (pieces > i)
+        hs = np.where(pieces - 1 > i, h * 0.5 ** (i + 1), h * 0.5**i).astype(w.dtype)
+        w_new = _rk4(w, a1, hs, a_static, drag, wind)
+        stopped = active & (w_new <= 0.0)
+        if stopped.any():
+            frac = np.clip(w / (w - w_new), 0.0, 1.0)
+            stop = np.where(stopped, start_m + h * (1.0 - 0.5**i) + frac * hs, stop)
+            moving &= ~stopped
+            active &= ~stopped
+        w_new = np.where(active, w_new, np.where(stopped, 0.0, w))
+        v_new = np.sqrt(w_new)
+        a_end = acceleration(v_new, a_static, drag, wind)
+        dt += np.where(active, _step_time(hs, w, w_new, v, v_new, a1, a_end), 0.0)
+        w, v, a1 = w_new, v_new, a_end
+    return w, dt, stop, moving
+
+
+def _step_time(
+    h: float | np.ndarray,
+    w0: np.ndarray,
+    w1: np.ndarray,
+    v0: np.ndarray,
+    v1: np.ndarray,
+    a0: np.ndarray,
+    a1: np.ndarray,
+) -> np.ndarray:
+    """Time to cover one step of length ``h`` [m], the integral of ds / sqrt(w(s)) [s].
+
+    ``w`` is the cubic Hermite interpolant of the end values ``w0``, ``w1``
+    [m^2/s^2] (speeds ``v0``, ``v1`` [m/s]) and slopes ``2 a0``, ``2 a1``
+    (``a`` in [m/s^2]).  Substituting y = sqrt(L(s)), with L the linear
+    interpolant, removes the 1/sqrt singularity of a slow cut and leaves
+    ``2 h / (v0 + v1)`` times the integral over [0, 1] of a smooth ratio that is
+    exactly 1 at both ends.  Simpson's rule therefore needs w at one point only,
+    ``tau = (3 v0 + v1) / (4 (v0 + v1))``, and is exact for linear w (constant
+    acceleration) and for a ratio cubic in the substituted variable.
+    """
+    total_speed = v0 + v1
+    inv = 1.0 / total_speed
+    tau = (0.5 * total_speed + v0) * inv
+    tau *= 0.5
+    dw = w1 - w0
+    c1 = (2.0 * h) * a0
+    c3 = (2.0 * h) * (a0 + a1) - 2.0 * dw
+    c2 = dw - c1 - c3
+    w_mid = c3 * tau  # Horner: w0 + tau (c1 + tau (c2 + tau c3))
+    w_mid += c2
+    w_mid *= tau
+    w_mid += c1
+    w_mid *= tau
+    w_mid += w0
+    np.maximum(w_mid, 1e-30, out=w_mid)  # 1e-30: representable in float32
+    np.sqrt(w_mid, out=w_mid)
+    total = 1.0 / w_mid
+    total += inv
+    total *= (2.0 / 3.0) * h
+    return total
+
+
+def integrate_time(
+    profile: Profile,
+    samples: SampleSet,
+    level: ModelLevel = ModelLevel.WIND,
+    gravity_mps2: float = 9.81,
+    dt_s: float = DEFAULT_DT_S,
+    max_time_s: float = DEFAULT_MAX_TIME_S,
+    keep_history: bool = False,
+) -> EnsembleRun:
+    """The paper's explicit time-stepping, for all samples at once.
+
+    Parameters
+    ----------
+    profile : Profile
+    samples : SampleSet
+        n validated samples.
+    level : ModelLevel
+    gravity_mps2 : float
+        g [m/s^2].
+    dt_s : float
+        Time step [s], > 0.
+    max_time_s : float
+        A sample still rolling after this time [s] is reported as not arrived
+        (stopped where it is), so a near-equilibrium cut cannot hang the loop.
+    keep_history : bool
+        Also return the state after every step.
+
+    Returns
+    -------
+    EnsembleRun
+    """
+    dt = in_range("dt_s", dt_s, "s", 0.0, 1.0, low_open=True)
+    in_range("max_time_s", max_time_s, "s", 0.0, 86_400.0, low_open=True)
+    coef = coefficients(profile, samples, level, gravity_mps2)
+    report = profile.chainage_m
+    end = profile.length_m
+    n, k = samples.size, report.size
+    speed_out = np.full((n, k), np.nan)
+    time_out = np.full((n, k), np.nan)
+    stop = np.full(n, np.nan)
+    rows = np.arange(n)
+    s = np.zeros(n)
+    v = samples.release_speed_mps.astype(float).copy()
+    t = 0.0
+    moving = np.ones(n, dtype=bool)
+    hist = []
+    for step in range(int(np.ceil(max_time_s / dt))):
+        sec = profile.section_index(s)
+        a = acceleration(v, coef.a_static[rows, sec], coef.drag, coef.wind_mps)
+        if keep_history:
+            hist.append((np.full(n, t), s.copy(), v.copy(), a))
+        v_new = np.where(moving, v + a * dt, v)
+        stopped = moving & (v_new <= 0.0)
+        v_new = np.where(stopped, 0.0, v_new)
+        s_new = np.where(moving, s + v_new * dt, s)
+        for col in range(k):
+            crossed = moving & (s < report[col]) & (s_new >= report[col])
+            if crossed.any():
+                frac = (report[col] - s[crossed]) / (s_new[crossed] - s[crossed])
+                speed_out[crossed, col] = v[crossed] + frac * (v_new[crossed] - v[crossed])
+                time_out[crossed, col] = t + frac * dt
+        stop = np.where(stopped, s, stop)
+        moving &= ~stopped & (s_new < end)
+        s, v, t = s_new, v_new, (step + 1) * dt
+        if not moving.any():
+            break
+    timed_out = moving
+    stop = np.where(timed_out, s, stop)
+    history = None
+    if keep_history:
+        a = acceleration(v, coef.a_static[rows, profile.section_index(s)], coef.drag,
+                         coef.wind_mps)
+        hist.append((np.full(n, t), s.copy(), v.copy(), a))
+        times, ss, vs, accs = (np.stack(col, axis=1) for col in zip(*hist, strict=True))
+        history = History(time_s=times, chainage_m=ss, speed_mps=vs, acceleration_mps2=accs)
+    return EnsembleRun(
+        chainage_m=report,
+        speed_mps=speed_out,
+        time_s=time_out,
+        arrived=np.isfinite(speed_out),
+        stop_chainage_m=stop,
+        mass_kg=np.asarray(samples.mass_kg, dtype=float),
+        history=history,
+    )

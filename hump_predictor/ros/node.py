@@ -1,0 +1,318 @@
+"""hump_predictor_node: the ROS 2 adapter around :class:`~hump_predictor.service.predictor.Predictor`.
+
+Callbacks convert a message to core values, call the predictor, and convert
+the result back; nothing else happens here.  The node is a managed (lifecycle)
+node: while it is not active every callback returns at once, because rclpy
+delivers subscription callbacks to inactive lifecycle nodes.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement, WindObservation
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+from rclpy.executors import ExternalShutdownException
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+from hump_predictor.checks import InputError
+from hump_predictor.params.config import PredictorConfig, check_value
+from hump_predictor.params.declarations import DEFAULT_SEASONS, ParameterSpec, parameter_table
+from hump_predictor.params.season import load_season_file
+from hump_predictor.ros.conversions import diagnostics_to_msg, envelope_to_msg
+from hump_predictor.service.events import measurement_from_msg, release_from_msg, wind_from_msg
+from hump_predictor.service.predictor import Predictor
+
+NODE_NAME = "hump_predictor"
+EXIT_BAD_PARAMETERS = 2
+# Deep enough that a burst of releases is never dropped silently by the middleware.
+EVENT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                       depth=1000, durability=DurabilityPolicy.VOLATILE)
+WIND_QOS = QoSProfile(reliability=qos_profile_sensor_data.reliability,
+                      history=HistoryPolicy.KEEP_LAST, depth=200,
+                      durability=qos_profile_sensor_data.durability)
+# A late-joining display gets the latest envelopes.
+ENVELOPE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                          history=HistoryPolicy.KEEP_LAST, depth=50,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DIAGNOSTICS_PERIOD_S = 1.0
+
+_TYPES = {"bool": ParameterType.PARAMETER_BOOL, "int": ParameterType.PARAMETER_INTEGER,
+          "float": ParameterType.PARAMETER_DOUBLE, "str": ParameterType.PARAMETER_STRING,
+          "float[]": ParameterType.PARAMETER_DOUBLE_ARRAY,
+          "str[]": ParameterType.PARAMETER_STRING_ARRAY}
+
+
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    """The ParameterDescriptor of one declared parameter (description, type, range)."""
+    desc = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind],
+                               description=spec.description, read_only=spec.read_only)
+    if spec.kind == "float" and spec.low is not None:
+        desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                        to_value=float(spec.high))]
+    elif spec.kind == "int" and spec.low is not None:
+        desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high))]
+    return desc
+
+
+class HumpPredictorNode(LifecycleNode):
+    """Subscribes to wind, releases and measured speeds; publishes envelopes and diagnostics."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        seasons = self._declare_seasons()
+        self._table = parameter_table(seasons)
+        for spec in self._table.values():
+            if spec.name != "calibration.seasons":
+                self._declare(spec)
+        # raises InputError with the parameter's name: the node refuses to start
+        self._config = PredictorConfig.from_parameters(
+            {name: self.get_parameter(name).value for name in self._table})
+        self._pending: PredictorConfig | None = None
+        self._predictor: Predictor | None = None
+        self._active = False
+        self._entities: list = []
+        self._envelope_pub = None
+        self._diagnostics_pub = None
+        self.add_pre_set_parameters_callback(self._pre_set_parameters)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    # -- parameters ------------------------------------------------------------------------
+    def _declare_seasons(self) -> list[str]:
+        spec = parameter_table(DEFAULT_SEASONS)["calibration.seasons"]
+        self._declare(spec)
+        return list(self.get_parameter(spec.name).value)
+
+    def _declare(self, spec: ParameterSpec) -> None:
+        try:
+            self.declare_parameter(spec.name, spec.default, descriptor(spec))
+        except Exception as err:  # wrong type or out of range in the parameter file
+            raise _startup_error(spec, _override_of(self, spec.name), err) from None
+
+    def _pre_set_parameters(self, parameters: list[Parameter]) -> list[Parameter]:
+        """Accept 18 for a double, and expand calibration.file into its season's values.
+
+        Never raises: rclpy runs this inside its parameter service, where an exception
+        would end the node.  Anything it cannot make sense of goes on unchanged, for
+        rclpy's type checks and ``_on_set_parameters`` to refuse with a reason.
+        """
+        try:
+            return self._expand(parameters)
+        except Exception:  # a hostile batch (a list for a path, ...): refused later
+            return parameters
+
+    def _expand(self, parameters: list[Parameter]) -> list[Parameter]:
+        out = []
+        for p in parameters:
+            spec = self._table.get(p.name)
+            if spec and spec.kind == "float" and p.type_ == Parameter.Type.INTEGER:
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            elif spec and spec.kind == "float[]" and p.type_ == Parameter.Type.INTEGER_ARRAY:
+                p = Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
+            out.append(p)
+        named = {p.name for p in out}
+        for p in parameters:
+            if p.name == "calibration.file" and isinstance(p.value, str) and p.value \
+                    and not self._config["calibration.locked"]:
+                try:
+                    calibration = load_season_file(p.value)
+                except InputError:
+                    continue  # _on_set_parameters rejects the batch with the reason
+                out.extend(Parameter(k, value=v) for k, v in calibration.as_parameters().items()
+                           if k not in named and k in self._table)
+        return out
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Validate the whole batch; on success it takes effect from the next release."""
+        try:
+            changes = {p.name: p.value for p in parameters}
+            base = self._pending or self._config
+            pending = base.updated(changes)  # read-only and lock checks before any file is read
+            path = changes.get("calibration.file")
+            if path:
+                load_season_file(path)
+            self._pending = pending
+            return SetParametersResult(successful=True)
+        except InputError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        except Exception as err:  # never let a bad batch take the node down
+            return SetParametersResult(successful=False, reason=f"{type(err).__name__}: {err}")
+
+    def _apply_pending(self) -> None:
+        """Put an accepted parameter batch in force (between events, never during one)."""
+        if self._pending is not None:
+            self._config, self._pending = self._pending, None
+            if self._predictor is not None:
+                self._predictor.reconfigure(self._config)
+
+    # -- lifecycle -------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._apply_pending()
+        self._predictor = Predictor(self._config, self._now_s())
+        self._envelope_pub = self.create_lifecycle_publisher(SpeedEnvelope, "envelope",
+                                                             ENVELOPE_QOS)
+        self._diagnostics_pub = self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics",
+                                                                10)
+        self._entities = [
+            self.create_subscription(WindObservation, "wind", self._guarded(self._on_wind),
+                                     WIND_QOS),
+            self.create_subscription(ReleaseEvent, "release", self._guarded(self._on_release),
+                                     EVENT_QOS),
+            self.create_subscription(SpeedMeasurement, "measured_speed",
+                                     self._guarded(self._on_measurement), EVENT_QOS),
+            self.create_timer(DIAGNOSTICS_PERIOD_S, self._guarded(self._publish_diagnostics)),
+        ]
+        self.get_logger().info(
+            f"configured: {len(self._config.profile.chainages)} chainages, "
+            f"{self._config['ensemble.samples']} samples, season "
+            f"{self._config.active.season} ({self._config.active.calibration_id})")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._active = True
+        self.get_logger().info("active")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._active = False
+        self.get_logger().info("inactive: no envelopes, no diagnostics")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._teardown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._active = False
+        self._teardown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _teardown(self) -> None:
+        for entity in self._entities:
+            if hasattr(entity, "cancel"):
+                entity.cancel()
+                self.destroy_timer(entity)
+            else:
+                self.destroy_subscription(entity)
+        self._entities = []
+        for pub in (self._envelope_pub, self._diagnostics_pub):
+            if pub is not None:
+                self.destroy_publisher(pub)
+        self._envelope_pub = self._diagnostics_pub = None
+        self._predictor = None
+
+    # -- callbacks -------------------------------------------------------------------------
+    def _guarded(self, callback: Callable[..., None]) -> Callable[..., None]:
+        """Gate on the active state, apply accepted parameters, and never raise."""
+
+        def run(*args: object) -> None:
+            if not self._active or self._predictor is None:
+                return
+            try:
+                self._apply_pending()
+                callback(*args)
+            except Exception:  # an exception must never kill the node: count and log it
+                self._predictor.counters["callback_exceptions"] += 1
+                self.get_logger().error(f"callback failed:\n{traceback.format_exc()}")
+
+        return run
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_wind(self, msg: WindObservation) -> None:
+        reason = self._predictor.on_wind(wind_from_msg(msg), self._now_s())
+        if reason:
+            self.get_logger().debug(f"wind sample rejected: {reason}")
+
+    def _on_release(self, msg: ReleaseEvent) -> None:
+        release = release_from_msg(msg)
+        outcome = self._predictor.on_release(release, self._now_s())
+        if outcome.envelope is not None:
+            self._envelope_pub.publish(envelope_to_msg(outcome.envelope))
+        elif outcome.rejected:
+            self.get_logger().warning(
+                f"release (sequence {release.sequence}) rejected, {outcome.rejected}: "
+                f"{outcome.detail}")
+        else:
+            self.get_logger().error(
+                f"no envelope for release {release.cut_id!r}: {'; '.join(outcome.problems)}; "
+                f"inputs {release}")
+
+    def _on_measurement(self, msg: SpeedMeasurement) -> None:
+        outcome = self._predictor.on_measurement(measurement_from_msg(msg), self._now_s())
+        if outcome.updated is not None:
+            self._envelope_pub.publish(envelope_to_msg(outcome.updated))
+        if outcome.rejected:
+            self.get_logger().debug(f"measurement not scored, {outcome.rejected}: "
+                                    f"{outcome.detail}")
+
+    def _publish_diagnostics(self) -> None:
+        now = self._now_s()
+        reports = self._predictor.diagnostics(now)
+        self._diagnostics_pub.publish(
+            diagnostics_to_msg(reports, now, NODE_NAME, self.get_fully_qualified_name()))
+
+
+def _startup_error(spec: ParameterSpec, value: object, err: Exception) -> InputError:
+    """The clearest reason a parameter-file value was refused at start-up."""
+    span = f" in [{spec.low:g}, {spec.high:g}] {spec.unit}" if spec.low is not None else ""
+    if spec.kind == "float" and isinstance(value, int) and not isinstance(value, bool):
+        return InputError(spec.name, value, spec.unit, f"a floating-point number{span}: write "
+                          f"{value}.0 (ROS 2 reads {value} as an integer)")
+    try:
+        check_value(spec, value)
+    except InputError as ours:
+        return ours
+    return InputError(spec.name, value, spec.unit, f"a {spec.kind}{span} ({err})")
+
+
+def _override_of(node: LifecycleNode, name: str) -> object:
+    """The value the parameter file gave (rclpy keeps it in a private dict)."""
+    override = getattr(node, "_parameter_overrides", {}).get(name)
+    return None if override is None else override.value
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the node until Ctrl-C or SIGTERM; exit 0, or 2 on a bad parameter file."""
+    rclpy.init(args=list(sys.argv if argv is None else argv))
+    node = None
+    try:
+        try:
+            node = HumpPredictorNode()
+        except InputError as err:
+            print(f"hump_predictor_node: refusing to start: {err}", file=sys.stderr)
+            return EXIT_BAD_PARAMETERS
+        if node.get_parameter("autostart").value:
+            node.trigger_configure()
+            node.trigger_activate()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

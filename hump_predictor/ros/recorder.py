@@ -1,0 +1,157 @@
+"""Record yard topics to a rosbag2 bag: ``hump-predictor record OUT --topics ...``.
+
+Each topic is subscribed RAW (``create_subscription(..., raw=True)`` hands over the
+serialised CDR bytes), and the bytes are written unchanged with rosbags' writer, each at its
+receive time (this node's clock, ns since epoch), as ``ros2 bag record`` does.  The type of
+a topic follows from its last name component: ``wind`` (WindObservation), ``release``
+(ReleaseEvent), ``measured_speed`` (SpeedMeasurement), ``envelope`` (SpeedEnvelope); the
+QoS is the node's (``hump_predictor.ros.node``: WIND_QOS, EVENT_QOS, ENVELOPE_QOS) and is stored
+as the offered QoS of the topic.  ``envelope`` is TRANSIENT_LOCAL: a recorder that joins
+late also gets the node's last 50 envelopes, stamped with the time they reached it.
+
+Names are relative, so ``--ros-args -r __ns:=/yard`` records ``/yard/wind`` etc.; the bag
+stores the fully qualified names.  Recording stops on Ctrl-C, SIGTERM or after
+``--duration-s``, with exit status 0 and a closed bag; the bag appears at OUT only then
+(:class:`hump_predictor.bags.bag.BagWriter` writes atomically).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from hump_predictor.bags.bag import ROLES, STORAGES, BagWriter, check_new_path
+from hump_predictor.checks import InputError, in_range
+
+NODE_NAME = "hump_predictor_recorder"
+EXIT_INPUT_ERROR = 2
+_SPIN_S = 0.1
+
+
+def role_of(topic: str) -> str:
+    """The role (and so the type and QoS) of a topic name: its last name component."""
+    role = topic.rstrip("/").rsplit("/", 1)[-1]
+    if role not in ROLES:
+        raise InputError("--topics", topic, "-", f"a topic whose last name component is one of "
+                         f"{list(ROLES)}")
+    return role
+
+
+def _types_and_qos() -> dict[str, tuple[type, Any]]:
+    from hump_predictor_msgs.msg import (
+        ReleaseEvent,
+        SpeedEnvelope,
+        SpeedMeasurement,
+        WindObservation,
+    )
+
+    from hump_predictor.ros.node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
+
+    return {"wind": (WindObservation, WIND_QOS), "release": (ReleaseEvent, EVENT_QOS),
+            "measured_speed": (SpeedMeasurement, EVENT_QOS),
+            "envelope": (SpeedEnvelope, ENVELOPE_QOS)}
+
+
+class Recorder:
+    """Raw subscriptions of ``topics`` on ``node`` that write into ``writer``.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    writer : BagWriter
+        Open; every topic is registered with its type, definition, hash and QoS.
+    topics : sequence of str
+    """
+
+    def __init__(self, node: Any, writer: BagWriter, topics: Sequence[str]) -> None:
+        from hump_predictor.bags.bag import ROLE_TYPES, role_qos
+
+        table = _types_and_qos()
+        self.node = node
+        self.writer = writer
+        self.counts: dict[str, int] = {}
+        self.subscriptions: list[Any] = []
+        for topic in topics:
+            role = role_of(topic)
+            msg_type, qos = table[role]
+            name = node.resolve_topic_name(topic)  # fully qualified, after remapping
+            if name in self.counts:
+                raise InputError("--topics", topic, "-", "each topic once")
+            # stored as offered by the node (test_replay_dds checks role_qos against it)
+            writer.add_topic(name, ROLE_TYPES[role], [role_qos(role)])
+            self.counts[name] = 0
+            self.subscriptions.append(node.create_subscription(
+                msg_type, topic, self._callback(name), qos, raw=True))
+
+    def _callback(self, topic_name: str):
+        clock = self.node.get_clock()
+
+        def write(data: bytes) -> None:
+            self.writer.write_raw(topic_name, clock.now().nanoseconds, data)
+            self.counts[topic_name] += 1
+
+        return write
+
+    @property
+    def topic_names(self) -> list[str]:
+        """The fully qualified names being recorded."""
+        return list(self.counts)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of ``record``."""
+    parser.add_argument("out", help="bag directory to create (must not exist)")
+    parser.add_argument("--topics", nargs="+", default=list(ROLES),
+                        help=f"topics to record (default: {' '.join(ROLES)})")
+    parser.add_argument("--storage", choices=STORAGES, default="mcap",
+                        help="rosbag2 storage (default mcap)")
+    parser.add_argument("--duration-s", type=float, default=None,
+                        help="stop after this many seconds (default: until Ctrl-C/SIGTERM)")
+    parser.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=None,
+                        help="ROS arguments to the end of the line, e.g. -r __ns:=/yard")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Record until Ctrl-C, SIGTERM or ``--duration-s``; returns the exit status (0)."""
+    check_new_path(args.out)
+    for topic in args.topics:
+        role_of(topic)
+    duration = None if args.duration_s is None else in_range(
+        "--duration-s", args.duration_s, "s", 0.0, 30 * 86_400.0, low_open=True)
+    from hump_predictor.ros.harness import ros_session
+
+    stop = threading.Event()  # a flag, not an exception: a write is never cut in half
+    with ros_session(NODE_NAME, args.ros_args or [], on_signal=stop.set) as (node, executor):
+        with BagWriter(args.out, args.storage) as writer:
+            recorder = Recorder(node, writer, args.topics)
+            print(f"recording {' '.join(recorder.topic_names)} to {args.out}", flush=True)
+            deadline = None if duration is None else time.monotonic() + duration
+            while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
+                executor.spin_once(timeout_sec=_SPIN_S)
+            for subscription in recorder.subscriptions:
+                node.destroy_subscription(subscription)
+        counts = ", ".join(f"{n} {c}" for n, c in recorder.counts.items())
+        print(f"recorded {sum(recorder.counts.values())} messages ({counts}) to {args.out}",
+              flush=True)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``hump-predictor record``; returns the exit status."""
+    parser = argparse.ArgumentParser(prog="hump-predictor record",
+                                     description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
+    try:
+        return run(args)
+    except (InputError, OSError) as err:
+        print(f"record: error: {err}", file=sys.stderr)
+        return EXIT_INPUT_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())

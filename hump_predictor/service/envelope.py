@@ -1,0 +1,145 @@
+"""The prediction for one cut, its status flags, and the guard every envelope passes.
+
+Status bits equal the SpeedEnvelope.msg constants (a test checks it).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hump_predictor.physics.inputs import MAX_SPEED_MPS
+from hump_predictor.service.events import stamp_to_s
+
+
+class Status(enum.IntFlag):
+    """Bit flags of an envelope; values equal SpeedEnvelope.msg."""
+
+    OK = 0
+    WIND_STALE = 1
+    WIND_MISSING = 2
+    UPDATED_FROM_MEASUREMENT = 4
+    CATCH_UP_RISK = 8
+    OVERSPEED_RISK = 16
+    STALL_RISK = 32
+    LOW_ARRIVAL_PROBABILITY = 64
+    LOADING_UNKNOWN_PRIOR = 128
+    OVERRIDE_APPLIED = 256
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Percentile envelope of one cut at the report chainages.
+
+    Attributes
+    ----------
+    cut_id : str
+    stamp_s : float
+        The cut's release time [s since epoch].
+    chainage_name : tuple of str
+    chainage_m : ndarray, shape (k,)
+        [m from the release point].
+    speed_mps, time_s, energy_j : ndarray, shape (3, k)
+        P5, P50 and P95 of speed [m/s], time after release [s] and translational
+        kinetic energy [J].  Times are over the arriving samples; NaN where none arrive.
+    arrival_probability : ndarray, shape (k,)
+        [-].
+    wind_along_track_mps : float
+        Mean track wind used [m/s], positive = tailwind.
+    coupling_speed_limit_mps, coupling_overspeed_probability : float
+        [m/s], [-].
+    retarder_energy_p50_j, retarder_energy_p95_j : float
+        Energy the retarder must remove to reach its target exit speed, rotating
+        share included [J].
+    catch_up_gap_p05_s : float
+        Smallest P5 time gap to the preceding cut at a switch [s]; NaN when none.
+    season, calibration_id : str
+    samples : int
+    status : Status
+    """
+
+    cut_id: str
+    stamp_s: float
+    chainage_name: tuple[str, ...]
+    chainage_m: np.ndarray
+    speed_mps: np.ndarray
+    time_s: np.ndarray
+    energy_j: np.ndarray
+    arrival_probability: np.ndarray
+    wind_along_track_mps: float
+    coupling_speed_limit_mps: float
+    coupling_overspeed_probability: float
+    retarder_energy_p50_j: float
+    retarder_energy_p95_j: float
+    catch_up_gap_p05_s: float
+    season: str
+    calibration_id: str
+    samples: int
+    status: Status
+
+
+def guard(envelope: Envelope, max_speed_mps: float = MAX_SPEED_MPS) -> list[str]:
+    """Problems that forbid publishing ``envelope`` as valid; empty when it is sound.
+
+    Checks: finite values (times may be NaN only where no sample arrives),
+    P5 <= P50 <= P95, speeds within [0, ``max_speed_mps``], median times
+    increasing along the chainages, probabilities within [0, 1].
+    """
+    problems = []
+    arrive = envelope.arrival_probability
+    if not (np.all(np.isfinite(arrive)) and np.all((arrive >= 0) & (arrive <= 1))):
+        problems.append("arrival_probability outside [0, 1]")
+    for name, values in (("speed", envelope.speed_mps), ("energy", envelope.energy_j)):
+        if not np.all(np.isfinite(values)):
+            problems.append(f"{name} not finite")
+        elif np.any(np.diff(values, axis=0) < 0):
+            problems.append(f"{name} percentiles not ordered")
+    speed = envelope.speed_mps
+    if np.all(np.isfinite(speed)) and (np.any(speed < 0) or np.any(speed > max_speed_mps)):
+        problems.append(f"speed outside [0, {max_speed_mps:g}] m/s")
+    times = envelope.time_s
+    reached = arrive > 0
+    if not np.all(np.isfinite(times[:, reached])) or np.any(np.isfinite(times[:, ~reached])):
+        problems.append("time not finite where samples arrive (or finite where none do)")
+    elif np.any(np.diff(times[:, reached], axis=0) < 0):
+        problems.append("time percentiles not ordered")
+    elif np.any(np.diff(times[1, reached]) <= 0) or np.any(times[:, reached] < 0):
+        problems.append("median time not increasing along the chainages")
+    for name in ("wind_along_track_mps", "coupling_speed_limit_mps", "retarder_energy_p50_j",
+                 "retarder_energy_p95_j"):
+        if not np.isfinite(getattr(envelope, name)):
+            problems.append(f"{name} not finite")
+    p = envelope.coupling_overspeed_probability
+    if not (np.isfinite(p) and 0 <= p <= 1):
+        problems.append("coupling_overspeed_probability outside [0, 1]")
+    gap = envelope.catch_up_gap_p05_s
+    if np.isinf(gap):
+        problems.append("catch_up_gap_p05_s infinite")
+    return problems
+
+
+def envelope_from_msg(msg: Any) -> Envelope:
+    """SpeedEnvelope -> Envelope."""
+    return Envelope(
+        cut_id=msg.cut_id,
+        stamp_s=stamp_to_s(msg.header.stamp),
+        chainage_name=tuple(msg.chainage_name),
+        chainage_m=np.asarray(msg.chainage, dtype=float),
+        speed_mps=np.array([msg.speed_p05, msg.speed_p50, msg.speed_p95], dtype=float),
+        time_s=np.array([msg.time_p05, msg.time_p50, msg.time_p95], dtype=float),
+        energy_j=np.array([msg.energy_p05, msg.energy_p50, msg.energy_p95], dtype=float),
+        arrival_probability=np.asarray(msg.arrival_probability, dtype=float),
+        wind_along_track_mps=msg.wind_along_track,
+        coupling_speed_limit_mps=msg.coupling_speed_limit,
+        coupling_overspeed_probability=msg.coupling_overspeed_probability,
+        retarder_energy_p50_j=msg.retarder_energy_p50,
+        retarder_energy_p95_j=msg.retarder_energy_p95,
+        catch_up_gap_p05_s=msg.catch_up_gap_p05,
+        season=msg.season,
+        calibration_id=msg.calibration_id,
+        samples=int(msg.samples),
+        status=Status(int(msg.status)),
+    )

@@ -1,0 +1,366 @@
+"""The Monte Carlo ensemble: sample inputs, integrate them as arrays, summarise.
+
+Non-arrival is per sample.  Summaries follow one rule, stated once here:
+speed and energy percentiles at a chainage count a sample that never reaches
+it as 0 m/s and 0 J (it is not moving there), so a low P5 is the stall
+warning; time percentiles are over the samples that arrive (NaN if none do),
+to be read together with ``arrival_probability``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.stats import rankdata
+
+from hump_predictor.checks import InputError, in_range
+from hump_predictor.physics.dynamics import DEFAULT_STEP_M, EnsembleRun, integrate_distance
+from hump_predictor.physics.inputs import (
+    GRADIENT_OFFSET_LIMIT_PERMILLE,
+    MAX_MASS_KG,
+    MAX_SPEED_MPS,
+    MAX_WIND_MPS,
+    MIN_MASS_KG,
+    RESISTANCE_LIMIT_PERMILLE,
+    ModelLevel,
+    SampleSet,
+)
+from hump_predictor.physics.profile import Profile
+from hump_predictor.uncertainty.distributions import (
+    Distribution,
+    Fixed,
+    check_support,
+    from_mapping,
+)
+
+DEFAULT_CHUNK = 16_384
+IMAN_CONOVER_ROUNDS = 4  # samples integrated together; bounds memory for large ensembles
+MAX_SAMPLES = 10_000_000
+
+# Field -> (unit, low, high) that every draw must respect.
+_RANGES = {
+    "release_speed_mps": ("m/s", 1e-3, MAX_SPEED_MPS),
+    "mass_kg": ("kg", MIN_MASS_KG, MAX_MASS_KG),
+    "kappa": ("-", 0.0, 0.5),
+    "frontal_area_m2": ("m^2", 0.0, 30.0),
+    "drag_coefficient": ("-", 0.0, 5.0),
+    "resistance_permille": ("permille", 0.0, RESISTANCE_LIMIT_PERMILLE),
+    "gradient_offset_permille": ("permille", -GRADIENT_OFFSET_LIMIT_PERMILLE,
+                                 GRADIENT_OFFSET_LIMIT_PERMILLE),
+    "wind_mps": ("m/s", -MAX_WIND_MPS, MAX_WIND_MPS),
+    "air_density_kgpm3": ("kg/m^3", 0.5, 2.0),
+}
+
+# Table 1 baseline values of the inputs a spec may leave out.
+_BASELINE: dict[str, Distribution] = {
+    "kappa": Fixed(0.06),
+    "frontal_area_m2": Fixed(9.5),
+    "drag_coefficient": Fixed(1.2),
+    "resistance_permille": Fixed(2.5),
+    "gradient_offset_permille": Fixed(0.0),
+    "wind_mps": Fixed(0.0),
+    "air_density_kgpm3": Fixed(1.225),
+}
+
+
+@dataclass(frozen=True)
+class EnsembleSpec:
+    """One distribution per input of the force balance, in the unit its name gives.
+
+    Draw order is the field order below, each field drawing all its samples at
+    once, so a seed fixes the ensemble.
+    """
+
+    release_speed_mps: Distribution
+    mass_kg: Distribution
+    kappa: Distribution = _BASELINE["kappa"]
+    frontal_area_m2: Distribution = _BASELINE["frontal_area_m2"]
+    drag_coefficient: Distribution = _BASELINE["drag_coefficient"]
+    resistance_permille: Distribution = _BASELINE["resistance_permille"]
+    gradient_offset_permille: Distribution = _BASELINE["gradient_offset_permille"]
+    wind_mps: Distribution = _BASELINE["wind_mps"]
+    air_density_kgpm3: Distribution = _BASELINE["air_density_kgpm3"]
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            unit, low, high = _RANGES[f.name]
+            check_support(f.name, getattr(self, f.name), unit, low, high)
+
+    def sample(self, rng: np.random.Generator, n: int, method: str = "random") -> SampleSet:
+        """Draw ``n`` samples of every input.
+
+        ``method`` is ``random`` (independent draws) or ``lhs``: a Latin hypercube
+        (each input's n draws fall one in each of n equal-probability strata),
+        paired by the Iman-Conover method so that the sample rank correlation
+        between inputs is close to zero, as it is for independent inputs in the
+        limit.  Percentiles and rank correlations of a given n then vary much
+        less from seed to seed.
+        """
+        if method == "random":
+            return SampleSet(**{f.name: getattr(self, f.name).sample(rng, n)
+                                for f in fields(self)})
+        if method != "lhs":
+            raise InputError("sampling", method, "-", "'random' or 'lhs'")
+        columns = {f.name: getattr(self, f.name).ppf((rng.permutation(n) + rng.random(n)) / n)
+                   for f in fields(self)}
+        return SampleSet(**decorrelate(columns))
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, object]) -> EnsembleSpec:
+        """Build from YAML: ``{field: number | {kind: ..., ...}}``; absent fields keep defaults."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise InputError("distributions", unknown, "-", f"only the fields {sorted(names)}")
+        for required in ("release_speed_mps", "mass_kg"):
+            if required not in data:
+                raise InputError("distributions", required, "-", "this field to be given")
+        return cls(**{k: from_mapping(k, v) for k, v in data.items()})
+
+
+@dataclass(frozen=True)
+class EnsembleSummary:
+    """Percentile envelopes and sensitivities at the report chainages.
+
+    Attributes
+    ----------
+    chainage_name : tuple of str
+    chainage_m : ndarray, shape (k,)
+        [m from the release point].
+    percentiles : tuple of float
+        The percentiles reported [%], p of them.
+    speed_mps, time_s, energy_j : ndarray, shape (p, k)
+        Percentiles of speed [m/s], time after release [s] and translational
+        kinetic energy [J] (see the module docstring for non-arrivals).
+    arrival_probability : ndarray, shape (k,)
+        Share of samples that reach each chainage [-].
+    stop_chainage_m : ndarray, shape (n_stopped,)
+        Where the samples that stopped came to rest [m].
+    spearman : dict
+        ``spearman[output][input]``: rank correlation, shape (k,), of each
+        varying input with ``speed``, ``time`` and ``energy``.
+    samples : int
+    seed : int
+    """
+
+    chainage_name: tuple[str, ...]
+    chainage_m: np.ndarray
+    percentiles: tuple[float, ...]
+    speed_mps: np.ndarray
+    time_s: np.ndarray
+    energy_j: np.ndarray
+    arrival_probability: np.ndarray
+    stop_chainage_m: np.ndarray
+    spearman: dict[str, dict[str, np.ndarray]]
+    samples: int
+    seed: int
+
+
+def simulate(
+    profile: Profile,
+    spec: EnsembleSpec,
+    samples: int,
+    seed: int | Sequence[int],
+    level: ModelLevel = ModelLevel.WIND,
+    step_m: float = DEFAULT_STEP_M,
+    chunk: int = DEFAULT_CHUNK,
+    speed_caps_mps: dict[int, float] | None = None,
+    sampling: str = "random",
+) -> tuple[SampleSet, EnsembleRun]:
+    """Sample ``spec`` and integrate every sample over ``profile``, ``chunk`` at a time.
+
+    Parameters
+    ----------
+    profile : Profile
+    spec : EnsembleSpec
+    samples : int
+        Ensemble size n, >= 2.
+    seed : int or sequence of int
+        Entropy of ``numpy.random.default_rng``; the same seed gives the same draws.
+    level : ModelLevel
+    step_m : float
+        Largest distance step of the integrator [m].
+    chunk : int
+        Samples integrated at once; memory grows with it, not with ``samples``.
+    speed_caps_mps : dict, optional
+        Retarder exit speeds by report chainage index [m/s]; see
+        :func:`~hump_predictor.physics.dynamics.integrate_distance`.
+    sampling : str
+        ``random`` or ``lhs``; see :meth:`EnsembleSpec.sample`.
+
+    Returns
+    -------
+    inputs : SampleSet
+        The n drawn samples.
+    run : EnsembleRun
+        Their states at every report chainage.
+    """
+    n = int(in_range("samples", samples, "-", 2, MAX_SAMPLES))
+    size = int(in_range("chunk", chunk, "-", 1, MAX_SAMPLES))
+    entropy = [seed] if isinstance(seed, int) else list(seed)
+    for i, part in enumerate(entropy):
+        if isinstance(part, bool) or not isinstance(part, int | np.integer) or part < 0:
+            raise InputError(f"seed[{i}]", part, "-", "a non-negative integer")
+    rng = np.random.default_rng(entropy)
+    inputs = spec.sample(rng, n, sampling)
+    if n <= size:  # one chunk: no slicing, no copies
+        return inputs, integrate_distance(profile, inputs, level, step_m=step_m,
+                                          speed_caps_mps=speed_caps_mps)
+    runs = [integrate_distance(profile, inputs.take(slice(i, i + size)), level, step_m=step_m,
+                               speed_caps_mps=speed_caps_mps)
+            for i in range(0, n, size)]
+    run = EnsembleRun(
+        chainage_m=profile.chainage_m,
+        speed_mps=np.concatenate([r.speed_mps for r in runs]),
+        time_s=np.concatenate([r.time_s for r in runs]),
+        arrived=np.concatenate([r.arrived for r in runs]),
+        stop_chainage_m=np.concatenate([r.stop_chainage_m for r in runs]),
+        mass_kg=np.asarray(inputs.mass_kg, dtype=float),
+    )
+    return inputs, run
+
+
+def decorrelate(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Reorder the varying columns so their sample rank correlations are near zero.
+
+    After Iman and Conover (1982), with rank scores so that it is the rank
+    (Spearman) correlation that is removed: the ranks are whitened by the inverse
+    Cholesky factor of their correlation, and each column is rearranged to the
+    ranks of its whitened scores; a few rounds remove what the integer ranks
+    leave.  The values of each column (its marginal sample) are unchanged.
+    """
+    varying = [k for k, v in columns.items() if np.ptp(v) > 0]
+    if len(varying) < 2:
+        return columns
+    n = columns[varying[0]].size
+    out = dict(columns)
+    for _ in range(IMAN_CONOVER_ROUNDS):  # each round removes most of what is left
+        scores = rankdata(np.column_stack([out[k] for k in varying]), axis=0) - (n + 1) / 2
+        lower = np.linalg.cholesky(np.corrcoef(scores, rowvar=False))
+        white = np.linalg.solve(lower, scores.T).T
+        for j, key in enumerate(varying):
+            out[key] = np.sort(out[key])[np.argsort(np.argsort(white[:, j]))]
+    return out
+
+
+def run_ensemble(
+    profile: Profile,
+    spec: EnsembleSpec,
+    samples: int,
+    seed: int,
+    percentiles: Sequence[float] = (5.0, 50.0, 95.0),
+    level: ModelLevel = ModelLevel.WIND,
+    step_m: float = DEFAULT_STEP_M,
+    chunk: int = DEFAULT_CHUNK,
+    with_spearman: bool = True,
+    sampling: str = "random",
+) -> EnsembleSummary:
+    """Sample, integrate and summarise: :func:`simulate` then :func:`summarise`.
+
+    ``percentiles`` are in [%]; ``with_spearman`` adds the rank correlations
+    (a sort per column).  Other parameters as in :func:`simulate`.
+    """
+    pct = tuple(in_range(f"percentiles[{i}]", p, "%", 0.0, 100.0)
+                for i, p in enumerate(percentiles))
+    inputs, run = simulate(profile, spec, samples, seed, level, step_m, chunk,
+                           sampling=sampling)
+    return summarise(profile, run, inputs if with_spearman else None, pct, seed)
+
+
+def summarise(
+    profile: Profile,
+    run: EnsembleRun,
+    inputs: SampleSet | None,
+    percentiles_pct: Sequence[float],
+    seed: int | Sequence[int],
+) -> EnsembleSummary:
+    """Percentiles, arrival probability and (if ``inputs``) rank correlations of a run."""
+    speed = np.where(run.arrived, run.speed_mps, 0.0)
+    energy = np.where(run.arrived, run.energy_j, 0.0)
+    k = run.chainage_m.size
+    table = percentiles(np.hstack((speed, energy, run.time_s)), percentiles_pct)
+    spearman = {}
+    if inputs is not None:
+        outputs = {"speed": speed, "time": np.where(run.arrived, run.time_s, np.inf),
+                   "energy": energy}
+        spearman = {name: rank_correlations(inputs, values) for name, values in outputs.items()}
+    stops = run.stop_chainage_m
+    return EnsembleSummary(
+        chainage_name=profile.chainage_names,
+        chainage_m=run.chainage_m,
+        percentiles=tuple(float(p) for p in percentiles_pct),
+        speed_mps=table[:, :k],
+        time_s=table[:, 2 * k:],
+        energy_j=table[:, k:2 * k],
+        arrival_probability=run.arrived.mean(axis=0),
+        stop_chainage_m=stops[np.isfinite(stops)],
+        spearman=spearman,
+        samples=int(run.speed_mps.shape[0]),
+        seed=seed if isinstance(seed, int) else tuple(seed),
+    )
+
+
+def percentiles(values: np.ndarray, percentiles_pct: Sequence[float]) -> np.ndarray:
+    """Linear-interpolation percentiles of each column over its finite entries.
+
+    ``numpy.nanpercentile(values, q, axis=0)`` (method "linear"), computed on one
+    float32 sort of the columns laid out as rows: sorting float32 is 2-3x faster, and
+    its rounding (6e-8 relative) is far below any spread it summarises.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n, k)
+        NaN marks a missing entry.
+    percentiles_pct : sequence of float
+        Percentiles [%], each in [0, 100].
+
+    Returns
+    -------
+    ndarray, shape (len(percentiles_pct), k)
+        NaN for a column without finite entries.
+    """
+    q = np.asarray(percentiles_pct, dtype=float) / 100.0
+    rows = np.ascontiguousarray(values.T, dtype=np.float32)
+    rows[np.isinf(rows)] = np.nan  # only finite entries count
+    count = rows.shape[1] - np.isnan(rows).sum(axis=1)
+    rows.sort(axis=1)  # NaN last
+    position = q[:, None] * np.maximum(count - 1, 0)[None, :]
+    low = np.floor(position).astype(int)
+    high = np.minimum(low + 1, np.maximum(count - 1, 0))
+    at_low = np.take_along_axis(rows, low.T, axis=1).T.astype(float)
+    at_high = np.take_along_axis(rows, high.T, axis=1).T.astype(float)
+    out = at_low + (position - low) * (at_high - at_low)
+    out[:, count == 0] = np.nan
+    return out
+
+
+def rank_correlations(inputs: SampleSet, output: np.ndarray) -> dict[str, np.ndarray]:
+    """Spearman correlation of every varying input with each column of ``output``.
+
+    Parameters
+    ----------
+    inputs : SampleSet
+        n samples.
+    output : ndarray, shape (n, k)
+
+    Returns
+    -------
+    dict
+        Input name -> correlations, shape (k,); inputs that do not vary are left out.
+        A constant output column gives NaN.
+    """
+    out_ranks = rankdata(output, axis=0)
+    out_ranks -= out_ranks.mean(axis=0)
+    out_norm = np.sqrt((out_ranks**2).sum(axis=0))
+    result = {}
+    for f in fields(inputs):
+        values = np.asarray(getattr(inputs, f.name))
+        if np.ptp(values) == 0:
+            continue
+        r = rankdata(values)
+        r -= r.mean()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            result[f.name] = (r @ out_ranks) / (np.sqrt(r @ r) * out_norm)
+    return result

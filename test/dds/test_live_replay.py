@@ -1,0 +1,180 @@
+"""Live replay of a stored bag into hump_predictor_node over DDS, recorded on the way.
+
+One session (module fixture): the node in its own process, a recorder subprocess
+(``hump-predictor record``) on all four topics, then ``hump-predictor replay BAG --fast`` as
+a third process; a YardClient collects the node's envelopes.  The tests compare what came
+out with the offline replay of the same bag and parameter file.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+
+from hump_predictor.bags.bag import (
+    DEFAULT_TOPICS,
+    bag_info,
+    from_message,
+    read_bag,
+    role_qos,
+    s_to_sec_nanosec,
+    to_message,
+    typestore,
+)
+from hump_predictor.bags.replay import replay_offline
+from hump_predictor.ros.harness import NodeProcess, YardClient, write_params
+from hump_predictor.service.envelope import Envelope, envelope_from_msg
+
+pytestmark = pytest.mark.dds
+DATA = Path(__file__).resolve().parents[1] / "data"
+BAG = DATA / "yard_sqlite3"
+SAMPLES = 2000
+
+
+def cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "hump_predictor.cli.main", *args]
+
+
+def wait_for_line(log, text: str, proc: subprocess.Popen, timeout_s: float = 30.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and proc.poll() is None:
+        log.seek(0)
+        if text in log.read():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory: pytest.TempPathFactory):
+    tmp = tmp_path_factory.mktemp("live")
+    # the recorded day lies in the past: a live node replaying it takes old release stamps
+    params = write_params(tmp / "params.yaml", {"ensemble.samples": SAMPLES,
+                                                "release.max_age_s": 0.0})
+    offline = replay_offline(BAG, params)
+    rclpy.init()
+    node = NodeProcess(params)
+    client = YardClient("replay_probe")
+    recorder = replay = None
+    record_log = tempfile.TemporaryFile(mode="w+")
+    try:
+        client.wait_for_node()
+        recorder = subprocess.Popen(cli("record", str(tmp / "recorded"), "--topics", "wind",
+                                        "release", "measured_speed", "envelope"),
+                                    stdout=record_log, stderr=subprocess.STDOUT, text=True)
+        assert wait_for_line(record_log, "recording", recorder), "recorder did not start"
+        client.spin_for(1.0)  # discovery between the recorder and the node
+        replay = subprocess.Popen(cli("replay", str(BAG), "--fast", "--subscribers", "2"),
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        done = client.spin_until(lambda: replay.poll() is not None
+                                 and len(client.envelopes) >= len(offline.envelopes), 240.0)
+        replay_out, replay_err = replay.communicate(timeout=30)
+        client.spin_for(1.5)  # anything late, and one more diagnostics message
+        recorder.send_signal(signal.SIGINT)
+        recorder.wait(timeout=30)
+        record_log.seek(0)
+        yield {
+            "offline": offline, "done": done, "client": client,
+            "envelopes": [envelope_from_msg(m) for m in client.envelopes],
+            "diagnostics": client.diagnostic_values(),
+            "replay": (replay.returncode, replay_out, replay_err),
+            "record": (recorder.returncode, record_log.read()), "recorded": tmp / "recorded",
+        }
+    finally:
+        for proc in (replay, recorder):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        record_log.close()
+        client.close()
+        node.stop()
+        rclpy.try_shutdown()
+
+
+def as_recorded(env: Envelope) -> Envelope:
+    """The envelope as it travels in a SpeedEnvelope (stamp in sec/nanosec)."""
+    return from_message(to_message(env))
+
+
+def assert_identical(got: Envelope, want: Envelope) -> None:
+    for name in ("chainage_m", "speed_mps", "time_s", "energy_j", "arrival_probability"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
+    for name in ("cut_id", "stamp_s", "chainage_name", "season", "calibration_id", "samples",
+                 "status", "wind_along_track_mps", "coupling_speed_limit_mps",
+                 "coupling_overspeed_probability", "retarder_energy_p50_j",
+                 "retarder_energy_p95_j"):
+        assert getattr(got, name) == getattr(want, name), name
+    gaps = (got.catch_up_gap_p05_s, want.catch_up_gap_p05_s)
+    assert gaps[0] == gaps[1] or all(math.isnan(g) for g in gaps)
+
+
+def test_live_replay_gives_the_offline_envelopes(session) -> None:
+    code, out, err = session["replay"]
+    assert code == 0, err
+    assert "published 421 wind, 9 release, 35 measured_speed" in out
+    assert "paced on the node" in out
+    assert session["done"]
+    offline = session["offline"]
+    live = session["envelopes"]
+    assert len(live) == len(offline.envelopes) >= 9
+    for got, (_, want) in zip(live, offline.envelopes, strict=True):
+        assert_identical(got, as_recorded(want))
+    # nothing was lost or reordered on the way: the node's own counters agree
+    releases = session["diagnostics"]["hump_predictor: releases"]
+    wind = session["diagnostics"]["hump_predictor: wind"]
+    assert wind["wind_received"] == str(offline.counters["wind_received"])
+    assert not any(k.startswith("wind_rejected") for k in wind)
+    for key in ("envelopes", "releases_received", "measurements_scored"):
+        assert releases[key] == str(offline.counters[key]), key
+
+
+def test_recorded_bag_holds_the_envelopes_and_the_inputs(session) -> None:
+    code, output = session["record"]
+    assert code == 0, output
+    assert "Traceback" not in output
+    recorded = session["recorded"]
+    info = bag_info(recorded)
+    store = typestore()
+    assert set(info.topics) == set(DEFAULT_TOPICS.values())
+    for topic in info.topics.values():
+        assert topic.digest == store.hash_rihs01(topic.msgtype) and topic.definition
+    envelopes = [v for _, _, v in read_bag(recorded, topics=["envelope"],
+                                           required=("envelope",))]
+    offline = session["offline"].envelopes
+    assert len(envelopes) == len(offline)
+    for got, (_, want) in zip(envelopes, offline, strict=True):
+        assert_identical(got, as_recorded(want))
+    # the raw CDR from rclpy, written as-is, reads back as the replayed messages, per topic
+    source = read_bag(BAG)
+    back = read_bag(recorded, topics=["wind", "release", "measured_speed"])
+    for topic in ("/wind", "/release", "/measured_speed"):
+        sent = [v for t, _, v in source if t == topic]
+        got = [v for t, _, v in back if t == topic]
+        assert len(got) == len(sent), topic
+        for a, b in zip(got, sent, strict=True):
+            assert repr(a) == repr(b)  # every field, floats exactly (NaN as nan)
+
+
+def test_bag_qos_is_the_nodes_and_stamps_convert_alike() -> None:
+    from hump_predictor.ros.conversions import s_to_stamp
+    from hump_predictor.ros.node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
+
+    for role, qos in (("wind", WIND_QOS), ("release", EVENT_QOS),
+                      ("measured_speed", EVENT_QOS), ("envelope", ENVELOPE_QOS)):
+        stored = role_qos(role)
+        assert stored.depth == qos.depth, role
+        assert stored.reliability.name == qos.reliability.name, role
+        assert stored.durability.name == qos.durability.name, role
+        assert stored.history.name == qos.history.name, role
+    for seconds in (0.0, 1_767_592_822.300149918, 1.9999999999, 1e9 + 0.5, -1.0, math.nan):
+        stamp = s_to_stamp(seconds)
+        assert s_to_sec_nanosec(seconds) == (stamp.sec, stamp.nanosec)

@@ -1,0 +1,363 @@
+"""hump_predictor_node in its own process, driven over real DDS on loopback."""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from hump_predictor.params.config import PredictorConfig, parameters_from_file
+from hump_predictor.ros.conversions import measurement_to_msg, release_to_msg, wind_to_msg
+from hump_predictor.ros.harness import NodeProcess, YardClient, write_params
+from hump_predictor.service.envelope import Status, envelope_from_msg
+from hump_predictor.service.events import Loading, Measurement, Release, WindSample
+from hump_predictor.service.predictor import Predictor
+
+pytestmark = pytest.mark.dds
+SAMPLES = 2000  # small ensembles keep the suite quick; the figures use 10,000
+
+
+@pytest.fixture
+def params(tmp_path: Path) -> Path:
+    # unlocked: these tests switch seasons and load season files at runtime
+    return write_params(tmp_path / "params.yaml",
+                        {"ensemble.samples": SAMPLES, "calibration.locked": False})
+
+
+@pytest.fixture
+def node(ros, params: Path):
+    process = NodeProcess(params)
+    client = YardClient()
+    try:
+        client.wait_for_node()
+        yield process, client
+    finally:
+        client.close()
+        process.stop()
+
+
+def now_s() -> float:
+    return time.time()
+
+
+def release(seq: int, stamp: float, loading: Loading = Loading.LOADED,
+            mass: float = 68_000.0, **kw) -> Release:
+    return Release(stamp_s=stamp, cut_id=kw.pop("cut_id", f"C{seq:04d}"), sequence=seq,
+                   speed_mps=kw.pop("speed_mps", 0.8), mass_kg=mass, wagon_count=1,
+                   loading=loading, **kw)
+
+
+def publish_wind(client: YardClient, start: float, count: int = 20) -> list[WindSample]:
+    samples = [WindSample(start + i, "anemometer_1", 4.0 + 0.1 * i, 10.0 * i, 6.0 + 0.1 * i)
+               for i in range(count)]
+    for sample in samples:
+        client.wind_pub.publish(wind_to_msg(sample))
+        client.spin_for(0.01)
+    client.spin_for(0.3)
+    return samples
+
+
+def expected(params: Path, winds: list[WindSample], releases: list[Release],
+             changes: list[dict] | None = None) -> list:
+    """The core's envelopes for the same inputs, configuration and seed."""
+    config = PredictorConfig.from_parameters(parameters_from_file(params))
+    predictor = Predictor(config, now_s())
+    for w in winds:
+        predictor.on_wind(w, w.stamp_s + 1)
+    out = []
+    for i, r in enumerate(releases):
+        if changes and changes[i]:
+            predictor.reconfigure(predictor.config.updated(changes[i]))
+        out.append(predictor.on_release(r, r.stamp_s + 1).envelope)
+    return out
+
+
+def test_one_envelope_per_valid_release_equal_to_the_core(node, params: Path) -> None:
+    _, client = node
+    t0 = now_s() - 30
+    winds = publish_wind(client, t0)
+    releases = [release(i + 1, t0 + 20 + i, loading) for i, loading in
+                enumerate([Loading.LOADED, Loading.EMPTY, Loading.UNKNOWN])]
+    for r in releases:
+        client.release_pub.publish(release_to_msg(r))
+    assert client.spin_until(lambda: len(client.envelopes) >= 3)
+    client.spin_for(0.5)
+    assert len(client.envelopes) == 3
+    ours = expected(params, winds, releases)
+    for msg, core in zip(client.envelopes, ours, strict=True):
+        got = envelope_from_msg(msg)
+        assert got.cut_id == core.cut_id and got.samples == SAMPLES
+        np.testing.assert_array_equal(got.speed_mps, core.speed_mps)
+        np.testing.assert_array_equal(got.time_s, core.time_s)
+        np.testing.assert_array_equal(got.energy_j, core.energy_j)
+        np.testing.assert_array_equal(got.arrival_probability, core.arrival_probability)
+        assert got.status == core.status
+        assert got.wind_along_track_mps == pytest.approx(core.wind_along_track_mps)
+        assert got.stamp_s == pytest.approx(core.stamp_s, abs=1e-6)
+    assert Status(client.envelopes[2].status) & Status.LOADING_UNKNOWN_PRIOR
+    assert not Status(client.envelopes[0].status) & (Status.WIND_MISSING | Status.WIND_STALE)
+
+
+def test_missing_then_stale_wind_is_flagged_and_uses_the_fallback(node) -> None:
+    _, client = node
+    t = now_s()
+    client.release_pub.publish(release_to_msg(release(1, t)))
+    assert client.spin_until(lambda: len(client.envelopes) == 1)
+    missing = envelope_from_msg(client.envelopes[0])
+    assert missing.status & Status.WIND_MISSING
+    old = [WindSample(t - 200 + i, "a", 5.0, 0.0) for i in range(3)]
+    for w in old:
+        client.wind_pub.publish(wind_to_msg(w))
+    client.spin_for(0.3)
+    client.release_pub.publish(release_to_msg(release(2, now_s())))
+    assert client.spin_until(lambda: len(client.envelopes) == 2)
+    stale = envelope_from_msg(client.envelopes[1])
+    assert stale.status & Status.WIND_STALE and not stale.status & Status.WIND_MISSING
+    # the fallback is wide: the spread is far larger than with a measured calm wind
+    assert stale.speed_mps[2, 0] - stale.speed_mps[0, 0] > 0.1
+
+
+def test_season_switch_changes_only_the_following_releases(node) -> None:
+    _, client = node
+    t = now_s()
+    client.release_pub.publish(release_to_msg(release(1, t)))
+    assert client.spin_until(lambda: len(client.envelopes) == 1)
+    result = client.set_parameters({"calibration.active_season": "winter"})
+    assert result.successful, result.reason
+    client.release_pub.publish(release_to_msg(release(2, t + 1)))
+    client.release_pub.publish(release_to_msg(release(3, t + 2)))
+    assert client.spin_until(lambda: len(client.envelopes) == 3)
+    seasons = [(e.season, e.calibration_id) for e in client.envelopes]
+    assert seasons == [("summer", "default-summer"), ("winter", "default-winter"),
+                       ("winter", "default-winter")]
+    # winter resistance is higher: the loaded cut arrives slower at the coupling point
+    assert client.envelopes[1].speed_p50[4] < client.envelopes[0].speed_p50[4]
+
+
+def test_rejected_batches_leave_every_value_unchanged(node) -> None:
+    _, client = node
+    names = ["calibration.summer.loaded_resistance_mean_permille", "ensemble.samples",
+             "calibration.active_season", "wind.window_s", "track_bearing_deg"]
+    before = client.parameters(names)
+    bad_batches = [
+        {"ensemble.samples": 5000, "calibration.summer.loaded_resistance_mean_permille": 0.0013},
+        {"calibration.active_season": "monsoon"},
+        {"wind.window_s": float("nan")},
+        {"ensemble.samples": 5000, "calibration.summer.loaded_resistance_std_permille": -1.0},
+        {"track_bearing_deg": 90.0},
+        {"calibration.file": "/nonexistent/season.yaml"},
+        {"calibration.file": ["a"]},  # once crashed the node inside rclpy's service
+        {"calibration.file": "/"},
+    ]
+    reasons = []
+    for batch in bad_batches:
+        result = client.set_parameters(batch)
+        assert not result.successful, batch
+        reasons.append(result.reason)
+    assert client.parameters(names) == before
+    assert "looks like 1.3 permille given as a ratio" in reasons[0]
+    assert "monsoon" in reasons[1]
+    assert "read-only" in reasons[4]
+    assert "/nonexistent/season.yaml" in reasons[5]
+    # an integer for a double is accepted as the same number
+    ok = client.set_parameters({"wind.window_s": 45})
+    assert ok.successful, ok.reason
+    assert client.parameters(["wind.window_s"])["wind.window_s"] == 45.0
+
+
+def next_calibration_id(client: YardClient) -> str:
+    """The calibration_id stamped on the envelope of a release published now."""
+    client.release_pub.publish(release_to_msg(release(1, now_s())))
+    assert client.spin_until(lambda: len(client.envelopes) == 1)
+    return client.envelopes[0].calibration_id
+
+
+def test_season_file_loaded_through_a_parameter(node, tmp_path: Path) -> None:
+    _, client = node
+    season = tmp_path / "winter.yaml"
+    season.write_text(yaml.safe_dump({
+        "season": "winter", "calibration_id": "yard-2026-winter-v2",
+        "empty": {"resistance_mean_permille": 3.1, "resistance_std_permille": 0.9},
+        "loaded": {"resistance_mean_permille": 2.0, "resistance_std_permille": 0.5}}))
+    result = client.set_parameters({"calibration.file": str(season),
+                                    "calibration.active_season": "winter"})
+    assert result.successful, result.reason
+    values = client.parameters(["calibration.winter.calibration_id",
+                                "calibration.winter.empty_resistance_mean_permille"])
+    assert values == {"calibration.winter.calibration_id": "yard-2026-winter-v2",
+                      "calibration.winter.empty_resistance_mean_permille": 3.1}
+    assert next_calibration_id(client) == "yard-2026-winter-v2"
+
+
+def test_a_file_written_by_calibrate_is_accepted_through_set_parameters(node,
+                                                                         tmp_path: Path) -> None:
+    """The season file ``hump-predictor calibrate`` writes (same writer) loads into the node."""
+    from hump_predictor.params.season import SeasonCalibration, write_season_file
+    from hump_predictor.uncertainty.distributions import Gamma
+
+    _, client = node
+    path = tmp_path / "season_summer.yaml"
+    write_season_file(SeasonCalibration("summer", "calibrated-summer", Gamma(1.88, 0.58),
+                                        Gamma(1.31, 0.30)), path, {"split": {"by": "day"}})
+    result = client.set_parameters({"calibration.file": str(path)})
+    assert result.successful, result.reason
+    values = client.parameters(["calibration.summer.calibration_id",
+                                "calibration.summer.loaded_resistance_std_permille"])
+    assert values == {"calibration.summer.calibration_id": "calibrated-summer",
+                      "calibration.summer.loaded_resistance_std_permille": 0.30}
+    assert next_calibration_id(client) == "calibrated-summer"
+
+
+def test_bad_messages_are_counted_and_do_not_crash_the_node(node) -> None:
+    process, client = node
+    t = now_s()
+    bad_releases = [
+        release(1, t, speed_mps=math.nan),
+        release(2, t, mass=68.0),  # tonnes given as kg
+        release(3, t, cut_id=""),
+        release(4, t + 3600),  # an hour in the future
+        release(5, t, frontal_area_m2=-1.0),
+    ]
+    for r in bad_releases:
+        client.release_pub.publish(release_to_msg(r))
+    good = release(6, t)
+    client.release_pub.publish(release_to_msg(good))
+    client.release_pub.publish(release_to_msg(good))  # duplicate
+    client.release_pub.publish(release_to_msg(release(9, t + 1)))  # sequence gap 7-8
+    client.wind_pub.publish(wind_to_msg(WindSample(t, "a", -3.0, 0.0)))
+    client.wind_pub.publish(wind_to_msg(WindSample(t, "a", math.nan, 0.0)))
+    assert client.spin_until(lambda: len(client.envelopes) == 2)
+    # a detector sees the cut after its release was predicted, as in the yard
+    client.measure_pub.publish(measurement_to_msg(Measurement(t, "NOPE", "d", 60.0, 4.0)))
+    client.measure_pub.publish(measurement_to_msg(Measurement(t, "C0006", "d", 60.0, 4.1)))
+
+    def counted() -> bool:
+        diag = client.diagnostic_values()
+        rel = diag.get("hump_predictor: releases", {})
+        return rel.get("measurements_scored") == "1"
+
+    assert client.spin_until(counted, 10.0)
+    diag = client.diagnostic_values()
+    rel = diag["hump_predictor: releases"]
+    for reason in ("non_finite", "bad_mass", "bad_cut_id", "future_stamp", "bad_frontal_area",
+                   "duplicate"):
+        assert rel[f"release_rejected.{reason}"] == "1", reason
+    assert rel["sequence_gaps"] == "1" and rel["sequence_missing"] == "2"
+    assert rel["level"] == "1"  # WARN: a gap in the release sequence
+    assert rel["measurement_rejected.unknown_cut"] == "1"
+    wind = diag["hump_predictor: wind"]
+    assert wind["wind_rejected.negative_speed"] == "1" and wind["wind_rejected.non_finite"] == "1"
+    validation = diag["hump_predictor: validation"]
+    assert validation["summer.loaded.n"] == "1"
+    assert diag["hump_predictor: calibration"]["calibration_id"] == "default-summer"
+    assert rel["hardware_id"] == "/hump_predictor"
+    assert process.alive()
+
+
+def test_inactive_node_publishes_nothing(node) -> None:
+    _, client = node
+    assert client.transition("deactivate")
+    assert client.state() == "inactive"
+    client.spin_for(1.5)
+    seen = len(client.diagnostics)
+    client.release_pub.publish(release_to_msg(release(1, now_s())))
+    client.spin_for(2.0)
+    assert client.envelopes == [] and len(client.diagnostics) == seen
+    assert client.transition("activate")
+    client.release_pub.publish(release_to_msg(release(2, now_s())))
+    assert client.spin_until(lambda: len(client.envelopes) == 1)
+    assert client.envelopes[0].cut_id == "C0002"  # the inactive-time release left no trace
+
+
+def test_late_joining_display_gets_the_latest_envelopes(node) -> None:
+    _, client = node
+    t = now_s()
+    for i in range(3):
+        client.release_pub.publish(release_to_msg(release(i + 1, t + i)))
+    assert client.spin_until(lambda: len(client.envelopes) == 3)
+    late = YardClient("late_display")
+    try:
+        assert late.spin_until(lambda: len(late.envelopes) == 3, 10.0)
+        assert [e.cut_id for e in late.envelopes] == ["C0001", "C0002", "C0003"]
+    finally:
+        late.close()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_clean_shutdown_exits_zero(ros, params: Path, sig: int) -> None:
+    process = NodeProcess(params)
+    client = YardClient("shutdown_probe")
+    try:
+        client.wait_for_node()
+    except TimeoutError:
+        process.stop(signal.SIGKILL)
+        raise
+    finally:
+        client.close()
+    code, output = process.stop(sig)
+    assert code == 0, output
+    assert "Traceback" not in output
+
+
+@pytest.mark.parametrize(("override", "fragment"), [
+    ({"calibration.summer.loaded_resistance_mean_permille": 0.0013}, "given as a ratio"),
+    ({"track_bearing_deg": 180}, "write 180.0"),
+    ({"profile.chainage_m": [60.0, 30.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]},
+     "strictly increasing"),
+    ({"calibration.active_season": "monsoon"}, "one of the calibrated seasons"),
+    ({"decision.coupling_chainage_name": "nowhere"}, "one of the report chainages"),
+])
+def test_bad_parameter_file_refuses_to_start(tmp_path: Path, override: dict,
+                                             fragment: str) -> None:
+    params = write_params(tmp_path / "bad.yaml", override)
+    out = subprocess.run([sys.executable, "-m", "hump_predictor.ros.node", "--ros-args",
+                          "--params-file", str(params)], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 2
+    assert "refusing to start" in out.stderr and fragment in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_a_synthetic_stream_replayed_over_dds(node, tmp_path: Path) -> None:
+    """synth-stream in a third process: every release answered, every reading scored."""
+    _, client = node
+    truth = tmp_path / "truth.jsonl"
+    stream = subprocess.Popen(
+        [sys.executable, "-m", "hump_predictor.ros.stream", "--duration-s", "200", "--rate", "20",
+         "--seed", "5", "--release-interval-s", "15", "--truth-out", str(truth)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        # keep spinning while it publishes: a KEEP_LAST queue unread would drop envelopes
+        assert client.spin_until(lambda: stream.poll() is not None, 120.0)
+    finally:
+        if stream.poll() is None:
+            stream.kill()
+    assert stream.wait() == 0, stream.stderr.read()
+    records = [json.loads(line) for line in truth.read_text().splitlines()]
+    cuts = {r["cut_id"] for r in records}
+    assert len(cuts) >= 10
+    assert client.spin_until(lambda: {e.cut_id for e in client.envelopes} >= cuts, 30.0)
+    client.spin_for(1.0)
+    at_release = [e for e in client.envelopes
+                  if not Status(e.status) & Status.UPDATED_FROM_MEASUREMENT]
+    updated = [e for e in client.envelopes if Status(e.status) & Status.UPDATED_FROM_MEASUREMENT]
+    assert sorted(e.cut_id for e in at_release) == sorted(cuts)  # one per release, no duplicate
+    assert updated and {e.cut_id for e in updated} <= cuts  # and the online updates
+    readings = sum(sum(1 for v in r["speed_mps"].values() if v is not None and math.isfinite(v))
+                   for r in records)
+
+    def scored() -> bool:
+        rel = client.diagnostic_values().get("hump_predictor: releases", {})
+        return int(rel.get("measurements_scored", "0")) == readings
+
+    assert client.spin_until(scored, 15.0)
+    validation = client.diagnostic_values()["hump_predictor: validation"]
+    assert sum(int(v) for k, v in validation.items() if k.endswith(".n")) == readings

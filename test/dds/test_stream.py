@@ -1,0 +1,213 @@
+"""``synth-stream`` over real Fast DDS: every release and measurement arrives exactly once.
+
+The publisher runs in its own process (``python -m hump_predictor.ros.stream``) under a
+per-run namespace; this process subscribes, regenerates the same stream from the same
+flags and compares field by field (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and the
+session's ROS_DOMAIN_ID come from conftest.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+import uuid
+from collections import Counter
+from pathlib import Path
+
+import pytest
+import rclpy
+from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, WindObservation
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
+
+from helpers.processes import stop
+from hump_predictor.ros import stream as synth
+from hump_predictor.service.events import stamp_to_s
+
+ROOT = Path(__file__).resolve().parents[2]
+DEADLINE_S = 40.0  # a safety net against a hung publisher, not a timing assertion
+RATE = 50.0
+FLAGS = ["--duration-s", "40", "--rate", str(RATE), "--seed", "7", "--season", "summer",
+         "--release-interval-s", "8", "--track-bearing-deg", "200", "--start-s", "1700000000",
+         "--wait-for-subscribers-s", "20"]
+# Best effort like the sensor profile, but as deep as the node's wind queue.
+WIND_QOS = QoSProfile(reliability=qos_profile_sensor_data.reliability,
+                      durability=qos_profile_sensor_data.durability,
+                      history=HistoryPolicy.KEEP_LAST, depth=200)
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    synth.add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def _same(a: float, b: float) -> bool:
+    return (math.isnan(a) and math.isnan(b)) or a == b
+
+
+
+def test_cli_hook_registers_synth_stream():
+    parser = argparse.ArgumentParser(prog="hump-predictor")
+    sub = parser.add_subparsers(dest="command", required=True)
+    synth.add_parser(sub)
+    args = parser.parse_args(["synth-stream", "--rate", "10", "--season", "winter",
+                              "--ros-args", "-r", "__ns:=/yard", "-r", "wind:=/met/wind"])
+    assert args.func is synth.run
+    assert (args.rate, args.season, args.duration_s) == (10.0, "winter", 60.0)
+    assert args.ros_args == ["-r", "__ns:=/yard", "-r", "wind:=/met/wind"]
+    assert parser.parse_args(["synth-stream"]).ros_args is None
+
+
+def test_registering_the_subcommand_loads_no_ros():
+    """The CLI may hook synth-stream in without importing rclpy for its other commands."""
+    script = (
+        "import argparse, sys\n"
+        "from hump_predictor import stream\n"
+        "stream.add_parser(argparse.ArgumentParser().add_subparsers())\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'"
+        " or m.split('.')[0].endswith('_msgs')))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_wall_stamps_scale_with_rate():
+    assert synth.wall_stamp_s(1010.0, 1000.0, 5000.0, 10.0) == 5001.0
+    assert synth.wall_stamp_s(1000.0, 1000.0, 5000.0, 10.0) == 5000.0
+    assert synth.wall_stamp_s(1030.0, 1000.0, 5000.0, 1.0) == 5030.0
+
+
+@pytest.mark.parametrize(("argv", "flag"), [
+    (["--rate", "0"], "--rate ="),
+    (["--duration-s", "-1"], "--duration-s ="),
+    (["--track-bearing-deg", "400"], "--track-bearing-deg ="),
+    (["--release-interval-s", "nan"], "--release-interval-s ="),
+])
+def test_bad_flags_exit_with_2_naming_the_flag(capsys, argv, flag):
+    assert synth.main(argv) == synth.EXIT_INPUT_ERROR
+    assert flag in capsys.readouterr().err
+
+
+@pytest.mark.dds
+def test_stream_over_dds(tmp_path):
+    assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST"
+    namespace = f"/synth_test_{os.getpid()}_{uuid.uuid4().hex[:8]}"
+    expected = synth.stream_from_args(_parse(FLAGS))
+    assert len(expected.releases) >= 3 and len(expected.measurements) >= 8
+    truth_out = tmp_path / "truth.jsonl"
+    out, err = tmp_path / "stream.out", tmp_path / "stream.err"
+
+    def log() -> str:
+        text = [p.read_text(errors="replace") if p.exists() else "<none>" for p in (out, err)]
+        return f"\n--- stdout:\n{text[0]}\n--- stderr:\n{text[1]}"
+
+    received: dict[str, list] = {"wind": [], "release": [], "measured_speed": []}
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
+    node = proc = None
+    started = time.time()
+    try:
+        node = rclpy.create_node("synth_stream_test", context=context)
+        for topic, cls, qos in (("wind", WindObservation, WIND_QOS),
+                                ("release", ReleaseEvent, synth.event_qos()),
+                                ("measured_speed", SpeedMeasurement, synth.event_qos())):
+            node.create_subscription(cls, f"{namespace}/{topic}",
+                                     lambda msg, topic=topic: received[topic].append(msg), qos)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        with open(out, "w") as fout, open(err, "w") as ferr:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "hump_predictor.ros.stream", *FLAGS,
+                 "--truth-out", str(truth_out), "--ros-args", "-r", f"__ns:={namespace}"],
+                cwd=ROOT, stdout=fout, stderr=ferr, stdin=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+        deadline = time.monotonic() + DEADLINE_S
+        complete = False
+        while not complete:
+            assert time.monotonic() < deadline, (
+                f"received {[(k, len(v)) for k, v in received.items()]}{log()}")
+            executor.spin_once(timeout_sec=0.05)
+            complete = proc.poll() is not None and (
+                len(received["release"]) >= len(expected.releases)
+                and len(received["measured_speed"]) >= len(expected.measurements))
+        # drain what is still queued (best-effort wind), then stop spinning
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.01)
+        executor.remove_node(node)
+        executor.shutdown()
+        rc = proc.wait(timeout=10)
+    finally:
+        if proc is not None:
+            stop(proc)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+    assert rc == 0, f"publisher exit code {rc}{log()}"
+    assert (f"published {len(expected.releases)} releases, {len(expected.measurements)} "
+            f"measurements, {len(expected.wind)} wind samples") in out.read_text(), log()
+
+    # stamps follow wall time: stamp - (t_event - start) / rate is one constant, t0_wall
+    def offsets(msgs: list, events: list) -> list[float]:
+        return [stamp_to_s(m.header.stamp) - (e.stamp_s - expected.start_s) / RATE
+                for m, e in zip(msgs, events, strict=True)]
+
+    # releases: each exactly once, in order, fields as generated
+    releases = received["release"]
+    assert Counter(m.cut_id for m in releases) == Counter(r.cut_id for r in expected.releases)
+    assert [m.cut_id for m in releases] == [r.cut_id for r in expected.releases]
+    for msg, want in zip(releases, expected.releases, strict=True):
+        assert msg.sequence == want.sequence
+        assert msg.speed == want.speed_mps
+        assert msg.mass == want.mass_kg
+        assert msg.wagon_count == want.wagon_count
+        assert msg.loading_state == int(want.loading)
+        assert _same(msg.frontal_area, want.frontal_area_m2)
+        assert _same(msg.drag_coefficient, want.drag_coefficient)
+    stamp_offsets = offsets(releases, expected.releases)
+
+    # measurements: each (cut, detector) exactly once, fields as generated
+    got = Counter((m.cut_id, m.detector_id) for m in received["measured_speed"])
+    assert got == Counter((m.cut_id, m.detector_id) for m in expected.measurements)
+    assert set(got.values()) == {1}
+    by_key = {(m.cut_id, m.detector_id): m for m in received["measured_speed"]}
+    wanted = [by_key[m.cut_id, m.detector_id] for m in expected.measurements]
+    for msg, want in zip(wanted, expected.measurements, strict=True):
+        assert msg.chainage == want.chainage_m
+        assert msg.speed == want.speed_mps
+        assert msg.header.frame_id == want.detector_id
+    stamp_offsets += offsets(wanted, expected.measurements)
+
+    # wind: best effort, so mostly; what arrives matches the generated sample
+    wind = received["wind"]
+    assert len(wind) >= 0.9 * len(expected.wind), (len(wind), len(expected.wind))
+    t0_wall = stamp_offsets[0]
+    samples = {round(w.stamp_s - expected.start_s): w for w in expected.wind}
+    for msg in wind:
+        key = round((stamp_to_s(msg.header.stamp) - t0_wall) * RATE)
+        want = samples[key]
+        assert (msg.speed, msg.direction_from, msg.gust) == (
+            want.speed_mps, want.direction_from_deg, want.gust_mps)
+        assert msg.header.frame_id == want.anemometer_id
+    stamp_offsets += offsets(wind, [samples[round((stamp_to_s(m.header.stamp) - t0_wall)
+                                                  * RATE)] for m in wind])
+    assert max(stamp_offsets) - min(stamp_offsets) < 1e-5
+    assert started - 1.0 <= t0_wall <= time.time()
+
+    # the truth sidecar joins the published stamps
+    records = [json.loads(line) for line in truth_out.read_text().splitlines()]
+    assert [r["cut_id"] for r in records] == [t.cut_id for t in expected.truth]
+    for record, msg in zip(records, releases, strict=True):
+        assert record["rate"] == RATE
+        assert abs(record["published_release_stamp_s"] - stamp_to_s(msg.header.stamp)) < 1e-5
+        assert record["resistance_permille"] == pytest.approx(
+            next(t for t in expected.truth if t.cut_id == msg.cut_id).resistance_permille)

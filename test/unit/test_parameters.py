@@ -1,0 +1,134 @@
+"""Parameters declared once: the table, the YAML, the descriptors and the messages agree."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+from hump_predictor_msgs.msg import SpeedEnvelope
+
+from hump_predictor.checks import InputError
+from hump_predictor.params.config import PredictorConfig, check_value, parameters_from_file
+from hump_predictor.params.declarations import parameter_table
+from hump_predictor.physics.profile import default_yard
+from hump_predictor.ros.node import descriptor
+from hump_predictor.service.envelope import Status
+
+CONFIG = Path(__file__).resolve().parents[2] / "config" / "hump_predictor.yaml"
+
+
+def test_yaml_has_exactly_the_declared_keys_with_their_defaults() -> None:
+    values = parameters_from_file(CONFIG)
+    table = parameter_table(values["calibration.seasons"])
+    assert set(values) == set(table)
+    for name, spec in table.items():
+        assert values[name] == spec.default, name
+
+
+def test_yaml_documents_every_key_with_its_unit_and_default() -> None:
+    lines = CONFIG.read_text().splitlines()
+    table = parameter_table()
+    for name, spec in table.items():
+        leaf = name.rsplit(".", 1)[-1]
+        index = next(i for i, line in enumerate(lines) if line.strip().startswith(f"{leaf}:")
+                     and _path_of(lines, i) == name)
+        comment = lines[index - 1].strip()
+        assert comment.startswith("#"), name
+        assert f"[{spec.unit}]" in comment, name
+        assert "Default" in comment, name
+        assert ("Read-only" in comment) == spec.read_only, name
+
+
+def _path_of(lines: list[str], index: int) -> str:
+    """Dotted key of YAML line ``index`` from the indentation of the lines above it."""
+    indent = len(lines[index]) - len(lines[index].lstrip())
+    parts = [lines[index].strip().split(":")[0]]
+    for line in reversed(lines[:index]):
+        if not line.strip() or line.strip().startswith("#"):
+            continue
+        level = len(line) - len(line.lstrip())
+        if level < indent:
+            key = line.strip().split(":")[0]
+            if key in ("ros__parameters", "hump_predictor"):
+                break
+            parts.insert(0, key)
+            indent = level
+    return ".".join(parts)
+
+
+def test_every_parameter_has_a_unit_and_numbers_a_range() -> None:
+    for name, spec in parameter_table().items():
+        assert re.search(r"\[[^\]]+\]$", spec.description), name
+        if spec.kind in ("int", "float", "float[]"):
+            assert spec.low is not None and spec.high is not None, name
+        desc = descriptor(spec)
+        assert desc.description == spec.description and desc.read_only == spec.read_only
+        if spec.kind == "float":
+            assert desc.floating_point_range[0].from_value == spec.low
+        if spec.kind == "int":
+            assert desc.integer_range[0].to_value == spec.high
+
+
+def test_structural_parameters_are_read_only() -> None:
+    table = parameter_table()
+    for name in ("profile.section_length_m", "profile.chainage_m", "track_bearing_deg",
+                 "physics.gravity_mps2", "calibration.seasons"):
+        assert table[name].read_only, name
+    assert not table["calibration.active_season"].read_only
+
+
+def test_default_profile_is_the_embedded_default_yard() -> None:
+    config = PredictorConfig.from_parameters(parameters_from_file(CONFIG))
+    assert config.profile == default_yard()
+    assert len(config.profile.chainages) >= 8
+    assert config.profile.sections[0].length_m == 60.0
+    assert config.profile.sections[0].gradient_permille == 18.0
+
+
+def test_status_bits_equal_the_message_constants() -> None:
+    for flag in Status:
+        name = "STATUS_OK" if flag is Status.OK else flag.name
+        assert getattr(SpeedEnvelope, name) == flag.value, name
+
+
+@pytest.mark.parametrize(("name", "value", "fragment"), [
+    ("ensemble.samples", 10.5, "an integer"),
+    ("ensemble.samples", True, "an integer"),
+    ("wind.window_s", "60", "finite number"),
+    ("wind.window_s", -1.0, "[1, 3600] s"),
+    ("calibration.summer.empty_resistance_mean_permille", 0.0019, "given as a ratio"),
+    ("calibration.seasons", "winter", "a list of strings"),
+    ("autostart", 1, "true or false"),
+])
+def test_check_value_names_field_value_and_unit(name: str, value: object,
+                                                fragment: str) -> None:
+    with pytest.raises(InputError) as info:
+        spec = parameter_table()[name]
+        check_value(spec, value)
+        PredictorConfig.from_parameters({**parameters_from_file(CONFIG), name: value})
+    assert name in str(info.value) and fragment in str(info.value)
+
+
+def test_updates_are_validated_as_a_whole() -> None:
+    config = PredictorConfig.from_parameters({**parameters_from_file(CONFIG),
+                                              "calibration.locked": False})
+    with pytest.raises(InputError, match="monsoon"):
+        config.updated({"ensemble.samples": 500, "calibration.active_season": "monsoon"})
+    assert config["ensemble.samples"] == 10_000  # unchanged
+    with pytest.raises(InputError, match="read-only"):
+        config.updated({"profile.section_length_m": [100.0]})
+    with pytest.raises(InputError, match="declared parameter"):
+        config.updated({"no.such.parameter": 1})
+    with pytest.raises(InputError, match="one exit speed per retarder"):
+        config.updated({"decision.retarder_exit_speeds_mps": [3.0]})
+    new = config.updated({"calibration.active_season": "winter", "ensemble.samples": 500})
+    assert new.active.season == "winter" and new["ensemble.samples"] == 500
+
+
+def test_the_example_season_file_loads() -> None:
+    from hump_predictor.params.season import load_season_file
+
+    season = load_season_file(CONFIG.parent / "season_example.yaml")
+    assert season.season == "winter" and season.calibration_id == "example-winter"
+    assert (season.empty.mean, season.loaded.std) == (2.6, 0.5)

@@ -1,0 +1,106 @@
+"""The online rollability update, judged against a synthetic yard's hidden truth."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hump_predictor.params.config import PredictorConfig
+from hump_predictor.params.declarations import defaults
+from hump_predictor.physics.profile import default_yard
+from hump_predictor.service.envelope import Status
+from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.predictor import Predictor
+from hump_predictor.service.update import systematic_resample, with_detector
+from hump_predictor.synthetic.generator import generate_stream
+
+START = 1_800_000_000.0
+
+
+def replay(samples: int = 2000, seed: int = 11, duration_s: float = 1800.0):
+    stream = generate_stream(START, duration_s, seed=seed, release_interval_s=40.0)
+    values = {**defaults(), "ensemble.samples": samples}
+    predictor = Predictor(PredictorConfig.from_parameters(values), START)
+    first, latest, posteriors = {}, {}, []
+    for event in stream.events:
+        if isinstance(event, WindSample):
+            predictor.on_wind(event, event.stamp_s)
+        elif isinstance(event, Release):
+            outcome = predictor.on_release(event, event.stamp_s)
+            first[event.cut_id] = outcome.envelope
+        elif isinstance(event, Measurement):
+            outcome = predictor.on_measurement(event, event.stamp_s)
+            if outcome.updated is not None:
+                latest[event.cut_id] = outcome.updated
+                posteriors.append((event.cut_id, outcome.posterior))
+    return stream, predictor, first, latest, posteriors
+
+
+@pytest.fixture(scope="module")
+def yard_day():
+    return replay()
+
+
+def test_update_lowers_the_error_at_the_last_chainage(yard_day) -> None:
+    stream, predictor, first, latest, _ = yard_day
+    before, after = [], []
+    for truth in stream.truth:
+        true_speed = truth.speed_mps["coupling_point"]
+        if not math.isfinite(true_speed) or truth.cut_id not in latest:
+            continue
+        before.append(abs(first[truth.cut_id].speed_mps[1, -1] - true_speed))
+        after.append(abs(latest[truth.cut_id].speed_mps[1, -1] - true_speed))
+    print(f"MAE at the coupling point: release-time {np.mean(before):.3f} m/s, "
+          f"after the update {np.mean(after):.3f} m/s over {len(after)} cuts")
+    assert len(after) >= 20
+    assert np.mean(after) < 0.8 * np.mean(before)
+    assert predictor.counters["updates"] > 0
+
+
+def test_posterior_narrows_and_moves_towards_the_true_resistance(yard_day) -> None:
+    stream, _, _, _, posteriors = yard_day
+    truth = {t.cut_id: t.resistance_permille for t in stream.truth}
+    prior_err, post_err = [], []
+    for cut, post in posteriors:
+        assert post.resistance_std_permille < post.prior_std_permille
+        assert post.effective_samples > 1
+        prior_err.append(abs(post.prior_mean_permille - truth[cut]))
+        post_err.append(abs(post.resistance_mean_permille - truth[cut]))
+    assert np.mean(post_err) < 0.7 * np.mean(prior_err)
+
+
+def test_updated_envelopes_are_flagged_and_metrics_keep_the_release_prediction(yard_day) -> None:
+    _, predictor, first, latest, _ = yard_day
+    for cut, env in latest.items():
+        assert env.status & Status.UPDATED_FROM_MEASUREMENT
+        assert not first[cut].status & Status.UPDATED_FROM_MEASUREMENT
+    scored = sum(m.count for m in predictor.metrics.values())
+    assert scored == predictor.counters["measurements_scored"]
+
+
+def test_update_is_reproducible_and_can_be_disabled() -> None:
+    a = replay(samples=500, duration_s=300.0)[3]
+    b = replay(samples=500, duration_s=300.0)[3]
+    assert a.keys() == b.keys() and a
+    for cut in a:
+        np.testing.assert_array_equal(a[cut].speed_mps, b[cut].speed_mps)
+    stream = generate_stream(START, 300.0, seed=11, release_interval_s=40.0)
+    off = Predictor(PredictorConfig.from_parameters(
+        {**defaults(), "ensemble.samples": 500, "update.enabled": False}), START)
+    for event in stream.events:
+        if isinstance(event, Release):
+            off.on_release(event, event.stamp_s)
+        elif isinstance(event, Measurement):
+            assert off.on_measurement(event, event.stamp_s).updated is None
+
+
+def test_helpers() -> None:
+    profile, index = with_detector(default_yard(), 75.0)
+    assert index == 1 and profile.chainage_m[1] == 75.0 and len(profile.chainages) == 9
+    same, at = with_detector(default_yard(), 130.0)
+    assert same == default_yard() and at == 3
+    w = np.array([0.0, 0.5, 0.25, 0.25])
+    picks = systematic_resample(w, np.random.default_rng(0))
+    assert np.bincount(picks, minlength=4).tolist() == [0, 2, 1, 1]
