@@ -38,8 +38,12 @@ def peak_rss_mb(pid: int) -> float:
 def summary(values: np.ndarray) -> dict:
     if values.size == 0:
         return {"n": 0}
-    return {"n": int(values.size), "p50_ms": float(np.percentile(values, 50)),
-            "p99_ms": float(np.percentile(values, 99)), "max_ms": float(values.max())}
+    return {
+        "n": int(values.size),
+        "p50_ms": float(np.percentile(values, 50)),
+        "p99_ms": float(np.percentile(values, 99)),
+        "max_ms": float(values.max()),
+    }
 
 
 def run(quick: bool) -> dict:
@@ -76,13 +80,16 @@ def run(quick: bool) -> dict:
             cuts.append(probe.release())
         client.spin_until(lambda: all(c in probe.got for c in cuts), 30.0)
         lat = probe.latencies_ms(cuts)
-        tail = lat[-max(1, len(lat) // 10):]
-        out["sustained"] = {"rate_per_s": rate, "seconds": seconds, "sent": len(cuts) + invalid,
-                            "invalid": invalid,
-                            "answered": int(sum(c in probe.got for c in cuts)),
-                            **summary(lat),
-                            "last_10pct_p50_ms": float(np.percentile(tail, 50)) if len(tail)
-                            else None}
+        tail = lat[-max(1, len(lat) // 10) :]
+        out["sustained"] = {
+            "rate_per_s": rate,
+            "seconds": seconds,
+            "sent": len(cuts) + invalid,
+            "invalid": invalid,
+            "answered": int(sum(c in probe.got for c in cuts)),
+            **summary(lat),
+            "last_10pct_p50_ms": float(np.percentile(tail, 50)) if len(tail) else None,
+        }
         # 3. burst
         burst = 60
         cuts = []
@@ -96,9 +103,13 @@ def run(quick: bool) -> dict:
                 continue
             cuts.append(probe.release())
         client.spin_until(lambda: all(c in probe.got for c in cuts), 30.0)
-        out["burst"] = {"sent": burst, "within_s": 1.0, "invalid": burst - len(cuts),
-                        "answered": int(sum(c in probe.got for c in cuts)),
-                        **summary(probe.latencies_ms(cuts))}
+        out["burst"] = {
+            "sent": burst,
+            "within_s": 1.0,
+            "invalid": burst - len(cuts),
+            "answered": int(sum(c in probe.got for c in cuts)),
+            **summary(probe.latencies_ms(cuts)),
+        }
         client.spin_for(1.5)  # the next diagnostics count everything
         counts = client.diagnostic_values().get("hump_predictor: releases", {})
         out["releases_received"] = int(counts.get("releases_received", 0))
@@ -129,23 +140,33 @@ def main() -> None:
         return
     lat, sus, bur = data["latency"], data["sustained"], data["burst"]
     print(f"node: {data['samples']} samples, {data['chainages']} chainages, DDS on loopback")
-    print(f"latency release->envelope: p50 {lat['p50_ms']:.1f} ms, p99 {lat['p99_ms']:.1f} ms "
-          f"(n={lat['n']})")
-    print(f"sustained {sus['rate_per_s']:.0f}/s for {sus['seconds']:.0f} s: "
-          f"{sus['answered']}/{sus['sent'] - sus['invalid']} valid answered "
-          f"({sus['invalid']} invalid), p50 {sus['p50_ms']:.1f} ms, "
-          f"p99 {sus['p99_ms']:.1f} ms, last 10 % p50 {sus['last_10pct_p50_ms']:.1f} ms")
-    print(f"burst {bur['sent']} in {bur['within_s']:.0f} s: {bur['answered']}/"
-          f"{bur['sent'] - bur['invalid']} valid answered ({bur['invalid']} invalid), "
-          f"p50 {bur['p50_ms']:.0f} ms, max {bur['max_ms']:.0f} ms")
+    print(
+        f"latency release->envelope: p50 {lat['p50_ms']:.1f} ms, p99 {lat['p99_ms']:.1f} ms "
+        f"(n={lat['n']})"
+    )
+    print(
+        f"sustained {sus['rate_per_s']:.0f}/s for {sus['seconds']:.0f} s: "
+        f"{sus['answered']}/{sus['sent'] - sus['invalid']} valid answered "
+        f"({sus['invalid']} invalid), p50 {sus['p50_ms']:.1f} ms, "
+        f"p99 {sus['p99_ms']:.1f} ms, last 10 % p50 {sus['last_10pct_p50_ms']:.1f} ms"
+    )
+    print(
+        f"burst {bur['sent']} in {bur['within_s']:.0f} s: {bur['answered']}/"
+        f"{bur['sent'] - bur['invalid']} valid answered ({bur['invalid']} invalid), "
+        f"p50 {bur['p50_ms']:.0f} ms, max {bur['max_ms']:.0f} ms"
+    )
     lost = data["releases_sent"] - data["envelopes_received"] - data["rejections_counted"]
-    print(f"every release: {data['releases_received']}/{data['releases_sent']} received by the "
-          f"node, {data['envelopes_received']} envelopes ({data['envelopes_counted']} counted), "
-          f"{data['rejections_counted']}/{data['invalid_sent']} invalid counted as rejected; "
-          f"silent losses {lost}")
-    print(f"duplicated envelopes: {data['duplicated_envelopes']}; envelopes failing the guard: "
-          f"{data['guard_failures_received']}; node peak RSS "
-          f"{data['node_peak_rss_mb']:.0f} MB")
+    print(
+        f"every release: {data['releases_received']}/{data['releases_sent']} received by the "
+        f"node, {data['envelopes_received']} envelopes ({data['envelopes_counted']} counted), "
+        f"{data['rejections_counted']}/{data['invalid_sent']} invalid counted as rejected; "
+        f"silent losses {lost}"
+    )
+    print(
+        f"duplicated envelopes: {data['duplicated_envelopes']}; envelopes failing the guard: "
+        f"{data['guard_failures_received']}; node peak RSS "
+        f"{data['node_peak_rss_mb']:.0f} MB"
+    )
 
 
 if __name__ == "__main__":

@@ -42,8 +42,9 @@ def run(duration_s: float, samples: int) -> dict:
         records = read_bag(bag)
         read_s = time.perf_counter() - t0
         t0, c0 = time.perf_counter(), time.process_time()
-        result = replay_offline(bag, values, out_bag=Path(tmp) / "envelopes",
-                                csv_path=Path(tmp) / "envelopes.csv")
+        result = replay_offline(
+            bag, values, out_bag=Path(tmp) / "envelopes", csv_path=Path(tmp) / "envelopes.csv"
+        )
         total_s, cpu_s = time.perf_counter() - t0, time.process_time() - c0
     span_s = result.span_s
     data = {
@@ -80,33 +81,50 @@ def run(duration_s: float, samples: int) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration-s", type=float, default=3600.0,
-                        help="span of the releases of the recorded day [s] (default 3600)")
-    parser.add_argument("--samples", type=int, default=10_000,
-                        help="Monte Carlo samples per ensemble (default 10,000, the default)")
+    parser.add_argument(
+        "--duration-s",
+        type=float,
+        default=3600.0,
+        help="span of the releases of the recorded day [s] (default 3600)",
+    )
+    parser.add_argument(
+        "--samples",
+        type=int,
+        default=10_000,
+        help="Monte Carlo samples per ensemble (default 10,000, the default)",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON")
     args = parser.parse_args()
     data = run(args.duration_s, args.samples)
     if args.json:
         print(json.dumps(data, indent=2))
         return
-    print(f"recorded day: {data['recorded_span_s']:.0f} s, {data['releases']} releases, "
-          f"{data['measurements']} measurements, {data['wind']} wind samples "
-          f"({data['messages']} messages, {data['bag_bytes'] / 1e3:.0f} kB mcap); "
-          f"synthesised in {data['synth_wall_s']:.2f} s")
+    print(
+        f"recorded day: {data['recorded_span_s']:.0f} s, {data['releases']} releases, "
+        f"{data['measurements']} measurements, {data['wind']} wind samples "
+        f"({data['messages']} messages, {data['bag_bytes'] / 1e3:.0f} kB mcap); "
+        f"synthesised in {data['synth_wall_s']:.2f} s"
+    )
     print(f"reading the bag: {data['read_bag_wall_s']:.2f} s")
-    print(f"offline replay, {data['samples']} samples: {data['envelopes']} envelopes "
-          f"({data['envelopes_at_release']} at release) in {data['replay_wall_s']:.1f} s "
-          f"wall, {data['replay_with_io_cpu_s']:.1f} s CPU ({data['ms_per_envelope']:.0f} ms "
-          f"per envelope; {data['cpus']} CPUs, load average {data['load_average_1min']:.1f})")
+    print(
+        f"offline replay, {data['samples']} samples: {data['envelopes']} envelopes "
+        f"({data['envelopes_at_release']} at release) in {data['replay_wall_s']:.1f} s "
+        f"wall, {data['replay_with_io_cpu_s']:.1f} s CPU ({data['ms_per_envelope']:.0f} ms "
+        f"per envelope; {data['cpus']} CPUs, load average {data['load_average_1min']:.1f})"
+    )
     verdict = "meets" if data["speedup"] >= TARGET_SPEEDUP else "below"
-    print(f"speed-up over real time: {data['speedup']:.0f}x wall ({verdict} the "
-          f"{TARGET_SPEEDUP:.0f}x target), {data['speedup_cpu']:.0f}x on CPU time; "
-          f"with writing the bag and CSV: {data['speedup_with_io']:.0f}x wall")
+    print(
+        f"speed-up over real time: {data['speedup']:.0f}x wall ({verdict} the "
+        f"{TARGET_SPEEDUP:.0f}x target), {data['speedup_cpu']:.0f}x on CPU time; "
+        f"with writing the bag and CSV: {data['speedup_with_io']:.0f}x wall"
+    )
     if "release_only_speedup" in data:
-        print(f"without the online update from measurements (update.enabled false): "
-              f"{data['release_only_wall_s']:.1f} s wall, {data['release_only_cpu_s']:.1f} s "
-              f"CPU, {data['release_only_speedup']:.0f}x")
+        print(
+            f"without the online update from measurements (update.enabled false): "
+            f"{data['release_only_wall_s']:.1f} s wall, {data['release_only_cpu_s']:.1f} s "
+            f"CPU, {data['release_only_speedup']:.0f}x"
+        )
+
 
 if __name__ == "__main__":
     main()

@@ -145,7 +145,8 @@ def read_yaml(field: str, path: str | Path) -> object:
     try:
         return yaml.safe_load(Path(path).read_text())
     except OSError as err:
-        raise InputError(field, str(path), "file",
-                         f"a readable YAML file ({err.strerror})") from None
+        raise InputError(
+            field, str(path), "file", f"a readable YAML file ({err.strerror})"
+        ) from None
     except yaml.YAMLError as err:
         raise InputError(field, str(path), "file", f"valid YAML ({err})") from None

@@ -14,9 +14,13 @@ if not os.environ.get("ROS_DOMAIN_ID"):
 
 
 def pytest_addoption(parser) -> None:
-    parser.addoption("--fuzz-messages", type=int, default=2000,
-                     help="fuzzed messages per input topic in test_fuzz_dds.py (issue 7: "
-                          ">= 2,000 by default; `make fuzz` sends 20,000)")
+    parser.addoption(
+        "--fuzz-messages",
+        type=int,
+        default=2000,
+        help="fuzzed messages per input topic in test_fuzz_dds.py (issue 7: "
+        ">= 2,000 by default; `make fuzz` sends 20,000)",
+    )
 
 
 @pytest.fixture(scope="module")

@@ -40,8 +40,15 @@ def reference_run(
             return y[1] - 1e-9
 
         arrive.terminal = halt.terminal = True
-        sol = solve_ivp(rhs, (now, now + 5000.0), state, events=[arrive, halt], method="DOP853",
-                        rtol=1e-12, atol=1e-12)
+        sol = solve_ivp(
+            rhs,
+            (now, now + 5000.0),
+            state,
+            events=[arrive, halt],
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-12,
+        )
         if sol.t_events[0].size == 0:
             break
         now, state = float(sol.t_events[0][0]), list(sol.y_events[0][0])

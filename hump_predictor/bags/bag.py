@@ -68,8 +68,12 @@ ROLES = ("wind", "release", "measured_speed", "envelope")
 """The topic roles, also the default topic names (relative)."""
 INPUT_ROLES = ("wind", "release", "measured_speed")
 """The roles the node subscribes to."""
-ROLE_TYPES = {"wind": WIND_TYPE, "release": RELEASE_TYPE, "measured_speed": MEASUREMENT_TYPE,
-              "envelope": ENVELOPE_TYPE}
+ROLE_TYPES = {
+    "wind": WIND_TYPE,
+    "release": RELEASE_TYPE,
+    "measured_speed": MEASUREMENT_TYPE,
+    "envelope": ENVELOPE_TYPE,
+}
 TYPE_ROLES = {msgtype: role for role, msgtype in ROLE_TYPES.items()}
 DEFAULT_TOPICS = {role: f"/{role}" for role in ROLES}
 """Role -> topic name as stored in a bag."""
@@ -107,10 +111,13 @@ def find_msg_dir(msg_dir: str | Path | None = None) -> Path:
     for path in candidates:
         if all((path / f"{t.rsplit('/', 1)[1]}.msg").is_file() for t in ROLE_TYPES.values()):
             return path.resolve()
-    raise InputError("msg_dir", str(candidates[0]) if msg_dir is not None else
-                     [str(c) for c in candidates], "directory",
-                     "a directory holding WindObservation.msg, ReleaseEvent.msg, "
-                     "SpeedMeasurement.msg and SpeedEnvelope.msg")
+    raise InputError(
+        "msg_dir",
+        str(candidates[0]) if msg_dir is not None else [str(c) for c in candidates],
+        "directory",
+        "a directory holding WindObservation.msg, ReleaseEvent.msg, "
+        "SpeedMeasurement.msg and SpeedEnvelope.msg",
+    )
 
 
 @functools.lru_cache(maxsize=4)
@@ -124,8 +131,9 @@ def _typestore(msg_dir: Path) -> Any:
         try:
             types.update(get_types_from_msg(path.read_text(encoding="utf-8"), msgtype))
         except Exception as err:  # a parse error of rosbags names the line
-            raise InputError("msg_dir", str(path), "file",
-                             f"a valid ROS 2 .msg definition ({err})") from None
+            raise InputError(
+                "msg_dir", str(path), "file", f"a valid ROS 2 .msg definition ({err})"
+            ) from None
     store.register(types)
     return store
 
@@ -175,8 +183,9 @@ def stamp_ns(seconds: float) -> int:
 def _header(store: Any, stamp_s: float, frame_id: str = "") -> Any:
     sec, nanosec = s_to_sec_nanosec(stamp_s)
     time_cls = store.types["builtin_interfaces/msg/Time"]
-    return store.types["std_msgs/msg/Header"](stamp=time_cls(sec=sec, nanosec=nanosec),
-                                             frame_id=frame_id)
+    return store.types["std_msgs/msg/Header"](
+        stamp=time_cls(sec=sec, nanosec=nanosec), frame_id=frame_id
+    )
 
 
 def _f64(values: Any) -> np.ndarray:
@@ -203,43 +212,69 @@ def to_message(value: Value, store: Any | None = None) -> Any:
     if isinstance(value, WindSample):
         return types[WIND_TYPE](
             header=_header(store, value.stamp_s, value.anemometer_id),
-            speed=float(value.speed_mps), direction_from=float(value.direction_from_deg),
-            gust=float(value.gust_mps))
+            speed=float(value.speed_mps),
+            direction_from=float(value.direction_from_deg),
+            gust=float(value.gust_mps),
+        )
     if isinstance(value, Release):
         return types[RELEASE_TYPE](
-            header=_header(store, value.stamp_s), cut_id=value.cut_id,
-            sequence=int(value.sequence), speed=float(value.speed_mps),
-            mass=float(value.mass_kg), wagon_count=int(value.wagon_count),
-            loading_state=int(value.loading), frontal_area=float(value.frontal_area_m2),
-            drag_coefficient=float(value.drag_coefficient))
+            header=_header(store, value.stamp_s),
+            cut_id=value.cut_id,
+            sequence=int(value.sequence),
+            speed=float(value.speed_mps),
+            mass=float(value.mass_kg),
+            wagon_count=int(value.wagon_count),
+            loading_state=int(value.loading),
+            frontal_area=float(value.frontal_area_m2),
+            drag_coefficient=float(value.drag_coefficient),
+        )
     if isinstance(value, Measurement):
         return types[MEASUREMENT_TYPE](
-            header=_header(store, value.stamp_s, value.detector_id), cut_id=value.cut_id,
-            detector_id=value.detector_id, chainage=float(value.chainage_m),
-            speed=float(value.speed_mps))
+            header=_header(store, value.stamp_s, value.detector_id),
+            cut_id=value.cut_id,
+            detector_id=value.detector_id,
+            chainage=float(value.chainage_m),
+            speed=float(value.speed_mps),
+        )
     if isinstance(value, Envelope):
         speed, time, energy = (_f64(a) for a in (value.speed_mps, value.time_s, value.energy_j))
         return types[ENVELOPE_TYPE](
-            header=_header(store, value.stamp_s), cut_id=value.cut_id,
-            chainage_name=list(value.chainage_name), chainage=_f64(value.chainage_m),
-            speed_p05=speed[0], speed_p50=speed[1], speed_p95=speed[2],
-            time_p05=time[0], time_p50=time[1], time_p95=time[2],
-            energy_p05=energy[0], energy_p50=energy[1], energy_p95=energy[2],
+            header=_header(store, value.stamp_s),
+            cut_id=value.cut_id,
+            chainage_name=list(value.chainage_name),
+            chainage=_f64(value.chainage_m),
+            speed_p05=speed[0],
+            speed_p50=speed[1],
+            speed_p95=speed[2],
+            time_p05=time[0],
+            time_p50=time[1],
+            time_p95=time[2],
+            energy_p05=energy[0],
+            energy_p50=energy[1],
+            energy_p95=energy[2],
             arrival_probability=_f64(value.arrival_probability),
             wind_along_track=float(value.wind_along_track_mps),
             coupling_speed_limit=float(value.coupling_speed_limit_mps),
             coupling_overspeed_probability=float(value.coupling_overspeed_probability),
             retarder_energy_p50=float(value.retarder_energy_p50_j),
             retarder_energy_p95=float(value.retarder_energy_p95_j),
-            catch_up_gap_p05=float(value.catch_up_gap_p05_s), season=value.season,
-            calibration_id=value.calibration_id, samples=int(value.samples),
-            status=int(value.status))
-    raise InputError("record value", type(value).__name__, "-",
-                     "a WindSample, Release, Measurement or Envelope")
+            catch_up_gap_p05=float(value.catch_up_gap_p05_s),
+            season=value.season,
+            calibration_id=value.calibration_id,
+            samples=int(value.samples),
+            status=int(value.status),
+        )
+    raise InputError(
+        "record value", type(value).__name__, "-", "a WindSample, Release, Measurement or Envelope"
+    )
 
 
-_READERS = {WIND_TYPE: wind_from_msg, RELEASE_TYPE: release_from_msg,
-            MEASUREMENT_TYPE: measurement_from_msg, ENVELOPE_TYPE: envelope_from_msg}
+_READERS = {
+    WIND_TYPE: wind_from_msg,
+    RELEASE_TYPE: release_from_msg,
+    MEASUREMENT_TYPE: measurement_from_msg,
+    ENVELOPE_TYPE: envelope_from_msg,
+}
 
 
 def from_message(msg: Any) -> Value:
@@ -252,12 +287,17 @@ def from_message(msg: Any) -> Value:
 
 def msgtype_of(value: Value) -> str:
     """The hump_predictor_msgs type name of a core value."""
-    for cls, msgtype in ((WindSample, WIND_TYPE), (Release, RELEASE_TYPE),
-                         (Measurement, MEASUREMENT_TYPE), (Envelope, ENVELOPE_TYPE)):
+    for cls, msgtype in (
+        (WindSample, WIND_TYPE),
+        (Release, RELEASE_TYPE),
+        (Measurement, MEASUREMENT_TYPE),
+        (Envelope, ENVELOPE_TYPE),
+    ):
         if isinstance(value, cls):
             return msgtype
-    raise InputError("record value", type(value).__name__, "-",
-                     "a WindSample, Release, Measurement or Envelope")
+    raise InputError(
+        "record value", type(value).__name__, "-", "a WindSample, Release, Measurement or Envelope"
+    )
 
 
 # -- QoS --------------------------------------------------------------------------------------
@@ -272,12 +312,17 @@ def _qos(reliable: bool, depth: int, transient_local: bool = False) -> Any:
     )
 
     zero = QosTime(0, 0)  # RMW_DURATION_UNSPECIFIED: the middleware default
-    return Qos(history=QosHistory.KEEP_LAST, depth=depth,
-               reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
-               durability=QosDurability.TRANSIENT_LOCAL if transient_local
-               else QosDurability.VOLATILE,
-               deadline=zero, lifespan=zero, liveliness=QosLiveliness.AUTOMATIC,
-               liveliness_lease_duration=zero, avoid_ros_namespace_conventions=False)
+    return Qos(
+        history=QosHistory.KEEP_LAST,
+        depth=depth,
+        reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+        durability=QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
+        deadline=zero,
+        lifespan=zero,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=zero,
+        avoid_ros_namespace_conventions=False,
+    )
 
 
 def role_qos(role: str) -> Any:
@@ -310,11 +355,16 @@ def check_new_path(path: str | Path, field: str = "out") -> Path:
     if not path.name or path.name in (".", ".."):
         raise InputError(field, str(path), "path", "a path ending in a file name")
     if path.exists() or path.is_symlink():
-        raise InputError(field, str(path), "path",
-                         "a path that does not exist yet (bags are never overwritten)")
+        raise InputError(
+            field, str(path), "path", "a path that does not exist yet (bags are never overwritten)"
+        )
     if not path.parent.is_dir():
-        raise InputError(field, str(path), "path", f"a path in an existing directory "
-                         f"({path.parent} does not exist)")
+        raise InputError(
+            field,
+            str(path),
+            "path",
+            f"a path in an existing directory ({path.parent} does not exist)",
+        )
     return path
 
 
@@ -350,11 +400,13 @@ class BagWriter:
         """Create the hidden directory and open the storage."""
         from rosbags.rosbag2 import Writer
 
-        self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".partial",
-                                          dir=self.path.parent))
+        self._tmp = Path(
+            tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent)
+        )
         try:
-            self._writer = Writer(self._tmp / self.path.name, version=BAG_VERSION,
-                                  storage_plugin=self._plugin)
+            self._writer = Writer(
+                self._tmp / self.path.name, version=BAG_VERSION, storage_plugin=self._plugin
+            )
             self._writer.open()
         except BaseException:
             self.abort()
@@ -372,15 +424,20 @@ class BagWriter:
             raise InputError("bag", str(self.path), "-", "an open BagWriter (call open())")
         if name in self._connections:
             if self._connections[name].msgtype != msgtype:
-                raise InputError(f"topic {name}", msgtype, "-",
-                                 f"one type per topic ({self._connections[name].msgtype})")
+                raise InputError(
+                    f"topic {name}",
+                    msgtype,
+                    "-",
+                    f"one type per topic ({self._connections[name].msgtype})",
+                )
             return name
         if msgtype not in self.store.types:
             raise InputError(f"topic {name}", msgtype, "-", "a message type of the typestore")
         if qos is None:
             qos = [role_qos(TYPE_ROLES[msgtype])] if msgtype in TYPE_ROLES else []
         self._connections[name] = self._writer.add_connection(
-            name, msgtype, typestore=self.store, offered_qos_profiles=list(qos))
+            name, msgtype, typestore=self.store, offered_qos_profiles=list(qos)
+        )
         self.counts[name] = 0
         return name
 
@@ -390,8 +447,11 @@ class BagWriter:
         connection = self._connections.get(name)
         if connection is None:
             raise InputError("topic", name, "-", f"a registered topic {sorted(self._connections)}")
-        if isinstance(time_ns, bool) or not isinstance(time_ns, int | np.integer) or \
-                not 0 <= time_ns < 2**63:
+        if (
+            isinstance(time_ns, bool)
+            or not isinstance(time_ns, int | np.integer)
+            or not 0 <= time_ns < 2**63
+        ):
             raise InputError("time_ns", time_ns, "ns", "an integer in [0, 2^63)")
         self._writer.write(connection, int(time_ns), data)
         self.counts[name] += 1
@@ -400,8 +460,9 @@ class BagWriter:
         """Serialise a core value and write it (the topic is registered on first use)."""
         msgtype = msgtype_of(value)
         name = self.add_topic(topic, msgtype)
-        self.write_raw(name, time_ns, self.store.serialize_cdr(to_message(value, self.store),
-                                                                msgtype))
+        self.write_raw(
+            name, time_ns, self.store.serialize_cdr(to_message(value, self.store), msgtype)
+        )
 
     def close(self) -> Path:
         """Finish the bag and move it to ``path``; returns ``path``."""
@@ -411,8 +472,12 @@ class BagWriter:
             self._writer.close()
             self._writer = None
             if self.path.exists() or self.path.is_symlink():
-                raise InputError("out", str(self.path), "path",
-                                 "a path that does not exist yet (created while writing)")
+                raise InputError(
+                    "out",
+                    str(self.path),
+                    "path",
+                    "a path that does not exist yet (created while writing)",
+                )
             os.rename(self._tmp / self.path.name, self.path)
         except BaseException:
             self.abort()
@@ -443,8 +508,9 @@ class BagWriter:
             self.abort()
 
 
-def write_bag(path: str | Path, records: Iterable[Record], storage: str = "mcap",
-              store: Any | None = None) -> dict[str, int]:
+def write_bag(
+    path: str | Path, records: Iterable[Record], storage: str = "mcap", store: Any | None = None
+) -> dict[str, int]:
     """Write core values to a new bag, atomically.
 
     Parameters
@@ -540,8 +606,11 @@ class _OpenBag:
             self.reader = Reader(self.path)
             self.reader.open()
         except Exception as err:
-            raise _bag_error(self.path, f"a readable rosbag2 bag with intact metadata and "
-                             f"storage files ({type(err).__name__}: {err})") from None
+            raise _bag_error(
+                self.path,
+                f"a readable rosbag2 bag with intact metadata and "
+                f"storage files ({type(err).__name__}: {err})",
+            ) from None
 
     def close(self) -> None:
         try:
@@ -568,12 +637,23 @@ def bag_info(path: str | Path) -> BagInfo:
         topics = {}
         for conn in reader.connections:
             qos = list(getattr(conn.ext, "offered_qos_profiles", []) or [])
-            topics[conn.topic] = TopicInfo(conn.topic, conn.msgtype, int(conn.msgcount),
-                                           conn.digest or "", conn.msgdef.data or "", qos)
+            topics[conn.topic] = TopicInfo(
+                conn.topic,
+                conn.msgtype,
+                int(conn.msgcount),
+                conn.digest or "",
+                conn.msgdef.data or "",
+                qos,
+            )
         count = int(reader.message_count)
-        return BagInfo(bag.path, _storage_of(bag.path),
-                       int(reader.start_time) if count else 0,
-                       int(reader.end_time) - 1 if count else 0, count, topics)
+        return BagInfo(
+            bag.path,
+            _storage_of(bag.path),
+            int(reader.start_time) if count else 0,
+            int(reader.end_time) - 1 if count else 0,
+            count,
+            topics,
+        )
 
 
 @dataclass(frozen=True)
@@ -599,8 +679,13 @@ class RawRecord:
     value: Value
 
 
-def _select(bag: _OpenBag, store: Any, topics: Sequence[str] | None, required: Sequence[str],
-            expected: Mapping[str, str]) -> list[Any]:
+def _select(
+    bag: _OpenBag,
+    store: Any,
+    topics: Sequence[str] | None,
+    required: Sequence[str],
+    expected: Mapping[str, str],
+) -> list[Any]:
     path = bag.path
     wanted = None if topics is None else {canonical_topic(t) for t in topics}
     needed = {canonical_topic(t) for t in required}
@@ -618,25 +703,38 @@ def _select(bag: _OpenBag, store: Any, topics: Sequence[str] | None, required: S
             raise _bag_error(path, f"topic {name} of type {want} (it is {conn.msgtype})")
         if conn.msgtype not in _READERS:
             if asked:
-                raise _bag_error(path, f"topic {name} of a hump_predictor_msgs type "
-                                 f"{sorted(_READERS)} (it is {conn.msgtype})")
+                raise _bag_error(
+                    path,
+                    f"topic {name} of a hump_predictor_msgs type "
+                    f"{sorted(_READERS)} (it is {conn.msgtype})",
+                )
             continue
         digest = store.hash_rihs01(conn.msgtype)
         if conn.digest and conn.digest != digest:
-            raise _bag_error(path, f"topic {name} recorded with this build's definition of "
-                             f"{conn.msgtype} (bag hash {conn.digest}, this build {digest})")
+            raise _bag_error(
+                path,
+                f"topic {name} recorded with this build's definition of "
+                f"{conn.msgtype} (bag hash {conn.digest}, this build {digest})",
+            )
         if wanted is None or asked:
             selected.append(conn)
     missing = sorted(t for t in needed if present.get(t, 0) == 0)
     if missing:
-        raise _bag_error(path, f"messages on the required topic(s) {missing} (the bag has "
-                         f"{dict(sorted(present.items()))})")
+        raise _bag_error(
+            path,
+            f"messages on the required topic(s) {missing} (the bag has "
+            f"{dict(sorted(present.items()))})",
+        )
     return selected
 
 
-def iter_raw(path: str | Path, topics: Sequence[str] | None = None,
-             required: Sequence[str] = (), expected: Mapping[str, str] | None = None,
-             store: Any | None = None) -> Iterator[RawRecord]:
+def iter_raw(
+    path: str | Path,
+    topics: Sequence[str] | None = None,
+    required: Sequence[str] = (),
+    expected: Mapping[str, str] | None = None,
+    store: Any | None = None,
+) -> Iterator[RawRecord]:
     """The messages of a bag in storage (receive-time) order, lazily.
 
     Parameters are those of :func:`read_bag`.  Problems found before the first message
@@ -661,25 +759,38 @@ def iter_raw(path: str | Path, topics: Sequence[str] | None = None,
             raise
         except Exception as err:
             where = "" if time_ns is None else f" near time_ns {time_ns}"
-            raise _bag_error(bag.path, f"an intact storage file (reading failed{where}: "
-                             f"{type(err).__name__}: {err})") from None
+            raise _bag_error(
+                bag.path,
+                f"an intact storage file (reading failed{where}: {type(err).__name__}: {err})",
+            ) from None
         for conn in selected:
             if conn.msgcount and counts[conn.id] != conn.msgcount:
-                raise _bag_error(bag.path, f"an intact storage file: the metadata promises "
-                                 f"{conn.msgcount} messages on {conn.topic}, the storage "
-                                 f"holds {counts[conn.id]} (truncated?)")
+                raise _bag_error(
+                    bag.path,
+                    f"an intact storage file: the metadata promises "
+                    f"{conn.msgcount} messages on {conn.topic}, the storage "
+                    f"holds {counts[conn.id]} (truncated?)",
+                )
 
 
-def read_raw(path: str | Path, topics: Sequence[str] | None = None,
-             required: Sequence[str] = (), expected: Mapping[str, str] | None = None,
-             store: Any | None = None) -> list[RawRecord]:
+def read_raw(
+    path: str | Path,
+    topics: Sequence[str] | None = None,
+    required: Sequence[str] = (),
+    expected: Mapping[str, str] | None = None,
+    store: Any | None = None,
+) -> list[RawRecord]:
     """All messages of a bag with their CDR bytes (:class:`RawRecord`); see :func:`read_bag`."""
     return list(iter_raw(path, topics, required, expected, store))
 
 
-def read_bag(path: str | Path, topics: Sequence[str] | None = None,
-             required: Sequence[str] = (), expected: Mapping[str, str] | None = None,
-             store: Any | None = None) -> list[Record]:
+def read_bag(
+    path: str | Path,
+    topics: Sequence[str] | None = None,
+    required: Sequence[str] = (),
+    expected: Mapping[str, str] | None = None,
+    store: Any | None = None,
+) -> list[Record]:
     """The hump_predictor_msgs messages of a bag as core values, in receive-time order.
 
     Parameters
@@ -710,8 +821,9 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None,
         corrupt storage, a topic of the wrong type, a type hash that differs from this
         build's, or a required topic without messages.
     """
-    return [(r.topic, r.time_ns, r.value) for r in iter_raw(path, topics, required, expected,
-                                                           store)]
+    return [
+        (r.topic, r.time_ns, r.value) for r in iter_raw(path, topics, required, expected, store)
+    ]
 
 
 # -- synthetic recorded days ----------------------------------------------------------------------
@@ -834,16 +946,14 @@ def synth_bag(
         raise InputError("seed", seed, "-", "a non-negative integer")
     in_range("duration_s", duration_s, "s", 0.0, SECONDS_PER_DAY, low_open=True)
     in_range("start_s", start_s, "s", 0.0, 2**31 - 1 - days * SECONDS_PER_DAY)
-    interval = in_range("release_interval_s", release_interval_s, "s", 0.0, 3600.0,
-                        low_open=True)
+    interval = in_range("release_interval_s", release_interval_s, "s", 0.0, 3600.0, low_open=True)
     names = dict(DEFAULT_TOPICS)
     for role, name in (topics or {}).items():
         if role not in INPUT_ROLES:
             raise InputError("topics", role, "-", f"a role of {list(INPUT_ROLES)}")
         names[role] = canonical_topic(name)
     out = check_new_path(out)
-    truth = check_new_path(truth_path_for(out) if truth_path is None else truth_path,
-                           "truth_path")
+    truth = check_new_path(truth_path_for(out) if truth_path is None else truth_path, "truth_path")
     role_of = {WindSample: "wind", Release: "release", Measurement: "measured_speed"}
     records: list[Record] = []
     truth_records: list[dict[str, object]] = []
@@ -851,24 +961,35 @@ def synth_bag(
     for day in range(days):
         day_seed, regime, direction = _day_plan(seed, day)
         stream = generate_stream(
-            start_s + day * SECONDS_PER_DAY, duration_s, seed=day_seed,
-            season=seasons[day % len(seasons)], track_bearing_deg=track_bearing_deg,
-            release_interval_s=interval, release_jitter_s=min(4.0, 0.2 * interval),
+            start_s + day * SECONDS_PER_DAY,
+            duration_s,
+            seed=day_seed,
+            season=seasons[day % len(seasons)],
+            track_bearing_deg=track_bearing_deg,
+            release_interval_s=interval,
+            release_jitter_s=min(4.0, 0.2 * interval),
             profile=profile,
-            wind=WindModel(direction_from_deg=direction, **WIND_REGIMES[regime]))
+            wind=WindModel(direction_from_deg=direction, **WIND_REGIMES[regime]),
+        )
         rename = {t.cut_id: f"D{day + 1:02d}-{t.cut_id}" for t in stream.truth}
         sequences = {r.cut_id: r.sequence + sequence for r in stream.releases}
         for event in stream.events:
             if isinstance(event, Release):
-                event = dataclasses.replace(event, cut_id=rename[event.cut_id],
-                                            sequence=sequences[event.cut_id])
+                event = dataclasses.replace(
+                    event, cut_id=rename[event.cut_id], sequence=sequences[event.cut_id]
+                )
             elif isinstance(event, Measurement):
                 event = dataclasses.replace(event, cut_id=rename[event.cut_id])
             records.append((names[role_of[type(event)]], stamp_ns(event.stamp_s), event))
         for record, cut in zip(stream.truth_records(), stream.truth, strict=True):
-            record.update(cut_id=rename[cut.cut_id], day=day, day_seed=day_seed,
-                          wind_regime=regime, sequence=sequences[cut.cut_id],
-                          release_time_ns=stamp_ns(cut.release_stamp_s))
+            record.update(
+                cut_id=rename[cut.cut_id],
+                day=day,
+                day_seed=day_seed,
+                wind_regime=regime,
+                sequence=sequences[cut.cut_id],
+                release_time_ns=stamp_ns(cut.release_stamp_s),
+            )
             truth_records.append(record)
         sequence += len(stream.truth)
     partial = truth.with_name(f".{truth.name}.partial")
@@ -880,6 +1001,13 @@ def synth_bag(
         partial.unlink(missing_ok=True)
         raise
     times = [r[1] for r in records]
-    return SynthResult(out, truth, days, counts.get(names["wind"], 0),
-                       counts.get(names["release"], 0), counts.get(names["measured_speed"], 0),
-                       min(times, default=0), max(times, default=0))
+    return SynthResult(
+        out,
+        truth,
+        days,
+        counts.get(names["wind"], 0),
+        counts.get(names["release"], 0),
+        counts.get(names["measured_speed"], 0),
+        min(times, default=0),
+        max(times, default=0),
+    )

@@ -45,9 +45,25 @@ from hump_predictor.service.envelope import Envelope, Status
 from hump_predictor.service.events import Measurement, Release, WindSample
 from hump_predictor.service.predictor import DiagnosticReport, Predictor
 
-CSV_HEADER = ("cut_id", "stamp_s", "season", "calibration_id", "chainage_name", "chainage_m",
-              "speed_p05", "speed_p50", "speed_p95", "time_p05", "time_p50", "time_p95",
-              "energy_p05", "energy_p50", "energy_p95", "arrival_probability", "status")
+CSV_HEADER = (
+    "cut_id",
+    "stamp_s",
+    "season",
+    "calibration_id",
+    "chainage_name",
+    "chainage_m",
+    "speed_p05",
+    "speed_p50",
+    "speed_p95",
+    "time_p05",
+    "time_p50",
+    "time_p95",
+    "energy_p05",
+    "energy_p50",
+    "energy_p95",
+    "arrival_probability",
+    "status",
+)
 """Columns of the replay CSV: speeds [m/s], times [s after release], energies [J]."""
 
 
@@ -96,8 +112,9 @@ class ReplayResult:
         return [e for _, e in self.envelopes if not e.status & Status.UPDATED_FROM_MEASUREMENT]
 
 
-def load_config(params: PredictorConfig | Mapping[str, object] | str | Path | None
-                ) -> PredictorConfig:
+def load_config(
+    params: PredictorConfig | Mapping[str, object] | str | Path | None,
+) -> PredictorConfig:
     """The configuration of a replay.
 
     Parameters
@@ -166,9 +183,16 @@ def replay_records(records: Iterable[Record], config: PredictorConfig) -> Replay
     if predictor is None:
         return ReplayResult([], {}, [], dict(inputs), 0, 0, time.perf_counter() - started)
     diagnostics = predictor.diagnostics(last_ns * 1e-9)
-    return ReplayResult(envelopes, dict(predictor.counters), diagnostics, dict(inputs),
-                        first_ns, last_ns, time.perf_counter() - started,
-                        rejected=dict(rejected))
+    return ReplayResult(
+        envelopes,
+        dict(predictor.counters),
+        diagnostics,
+        dict(inputs),
+        first_ns,
+        last_ns,
+        time.perf_counter() - started,
+        rejected=dict(rejected),
+    )
 
 
 def _number(value: float) -> str:
@@ -186,8 +210,12 @@ def write_csv(path: str | Path, envelopes: Iterable[Envelope]) -> Path:
     """
     path = Path(path)
     if not path.parent.is_dir():
-        raise InputError("csv", str(path), "path", f"a path in an existing directory "
-                         f"({path.parent} does not exist)")
+        raise InputError(
+            "csv",
+            str(path),
+            "path",
+            f"a path in an existing directory ({path.parent} does not exist)",
+        )
     partial = path.with_name(f".{path.name}.partial")
     try:
         with open(partial, "w", newline="", encoding="utf-8") as handle:
@@ -195,13 +223,21 @@ def write_csv(path: str | Path, envelopes: Iterable[Envelope]) -> Path:
             writer.writerow(CSV_HEADER)
             for env in envelopes:
                 for j, name in enumerate(env.chainage_name):
-                    writer.writerow([
-                        env.cut_id, f"{env.stamp_s:.9f}", env.season, env.calibration_id, name,
-                        _number(env.chainage_m[j]),
-                        *(_number(env.speed_mps[i, j]) for i in range(3)),
-                        *(_number(env.time_s[i, j]) for i in range(3)),
-                        *(_number(env.energy_j[i, j]) for i in range(3)),
-                        _number(env.arrival_probability[j]), int(env.status)])
+                    writer.writerow(
+                        [
+                            env.cut_id,
+                            f"{env.stamp_s:.9f}",
+                            env.season,
+                            env.calibration_id,
+                            name,
+                            _number(env.chainage_m[j]),
+                            *(_number(env.speed_mps[i, j]) for i in range(3)),
+                            *(_number(env.time_s[i, j]) for i in range(3)),
+                            *(_number(env.energy_j[i, j]) for i in range(3)),
+                            _number(env.arrival_probability[j]),
+                            int(env.status),
+                        ]
+                    )
         os.replace(partial, path)
     except BaseException:
         partial.unlink(missing_ok=True)
@@ -253,12 +289,17 @@ def replay_offline(
     if out_bag is not None:
         check_new_path(out_bag, "--out")  # fail before the work, not after
     config = load_config(params)
-    expected = {names[role]: t for role, t in
-                (("wind", "hump_predictor_msgs/msg/WindObservation"),
-                 ("release", "hump_predictor_msgs/msg/ReleaseEvent"),
-                 ("measured_speed", "hump_predictor_msgs/msg/SpeedMeasurement"))}
-    records = read_bag(bag, topics=list(names.values()), required=(names["release"],),
-                       expected=expected)
+    expected = {
+        names[role]: t
+        for role, t in (
+            ("wind", "hump_predictor_msgs/msg/WindObservation"),
+            ("release", "hump_predictor_msgs/msg/ReleaseEvent"),
+            ("measured_speed", "hump_predictor_msgs/msg/SpeedMeasurement"),
+        )
+    }
+    records = read_bag(
+        bag, topics=list(names.values()), required=(names["release"],), expected=expected
+    )
     result = replay_records(records, config)
     written_bag = written_csv = None
     if out_bag is not None:
@@ -266,63 +307,113 @@ def replay_offline(
         written_bag = Path(out_bag)
     if csv_path is not None:
         written_csv = write_csv(csv_path, (e for _, e in result.envelopes))
-    return ReplayResult(result.envelopes, result.counters, result.diagnostics, result.inputs,
-                        result.start_ns, result.end_ns, result.wall_s, written_bag, written_csv,
-                        result.rejected)
+    return ReplayResult(
+        result.envelopes,
+        result.counters,
+        result.diagnostics,
+        result.inputs,
+        result.start_ns,
+        result.end_ns,
+        result.wall_s,
+        written_bag,
+        written_csv,
+        result.rejected,
+    )
 
 
 # -- command line -------------------------------------------------------------------------
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``hump-predictor replay`` (offline and live)."""
     parser.add_argument("bag", help="the recorded bag (directory, or .mcap/.db3 file)")
-    parser.add_argument("--offline", action="store_true",
-                        help="replay through the predictor in this process, without ROS")
+    parser.add_argument(
+        "--offline",
+        action="store_true",
+        help="replay through the predictor in this process, without ROS",
+    )
     offline = parser.add_argument_group("offline replay (--offline)")
-    offline.add_argument("--params", help="the node's parameter file (default: the defaults, "
-                                          "as config/hump_predictor.yaml)")
+    offline.add_argument(
+        "--params",
+        help="the node's parameter file (default: the defaults, as config/hump_predictor.yaml)",
+    )
     offline.add_argument("--out", help="write the envelopes to this new bag (topic envelope)")
     offline.add_argument("--csv", help="write the envelopes to this CSV file")
-    offline.add_argument("--storage", choices=STORAGES, default="mcap",
-                         help="storage of --out (default mcap)")
+    offline.add_argument(
+        "--storage", choices=STORAGES, default="mcap", help="storage of --out (default mcap)"
+    )
     live = parser.add_argument_group("live replay over DDS (default)")
     pace = live.add_mutually_exclusive_group()
-    pace.add_argument("--rate", type=float, default=None,
-                      help="speed-up of the recorded timing: 1 = real time (default 1)")
-    pace.add_argument("--fast", action="store_true",
-                      help="as fast as the node keeps up, never dropping, in recorded order")
-    live.add_argument("--sync-node", default="hump_predictor",
-                      help="with --fast: node whose parameter service paces the replay "
-                           "(default hump_predictor; '' = acknowledgements and a pause only)")
-    live.add_argument("--settle-s", type=float, default=0.02,
-                      help="with --fast and no sync node: pause after each message [s] "
-                           "(default 0.02)")
-    live.add_argument("--wait-for-subscribers-s", type=float, default=10.0,
-                      help="longest wait for the subscriptions [s] (default 10)")
-    live.add_argument("--subscribers", type=int, default=1,
-                      help="subscriptions to wait for on each topic (default 1: the node; "
-                           "2 with a recorder beside it)")
-    live.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=None,
-                      help="ROS arguments to the end of the line, e.g. -r __ns:=/yard")
+    pace.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        help="speed-up of the recorded timing: 1 = real time (default 1)",
+    )
+    pace.add_argument(
+        "--fast",
+        action="store_true",
+        help="as fast as the node keeps up, never dropping, in recorded order",
+    )
+    live.add_argument(
+        "--sync-node",
+        default="hump_predictor",
+        help="with --fast: node whose parameter service paces the replay "
+        "(default hump_predictor; '' = acknowledgements and a pause only)",
+    )
+    live.add_argument(
+        "--settle-s",
+        type=float,
+        default=0.02,
+        help="with --fast and no sync node: pause after each message [s] (default 0.02)",
+    )
+    live.add_argument(
+        "--wait-for-subscribers-s",
+        type=float,
+        default=10.0,
+        help="longest wait for the subscriptions [s] (default 10)",
+    )
+    live.add_argument(
+        "--subscribers",
+        type=int,
+        default=1,
+        help="subscriptions to wait for on each topic (default 1: the node; "
+        "2 with a recorder beside it)",
+    )
+    live.add_argument(
+        "--ros-args",
+        dest="ros_args",
+        nargs=argparse.REMAINDER,
+        default=None,
+        help="ROS arguments to the end of the line, e.g. -r __ns:=/yard",
+    )
 
 
 def build_parser(prog: str = "hump-predictor replay") -> argparse.ArgumentParser:
     """The parser of ``hump-predictor replay``."""
     parser = argparse.ArgumentParser(
-        prog=prog, description="Replay a recorded bag: over DDS to a running "
-        "hump_predictor_node (default), or --offline through the predictor, without ROS.")
+        prog=prog,
+        description="Replay a recorded bag: over DDS to a running "
+        "hump_predictor_node (default), or --offline through the predictor, without ROS.",
+    )
     add_arguments(parser)
     return parser
 
 
 def run_offline(args: argparse.Namespace) -> int:
     """``replay --offline``: replay, write the outputs, print a summary; returns 0."""
-    live_only = [flag for flag, given in (("--rate", args.rate is not None),
-                                          ("--fast", args.fast), ("--ros-args", args.ros_args))
-                 if given]
+    live_only = [
+        flag
+        for flag, given in (
+            ("--rate", args.rate is not None),
+            ("--fast", args.fast),
+            ("--ros-args", args.ros_args),
+        )
+        if given
+    ]
     if live_only:
         raise InputError(live_only[0], True, "-", "no live-replay flag with --offline")
-    result = replay_offline(args.bag, args.params, out_bag=args.out, csv_path=args.csv,
-                            storage=args.storage)
+    result = replay_offline(
+        args.bag, args.params, out_bag=args.out, csv_path=args.csv, storage=args.storage
+    )
     print(summary_text(result))
     return 0
 
@@ -339,10 +430,10 @@ def summary_text(result: ReplayResult) -> str:
         "measurements",
     ]
     if result.rejected:
-        lines.append("rejected: " + ", ".join(f"{k} {v}" for k, v in sorted(
-            result.rejected.items())))
+        lines.append(
+            "rejected: " + ", ".join(f"{k} {v}" for k, v in sorted(result.rejected.items()))
+        )
     for path in (result.out_bag, result.csv):
         if path is not None:
             lines.append(f"wrote {path}")
     return "\n".join(lines)
-

@@ -41,9 +41,20 @@ F_GRID_PERMILLE = np.linspace(0.1, 10.0, 397)  # candidate f_eq values of the se
 WIND_CLASS_MPS = 2.0  # |u_w| below this is "calm"
 MIN_RUNS_PER_CLASS = 3
 MATERIAL_DRIFT_PERMILLE = 0.1  # f_eq drift along the route worth a warning
-SEASON_OF_MONTH = {12: "winter", 1: "winter", 2: "winter", 3: "spring", 4: "spring",
-                   5: "spring", 6: "summer", 7: "summer", 8: "summer", 9: "autumn",
-                   10: "autumn", 11: "autumn"}
+SEASON_OF_MONTH = {
+    12: "winter",
+    1: "winter",
+    2: "winter",
+    3: "spring",
+    4: "spring",
+    5: "spring",
+    6: "summer",
+    7: "summer",
+    8: "summer",
+    9: "autumn",
+    10: "autumn",
+    11: "autumn",
+}
 
 
 @dataclass(frozen=True)
@@ -83,8 +94,9 @@ def season_of(stamp_s: float) -> str:
     return SEASON_OF_MONTH[month]
 
 
-def runs_from_events(events: Iterable[object], config: PredictorConfig,
-                     season: str | None = None) -> list[CoastingRun]:
+def runs_from_events(
+    events: Iterable[object], config: PredictorConfig, season: str | None = None
+) -> list[CoastingRun]:
     """Group recorded wind, releases and measurements into coasting runs.
 
     Events are taken in time order; the wind at each release is the node's
@@ -107,8 +119,15 @@ def runs_from_events(events: Iterable[object], config: PredictorConfig,
     runs = []
     for release, wind, measured in found:
         day = datetime.datetime.fromtimestamp(release.stamp_s, tz=datetime.UTC).date()
-        runs.append(CoastingRun(release, wind, tuple(measured), day.isoformat(),
-                                season or season_of(release.stamp_s)))
+        runs.append(
+            CoastingRun(
+                release,
+                wind,
+                tuple(measured),
+                day.isoformat(),
+                season or season_of(release.stamp_s),
+            )
+        )
     return runs
 
 
@@ -160,8 +179,11 @@ def identify(run: CoastingRun, config: PredictorConfig) -> tuple[float, float]:
     candidate of ``F_GRID_PERMILLE`` as one vectorised ensemble, then refines the
     least-squares minimum by a parabola through its neighbours.
     """
-    measures = [m for m in run.measurements
-                if 0.0 < m.chainage_m <= config.profile.chainage_m[-1] and m.speed_mps > 0]
+    measures = [
+        m
+        for m in run.measurements
+        if 0.0 < m.chainage_m <= config.profile.chainage_m[-1] and m.speed_mps > 0
+    ]
     if not measures:
         return math.nan, math.nan
     profile, columns = _with_points(config.profile, [m.chainage_m for m in measures])
@@ -171,7 +193,7 @@ def identify(run: CoastingRun, config: PredictorConfig) -> tuple[float, float]:
     best = int(np.argmin(sse))
     f_hat = F_GRID_PERMILLE[best]
     if 0 < best < F_GRID_PERMILLE.size - 1:
-        y0, y1, y2 = sse[best - 1:best + 2]
+        y0, y1, y2 = sse[best - 1 : best + 2]
         curvature = y0 - 2 * y1 + y2
         if curvature > 0:
             step = F_GRID_PERMILLE[1] - F_GRID_PERMILLE[0]
@@ -179,22 +201,39 @@ def identify(run: CoastingRun, config: PredictorConfig) -> tuple[float, float]:
     return float(f_hat), float(np.sqrt(sse[best] / len(measures)))
 
 
-def _roll(profile: Profile, run: CoastingRun, f_permille: np.ndarray,
-          config: PredictorConfig) -> np.ndarray:
+def _roll(
+    profile: Profile, run: CoastingRun, f_permille: np.ndarray, config: PredictorConfig
+) -> np.ndarray:
     """Speeds [m/s] at ``profile``'s chainages of one run, one row per f_eq value."""
     r = run.release
-    area = float(config["vehicle.frontal_area_m2"]) if math.isnan(r.frontal_area_m2) \
+    area = (
+        float(config["vehicle.frontal_area_m2"])
+        if math.isnan(r.frontal_area_m2)
         else r.frontal_area_m2
-    cd = float(config["vehicle.drag_coefficient"]) if math.isnan(r.drag_coefficient) \
+    )
+    cd = (
+        float(config["vehicle.drag_coefficient"])
+        if math.isnan(r.drag_coefficient)
         else r.drag_coefficient
-    samples = SampleSet(release_speed_mps=r.speed_mps, mass_kg=r.mass_kg,
-                        kappa=float(config["vehicle.kappa"]), frontal_area_m2=area,
-                        drag_coefficient=cd, resistance_permille=f_permille,
-                        gradient_offset_permille=0.0, wind_mps=run.wind_mps,
-                        air_density_kgpm3=float(config["physics.air_density_kgpm3"]))
-    out = integrate_distance(profile, samples, gravity_mps2=float(config["physics.gravity_mps2"]),
-                             step_m=float(config["ensemble.step_m"]),
-                             speed_caps_mps=_caps_for(profile, config))
+    )
+    samples = SampleSet(
+        release_speed_mps=r.speed_mps,
+        mass_kg=r.mass_kg,
+        kappa=float(config["vehicle.kappa"]),
+        frontal_area_m2=area,
+        drag_coefficient=cd,
+        resistance_permille=f_permille,
+        gradient_offset_permille=0.0,
+        wind_mps=run.wind_mps,
+        air_density_kgpm3=float(config["physics.air_density_kgpm3"]),
+    )
+    out = integrate_distance(
+        profile,
+        samples,
+        gravity_mps2=float(config["physics.gravity_mps2"]),
+        step_m=float(config["ensemble.step_m"]),
+        speed_caps_mps=_caps_for(profile, config),
+    )
     return out.speed_mps
 
 
@@ -226,8 +265,10 @@ class ClassFit:
     std_permille: float
 
 
-def fit_classes(runs: Sequence[CoastingRun], config: PredictorConfig,
-                ) -> tuple[list[ClassFit], dict[str, float]]:
+def fit_classes(
+    runs: Sequence[CoastingRun],
+    config: PredictorConfig,
+) -> tuple[list[ClassFit], dict[str, float]]:
     """Identify every run and fit a gamma prior (mean, std) per season and loading.
 
     Runs of unknown loading are not used: a prior per loading state needs the state.
@@ -242,25 +283,38 @@ def fit_classes(runs: Sequence[CoastingRun], config: PredictorConfig,
         if math.isfinite(f_hat):
             estimates[run.key] = f_hat
             groups.setdefault((run.season, run.release.loading.label), []).append(f_hat)
-    fits = [ClassFit(season, loading, len(values), float(np.mean(values)),
-                     float(np.std(values, ddof=1)) if len(values) > 1 else math.nan)
-            for (season, loading), values in sorted(groups.items())
-            if len(values) >= MIN_RUNS_PER_CLASS]
+    fits = [
+        ClassFit(
+            season,
+            loading,
+            len(values),
+            float(np.mean(values)),
+            float(np.std(values, ddof=1)) if len(values) > 1 else math.nan,
+        )
+        for (season, loading), values in sorted(groups.items())
+        if len(values) >= MIN_RUNS_PER_CLASS
+    ]
     return fits, estimates
 
 
-def calibrations_from(fits: Sequence[ClassFit], config: PredictorConfig,
-                      calibration_id: str) -> dict[str, SeasonCalibration]:
+def calibrations_from(
+    fits: Sequence[ClassFit], config: PredictorConfig, calibration_id: str
+) -> dict[str, SeasonCalibration]:
     """Season calibrations from class fits; a class without a fit keeps the current prior."""
     out = {}
     for season in sorted({f.season for f in fits}):
         current = config.calibrations.get(season, config.active)
-        by_loading = {f.loading: Gamma(f.mean_permille, max(f.std_permille, 0.05))
-                      for f in fits if f.season == season}
+        by_loading = {
+            f.loading: Gamma(f.mean_permille, max(f.std_permille, 0.05))
+            for f in fits
+            if f.season == season
+        }
         out[season] = SeasonCalibration(
-            season=season, calibration_id=f"{calibration_id}-{season}",
+            season=season,
+            calibration_id=f"{calibration_id}-{season}",
             empty=by_loading.get("empty", current.empty),
-            loaded=by_loading.get("loaded", current.loaded))
+            loaded=by_loading.get("loaded", current.loaded),
+        )
     return out
 
 
@@ -284,8 +338,12 @@ def wind_class(wind_mps: float) -> str:
     return "tailwind" if wind_mps >= WIND_CLASS_MPS else "calm"
 
 
-def validate(runs: Sequence[CoastingRun], config: PredictorConfig,
-             calibrations: dict[str, SeasonCalibration], events: Sequence[object]) -> Scored:
+def validate(
+    runs: Sequence[CoastingRun],
+    config: PredictorConfig,
+    calibrations: dict[str, SeasonCalibration],
+    events: Sequence[object],
+) -> Scored:
     """Predict each validation run at release time with ``calibrations`` and score it.
 
     The recorded events are replayed through one :class:`Predictor` per season,
@@ -317,21 +375,32 @@ def validate(runs: Sequence[CoastingRun], config: PredictorConfig,
                 outcome = predictor.on_measurement(event, event.stamp_s)
                 if outcome.rejected:
                     continue
-                scored.add({
-                    "run": run.key, "season": season,
-                    "loading": run.release.loading.label, "wind_mps": run.wind_mps,
-                    "wind_class": wind_class(run.wind_mps), "mass_kg": run.release.mass_kg,
-                    "release_speed_mps": run.release.speed_mps,
-                    "detector_id": event.detector_id, "chainage_m": event.chainage_m,
-                    "measured_mps": event.speed_mps, "predicted_p05_mps": outcome.predicted_mps[0],
-                    "predicted_p50_mps": outcome.predicted_mps[1],
-                    "predicted_p95_mps": outcome.predicted_mps[2],
-                    "error_mps": outcome.error_mps, "inside": outcome.inside})
+                scored.add(
+                    {
+                        "run": run.key,
+                        "season": season,
+                        "loading": run.release.loading.label,
+                        "wind_mps": run.wind_mps,
+                        "wind_class": wind_class(run.wind_mps),
+                        "mass_kg": run.release.mass_kg,
+                        "release_speed_mps": run.release.speed_mps,
+                        "detector_id": event.detector_id,
+                        "chainage_m": event.chainage_m,
+                        "measured_mps": event.speed_mps,
+                        "predicted_p05_mps": outcome.predicted_mps[0],
+                        "predicted_p50_mps": outcome.predicted_mps[1],
+                        "predicted_p95_mps": outcome.predicted_mps[2],
+                        "error_mps": outcome.error_mps,
+                        "inside": outcome.inside,
+                    }
+                )
     return scored
 
 
-def profile_consistency(runs: Sequence[CoastingRun], config: PredictorConfig,
-                        ) -> dict[str, tuple[float, float, int]]:
+def profile_consistency(
+    runs: Sequence[CoastingRun],
+    config: PredictorConfig,
+) -> dict[str, tuple[float, float, int]]:
     """Per loading state: mean and standard error of f_eq identified from each run's last
     detector minus f_eq from its first detector [permille], and the number of runs.
 
@@ -341,16 +410,22 @@ def profile_consistency(runs: Sequence[CoastingRun], config: PredictorConfig,
     """
     differences: dict[str, list[float]] = {}
     for run in runs:
-        usable = [m for m in run.measurements
-                  if 0.0 < m.chainage_m <= config.profile.chainage_m[-1] and m.speed_mps > 0]
+        usable = [
+            m
+            for m in run.measurements
+            if 0.0 < m.chainage_m <= config.profile.chainage_m[-1] and m.speed_mps > 0
+        ]
         if len(usable) < 2 or run.release.loading is Loading.UNKNOWN:
             continue
         first = identify(replace(run, measurements=(usable[0],)), config)[0]
         last = identify(replace(run, measurements=(usable[-1],)), config)[0]
         if math.isfinite(first) and math.isfinite(last):
             differences.setdefault(run.release.loading.label, []).append(last - first)
-    return {loading: (float(np.mean(d)), float(np.std(d, ddof=1) / np.sqrt(len(d))), len(d))
-            for loading, d in sorted(differences.items()) if len(d) >= MIN_RUNS_PER_CLASS}
+    return {
+        loading: (float(np.mean(d)), float(np.std(d, ddof=1) / np.sqrt(len(d))), len(d))
+        for loading, d in sorted(differences.items())
+        if len(d) >= MIN_RUNS_PER_CLASS
+    }
 
 
 def identifiability_warnings(consistency: dict[str, tuple[float, float, int]]) -> list[str]:
@@ -363,7 +438,8 @@ def identifiability_warnings(consistency: dict[str, tuple[float, float, int]]) -
                 f"away from the first detector's (3 sigma = {3 * se:.2f}, {count} runs). The "
                 "fitted resistance is absorbing something that changes along the route, most "
                 "likely a gradient (survey) error: speed data alone cannot tell the two apart. "
-                "Check the profile survey before trusting this calibration.")
+                "Check the profile survey before trusting this calibration."
+            )
     return warnings
 
 
@@ -382,6 +458,7 @@ class Comparison:
 def compare(champion: Scored, challenger: Scored, target_coverage: float = 0.90) -> Comparison:
     """Recommend the challenger only if it predicts better: a lower RMSE, and a P5-P95
     coverage no further from ``target_coverage`` [-] than the champion's (+0.02)."""
+
     def totals(scored: Scored) -> tuple[float, float]:
         errors = np.array([r["error_mps"] for r in scored.rows])
         inside = np.array([r["inside"] for r in scored.rows])
@@ -399,6 +476,8 @@ def compare(champion: Scored, challenger: Scored, target_coverage: float = 0.90)
     elif not better:
         reason = f"challenger RMSE {rmse_b:.4f} m/s is not below the champion's {rmse_a:.4f}"
     else:
-        reason = (f"challenger coverage {cov_b:.0%} is further from {target_coverage:.0%} "
-                  f"than the champion's {cov_a:.0%}")
+        reason = (
+            f"challenger coverage {cov_b:.0%} is further from {target_coverage:.0%} "
+            f"than the champion's {cov_a:.0%}"
+        )
     return Comparison(rmse_a, rmse_b, cov_a, cov_b, swap, reason)

@@ -91,8 +91,9 @@ def compare(
     is scaled to the full count (it is linear in the count by construction).
     """
     inputs = spec.sample(np.random.default_rng(seed), samples)
-    reference = integrate_distance(profile, inputs, step_m=0.25,
-                                   state_dtype=np.float64).speed_mps[:, -1]
+    reference = integrate_distance(profile, inputs, step_m=0.25, state_dtype=np.float64).speed_mps[
+        :, -1
+    ]
 
     def deviation(values: np.ndarray, count: int) -> tuple[float, float]:
         """Largest |error| over all arriving samples, and over those at >= 0.3 m/s."""
@@ -109,16 +110,27 @@ def compare(
     t_vec, v_vec = _timed(lambda: integrate_time(profile, inputs).speed_mps[:, -1], 1)
     t_eng, v_eng = _timed(lambda: integrate_distance(profile, inputs).speed_mps[:, -1], 7)
     return [
-        Row("per-sample loop (paper, dt 0.01 s)", samples, loop_samples, t_loop,
-            *deviation(v_loop, loop_samples)),
-        Row("vectorised time-stepping (dt 0.01 s)", samples, samples, t_vec,
-            *deviation(v_vec, samples)),
+        Row(
+            "per-sample loop (paper, dt 0.01 s)",
+            samples,
+            loop_samples,
+            t_loop,
+            *deviation(v_loop, loop_samples),
+        ),
+        Row(
+            "vectorised time-stepping (dt 0.01 s)",
+            samples,
+            samples,
+            t_vec,
+            *deviation(v_vec, samples),
+        ),
         Row("engine (RK4 in distance)", samples, samples, t_eng, *deviation(v_eng, samples)),
     ]
 
 
-def envelope_latency(profile: Profile, spec: EnsembleSpec, samples: int,
-                     repeat: int = 21) -> np.ndarray:
+def envelope_latency(
+    profile: Profile, spec: EnsembleSpec, samples: int, repeat: int = 21
+) -> np.ndarray:
     """Wall times [s] of full envelopes (sampling, integration, percentiles), shape (repeat,)."""
     times = []
     for seed in range(repeat):
@@ -131,21 +143,32 @@ def envelope_latency(profile: Profile, spec: EnsembleSpec, samples: int,
 def run_benchmarks(quick: bool = False) -> dict:
     """Every figure of ``hump-predictor bench``, as a dict."""
     spec = table4_spec()
-    cases = [("paper 60 m section", paper_profile(), 3500, 500 if quick else 3500),
-             ("default yard, 8 chainages", default_yard(), 10_000, 200 if quick else 1000)]
+    cases = [
+        ("paper 60 m section", paper_profile(), 3500, 500 if quick else 3500),
+        ("default yard, 8 chainages", default_yard(), 10_000, 200 if quick else 1000),
+    ]
     out = {"cases": []}
     for name, profile, n, loop_n in cases:
         rows = compare(profile, spec, n, loop_n)
         base = rows[0].seconds_full
-        out["cases"].append({
-            "case": name,
-            "samples": n,
-            "chainages": len(profile.chainages),
-            "rows": [{"method": r.method, "measured_samples": r.measured_samples,
-                      "seconds": r.seconds_full, "speedup_vs_loop": base / r.seconds_full,
-                      "max_deviation_mps": r.max_deviation_mps,
-                      "max_deviation_moving_mps": r.max_deviation_moving_mps} for r in rows],
-        })
+        out["cases"].append(
+            {
+                "case": name,
+                "samples": n,
+                "chainages": len(profile.chainages),
+                "rows": [
+                    {
+                        "method": r.method,
+                        "measured_samples": r.measured_samples,
+                        "seconds": r.seconds_full,
+                        "speedup_vs_loop": base / r.seconds_full,
+                        "max_deviation_mps": r.max_deviation_mps,
+                        "max_deviation_moving_mps": r.max_deviation_moving_mps,
+                    }
+                    for r in rows
+                ],
+            }
+        )
     latency = envelope_latency(default_yard(), spec, 10_000, 7 if quick else 21)
     out["envelope_10000_default_yard_ms"] = {
         "median": float(np.median(latency) * 1e3),
@@ -166,8 +189,9 @@ def peak_rss_mb(samples: int) -> float:
         f"run_ensemble(default_yard(), table4_spec(), {int(samples)}, 0)\n"
         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, timeout=600)
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=600
+    )
     return int(out.stdout.split()[-1]) / 1024.0
 
 
@@ -176,17 +200,28 @@ def format_benchmarks(data: dict) -> str:
     lines = []
     for case in data["cases"]:
         lines.append(f"{case['case']}: {case['samples']} samples, {case['chainages']} chainages")
-        lines.append(f"  {'method':38} {'time [s]':>9} {'speed-up':>9} {'max dev [m/s]':>13}"
-                     f" {'at >=0.3 m/s':>13}")
+        lines.append(
+            f"  {'method':38} {'time [s]':>9} {'speed-up':>9} {'max dev [m/s]':>13}"
+            f" {'at >=0.3 m/s':>13}"
+        )
         for r in case["rows"]:
-            note = "" if r["measured_samples"] == case["samples"] else (
-                f"  (measured on {r['measured_samples']}, scaled)")
-            lines.append(f"  {r['method']:38} {r['seconds']:9.4f} {r['speedup_vs_loop']:8.0f}x "
-                         f"{r['max_deviation_mps']:13.2e} {r['max_deviation_moving_mps']:13.2e}"
-                         f"{note}")
+            note = (
+                ""
+                if r["measured_samples"] == case["samples"]
+                else (f"  (measured on {r['measured_samples']}, scaled)")
+            )
+            lines.append(
+                f"  {r['method']:38} {r['seconds']:9.4f} {r['speedup_vs_loop']:8.0f}x "
+                f"{r['max_deviation_mps']:13.2e} {r['max_deviation_moving_mps']:13.2e}"
+                f"{note}"
+            )
     env = data["envelope_10000_default_yard_ms"]
-    lines.append(f"10,000-sample envelope on the default yard: median {env['median']:.1f} ms, "
-                 f"p90 {env['p90']:.1f} ms")
-    lines.append("peak RSS of a 100,000-sample ensemble with rank correlations: "
-                 f"{data['peak_rss_mb_100000_samples']:.0f} MB")
+    lines.append(
+        f"10,000-sample envelope on the default yard: median {env['median']:.1f} ms, "
+        f"p90 {env['p90']:.1f} ms"
+    )
+    lines.append(
+        "peak RSS of a 100,000-sample ensemble with rank correlations: "
+        f"{data['peak_rss_mb_100000_samples']:.0f} MB"
+    )
     return "\n".join(lines)

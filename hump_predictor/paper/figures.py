@@ -23,8 +23,11 @@ from hump_predictor.paper.studies import (
 from hump_predictor.physics.profile import paper_profile
 from hump_predictor.uncertainty.ensemble import rank_correlations, simulate
 
-_WIND_STYLE = {-12.0: ("tab:blue", "12 m/s headwind"), 0.0: ("tab:gray", "calm"),
-               12.0: ("tab:red", "12 m/s tailwind")}
+_WIND_STYLE = {
+    -12.0: ("tab:blue", "12 m/s headwind"),
+    0.0: ("tab:gray", "calm"),
+    12.0: ("tab:red", "12 m/s tailwind"),
+}
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
@@ -40,9 +43,11 @@ def fig4_levels(out: Path) -> Path:
     labels = [f"{r.loading}\n{r.wind_mps:+.0f} m/s" for r in rows]
     x = np.arange(len(rows))
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    for offset, key, name in ((-0.27, "ideal_mps", "ideal (gravity only)"),
-                              (0.0, "constant_mps", "constant resistance"),
-                              (0.27, "relative_wind_mps", "relative wind")):
+    for offset, key, name in (
+        (-0.27, "ideal_mps", "ideal (gravity only)"),
+        (0.0, "constant_mps", "constant resistance"),
+        (0.27, "relative_wind_mps", "relative wind"),
+    ):
         values = [getattr(r, key) for r in rows]
         bars = ax.bar(x + offset, values, width=0.26, label=name)
         ax.bar_label(bars, fmt="%.2f", fontsize=7)
@@ -59,16 +64,28 @@ def fig5_6_histories(out: Path) -> tuple[Path, Path]:
     runs = wind_histories()
     paths = []
     for name, xkey, xlabel, title in (
-        ("fig5_speed_distance.png", "chainage_m", "distance from release [m]",
-         "Fig. 5: speed along the section (68 t)"),
-        ("fig6_speed_time.png", "time_s", "time after release [s]",
-         "Fig. 6: speed over time (68 t)"),
+        (
+            "fig5_speed_distance.png",
+            "chainage_m",
+            "distance from release [m]",
+            "Fig. 5: speed along the section (68 t)",
+        ),
+        (
+            "fig6_speed_time.png",
+            "time_s",
+            "time after release [s]",
+            "Fig. 6: speed over time (68 t)",
+        ),
     ):
         fig, ax = plt.subplots(figsize=(7, 4.5))
         for wind, run in runs.items():
             colour, label = _WIND_STYLE[wind]
-            ax.plot(getattr(run.history, xkey)[0], run.history.speed_mps[0], color=colour,
-                    label=f"{label}: {run.end.speed_mps:.3f} m/s")
+            ax.plot(
+                getattr(run.history, xkey)[0],
+                run.history.speed_mps[0],
+                color=colour,
+                label=f"{label}: {run.end.speed_mps:.3f} m/s",
+            )
         ax.set_xlabel(xlabel)
         ax.set_ylabel("speed [m/s]")
         ax.set_title(title)
@@ -107,16 +124,19 @@ def fig8_surface(out: Path) -> Path:
     fig.colorbar(filled, ax=ax, label="end speed [m/s]")
     ax.set_xlabel("equivalent resistance f_eq [permille]")
     ax.set_ylabel("gradient i [permille]")
-    ax.set_title("Fig. 8: response surface (iso-speed lines show the\n"
-                 "gradient-resistance identifiability problem)")
+    ax.set_title(
+        "Fig. 8: response surface (iso-speed lines show the\n"
+        "gradient-resistance identifiability problem)"
+    )
     return _save(fig, out / "fig8_response_surface.png")
 
 
 def fig9_monte_carlo(out: Path) -> tuple[Path, Path]:
     """Histogram of the Table 4 end speeds, and their rank correlations with the inputs."""
     spec = table4_spec()
-    inputs, run = simulate(paper_profile(), spec, paper.TABLE4_SAMPLES, TABLE4_SEED,
-                           sampling=TABLE4_SAMPLING)
+    inputs, run = simulate(
+        paper_profile(), spec, paper.TABLE4_SAMPLES, TABLE4_SEED, sampling=TABLE4_SAMPLING
+    )
     speed = run.speed_mps[:, -1]
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ax.hist(speed, bins=50, color="tab:blue", alpha=0.8)
@@ -125,19 +145,29 @@ def fig9_monte_carlo(out: Path) -> tuple[Path, Path]:
         ax.text(q, ax.get_ylim()[1] * 0.95, f" {q:.3f}", fontsize=8)
     ax.set_xlabel("end speed at 60 m [m/s]")
     ax.set_ylabel("samples")
-    ax.set_title(f"Fig. 9: Monte Carlo end speed, {paper.TABLE4_SAMPLES} samples "
-                 "(P5, P50, P95 marked)")
+    ax.set_title(
+        f"Fig. 9: Monte Carlo end speed, {paper.TABLE4_SAMPLES} samples (P5, P50, P95 marked)"
+    )
     hist = _save(fig, out / "fig9_monte_carlo_histogram.png")
     rho = rank_correlations(inputs, speed[:, None])
-    labels = {"gradient_offset_permille": "gradient", "wind_mps": "wind",
-              "resistance_permille": "resistance", "mass_kg": "mass", "kappa": "kappa",
-              "frontal_area_m2": "frontal area", "drag_coefficient": "C_D",
-              "release_speed_mps": "release speed"}
+    labels = {
+        "gradient_offset_permille": "gradient",
+        "wind_mps": "wind",
+        "resistance_permille": "resistance",
+        "mass_kg": "mass",
+        "kappa": "kappa",
+        "frontal_area_m2": "frontal area",
+        "drag_coefficient": "C_D",
+        "release_speed_mps": "release speed",
+    }
     names = sorted(rho, key=lambda k: abs(rho[k][0]))
     fig, ax = plt.subplots(figsize=(7, 4.5))
     values = [rho[k][0] for k in names]
-    bars = ax.barh([labels.get(k, k) for k in names], values,
-                   color=["tab:red" if v < 0 else "tab:blue" for v in values])
+    bars = ax.barh(
+        [labels.get(k, k) for k in names],
+        values,
+        color=["tab:red" if v < 0 else "tab:blue" for v in values],
+    )
     ax.bar_label(bars, fmt="%+.3f", fontsize=8, padding=2)
     ax.axvline(0, color="black", linewidth=0.8)
     ax.set_xlim(-0.5, 0.9)
@@ -149,8 +179,13 @@ def fig9_monte_carlo(out: Path) -> tuple[Path, Path]:
 def write_figures(out: Path) -> list[Path]:
     """Write every figure into ``out`` (created if needed); return the paths."""
     out.mkdir(parents=True, exist_ok=True)
-    return [fig4_levels(out), *fig5_6_histories(out), fig7_factorial(out), fig8_surface(out),
-            *fig9_monte_carlo(out)]
+    return [
+        fig4_levels(out),
+        *fig5_6_histories(out),
+        fig7_factorial(out),
+        fig8_surface(out),
+        *fig9_monte_carlo(out),
+    ]
 
 
 def calibration_figures(rows: list[dict], out: Path) -> list[Path]:
@@ -162,10 +197,20 @@ def calibration_figures(rows: list[dict], out: Path) -> list[Path]:
     for loading, colour in colours.items():
         pick = [r for r in rows if r["loading"] == loading]
         if pick:
-            ax.errorbar([r["predicted_p50_mps"] for r in pick], [r["measured_mps"] for r in pick],
-                        xerr=[[r["predicted_p50_mps"] - r["predicted_p05_mps"] for r in pick],
-                              [r["predicted_p95_mps"] - r["predicted_p50_mps"] for r in pick]],
-                        fmt="o", ms=3, alpha=0.5, color=colour, elinewidth=0.5, label=loading)
+            ax.errorbar(
+                [r["predicted_p50_mps"] for r in pick],
+                [r["measured_mps"] for r in pick],
+                xerr=[
+                    [r["predicted_p50_mps"] - r["predicted_p05_mps"] for r in pick],
+                    [r["predicted_p95_mps"] - r["predicted_p50_mps"] for r in pick],
+                ],
+                fmt="o",
+                ms=3,
+                alpha=0.5,
+                color=colour,
+                elinewidth=0.5,
+                label=loading,
+            )
     top = max([r["measured_mps"] for r in rows] + [r["predicted_p95_mps"] for r in rows] + [1])
     ax.plot([0, top], [0, top], color="black", linewidth=0.8)
     ax.set_xlabel("predicted speed, P50 with P5-P95 [m/s]")
@@ -174,14 +219,26 @@ def calibration_figures(rows: list[dict], out: Path) -> list[Path]:
     ax.legend()
     paths = [_save(fig, out / "validation_measured_vs_predicted.png")]
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharey=True)
-    for ax, (key, label) in zip(axes.ravel(), (
-            ("wind_mps", "track wind [m/s], + = tailwind"), ("mass_kg", "cut mass [kg]"),
+    for ax, (key, label) in zip(
+        axes.ravel(),
+        (
+            ("wind_mps", "track wind [m/s], + = tailwind"),
+            ("mass_kg", "cut mass [kg]"),
             ("release_speed_mps", "release speed [m/s]"),
-            ("chainage_m", "detector chainage [m]")), strict=True):
+            ("chainage_m", "detector chainage [m]"),
+        ),
+        strict=True,
+    ):
         for loading, colour in colours.items():
             pick = [r for r in rows if r["loading"] == loading]
-            ax.scatter([r[key] for r in pick], [r["error_mps"] for r in pick], s=6, alpha=0.5,
-                       color=colour, label=loading)
+            ax.scatter(
+                [r[key] for r in pick],
+                [r["error_mps"] for r in pick],
+                s=6,
+                alpha=0.5,
+                color=colour,
+                label=loading,
+            )
         ax.axhline(0, color="black", linewidth=0.8)
         ax.set_xlabel(label)
         ax.set_ylabel("measured - predicted P50 [m/s]")

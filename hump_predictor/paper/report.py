@@ -11,9 +11,16 @@ from hump_predictor.paper.studies import (
     verification,
 )
 
-SPEARMAN_KEYS = {"gradient": "gradient_offset_permille", "wind": "wind_mps",
-                 "resistance": "resistance_permille", "mass": "mass_kg", "kappa": "kappa",
-                 "area": "frontal_area_m2", "cd": "drag_coefficient", "v0": "release_speed_mps"}
+SPEARMAN_KEYS = {
+    "gradient": "gradient_offset_permille",
+    "wind": "wind_mps",
+    "resistance": "resistance_permille",
+    "mass": "mass_kg",
+    "kappa": "kappa",
+    "area": "frontal_area_m2",
+    "cd": "drag_coefficient",
+    "v0": "release_speed_mps",
+}
 
 
 def reproduce_data() -> dict:
@@ -53,8 +60,11 @@ def monte_carlo_data() -> dict:
     mc = table4()
 
     def pct(values) -> dict:
-        return {"p5": float(values[0, -1]), "p50": float(values[1, -1]),
-                "p95": float(values[2, -1])}
+        return {
+            "p5": float(values[0, -1]),
+            "p50": float(values[1, -1]),
+            "p95": float(values[2, -1]),
+        }
 
     speed_rho = mc.spearman["speed"]
     return {
@@ -72,15 +82,20 @@ def sensitivity_data() -> list[dict]:
     rows = []
     for name, mc in table4_sensitivity().items():
         rho = mc.spearman["speed"]
-        rows.append({
-            "distributions": name, "samples": mc.samples,
-            "speed_mps": {p: float(mc.speed_mps[i, -1]) for i, p in
-                          enumerate(("p5", "p50", "p95"))},
-            "time_p50_s": float(mc.time_s[1, -1]),
-            "energy_p50_J": float(mc.energy_j[1, -1]),
-            "spearman": {k: float(rho[SPEARMAN_KEYS[k]][-1])
-                         for k in ("gradient", "wind", "resistance")},
-        })
+        rows.append(
+            {
+                "distributions": name,
+                "samples": mc.samples,
+                "speed_mps": {
+                    p: float(mc.speed_mps[i, -1]) for i, p in enumerate(("p5", "p50", "p95"))
+                },
+                "time_p50_s": float(mc.time_s[1, -1]),
+                "energy_p50_J": float(mc.energy_j[1, -1]),
+                "spearman": {
+                    k: float(rho[SPEARMAN_KEYS[k]][-1]) for k in ("gradient", "wind", "resistance")
+                },
+            }
+        )
     return rows
 
 
@@ -104,8 +119,7 @@ def reproduce_text(data: dict) -> str:
         + _diff(100 * v["relative_difference"], 100 * pv["relative_difference"], "9.4f"),
         "",
         "Table 2 (accurate method): end speed [m/s], each cell ours / paper / diff",
-        f"  {'loading':7} {'wind':>5} | {'ideal':^29} | {'constant':^29} | "
-        f"{'relative wind':^29}",
+        f"  {'loading':7} {'wind':>5} | {'ideal':^29} | {'constant':^29} | {'relative wind':^29}",
     ]
     for row in data["table2"]:
         ref = paper.TABLE2[(row["loading"], row["mass_kg"], row["wind_mps"])]
@@ -128,30 +142,45 @@ def reproduce_text(data: dict) -> str:
                 row["energy_J"] / 1e6, paper.LOADED_ENERGY_J[wind] / 1e6, "9.4f"
             )
         out.append(line)
-    out += ["", "Table 3: 2^4 factorial effects on end speed [m/s]" + " " * 8
-            + "ours     paper      diff"]
+    out += [
+        "",
+        "Table 3: 2^4 factorial effects on end speed [m/s]" + " " * 8 + "ours     paper      diff",
+    ]
     for name, value in data["factorial"].items():
         out.append(f"  {name:40} " + _diff(value, paper.FACTORIAL.get(name), "9.4f"))
     mc = data["monte_carlo"]
-    out += ["", f"Table 4: Monte Carlo, {mc['samples']} samples, seed {mc['seed']}"
-            + " " * 14 + "ours     paper      diff"]
-    for key, label, scale, fmt in (("speed_mps", "end speed [m/s]", 1.0, "9.3f"),
-                                   ("time_s", "travel time [s]", 1.0, "9.2f"),
-                                   ("energy_J", "end kinetic energy [MJ]", 1e-6, "9.3f")):
+    out += [
+        "",
+        f"Table 4: Monte Carlo, {mc['samples']} samples, seed {mc['seed']}"
+        + " " * 14
+        + "ours     paper      diff",
+    ]
+    for key, label, scale, fmt in (
+        ("speed_mps", "end speed [m/s]", 1.0, "9.3f"),
+        ("time_s", "travel time [s]", 1.0, "9.2f"),
+        ("energy_J", "end kinetic energy [MJ]", 1e-6, "9.3f"),
+    ):
         for i, p in enumerate(("p5", "p50", "p95")):
             ours = mc[key][p] * scale
             theirs = paper.TABLE4[key][i] * scale
             out.append(f"  {label:26} {p.upper():>4}          " + _diff(ours, theirs, fmt))
     for name, value in mc["spearman"].items():
-        out.append(f"  Spearman rho, {name:16}           "
-                   + _diff(value, paper.SPEARMAN.get(name), "9.3f"))
+        out.append(
+            f"  Spearman rho, {name:16}           "
+            + _diff(value, paper.SPEARMAN.get(name), "9.3f")
+        )
     rows = data["monte_carlo_sensitivity"]
-    out += ["", f"Table 4 sensitivity to the distributions, {rows[0]['samples']} random draws "
-            "each: speed P5/P50/P95 [m/s], time P50 [s], energy P50 [MJ], rho gradient/"
-            "wind/resistance"]
+    out += [
+        "",
+        f"Table 4 sensitivity to the distributions, {rows[0]['samples']} random draws "
+        "each: speed P5/P50/P95 [m/s], time P50 [s], energy P50 [MJ], rho gradient/"
+        "wind/resistance",
+    ]
     for row in rows:
         v, rho = row["speed_mps"], row["spearman"]
-        out.append(f"  {row['distributions']:61} {v['p5']:.3f} {v['p50']:.3f} {v['p95']:.3f}"
-                   f"  {row['time_p50_s']:.2f}  {row['energy_p50_J'] / 1e6:.3f}"
-                   f"  {rho['gradient']:+.3f} {rho['wind']:+.3f} {rho['resistance']:+.3f}")
+        out.append(
+            f"  {row['distributions']:61} {v['p5']:.3f} {v['p50']:.3f} {v['p95']:.3f}"
+            f"  {row['time_p50_s']:.2f}  {row['energy_p50_J'] / 1e6:.3f}"
+            f"  {rho['gradient']:+.3f} {rho['wind']:+.3f} {rho['resistance']:+.3f}"
+        )
     return "\n".join(out)

@@ -105,9 +105,7 @@ def table2(method: Method = Method.ACCURATE) -> list[Table2Row]:
             cut=replace(BASELINE.cut, mass_kg=mass),
             environment=replace(BASELINE.environment, wind_mps=wind),
         )
-        ends = {
-            level: simulate(scenario, profile, level, method).end for level in ModelLevel
-        }
+        ends = {level: simulate(scenario, profile, level, method).end for level in ModelLevel}
         wind_end = ends[ModelLevel.WIND]
         rows.append(
             Table2Row(
@@ -178,9 +176,7 @@ def factorial_study(
     return run_factorial(levels, end_speed)
 
 
-def response_surface(
-    grades_permille: np.ndarray, resistances_permille: np.ndarray
-) -> np.ndarray:
+def response_surface(grades_permille: np.ndarray, resistances_permille: np.ndarray) -> np.ndarray:
     """End speed over gradient x resistance at the baseline (Fig. 8) [m/s].
 
     Parameters
@@ -216,11 +212,14 @@ def wind_histories(
     }
 
 
-def table4(samples: int = paper.TABLE4_SAMPLES, seed: int = TABLE4_SEED,
-           spec: EnsembleSpec | None = None, sampling: str = TABLE4_SAMPLING) -> EnsembleSummary:
+def table4(
+    samples: int = paper.TABLE4_SAMPLES,
+    seed: int = TABLE4_SEED,
+    spec: EnsembleSpec | None = None,
+    sampling: str = TABLE4_SAMPLING,
+) -> EnsembleSummary:
     """Table 4: the Monte Carlo ensemble over Table 1's ranges on the 60 m section."""
-    return run_ensemble(paper_profile(), spec or table4_spec(), samples, seed,
-                        sampling=sampling)
+    return run_ensemble(paper_profile(), spec or table4_spec(), samples, seed, sampling=sampling)
 
 
 def table4_spec() -> EnsembleSpec:
@@ -243,12 +242,17 @@ def table4_spec() -> EnsembleSpec:
 
 
 # Table 1: baseline and range of every input Table 4 varies
-_TABLE1 = {"release_speed_mps": (0.5, 0.25, 0.8), "mass_kg": (68_000.0, 24_000.0, 68_000.0),
-           "kappa": (0.06, 0.04, 0.08), "frontal_area_m2": (9.5, 8.5, 10.5),
-           "drag_coefficient": (1.2, 0.9, 1.4), "resistance_permille": (2.5, 1.8, 4.2),
-           "gradient_offset_permille": (0.0, -3.0, 3.0), "wind_mps": (0.0, -15.0, 15.0)}
-_OPERATING = ("release_speed_mps", "resistance_permille", "gradient_offset_permille",
-              "wind_mps")
+_TABLE1 = {
+    "release_speed_mps": (0.5, 0.25, 0.8),
+    "mass_kg": (68_000.0, 24_000.0, 68_000.0),
+    "kappa": (0.06, 0.04, 0.08),
+    "frontal_area_m2": (9.5, 8.5, 10.5),
+    "drag_coefficient": (1.2, 0.9, 1.4),
+    "resistance_permille": (2.5, 1.8, 4.2),
+    "gradient_offset_permille": (0.0, -3.0, 3.0),
+    "wind_mps": (0.0, -15.0, 15.0),
+}
+_OPERATING = ("release_speed_mps", "resistance_permille", "gradient_offset_permille", "wind_mps")
 SENSITIVITY_SAMPLES = 200_000
 
 
@@ -262,6 +266,7 @@ def _kinds(operating: str, vehicle: str, mass: str | None = None) -> dict[str, s
 def _spec_of(kind: dict[str, str]) -> EnsembleSpec:
     """Each Table 1 input as ``uniform``, ``triangular`` (mode at the baseline) or
     ``normal`` (truncated to the range, sigma a quarter of it, centred on the baseline)."""
+
     def one(name: str) -> Distribution:
         base, low, high = _TABLE1[name]
         if kind[name] == "uniform":
@@ -273,8 +278,9 @@ def _spec_of(kind: dict[str, str]) -> EnsembleSpec:
     return EnsembleSpec(**{name: one(name) for name in _TABLE1})
 
 
-def table4_sensitivity(samples: int = SENSITIVITY_SAMPLES,
-                       seed: int = TABLE4_SEED) -> dict[str, EnsembleSummary]:
+def table4_sensitivity(
+    samples: int = SENSITIVITY_SAMPLES, seed: int = TABLE4_SEED
+) -> dict[str, EnsembleSummary]:
     """Table 4 under defensible distribution choices, ``samples`` random draws each.
 
     Returns the summaries by the name the README's sensitivity table gives them; the
@@ -286,8 +292,9 @@ def table4_sensitivity(samples: int = SENSITIVITY_SAMPLES,
         "triangular, mass uniform": _kinds("triangular", "triangular", "uniform"),
         "chosen: operating triangular, vehicle uniform": _kinds("triangular", "uniform"),
         "truncated normal sigma = range/4, mass uniform": _kinds("normal", "normal", "uniform"),
-        "operating truncated normal sigma = range/4, vehicle uniform": _kinds("normal",
-                                                                               "uniform"),
+        "operating truncated normal sigma = range/4, vehicle uniform": _kinds("normal", "uniform"),
     }
-    return {name: run_ensemble(paper_profile(), _spec_of(kinds), samples, seed)
-            for name, kinds in sets.items()}
+    return {
+        name: run_ensemble(paper_profile(), _spec_of(kinds), samples, seed)
+        for name, kinds in sets.items()
+    }

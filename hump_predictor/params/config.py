@@ -105,16 +105,24 @@ class PredictorConfig:
         calibrations = {s: season_from_parameters(s, checked) for s in seasons}
         active = checked["calibration.active_season"]
         if active not in calibrations:
-            raise InputError("calibration.active_season", active, "-",
-                             f"one of the calibrated seasons {seasons}")
+            raise InputError(
+                "calibration.active_season",
+                active,
+                "-",
+                f"one of the calibrated seasons {seasons}",
+            )
         if 0.0 < checked["release.max_age_s"] < 1.0:  # shorter than transport jitter
-            raise InputError("release.max_age_s", checked["release.max_age_s"], "s",
-                             "0 (no age limit) or at least 1 s")
+            raise InputError(
+                "release.max_age_s",
+                checked["release.max_age_s"],
+                "s",
+                "0 (no age limit) or at least 1 s",
+            )
         limit = checked["wind.fallback_limit_mps"]
-        fallback = TruncatedNormal(checked["wind.fallback_mean_mps"],
-                                   checked["wind.fallback_sigma_mps"], -limit, limit)
-        in_range("wind.fallback_mean_mps", checked["wind.fallback_mean_mps"], "m/s", -limit,
-                 limit)
+        fallback = TruncatedNormal(
+            checked["wind.fallback_mean_mps"], checked["wind.fallback_sigma_mps"], -limit, limit
+        )
+        in_range("wind.fallback_mean_mps", checked["wind.fallback_mean_mps"], "m/s", -limit, limit)
         wind = WindConfig(
             window_s=checked["wind.window_s"],
             stale_after_s=checked["wind.stale_after_s"],
@@ -123,23 +131,34 @@ class PredictorConfig:
             gust_factor=checked["wind.gust_factor"],
             fallback=fallback,
         )
-        retarders = tuple(_index("decision.retarder_chainage_names", names, n)
-                          for n in checked["decision.retarder_chainage_names"])
+        retarders = tuple(
+            _index("decision.retarder_chainage_names", names, n)
+            for n in checked["decision.retarder_chainage_names"]
+        )
         exits = checked["decision.retarder_exit_speeds_mps"]
         if not retarders or len(exits) != len(retarders):
-            raise InputError("decision.retarder_exit_speeds_mps", exits, "m/s",
-                             f"one exit speed per retarder ({len(retarders)})")
+            raise InputError(
+                "decision.retarder_exit_speeds_mps",
+                exits,
+                "m/s",
+                f"one exit speed per retarder ({len(retarders)})",
+            )
         decision = DecisionConfig(
-            coupling_index=_index("decision.coupling_chainage_name", names,
-                                  checked["decision.coupling_chainage_name"]),
+            coupling_index=_index(
+                "decision.coupling_chainage_name",
+                names,
+                checked["decision.coupling_chainage_name"],
+            ),
             max_coupling_speed_mps=checked["decision.max_coupling_speed_mps"],
             max_overspeed_probability=checked["decision.max_overspeed_probability"],
             max_stall_probability=checked["decision.max_stall_probability"],
             min_arrival_probability=checked["decision.min_arrival_probability"],
             retarder_indices=retarders,
             retarder_exit_speeds_mps=tuple(exits),
-            switch_indices=tuple(_index("decision.switch_chainage_names", names, n)
-                                 for n in checked["decision.switch_chainage_names"]),
+            switch_indices=tuple(
+                _index("decision.switch_chainage_names", names, n)
+                for n in checked["decision.switch_chainage_names"]
+            ),
             min_headway_s=checked["decision.min_headway_s"],
         )
         return cls(dict(checked), profile, wind, decision, calibrations)
@@ -158,12 +177,22 @@ class PredictorConfig:
             if spec is None:
                 raise InputError(name, value, "-", "a declared parameter name")
             if spec.read_only and check_value(spec, value) != self.values[name]:
-                raise InputError(name, value, "-", "no change: the parameter is read-only "
-                                 "(structural); restart the node with a new parameter file")
+                raise InputError(
+                    name,
+                    value,
+                    "-",
+                    "no change: the parameter is read-only "
+                    "(structural); restart the node with a new parameter file",
+                )
             if locked and name.startswith("calibration.") and value != self.values[name]:
-                raise InputError(name, value, "-", "no change: calibration is locked "
-                                 "(calibration.locked: true); restart the node with a new "
-                                 "parameter file")
+                raise InputError(
+                    name,
+                    value,
+                    "-",
+                    "no change: calibration is locked "
+                    "(calibration.locked: true); restart the node with a new "
+                    "parameter file",
+                )
         return PredictorConfig.from_parameters({**self.values, **changes})
 
 
@@ -222,7 +251,6 @@ def _index(name: str, names: list[str], target: object) -> int:
     return names.index(target)
 
 
-
 def parameters_from_file(path: str | Path, node_name: str = "hump_predictor") -> dict[str, object]:
     """The dotted parameter values of ``node_name`` in a ROS 2 parameter YAML file.
 
@@ -238,8 +266,9 @@ def parameters_from_file(path: str | Path, node_name: str = "hump_predictor") ->
         if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
             values.update(_flatten(section["ros__parameters"]))
     if not values:
-        raise InputError("params-file", str(path), "file",
-                         f"a '{node_name}: ros__parameters:' section")
+        raise InputError(
+            "params-file", str(path), "file", f"a '{node_name}: ros__parameters:' section"
+        )
     return values
 
 

@@ -88,13 +88,30 @@ def season_from_parameters(season: str, values: Mapping[str, object]) -> SeasonC
     def gamma(loading: str) -> Gamma:
         mean_key = f"{prefix}.{loading}_resistance_mean_permille"
         std_key = f"{prefix}.{loading}_resistance_std_permille"
-        mean = in_range(mean_key, permille(mean_key, values[mean_key], 0.0, 30.0), "permille",
-                        0.0, 30.0, low_open=True)
-        std = in_range(std_key, permille(std_key, values[std_key], 0.0, 10.0), "permille",
-                       0.0, 10.0, low_open=True)
+        mean = in_range(
+            mean_key,
+            permille(mean_key, values[mean_key], 0.0, 30.0),
+            "permille",
+            0.0,
+            30.0,
+            low_open=True,
+        )
+        std = in_range(
+            std_key,
+            permille(std_key, values[std_key], 0.0, 10.0),
+            "permille",
+            0.0,
+            10.0,
+            low_open=True,
+        )
         prior = Gamma(mean, std)
-        check_support(mean_key.replace("_mean_permille", ""), prior, "permille", 0.0,
-                      RESISTANCE_LIMIT_PERMILLE)
+        check_support(
+            mean_key.replace("_mean_permille", ""),
+            prior,
+            "permille",
+            0.0,
+            RESISTANCE_LIMIT_PERMILLE,
+        )
         return prior
 
     ident = values[f"{prefix}.calibration_id"]
@@ -120,13 +137,18 @@ def load_season_file(path: str | Path) -> SeasonCalibration:
     if not isinstance(data, dict):
         raise InputError("calibration.file", str(path), "file", "a YAML mapping")
     season = check_season_name("season", data.get("season"))
-    values: dict[str, object] = {f"calibration.{season}.calibration_id":
-                                 data.get("calibration_id")}
+    values: dict[str, object] = {
+        f"calibration.{season}.calibration_id": data.get("calibration_id")
+    }
     for loading in ("empty", "loaded"):
         block = data.get(loading)
         if not isinstance(block, dict):
-            raise InputError(loading, block, "-", "a mapping with resistance_mean_permille "
-                             "and resistance_std_permille")
+            raise InputError(
+                loading,
+                block,
+                "-",
+                "a mapping with resistance_mean_permille and resistance_std_permille",
+            )
         for stat in ("mean", "std"):
             key = f"resistance_{stat}_permille"
             if key not in block:
@@ -143,10 +165,14 @@ def write_season_file(calibration: SeasonCalibration, path: str | Path, extra: d
     data = {
         "season": calibration.season,
         "calibration_id": calibration.calibration_id,
-        "empty": {"resistance_mean_permille": calibration.empty.mean,
-                  "resistance_std_permille": calibration.empty.std},
-        "loaded": {"resistance_mean_permille": calibration.loaded.mean,
-                   "resistance_std_permille": calibration.loaded.std},
+        "empty": {
+            "resistance_mean_permille": calibration.empty.mean,
+            "resistance_std_permille": calibration.empty.std,
+        },
+        "loaded": {
+            "resistance_mean_permille": calibration.loaded.mean,
+            "resistance_std_permille": calibration.loaded.std,
+        },
         "provenance": extra,
     }
     Path(path).write_text(yaml.safe_dump(data, sort_keys=False))

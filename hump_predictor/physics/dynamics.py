@@ -227,8 +227,12 @@ def distance_grid(
     start = in_range("start_chainage_m", start_chainage_m, "m", 0.0, profile.length_m)
     last = float(profile.chainage_m[-1])
     if start >= last:
-        raise InputError("start_chainage_m", start_chainage_m, "m",
-                         f"a position before the last report chainage {last:g} m")
+        raise InputError(
+            "start_chainage_m",
+            start_chainage_m,
+            "m",
+            f"a position before the last report chainage {last:g} m",
+        )
     # nothing beyond the last report chainage is needed
     breaks = np.union1d(profile.boundaries_m, profile.chainage_m)
     breaks = breaks[breaks <= profile.chainage_m[-1]]
@@ -348,8 +352,15 @@ def integrate_distance(
                 # one call for every refinement level; each sample's sub-steps use only its
                 # own values and level, so a sample's result never depends on its batch
                 w_end, dt_fine, stop_fine, still = _sub_steps(
-                    w[idx], a1[idx], h, a_sec[idx], drag[idx], wind[idx], nodes[j],
-                    _levels(w[idx], w_new[idx]))
+                    w[idx],
+                    a1[idx],
+                    h,
+                    a_sec[idx],
+                    drag[idx],
+                    wind[idx],
+                    nodes[j],
+                    _levels(w[idx], w_new[idx]),
+                )
                 w_new[idx] = w_end
                 fine = (idx, dt_fine)
                 if not still.all():
@@ -396,8 +407,14 @@ def integrate_distance(
     )
 
 
-def _rk4(w: np.ndarray, a1: np.ndarray, h: float | np.ndarray, a_static: np.ndarray,
-         drag: np.ndarray, wind: np.ndarray) -> np.ndarray:
+def _rk4(
+    w: np.ndarray,
+    a1: np.ndarray,
+    h: float | np.ndarray,
+    a_static: np.ndarray,
+    drag: np.ndarray,
+    wind: np.ndarray,
+) -> np.ndarray:
     """One classical RK4 step of dw/ds = 2 a(sqrt(w)) from ``w`` [m^2/s^2] over ``h`` [m].
 
     ``a1`` is the acceleration at the start [m/s^2]; stages clip w at 0.
@@ -427,8 +444,14 @@ def _levels(w0: np.ndarray, w1: np.ndarray) -> np.ndarray:
 
 
 def _sub_steps(
-    w: np.ndarray, a1: np.ndarray, h: float, a_static: np.ndarray, drag: np.ndarray,
-    wind: np.ndarray, start_m: float, levels: np.ndarray,
+    w: np.ndarray,
+    a1: np.ndarray,
+    h: float,
+    a_static: np.ndarray,
+    drag: np.ndarray,
+    wind: np.ndarray,
+    start_m: float,
+    levels: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Cross one grid step of ``h`` [m] from ``start_m`` [m] in graded pieces.
 
@@ -583,8 +606,9 @@ def integrate_time(
     stop = np.where(timed_out, s, stop)
     history = None
     if keep_history:
-        a = acceleration(v, coef.a_static[rows, profile.section_index(s)], coef.drag,
-                         coef.wind_mps)
+        a = acceleration(
+            v, coef.a_static[rows, profile.section_index(s)], coef.drag, coef.wind_mps
+        )
         hist.append((np.full(n, t), s.copy(), v.copy(), a))
         times, ss, vs, accs = (np.stack(col, axis=1) for col in zip(*hist, strict=True))
         history = History(time_s=times, chainage_m=ss, speed_mps=vs, acceleration_mps2=accs)

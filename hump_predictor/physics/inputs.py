@@ -127,8 +127,9 @@ class Scenario:
     resistance_permille: float = 2.5
 
     def __post_init__(self) -> None:
-        in_range("release_speed_mps", self.release_speed_mps, "m/s", 0.0, MAX_SPEED_MPS,
-                 low_open=True)
+        in_range(
+            "release_speed_mps", self.release_speed_mps, "m/s", 0.0, MAX_SPEED_MPS, low_open=True
+        )
         permille("resistance_permille", self.resistance_permille, 0.0, RESISTANCE_LIMIT_PERMILLE)
 
 
@@ -152,8 +153,10 @@ class SampleSet:
     air_density_kgpm3: np.ndarray
 
     def __post_init__(self) -> None:
-        arrays = {f.name: np.atleast_1d(np.asarray(getattr(self, f.name), dtype=float))
-                  for f in fields(self)}
+        arrays = {
+            f.name: np.atleast_1d(np.asarray(getattr(self, f.name), dtype=float))
+            for f in fields(self)
+        }
         n = max(a.size for a in arrays.values())
         for name, array in arrays.items():
             if array.ndim != 1 or array.size not in (1, n):
@@ -195,8 +198,13 @@ _SAMPLE_BOUNDS = (
     ("frontal_area_m2", "m^2", 0.0, 30.0, False),
     ("drag_coefficient", "-", 0.0, 5.0, False),
     ("resistance_permille", "permille", 0.0, RESISTANCE_LIMIT_PERMILLE, False),
-    ("gradient_offset_permille", "permille", -GRADIENT_OFFSET_LIMIT_PERMILLE,
-     GRADIENT_OFFSET_LIMIT_PERMILLE, False),
+    (
+        "gradient_offset_permille",
+        "permille",
+        -GRADIENT_OFFSET_LIMIT_PERMILLE,
+        GRADIENT_OFFSET_LIMIT_PERMILLE,
+        False,
+    ),
     ("wind_mps", "m/s", -MAX_WIND_MPS, MAX_WIND_MPS, False),
     ("air_density_kgpm3", "kg/m^3", 0.5, 2.0, False),
 )
@@ -206,8 +214,9 @@ def _check_array(
     name: str, values: np.ndarray, unit: str, low: float, high: float, low_open: bool
 ) -> None:
     """Refuse the first non-finite or out-of-range element, naming its index."""
-    bad = ~np.isfinite(values) | (values > high) | ((values <= low) if low_open else
-                                                     (values < low))
+    bad = (
+        ~np.isfinite(values) | (values > high) | ((values <= low) if low_open else (values < low))
+    )
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         in_range(f"{name}[{i}]", float(values[i]), unit, low, high, low_open=low_open)

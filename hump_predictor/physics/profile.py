@@ -100,9 +100,7 @@ class Profile:
             raise InputError("profile.chainages", [], "-", "at least one report chainage")
         positions = [c.chainage_m for c in self.chainages]
         if any(b <= a for a, b in itertools.pairwise(positions)):
-            raise InputError(
-                "profile.chainage_m", positions, "m", "strictly increasing chainages"
-            )
+            raise InputError("profile.chainage_m", positions, "m", "strictly increasing chainages")
         names = [c.name for c in self.chainages]
         if len(set(names)) != len(names):
             raise InputError("profile.chainage_name", names, "-", "unique chainage names")

@@ -112,8 +112,9 @@ def simulate(
     if method is Method.PAPER:
         run = integrate_time(profile, samples, level, gravity, dt_s=dt_s, keep_history=True)
     else:
-        run = integrate_distance(profile, samples, level, gravity, step_m=step_m,
-                                 keep_history=True)
+        run = integrate_distance(
+            profile, samples, level, gravity, step_m=step_m, keep_history=True
+        )
     assert run.history is not None
     energy = run.energy_j[0]
     states = tuple(

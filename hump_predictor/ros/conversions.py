@@ -90,12 +90,17 @@ def envelope_to_msg(envelope: Envelope) -> SpeedEnvelope:
     return msg
 
 
-_LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN,
-           "ERROR": DiagnosticStatus.ERROR, "STALE": DiagnosticStatus.STALE}
+_LEVELS = {
+    "OK": DiagnosticStatus.OK,
+    "WARN": DiagnosticStatus.WARN,
+    "ERROR": DiagnosticStatus.ERROR,
+    "STALE": DiagnosticStatus.STALE,
+}
 
 
-def diagnostics_to_msg(reports: list[DiagnosticReport], stamp_s: float, node_name: str,
-                       hardware_id: str) -> DiagnosticArray:
+def diagnostics_to_msg(
+    reports: list[DiagnosticReport], stamp_s: float, node_name: str, hardware_id: str
+) -> DiagnosticArray:
     """Diagnostic reports -> DiagnosticArray, one status named '<node>: <report>' each."""
     msg = DiagnosticArray()
     msg.header.stamp = s_to_stamp(stamp_s)

@@ -63,9 +63,19 @@ class NodeProcess:
     def __init__(self, params_file: Path, extra_args: tuple[str, ...] = ()) -> None:
         self._log = tempfile.TemporaryFile(mode="w+")
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "hump_predictor.ros.node", "--ros-args", "--params-file",
-             str(params_file), *extra_args],
-            stdout=self._log, stderr=subprocess.STDOUT, text=True)
+            [
+                sys.executable,
+                "-m",
+                "hump_predictor.ros.node",
+                "--ros-args",
+                "--params-file",
+                str(params_file),
+                *extra_args,
+            ],
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
 
     def stop(self, sig: int = signal.SIGINT, timeout_s: float = 15.0) -> tuple[int, str]:
         """Signal the node, wait for it, and return (exit code, combined output)."""
@@ -99,12 +109,14 @@ class YardClient:
         self.wind_pub = n.create_publisher(WindObservation, "wind", WIND_QOS)
         self.release_pub = n.create_publisher(ReleaseEvent, "release", EVENT_QOS)
         self.measure_pub = n.create_publisher(SpeedMeasurement, "measured_speed", EVENT_QOS)
-        n.create_subscription(SpeedEnvelope, "envelope", on_envelope or self.envelopes.append,
-                              ENVELOPE_QOS)
+        n.create_subscription(
+            SpeedEnvelope, "envelope", on_envelope or self.envelopes.append, ENVELOPE_QOS
+        )
         n.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 50)
         self.set_params = n.create_client(SetParameters, "/hump_predictor/set_parameters")
-        self.set_atomic = n.create_client(SetParametersAtomically,
-                                          "/hump_predictor/set_parameters_atomically")
+        self.set_atomic = n.create_client(
+            SetParametersAtomically, "/hump_predictor/set_parameters_atomically"
+        )
         self.get_params = n.create_client(GetParameters, "/hump_predictor/get_parameters")
         self.change_state = n.create_client(ChangeState, "/hump_predictor/change_state")
         self.get_state = n.create_client(GetState, "/hump_predictor/get_state")
@@ -125,16 +137,25 @@ class YardClient:
     def wait_for_node(self, timeout_s: float = 30.0) -> None:
         """Until the node's services answer and its subscriptions have matched ours."""
         deadline = time.monotonic() + timeout_s
-        ok = self.spin_until(lambda: self.get_state.service_is_ready()
-                             and self.release_pub.get_subscription_count() > 0
-                             and self.wind_pub.get_subscription_count() > 0
-                             and self.measure_pub.get_subscription_count() > 0, timeout_s)
+        ok = self.spin_until(
+            lambda: (
+                self.get_state.service_is_ready()
+                and self.release_pub.get_subscription_count() > 0
+                and self.wind_pub.get_subscription_count() > 0
+                and self.measure_pub.get_subscription_count() > 0
+            ),
+            timeout_s,
+        )
         # A node of the same name that has just exited stays in discovery for a while, so
         # "ready" can mean the old one: ask again until the new one answers.
         while ok and time.monotonic() < deadline:
             try:
-                if self.call(self.get_state, GetState.Request(), timeout_s=2.0) \
-                        .current_state.label == "active":
+                if (
+                    self.call(
+                        self.get_state, GetState.Request(), timeout_s=2.0
+                    ).current_state.label
+                    == "active"
+                ):
                     return
             except TimeoutError:
                 pass
@@ -164,15 +185,18 @@ class YardClient:
         """Set parameters through the node's services; returns the service result(s)."""
         params = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
         if atomic:
-            return self.call(self.set_atomic,
-                             SetParametersAtomically.Request(parameters=params)).result
+            return self.call(
+                self.set_atomic, SetParametersAtomically.Request(parameters=params)
+            ).result
         return self.call(self.set_params, SetParameters.Request(parameters=params)).results
 
     def parameters(self, names: list[str]) -> dict[str, object]:
         """Current values of the named parameters."""
         reply = self.call(self.get_params, GetParameters.Request(names=names))
-        return {name: Parameter.from_parameter_msg(ParameterMsg(name=name, value=value)).value
-                for name, value in zip(names, reply.values, strict=True)}
+        return {
+            name: Parameter.from_parameter_msg(ParameterMsg(name=name, value=value)).value
+            for name, value in zip(names, reply.values, strict=True)
+        }
 
     def diagnostic_values(self) -> dict[str, dict[str, str]]:
         """The newest diagnostics: status name -> {key: value}, plus '<name>.level'."""
@@ -181,8 +205,11 @@ class YardClient:
         out = {}
         for status in self.diagnostics[-1].status:
             values = {kv.key: kv.value for kv in status.values}
-            values["level"] = str(int.from_bytes(status.level, "little") if isinstance(
-                status.level, bytes) else status.level)
+            values["level"] = str(
+                int.from_bytes(status.level, "little")
+                if isinstance(status.level, bytes)
+                else status.level
+            )
             values["message"] = status.message
             values["hardware_id"] = status.hardware_id
             out[status.name] = values
@@ -234,8 +261,9 @@ class ReleaseProbe:
         and counted.  Returns its cut id."""
         self.sequence += 1
         cut = f"L{self.sequence:06d}"
-        r = Release(time.time(), cut, self.sequence, 0.9, 60_000.0 if valid else -5.0, 1,
-                    Loading.LOADED)
+        r = Release(
+            time.time(), cut, self.sequence, 0.9, 60_000.0 if valid else -5.0, 1, Loading.LOADED
+        )
         self.releases[cut] = r
         self.sent[cut] = time.perf_counter()
         self.client.release_pub.publish(release_to_msg(r))
@@ -248,8 +276,7 @@ class ReleaseProbe:
 
     def latencies_ms(self, cuts: Sequence[str]) -> np.ndarray:
         """Publish-to-first-envelope latency of each answered cut of ``cuts`` [ms]."""
-        return np.array([(self.got[c][0] - self.sent[c]) * 1e3 for c in cuts
-                         if c in self.got])
+        return np.array([(self.got[c][0] - self.sent[c]) * 1e3 for c in cuts if c in self.got])
 
     def spin_to(self, deadline: float) -> None:
         """Take envelopes until ``deadline`` (``time.perf_counter()``) [s]: a reader that
@@ -263,9 +290,9 @@ def _interrupt(signum: int, frame: object) -> None:
 
 
 @contextlib.contextmanager
-def ros_session(name: str, ros_args: Sequence[str] = (),
-                on_signal: Callable[[], None] | None = None
-                ) -> Iterator[tuple[Node, SingleThreadedExecutor]]:
+def ros_session(
+    name: str, ros_args: Sequence[str] = (), on_signal: Callable[[], None] | None = None
+) -> Iterator[tuple[Node, SingleThreadedExecutor]]:
     """rclpy initialised for one command-line tool: a node and an executor.
 
     rclpy's own signal handlers are off (one of them would invalidate the
@@ -281,8 +308,10 @@ def ros_session(name: str, ros_args: Sequence[str] = (),
         previous = {sig: signal.signal(sig, handler) for sig in signals}
     node = executor = None
     try:
-        rclpy.init(args=[name, "--ros-args", *ros_args],
-                   signal_handler_options=rclpy.SignalHandlerOptions.NO)
+        rclpy.init(
+            args=[name, "--ros-args", *ros_args],
+            signal_handler_options=rclpy.SignalHandlerOptions.NO,
+        )
         node = rclpy.create_node(name)
         executor = SingleThreadedExecutor()
         executor.add_node(node)

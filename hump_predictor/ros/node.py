@@ -44,30 +44,49 @@ from hump_predictor.service.predictor import Predictor
 NODE_NAME = "hump_predictor"
 EXIT_BAD_PARAMETERS = 2
 # Deep enough that a burst of releases is never dropped silently by the middleware.
-EVENT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                       depth=1000, durability=DurabilityPolicy.VOLATILE)
-WIND_QOS = QoSProfile(reliability=qos_profile_sensor_data.reliability,
-                      history=HistoryPolicy.KEEP_LAST, depth=200,
-                      durability=qos_profile_sensor_data.durability)
+EVENT_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    durability=DurabilityPolicy.VOLATILE,
+)
+WIND_QOS = QoSProfile(
+    reliability=qos_profile_sensor_data.reliability,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=200,
+    durability=qos_profile_sensor_data.durability,
+)
 # A late-joining display gets the latest envelopes.
-ENVELOPE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
-                          history=HistoryPolicy.KEEP_LAST, depth=50,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+ENVELOPE_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=50,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 DIAGNOSTICS_PERIOD_S = 1.0
 
-_TYPES = {"bool": ParameterType.PARAMETER_BOOL, "int": ParameterType.PARAMETER_INTEGER,
-          "float": ParameterType.PARAMETER_DOUBLE, "str": ParameterType.PARAMETER_STRING,
-          "float[]": ParameterType.PARAMETER_DOUBLE_ARRAY,
-          "str[]": ParameterType.PARAMETER_STRING_ARRAY}
+_TYPES = {
+    "bool": ParameterType.PARAMETER_BOOL,
+    "int": ParameterType.PARAMETER_INTEGER,
+    "float": ParameterType.PARAMETER_DOUBLE,
+    "str": ParameterType.PARAMETER_STRING,
+    "float[]": ParameterType.PARAMETER_DOUBLE_ARRAY,
+    "str[]": ParameterType.PARAMETER_STRING_ARRAY,
+}
 
 
 def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     """The ParameterDescriptor of one declared parameter (description, type, range)."""
-    desc = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind],
-                               description=spec.description, read_only=spec.read_only)
+    desc = ParameterDescriptor(
+        name=spec.name,
+        type=_TYPES[spec.kind],
+        description=spec.description,
+        read_only=spec.read_only,
+    )
     if spec.kind == "float" and spec.low is not None:
-        desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
-                                                        to_value=float(spec.high))]
+        desc.floating_point_range = [
+            FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high))
+        ]
     elif spec.kind == "int" and spec.low is not None:
         desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high))]
     return desc
@@ -85,7 +104,8 @@ class HumpPredictorNode(LifecycleNode):
                 self._declare(spec)
         # raises InputError with the parameter's name: the node refuses to start
         self._config = PredictorConfig.from_parameters(
-            {name: self.get_parameter(name).value for name in self._table})
+            {name: self.get_parameter(name).value for name in self._table}
+        )
         self._pending: PredictorConfig | None = None
         self._predictor: Predictor | None = None
         self._active = False
@@ -130,14 +150,21 @@ class HumpPredictorNode(LifecycleNode):
             out.append(p)
         named = {p.name for p in out}
         for p in parameters:
-            if p.name == "calibration.file" and isinstance(p.value, str) and p.value \
-                    and not self._config["calibration.locked"]:
+            if (
+                p.name == "calibration.file"
+                and isinstance(p.value, str)
+                and p.value
+                and not self._config["calibration.locked"]
+            ):
                 try:
                     calibration = load_season_file(p.value)
                 except InputError:
                     continue  # _on_set_parameters rejects the batch with the reason
-                out.extend(Parameter(k, value=v) for k, v in calibration.as_parameters().items()
-                           if k not in named and k in self._table)
+                out.extend(
+                    Parameter(k, value=v)
+                    for k, v in calibration.as_parameters().items()
+                    if k not in named and k in self._table
+                )
         return out
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
@@ -167,23 +194,29 @@ class HumpPredictorNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._apply_pending()
         self._predictor = Predictor(self._config, self._now_s())
-        self._envelope_pub = self.create_lifecycle_publisher(SpeedEnvelope, "envelope",
-                                                             ENVELOPE_QOS)
-        self._diagnostics_pub = self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics",
-                                                                10)
+        self._envelope_pub = self.create_lifecycle_publisher(
+            SpeedEnvelope, "envelope", ENVELOPE_QOS
+        )
+        self._diagnostics_pub = self.create_lifecycle_publisher(
+            DiagnosticArray, "/diagnostics", 10
+        )
         self._entities = [
-            self.create_subscription(WindObservation, "wind", self._guarded(self._on_wind),
-                                     WIND_QOS),
-            self.create_subscription(ReleaseEvent, "release", self._guarded(self._on_release),
-                                     EVENT_QOS),
-            self.create_subscription(SpeedMeasurement, "measured_speed",
-                                     self._guarded(self._on_measurement), EVENT_QOS),
+            self.create_subscription(
+                WindObservation, "wind", self._guarded(self._on_wind), WIND_QOS
+            ),
+            self.create_subscription(
+                ReleaseEvent, "release", self._guarded(self._on_release), EVENT_QOS
+            ),
+            self.create_subscription(
+                SpeedMeasurement, "measured_speed", self._guarded(self._on_measurement), EVENT_QOS
+            ),
             self.create_timer(DIAGNOSTICS_PERIOD_S, self._guarded(self._publish_diagnostics)),
         ]
         self.get_logger().info(
             f"configured: {len(self._config.profile.chainages)} chainages, "
             f"{self._config['ensemble.samples']} samples, season "
-            f"{self._config.active.season} ({self._config.active.calibration_id})")
+            f"{self._config.active.season} ({self._config.active.calibration_id})"
+        )
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -251,33 +284,41 @@ class HumpPredictorNode(LifecycleNode):
         elif outcome.rejected:
             self.get_logger().warning(
                 f"release (sequence {release.sequence}) rejected, {outcome.rejected}: "
-                f"{outcome.detail}")
+                f"{outcome.detail}"
+            )
         else:
             self.get_logger().error(
                 f"no envelope for release {release.cut_id!r}: {'; '.join(outcome.problems)}; "
-                f"inputs {release}")
+                f"inputs {release}"
+            )
 
     def _on_measurement(self, msg: SpeedMeasurement) -> None:
         outcome = self._predictor.on_measurement(measurement_from_msg(msg), self._now_s())
         if outcome.updated is not None:
             self._envelope_pub.publish(envelope_to_msg(outcome.updated))
         if outcome.rejected:
-            self.get_logger().debug(f"measurement not scored, {outcome.rejected}: "
-                                    f"{outcome.detail}")
+            self.get_logger().debug(
+                f"measurement not scored, {outcome.rejected}: {outcome.detail}"
+            )
 
     def _publish_diagnostics(self) -> None:
         now = self._now_s()
         reports = self._predictor.diagnostics(now)
         self._diagnostics_pub.publish(
-            diagnostics_to_msg(reports, now, NODE_NAME, self.get_fully_qualified_name()))
+            diagnostics_to_msg(reports, now, NODE_NAME, self.get_fully_qualified_name())
+        )
 
 
 def _startup_error(spec: ParameterSpec, value: object, err: Exception) -> InputError:
     """The clearest reason a parameter-file value was refused at start-up."""
     span = f" in [{spec.low:g}, {spec.high:g}] {spec.unit}" if spec.low is not None else ""
     if spec.kind == "float" and isinstance(value, int) and not isinstance(value, bool):
-        return InputError(spec.name, value, spec.unit, f"a floating-point number{span}: write "
-                          f"{value}.0 (ROS 2 reads {value} as an integer)")
+        return InputError(
+            spec.name,
+            value,
+            spec.unit,
+            f"a floating-point number{span}: write {value}.0 (ROS 2 reads {value} as an integer)",
+        )
     try:
         check_value(spec, value)
     except InputError as ours:

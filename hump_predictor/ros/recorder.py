@@ -36,8 +36,9 @@ def role_of(topic: str) -> str:
     """The role (and so the type and QoS) of a topic name: its last name component."""
     role = topic.rstrip("/").rsplit("/", 1)[-1]
     if role not in ROLES:
-        raise InputError("--topics", topic, "-", f"a topic whose last name component is one of "
-                         f"{list(ROLES)}")
+        raise InputError(
+            "--topics", topic, "-", f"a topic whose last name component is one of {list(ROLES)}"
+        )
     return role
 
 
@@ -51,9 +52,12 @@ def _types_and_qos() -> dict[str, tuple[type, Any]]:
 
     from hump_predictor.ros.node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
 
-    return {"wind": (WindObservation, WIND_QOS), "release": (ReleaseEvent, EVENT_QOS),
-            "measured_speed": (SpeedMeasurement, EVENT_QOS),
-            "envelope": (SpeedEnvelope, ENVELOPE_QOS)}
+    return {
+        "wind": (WindObservation, WIND_QOS),
+        "release": (ReleaseEvent, EVENT_QOS),
+        "measured_speed": (SpeedMeasurement, EVENT_QOS),
+        "envelope": (SpeedEnvelope, ENVELOPE_QOS),
+    }
 
 
 class Recorder:
@@ -84,8 +88,9 @@ class Recorder:
             # stored as offered by the node (test_replay_dds checks role_qos against it)
             writer.add_topic(name, ROLE_TYPES[role], [role_qos(role)])
             self.counts[name] = 0
-            self.subscriptions.append(node.create_subscription(
-                msg_type, topic, self._callback(name), qos, raw=True))
+            self.subscriptions.append(
+                node.create_subscription(msg_type, topic, self._callback(name), qos, raw=True)
+            )
 
     def _callback(self, topic_name: str):
         clock = self.node.get_clock()
@@ -105,14 +110,28 @@ class Recorder:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``record``."""
     parser.add_argument("out", help="bag directory to create (must not exist)")
-    parser.add_argument("--topics", nargs="+", default=list(ROLES),
-                        help=f"topics to record (default: {' '.join(ROLES)})")
-    parser.add_argument("--storage", choices=STORAGES, default="mcap",
-                        help="rosbag2 storage (default mcap)")
-    parser.add_argument("--duration-s", type=float, default=None,
-                        help="stop after this many seconds (default: until Ctrl-C/SIGTERM)")
-    parser.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=None,
-                        help="ROS arguments to the end of the line, e.g. -r __ns:=/yard")
+    parser.add_argument(
+        "--topics",
+        nargs="+",
+        default=list(ROLES),
+        help=f"topics to record (default: {' '.join(ROLES)})",
+    )
+    parser.add_argument(
+        "--storage", choices=STORAGES, default="mcap", help="rosbag2 storage (default mcap)"
+    )
+    parser.add_argument(
+        "--duration-s",
+        type=float,
+        default=None,
+        help="stop after this many seconds (default: until Ctrl-C/SIGTERM)",
+    )
+    parser.add_argument(
+        "--ros-args",
+        dest="ros_args",
+        nargs=argparse.REMAINDER,
+        default=None,
+        help="ROS arguments to the end of the line, e.g. -r __ns:=/yard",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -120,8 +139,11 @@ def run(args: argparse.Namespace) -> int:
     check_new_path(args.out)
     for topic in args.topics:
         role_of(topic)
-    duration = None if args.duration_s is None else in_range(
-        "--duration-s", args.duration_s, "s", 0.0, 30 * 86_400.0, low_open=True)
+    duration = (
+        None
+        if args.duration_s is None
+        else in_range("--duration-s", args.duration_s, "s", 0.0, 30 * 86_400.0, low_open=True)
+    )
     from hump_predictor.ros.harness import ros_session
 
     stop = threading.Event()  # a flag, not an exception: a write is never cut in half
@@ -135,15 +157,18 @@ def run(args: argparse.Namespace) -> int:
             for subscription in recorder.subscriptions:
                 node.destroy_subscription(subscription)
         counts = ", ".join(f"{n} {c}" for n, c in recorder.counts.items())
-        print(f"recorded {sum(recorder.counts.values())} messages ({counts}) to {args.out}",
-              flush=True)
+        print(
+            f"recorded {sum(recorder.counts.values())} messages ({counts}) to {args.out}",
+            flush=True,
+        )
     return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``hump-predictor record``; returns the exit status."""
-    parser = argparse.ArgumentParser(prog="hump-predictor record",
-                                     description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="hump-predictor record", description=__doc__.splitlines()[0]
+    )
     add_arguments(parser)
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
     try:

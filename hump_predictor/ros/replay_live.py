@@ -78,8 +78,9 @@ class LiveReplayResult:
 class _Sync:
     """The barrier of ``--fast``: the node's get_parameters service, or a pause."""
 
-    def __init__(self, node: Any, executor: Any, sync_node: str, settle_s: float,
-                 timeout_s: float) -> None:
+    def __init__(
+        self, node: Any, executor: Any, sync_node: str, settle_s: float, timeout_s: float
+    ) -> None:
         from rcl_interfaces.srv import GetParameters
 
         self.node, self.executor = node, executor
@@ -90,7 +91,8 @@ class _Sync:
             self.client = node.create_client(GetParameters, f"{sync_node}/get_parameters")
             if not self.client.wait_for_service(timeout_sec=timeout_s):
                 node.get_logger().warning(
-                    f"no service {self.client.srv_name}; pacing with {settle_s:g} s pauses")
+                    f"no service {self.client.srv_name}; pacing with {settle_s:g} s pauses"
+                )
                 node.destroy_client(self.client)
                 self.client = None
 
@@ -106,14 +108,24 @@ class _Sync:
         self.executor.spin_until_future_complete(future, timeout_sec=self.timeout_s)
         if not future.done():
             future.cancel()
-            self.node.get_logger().warning(f"{self.client.srv_name} did not answer within "
-                                           f"{self.timeout_s:g} s; going on")
+            self.node.get_logger().warning(
+                f"{self.client.srv_name} did not answer within {self.timeout_s:g} s; going on"
+            )
 
 
-def publish_records(node: Any, executor: Any, records: list[RawRecord], *, fast: bool,
-                    rate: float = 1.0, wait_for_subscribers_s: float = 10.0,
-                    subscribers: int = 1, sync_node: str = "hump_predictor",
-                    settle_s: float = 0.02, ack_timeout_s: float = 10.0) -> LiveReplayResult:
+def publish_records(
+    node: Any,
+    executor: Any,
+    records: list[RawRecord],
+    *,
+    fast: bool,
+    rate: float = 1.0,
+    wait_for_subscribers_s: float = 10.0,
+    subscribers: int = 1,
+    sync_node: str = "hump_predictor",
+    settle_s: float = 0.02,
+    ack_timeout_s: float = 10.0,
+) -> LiveReplayResult:
     """Publish recorded input messages on ``node`` (see the module docstring).
 
     Parameters
@@ -149,13 +161,18 @@ def publish_records(node: Any, executor: Any, records: list[RawRecord], *, fast:
     from hump_predictor.ros.node import EVENT_QOS, WIND_QOS
 
     records = [r for r in records if TYPE_ROLES.get(r.msgtype) in INPUT_ROLES]
-    types = {"wind": WindObservation, "release": ReleaseEvent,
-             "measured_speed": SpeedMeasurement}
-    reliable = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
-                          history=HistoryPolicy.KEEP_LAST, depth=FAST_DEPTH,
-                          durability=DurabilityPolicy.VOLATILE)
-    qos = {"wind": reliable if fast else WIND_QOS, "release": reliable if fast else EVENT_QOS,
-           "measured_speed": reliable if fast else EVENT_QOS}
+    types = {"wind": WindObservation, "release": ReleaseEvent, "measured_speed": SpeedMeasurement}
+    reliable = QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=FAST_DEPTH,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+    qos = {
+        "wind": reliable if fast else WIND_QOS,
+        "release": reliable if fast else EVENT_QOS,
+        "measured_speed": reliable if fast else EVENT_QOS,
+    }
     used = sorted({TYPE_ROLES[r.msgtype] for r in records}, key=INPUT_ROLES.index)
     publishers = {role: node.create_publisher(types[role], role, qos[role]) for role in used}
     log = node.get_logger()
@@ -164,14 +181,21 @@ def publish_records(node: Any, executor: Any, records: list[RawRecord], *, fast:
     acked = True
     sync = None
     try:
-        matched = wait_until(lambda: all(p.get_subscription_count() >= subscribers
-                                    for p in publishers.values()),
-                        wait_for_subscribers_s, node)
+        matched = wait_until(
+            lambda: all(p.get_subscription_count() >= subscribers for p in publishers.values()),
+            wait_for_subscribers_s,
+            node,
+        )
         if not matched:
-            missing = [p.topic_name for p in publishers.values()
-                       if p.get_subscription_count() < subscribers]
-            log.warning(f"fewer than {subscribers} subscriber(s) on {missing} after "
-                        f"{wait_for_subscribers_s:g} s; publishing anyway")
+            missing = [
+                p.topic_name
+                for p in publishers.values()
+                if p.get_subscription_count() < subscribers
+            ]
+            log.warning(
+                f"fewer than {subscribers} subscriber(s) on {missing} after "
+                f"{wait_for_subscribers_s:g} s; publishing anyway"
+            )
         if fast:
             sync = _Sync(node, executor, sync_node, settle_s, ack_timeout_s)
         time.sleep(DISCOVERY_SETTLE_S)
@@ -210,13 +234,23 @@ def run(args: argparse.Namespace) -> int:
     Raises InputError for a bad flag or bag (the CLI makes it exit status 2); Ctrl-C or
     SIGTERM end the replay cleanly with status 0.
     """
-    offline_only = [flag for flag, given in (("--params", args.params), ("--out", args.out),
-                                             ("--csv", args.csv)) if given]
+    offline_only = [
+        flag
+        for flag, given in (("--params", args.params), ("--out", args.out), ("--csv", args.csv))
+        if given
+    ]
     if offline_only:
-        raise InputError(offline_only[0], getattr(args, offline_only[0][2:]), "-",
-                         "with --offline only (the live node has its own parameters)")
-    rate = 1.0 if args.rate is None else in_range("--rate", args.rate, "-", 0.0, MAX_RATE,
-                                                  low_open=True)
+        raise InputError(
+            offline_only[0],
+            getattr(args, offline_only[0][2:]),
+            "-",
+            "with --offline only (the live node has its own parameters)",
+        )
+    rate = (
+        1.0
+        if args.rate is None
+        else in_range("--rate", args.rate, "-", 0.0, MAX_RATE, low_open=True)
+    )
     wait_s = in_range("--wait-for-subscribers-s", args.wait_for_subscribers_s, "s", 0.0, 3600.0)
     settle_s = in_range("--settle-s", args.settle_s, "s", 0.0, 10.0)
     if not 1 <= args.subscribers <= 100:
@@ -229,21 +263,33 @@ def run(args: argparse.Namespace) -> int:
         return 0
 
 
-def _run(args: argparse.Namespace, records: list[RawRecord], rate: float, wait_s: float,
-         settle_s: float) -> int:
+def _run(
+    args: argparse.Namespace, records: list[RawRecord], rate: float, wait_s: float, settle_s: float
+) -> int:
     from hump_predictor.ros.harness import ros_session
 
     with ros_session(NODE_NAME, args.ros_args or []) as (node, executor):
-        result = publish_records(node, executor, records, fast=args.fast, rate=rate,
-                                 wait_for_subscribers_s=wait_s,
-                                 subscribers=args.subscribers, sync_node=args.sync_node,
-                                 settle_s=settle_s)
+        result = publish_records(
+            node,
+            executor,
+            records,
+            fast=args.fast,
+            rate=rate,
+            wait_for_subscribers_s=wait_s,
+            subscribers=args.subscribers,
+            sync_node=args.sync_node,
+            settle_s=settle_s,
+        )
         counts = result.counts
-        mode = ("fast, paced on the node" if result.synced else "fast, paced by pauses") \
-            if args.fast else f"rate {rate:g}"
-        print(f"published {counts.get('wind', 0)} wind, {counts.get('release', 0)} release, "
-              f"{counts.get('measured_speed', 0)} measured_speed messages "
-              f"({result.span_s:.0f} s recorded) in {result.wall_s:.2f} s ({mode})", flush=True)
+        mode = (
+            ("fast, paced on the node" if result.synced else "fast, paced by pauses")
+            if args.fast
+            else f"rate {rate:g}"
+        )
+        print(
+            f"published {counts.get('wind', 0)} wind, {counts.get('release', 0)} release, "
+            f"{counts.get('measured_speed', 0)} measured_speed messages "
+            f"({result.span_s:.0f} s recorded) in {result.wall_s:.2f} s ({mode})",
+            flush=True,
+        )
     return 0
-
-

@@ -179,8 +179,9 @@ def publish_stream(
     try:
         found = wait_until(lambda: release_pub.get_subscription_count() >= 1, wait_s, node)
         if not found:
-            log.warning(f"no subscriber on {release_pub.topic_name} after {wait_s:g} s; "
-                        "publishing anyway")
+            log.warning(
+                f"no subscriber on {release_pub.topic_name} after {wait_s:g} s; publishing anyway"
+            )
         t0_mono, t0_wall = time.monotonic(), time.time()
         if on_start is not None:
             on_start(t0_wall)
@@ -193,7 +194,8 @@ def publish_stream(
             if delay_s > 0:
                 time.sleep(delay_s)
             stamped = dataclasses.replace(
-                event, stamp_s=wall_stamp_s(event.stamp_s, stream.start_s, t0_wall, rate))
+                event, stamp_s=wall_stamp_s(event.stamp_s, stream.start_s, t0_wall, rate)
+            )
             if isinstance(stamped, WindSample):
                 wind_pub.publish(wind_to_msg(stamped))
             elif isinstance(stamped, Release):
@@ -202,40 +204,76 @@ def publish_stream(
                 measurement_pub.publish(measurement_to_msg(stamped))
             counts[type(event)] += 1
         timeout = Duration(nanoseconds=int(ack_s * 1e9))
-        acked = all([release_pub.wait_for_all_acked(timeout),
-                     measurement_pub.wait_for_all_acked(timeout)])
+        acked = all(
+            [release_pub.wait_for_all_acked(timeout), measurement_pub.wait_for_all_acked(timeout)]
+        )
         if not acked:
             log.warning(f"not every release/measurement was acknowledged within {ack_s:g} s")
     finally:
         for pub in (wind_pub, release_pub, measurement_pub):
             node.destroy_publisher(pub)
-    return PublishResult(wind=counts[WindSample], releases=counts[Release],
-                         measurements=counts[Measurement], t0_wall_s=t0_wall,
-                         subscriber_found=found, acknowledged=acked)
+    return PublishResult(
+        wind=counts[WindSample],
+        releases=counts[Release],
+        measurements=counts[Measurement],
+        t0_wall_s=t0_wall,
+        subscriber_found=found,
+        acknowledged=acked,
+    )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``synth-stream`` (shared by :func:`add_parser` and :func:`main`)."""
-    parser.add_argument("--duration-s", type=float, default=60.0,
-                        help="span of the releases [s of stream time] (default 60)")
-    parser.add_argument("--rate", type=float, default=1.0,
-                        help="speed-up: 1 = real time, 10 = ten times faster (default 1)")
+    parser.add_argument(
+        "--duration-s",
+        type=float,
+        default=60.0,
+        help="span of the releases [s of stream time] (default 60)",
+    )
+    parser.add_argument(
+        "--rate",
+        type=float,
+        default=1.0,
+        help="speed-up: 1 = real time, 10 = ten times faster (default 1)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--release-interval-s", type=float, default=20.0,
-                        help="mean time between releases [s of stream time] (default 20)")
-    parser.add_argument("--season", choices=SEASONS, default="summer",
-                        help="season of the hidden truth (default summer)")
-    parser.add_argument("--track-bearing-deg", type=float, default=180.0,
-                        help="direction of motion, clockwise from north [deg] (default 180, "
-                             "as config/hump_predictor.yaml)")
-    parser.add_argument("--start-s", type=float, default=None,
-                        help="stream start [s since epoch] (default: now)")
+    parser.add_argument(
+        "--release-interval-s",
+        type=float,
+        default=20.0,
+        help="mean time between releases [s of stream time] (default 20)",
+    )
+    parser.add_argument(
+        "--season",
+        choices=SEASONS,
+        default="summer",
+        help="season of the hidden truth (default summer)",
+    )
+    parser.add_argument(
+        "--track-bearing-deg",
+        type=float,
+        default=180.0,
+        help="direction of motion, clockwise from north [deg] (default 180, "
+        "as config/hump_predictor.yaml)",
+    )
+    parser.add_argument(
+        "--start-s", type=float, default=None, help="stream start [s since epoch] (default: now)"
+    )
     parser.add_argument("--profile", help="profile YAML; the embedded default yard otherwise")
     parser.add_argument("--truth-out", help="write the per-cut truth to this JSON-lines file")
-    parser.add_argument("--wait-for-subscribers-s", type=float, default=5.0,
-                        help="longest wait for a release subscriber [s] (default 5)")
-    parser.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=None,
-                        help="ROS arguments to the end of the line, e.g. -r __ns:=/yard")
+    parser.add_argument(
+        "--wait-for-subscribers-s",
+        type=float,
+        default=5.0,
+        help="longest wait for a release subscriber [s] (default 5)",
+    )
+    parser.add_argument(
+        "--ros-args",
+        dest="ros_args",
+        nargs=argparse.REMAINDER,
+        default=None,
+        help="ROS arguments to the end of the line, e.g. -r __ns:=/yard",
+    )
 
 
 def stream_from_args(args: argparse.Namespace, profile: Profile | None = None) -> SyntheticStream:
@@ -256,8 +294,12 @@ def stream_from_args(args: argparse.Namespace, profile: Profile | None = None) -
     start_s = time.time() if args.start_s is None else args.start_s
     try:
         return generate_stream(
-            start_s, args.duration_s, seed=args.seed, season=args.season,
-            track_bearing_deg=args.track_bearing_deg, release_interval_s=args.release_interval_s,
+            start_s,
+            args.duration_s,
+            seed=args.seed,
+            season=args.season,
+            track_bearing_deg=args.track_bearing_deg,
+            release_interval_s=args.release_interval_s,
             release_jitter_s=min(MAX_JITTER_S, JITTER_SHARE * args.release_interval_s),
             profile=profile,
         )
@@ -299,7 +341,8 @@ def _run(args: argparse.Namespace) -> int:
         records = stream.truth_records()
         for record, truth in zip(records, stream.truth, strict=True):
             record["published_release_stamp_s"] = wall_stamp_s(
-                truth.release_stamp_s, stream.start_s, t0_wall_s, rate)
+                truth.release_stamp_s, stream.start_s, t0_wall_s, rate
+            )
             record["rate"] = rate
         write_jsonl(args.truth_out, records)
 
@@ -311,19 +354,26 @@ def _run(args: argparse.Namespace) -> int:
         node.get_logger().info(
             f"{len(stream.releases)} releases, {len(stream.measurements)} measurements, "
             f"{len(stream.wind)} wind samples over {stream.end_s - stream.start_s:.0f} s "
-            f"of stream time at rate {rate:g}")
-        result = publish_stream(node, stream, rate=rate, wait_for_subscribers_s=wait_s,
-                                on_start=write_truth)
-        print(f"published {result.releases} releases, {result.measurements} measurements, "
-              f"{result.wind} wind samples", flush=True)
+            f"of stream time at rate {rate:g}"
+        )
+        result = publish_stream(
+            node, stream, rate=rate, wait_for_subscribers_s=wait_s, on_start=write_truth
+        )
+        print(
+            f"published {result.releases} releases, {result.measurements} measurements, "
+            f"{result.wind} wind samples",
+            flush=True,
+        )
     return 0
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``synth-stream`` on the ``hump-predictor`` subparsers; ``func`` is :func:`run`."""
     parser = subparsers.add_parser(
-        "synth-stream", help="publish a synthetic yard stream (wind, releases, measurements)",
-        description=__doc__.splitlines()[0])
+        "synth-stream",
+        help="publish a synthetic yard stream (wind, releases, measurements)",
+        description=__doc__.splitlines()[0],
+    )
     add_arguments(parser)
     parser.set_defaults(func=run)
     return parser

@@ -108,8 +108,12 @@ def guard(envelope: Envelope, max_speed_mps: float = MAX_SPEED_MPS) -> list[str]
         problems.append("time percentiles not ordered")
     elif np.any(np.diff(times[1, reached]) <= 0) or np.any(times[:, reached] < 0):
         problems.append("median time not increasing along the chainages")
-    for name in ("wind_along_track_mps", "coupling_speed_limit_mps", "retarder_energy_p50_j",
-                 "retarder_energy_p95_j"):
+    for name in (
+        "wind_along_track_mps",
+        "coupling_speed_limit_mps",
+        "retarder_energy_p50_j",
+        "retarder_energy_p95_j",
+    ):
         if not np.isfinite(getattr(envelope, name)):
             problems.append(f"{name} not finite")
     p = envelope.coupling_overspeed_probability

@@ -116,9 +116,13 @@ def stamp_to_s(stamp: Any) -> float:
 
 def wind_from_msg(msg: Any) -> WindSample:
     """WindObservation -> WindSample."""
-    return WindSample(stamp_s=stamp_to_s(msg.header.stamp), anemometer_id=msg.header.frame_id,
-                      speed_mps=msg.speed, direction_from_deg=msg.direction_from,
-                      gust_mps=msg.gust)
+    return WindSample(
+        stamp_s=stamp_to_s(msg.header.stamp),
+        anemometer_id=msg.header.frame_id,
+        speed_mps=msg.speed,
+        direction_from_deg=msg.direction_from,
+        gust_mps=msg.gust,
+    )
 
 
 def release_from_msg(msg: Any) -> Release:
@@ -126,14 +130,25 @@ def release_from_msg(msg: Any) -> Release:
     by the predictor as bad_loading_state (never silently taken as unknown)."""
     state = int(msg.loading_state)
     loading = Loading(state) if state in {m.value for m in Loading} else state
-    return Release(stamp_s=stamp_to_s(msg.header.stamp), cut_id=msg.cut_id,
-                   sequence=int(msg.sequence), speed_mps=msg.speed, mass_kg=msg.mass,
-                   wagon_count=int(msg.wagon_count), loading=loading,
-                   frontal_area_m2=msg.frontal_area, drag_coefficient=msg.drag_coefficient)
+    return Release(
+        stamp_s=stamp_to_s(msg.header.stamp),
+        cut_id=msg.cut_id,
+        sequence=int(msg.sequence),
+        speed_mps=msg.speed,
+        mass_kg=msg.mass,
+        wagon_count=int(msg.wagon_count),
+        loading=loading,
+        frontal_area_m2=msg.frontal_area,
+        drag_coefficient=msg.drag_coefficient,
+    )
 
 
 def measurement_from_msg(msg: Any) -> Measurement:
     """SpeedMeasurement -> Measurement."""
-    return Measurement(stamp_s=stamp_to_s(msg.header.stamp), cut_id=msg.cut_id,
-                       detector_id=msg.detector_id, chainage_m=msg.chainage,
-                       speed_mps=msg.speed)
+    return Measurement(
+        stamp_s=stamp_to_s(msg.header.stamp),
+        cut_id=msg.cut_id,
+        detector_id=msg.detector_id,
+        chainage_m=msg.chainage,
+        speed_mps=msg.speed,
+    )

@@ -124,8 +124,9 @@ class Predictor:
         self.metrics: dict[tuple[str, str], RunningMetrics] = {}
         self._recent: OrderedDict[str, _CutRecord] = OrderedDict()
         # the cuts still expected at a detector: spec, seed, wind and their ensemble
-        self._specs: OrderedDict[str, tuple[EnsembleSpec, tuple[int, int], WindEstimate,
-                                            tuple[SampleSet, EnsembleRun]]] = OrderedDict()
+        self._specs: OrderedDict[
+            str, tuple[EnsembleSpec, tuple[int, int], WindEstimate, tuple[SampleSet, EnsembleRun]]
+        ] = OrderedDict()
         self._sequences: OrderedDict[int, None] = OrderedDict()
         self._last_sequence: int | None = None
         self._previous_switch_times: tuple[float, np.ndarray] | None = None
@@ -165,10 +166,13 @@ class Predictor:
         """
         self.counters["releases_received"] += 1
         refusal = self._check_release(release, now_s)
-        if refusal is None and (release.cut_id in self._recent
-                                or release.sequence in self._sequences):
-            refusal = ("duplicate", f"cut_id {release.cut_id!r} or sequence "
-                       f"{release.sequence} was already predicted")
+        if refusal is None and (
+            release.cut_id in self._recent or release.sequence in self._sequences
+        ):
+            refusal = (
+                "duplicate",
+                f"cut_id {release.cut_id!r} or sequence {release.sequence} was already predicted",
+            )
         if refusal:
             self.counters[f"release_rejected.{refusal[0]}"] += 1
             return ReleaseOutcome(None, rejected=refusal[0], detail=refusal[1])
@@ -194,40 +198,55 @@ class Predictor:
         """(diagnostics key, what is wrong with which field, in its unit), or None."""
         if not _good_id(r.cut_id):
             return "bad_cut_id", f"cut_id = {_shown(r.cut_id)}: {ID_RULE}"
-        for name, value, unit in (("stamp", r.stamp_s, "s since the epoch"),
-                                  ("speed", r.speed_mps, "m/s"), ("mass", r.mass_kg, "kg")):
+        for name, value, unit in (
+            ("stamp", r.stamp_s, "s since the epoch"),
+            ("speed", r.speed_mps, "m/s"),
+            ("mass", r.mass_kg, "kg"),
+        ):
             if not math.isfinite(value):
                 return "non_finite", f"{name} = {value} {unit}: expected a finite number"
         if r.stamp_s <= 0:
             return "non_finite", f"stamp = {r.stamp_s} s: expected a time after the epoch"
         tolerance_s = float(self._config["release.future_tolerance_s"])
         if r.stamp_s > now_s + tolerance_s:
-            return "future_stamp", (f"stamp {r.stamp_s - now_s:.3f} s ahead of the node's "
-                                    f"clock: expected at most release.future_tolerance_s = "
-                                    f"{tolerance_s:g} s")
+            return "future_stamp", (
+                f"stamp {r.stamp_s - now_s:.3f} s ahead of the node's "
+                f"clock: expected at most release.future_tolerance_s = "
+                f"{tolerance_s:g} s"
+            )
         max_age_s = float(self._config["release.max_age_s"])
         if max_age_s > 0 and r.stamp_s < now_s - max_age_s:
-            return "old_stamp", (f"stamp {now_s - r.stamp_s:.3f} s old when received: expected "
-                                 f"at most release.max_age_s = {max_age_s:g} s")
+            return "old_stamp", (
+                f"stamp {now_s - r.stamp_s:.3f} s old when received: expected "
+                f"at most release.max_age_s = {max_age_s:g} s"
+            )
         if not isinstance(r.loading, Loading):
-            return "bad_loading_state", (f"loading_state = {r.loading}: expected 0 (unknown), "
-                                         "1 (empty) or 2 (loaded)")
+            return "bad_loading_state", (
+                f"loading_state = {r.loading}: expected 0 (unknown), 1 (empty) or 2 (loaded)"
+            )
         if not 0 < r.speed_mps <= MAX_SPEED_MPS:
-            return "bad_speed", (f"speed = {r.speed_mps:g} m/s: expected (0, {MAX_SPEED_MPS:g}] "
-                                 "m/s")
+            return "bad_speed", (
+                f"speed = {r.speed_mps:g} m/s: expected (0, {MAX_SPEED_MPS:g}] m/s"
+            )
         if not MIN_MASS_KG <= r.mass_kg <= MAX_MASS_KG:
-            hint = (" (tonnes given as kg?)" if MIN_MASS_KG <= r.mass_kg * 1000 <= MAX_MASS_KG
-                    else "")
-            return "bad_mass", (f"mass = {r.mass_kg:g} kg: expected [{MIN_MASS_KG:g}, "
-                                f"{MAX_MASS_KG:g}] kg{hint}")
+            hint = (
+                " (tonnes given as kg?)" if MIN_MASS_KG <= r.mass_kg * 1000 <= MAX_MASS_KG else ""
+            )
+            return "bad_mass", (
+                f"mass = {r.mass_kg:g} kg: expected [{MIN_MASS_KG:g}, {MAX_MASS_KG:g}] kg{hint}"
+            )
         if not 1 <= r.wagon_count <= MAX_WAGONS:
             return "bad_wagon_count", f"wagon_count = {r.wagon_count}: expected 1-{MAX_WAGONS}"
         if not (math.isnan(r.frontal_area_m2) or 1.0 <= r.frontal_area_m2 <= 30.0):
-            return "bad_frontal_area", (f"frontal_area = {r.frontal_area_m2:g} m^2: expected "
-                                        "[1, 30] m^2, or NaN for the configured value")
+            return "bad_frontal_area", (
+                f"frontal_area = {r.frontal_area_m2:g} m^2: expected "
+                "[1, 30] m^2, or NaN for the configured value"
+            )
         if not (math.isnan(r.drag_coefficient) or 0.1 <= r.drag_coefficient <= 5.0):
-            return "bad_drag_coefficient", (f"drag_coefficient = {r.drag_coefficient:g}: "
-                                            "expected [0.1, 5], or NaN for the configured value")
+            return "bad_drag_coefficient", (
+                f"drag_coefficient = {r.drag_coefficient:g}: "
+                "expected [0.1, 5], or NaN for the configured value"
+            )
         return None
 
     def _track_sequence(self, sequence: int, now_s: float) -> None:
@@ -247,21 +266,27 @@ class Predictor:
         area = release.frontal_area_m2
         cd = release.drag_coefficient
         return EnsembleSpec(
-            release_speed_mps=_measured(release.speed_mps,
-                                        float(cfg["ensemble.release_speed_sigma_mps"]), 1e-3),
-            mass_kg=_measured(release.mass_kg,
-                              release.mass_kg * float(cfg["ensemble.mass_sigma_pct"]) / 100,
-                              MIN_MASS_KG),
+            release_speed_mps=_measured(
+                release.speed_mps, float(cfg["ensemble.release_speed_sigma_mps"]), 1e-3
+            ),
+            mass_kg=_measured(
+                release.mass_kg,
+                release.mass_kg * float(cfg["ensemble.mass_sigma_pct"]) / 100,
+                MIN_MASS_KG,
+            ),
             kappa=Fixed(float(cfg["vehicle.kappa"])),
-            frontal_area_m2=Fixed(float(cfg["vehicle.frontal_area_m2"]) if math.isnan(area)
-                                  else area),
-            drag_coefficient=Fixed(float(cfg["vehicle.drag_coefficient"]) if math.isnan(cd)
-                                   else cd),
-            resistance_permille=cal.resistance(release.loading,
-                                               float(cfg["calibration.unknown_loaded_share"])),
-            gradient_offset_permille=_measured(0.0,
-                                               float(cfg["ensemble.gradient_sigma_permille"]),
-                                               -30.0),
+            frontal_area_m2=Fixed(
+                float(cfg["vehicle.frontal_area_m2"]) if math.isnan(area) else area
+            ),
+            drag_coefficient=Fixed(
+                float(cfg["vehicle.drag_coefficient"]) if math.isnan(cd) else cd
+            ),
+            resistance_permille=cal.resistance(
+                release.loading, float(cfg["calibration.unknown_loaded_share"])
+            ),
+            gradient_offset_permille=_measured(
+                0.0, float(cfg["ensemble.gradient_sigma_permille"]), -30.0
+            ),
             wind_mps=wind.distribution,
             air_density_kgpm3=Fixed(float(cfg["physics.air_density_kgpm3"])),
         )
@@ -271,17 +296,23 @@ class Predictor:
         dec = cfg.decision
         spec = self.spec_for(release, wind)
         seed = (int(cfg["ensemble.seed"]), int(release.sequence))
-        inputs, run = simulate(cfg.profile, spec, int(cfg["ensemble.samples"]), seed,
-                               step_m=float(cfg["ensemble.step_m"]),
-                               speed_caps_mps=dec.speed_caps_mps)
+        inputs, run = simulate(
+            cfg.profile,
+            spec,
+            int(cfg["ensemble.samples"]),
+            seed,
+            step_m=float(cfg["ensemble.step_m"]),
+            speed_caps_mps=dec.speed_caps_mps,
+        )
         switch_times = run.time_s[:, list(dec.switch_indices)]
         gap = self._catch_up_gap(release.stamp_s, switch_times, seed)
         envelope = envelope_of(release, wind, inputs, run, gap, cfg)
         self._specs[release.cut_id] = (spec, seed, wind, (inputs, run))
         return envelope, switch_times
 
-    def _catch_up_gap(self, stamp_s: float, switch_times: np.ndarray,
-                      seed: tuple[int, int]) -> float:
+    def _catch_up_gap(
+        self, stamp_s: float, switch_times: np.ndarray, seed: tuple[int, int]
+    ) -> float:
         """Smallest P5 time gap to the preceding cut over the switch chainages [s]."""
         previous = self._previous_switch_times
         if previous is None or switch_times.shape[1] == 0:
@@ -315,19 +346,25 @@ class Predictor:
         if refusal is None and record is None:
             refusal = ("unknown_cut", f"cut_id {m.cut_id!r}: no recent release of that cut")
         if refusal is None and m.detector_id in record.measured:
-            refusal = ("duplicate", f"detector {m.detector_id!r} already reported cut "
-                       f"{m.cut_id!r}")
+            refusal = (
+                "duplicate",
+                f"detector {m.detector_id!r} already reported cut {m.cut_id!r}",
+            )
         env = record.envelope if record else None
         if refusal is None and not env.chainage_m[0] <= m.chainage_m <= env.chainage_m[-1]:
-            refusal = ("outside_envelope", f"chainage = {m.chainage_m:g} m: expected "
-                       f"[{env.chainage_m[0]:g}, {env.chainage_m[-1]:g}] m, the report "
-                       "chainages")
+            refusal = (
+                "outside_envelope",
+                f"chainage = {m.chainage_m:g} m: expected "
+                f"[{env.chainage_m[0]:g}, {env.chainage_m[-1]:g}] m, the report "
+                "chainages",
+            )
         if refusal:
             self.counters[f"measurement_rejected.{refusal[0]}"] += 1
             return MatchOutcome(rejected=refusal[0], detail=refusal[1])
         record.measured.add(m.detector_id)
-        p05, p50, p95 = (float(np.interp(m.chainage_m, env.chainage_m, env.speed_mps[i]))
-                         for i in range(3))
+        p05, p50, p95 = (
+            float(np.interp(m.chainage_m, env.chainage_m, env.speed_mps[i])) for i in range(3)
+        )
         error = m.speed_mps - p50
         inside = p05 <= m.speed_mps <= p95
         loading = record.release.loading.label
@@ -335,11 +372,13 @@ class Predictor:
         self.metrics.setdefault(key, RunningMetrics()).add(error, inside)
         self.counters["measurements_scored"] += 1
         updated, posterior = self._update(record, m)
-        return MatchOutcome(None, (p05, p50, p95), error, inside, loading, env.season,
-                            updated, posterior)
+        return MatchOutcome(
+            None, (p05, p50, p95), error, inside, loading, env.season, updated, posterior
+        )
 
-    def _update(self, record: _CutRecord, m: Measurement) -> tuple[Envelope | None,
-                                                                     Posterior | None]:
+    def _update(
+        self, record: _CutRecord, m: Measurement
+    ) -> tuple[Envelope | None, Posterior | None]:
         """The online update of one cut from one measured speed (counted, never raised)."""
         cfg = self._config
         kept = self._specs.get(record.release.cut_id)
@@ -348,14 +387,26 @@ class Predictor:
         spec, seed, wind, ensemble = kept
         try:
             post, run, posterior, reason = update(
-                cfg, record.release, spec, seed, m, float(cfg["update.detector_sigma_mps"]),
-                ensemble)
+                cfg,
+                record.release,
+                spec,
+                seed,
+                m,
+                float(cfg["update.detector_sigma_mps"]),
+                ensemble,
+            )
             if reason:
                 self.counters[f"update_skipped.{reason}"] += 1
                 return None, None
-            envelope = envelope_of(record.release, wind, post, run,
-                                   record.envelope.catch_up_gap_p05_s, cfg,
-                                   Status.UPDATED_FROM_MEASUREMENT)
+            envelope = envelope_of(
+                record.release,
+                wind,
+                post,
+                run,
+                record.envelope.catch_up_gap_p05_s,
+                cfg,
+                Status.UPDATED_FROM_MEASUREMENT,
+            )
         except Exception as err:  # an update must never take the node down
             self.counters["update_failures"] += 1
             self._last_failure = (m.stamp_s, f"update of {m.cut_id}: {type(err).__name__}: {err}")
@@ -374,17 +425,22 @@ class Predictor:
             return "bad_cut_id", f"cut_id = {_shown(m.cut_id)}: {ID_RULE}"
         if not _good_id(m.detector_id):
             return "bad_detector_id", f"detector_id = {_shown(m.detector_id)}: {ID_RULE}"
-        for name, value, unit in (("stamp", m.stamp_s, "s since the epoch"),
-                                  ("chainage", m.chainage_m, "m"), ("speed", m.speed_mps, "m/s")):
+        for name, value, unit in (
+            ("stamp", m.stamp_s, "s since the epoch"),
+            ("chainage", m.chainage_m, "m"),
+            ("speed", m.speed_mps, "m/s"),
+        ):
             if not math.isfinite(value):
                 return "non_finite", f"{name} = {value} {unit}: expected a finite number"
         if not 0 <= m.speed_mps <= MAX_SPEED_MPS:
-            return "bad_speed", (f"speed = {m.speed_mps:g} m/s: expected [0, {MAX_SPEED_MPS:g}] "
-                                 "m/s")
+            return "bad_speed", (
+                f"speed = {m.speed_mps:g} m/s: expected [0, {MAX_SPEED_MPS:g}] m/s"
+            )
         length = self._config.profile.length_m
         if not 0 < m.chainage_m <= length:
-            return "bad_chainage", (f"chainage = {m.chainage_m:g} m: expected (0, {length:g}] m "
-                                    "from the release point")
+            return "bad_chainage", (
+                f"chainage = {m.chainage_m:g} m: expected (0, {length:g}] m from the release point"
+            )
         return None
 
     # -- diagnostics -----------------------------------------------------------------------
@@ -394,9 +450,13 @@ class Predictor:
         counts = {k: str(v) for k, v in sorted(self.counters.items())}
         wind = self.wind.estimate(now_s)
         wind_level = "OK" if wind.status is WindStatus.OK else "WARN"
-        wind_values = {"status": wind.status.value, "along_track_mps": f"{wind.mean_mps:.2f}",
-                       "sigma_mps": f"{wind.sigma_mps:.2f}", "samples": str(wind.samples),
-                       "age_s": f"{wind.age_s:.1f}"}
+        wind_values = {
+            "status": wind.status.value,
+            "along_track_mps": f"{wind.mean_mps:.2f}",
+            "sigma_mps": f"{wind.sigma_mps:.2f}",
+            "samples": str(wind.samples),
+            "age_s": f"{wind.age_s:.1f}",
+        }
         wind_values.update({k: v for k, v in counts.items() if k.startswith("wind_")})
         horizon = float(cfg["release.stale_after_s"])
         silent_since = max(self._last_release_s, self._start_s)
@@ -411,23 +471,38 @@ class Predictor:
         metrics = {}
         for (loading, season), m in sorted(self.metrics.items()):
             prefix = f"{season}.{loading}"
-            metrics.update({f"{prefix}.n": str(m.count), f"{prefix}.bias_mps": f"{m.bias_mps:.4f}",
-                            f"{prefix}.mae_mps": f"{m.mae_mps:.4f}",
-                            f"{prefix}.rmse_mps": f"{m.rmse_mps:.4f}",
-                            f"{prefix}.coverage_p05_p95": f"{m.coverage:.3f}"})
+            metrics.update(
+                {
+                    f"{prefix}.n": str(m.count),
+                    f"{prefix}.bias_mps": f"{m.bias_mps:.4f}",
+                    f"{prefix}.mae_mps": f"{m.mae_mps:.4f}",
+                    f"{prefix}.rmse_mps": f"{m.rmse_mps:.4f}",
+                    f"{prefix}.coverage_p05_p95": f"{m.coverage:.3f}",
+                }
+            )
         active = cfg.active
         return [
             DiagnosticReport("wind", wind_level, f"wind {wind.status.value}", wind_values),
             DiagnosticReport("releases", level, message, release_values),
-            DiagnosticReport("calibration", "OK", f"season {active.season}",
-                             {"season": active.season, "calibration_id": active.calibration_id}),
-            DiagnosticReport("validation", "OK", f"{len(self.metrics)} classes scored",
-                             metrics),
+            DiagnosticReport(
+                "calibration",
+                "OK",
+                f"season {active.season}",
+                {"season": active.season, "calibration_id": active.calibration_id},
+            ),
+            DiagnosticReport("validation", "OK", f"{len(self.metrics)} classes scored", metrics),
         ]
 
 
-def envelope_of(release: Release, wind: WindEstimate, inputs: SampleSet, run: EnsembleRun,
-                gap_s: float, cfg: PredictorConfig, extra: Status = Status.OK) -> Envelope:
+def envelope_of(
+    release: Release,
+    wind: WindEstimate,
+    inputs: SampleSet,
+    run: EnsembleRun,
+    gap_s: float,
+    cfg: PredictorConfig,
+    extra: Status = Status.OK,
+) -> Envelope:
     """Percentiles, decisions and flags of one cut's ensemble ``run`` of ``inputs``."""
     dec = cfg.decision
     summary = summarise(cfg.profile, run, None, PERCENTILES, 0)
@@ -435,8 +510,9 @@ def envelope_of(release: Release, wind: WindEstimate, inputs: SampleSet, run: En
     overspeed = float(np.mean(speed[:, dec.coupling_index] > dec.max_coupling_speed_mps))
     entry = speed[:, dec.retarder_indices[0]]
     excess = np.maximum(entry**2 - dec.retarder_exit_speeds_mps[0] ** 2, 0.0)
-    demand = percentiles((0.5 * inputs.mass_kg * (1.0 + inputs.kappa) * excess)[:, None],
-                         (50.0, 95.0))
+    demand = percentiles(
+        (0.5 * inputs.mass_kg * (1.0 + inputs.kappa) * excess)[:, None], (50.0, 95.0)
+    )
     return Envelope(
         cut_id=release.cut_id,
         stamp_s=release.stamp_s,
@@ -455,8 +531,7 @@ def envelope_of(release: Release, wind: WindEstimate, inputs: SampleSet, run: En
         season=cfg.active.season,
         calibration_id=cfg.active.calibration_id,
         samples=int(run.speed_mps.shape[0]),
-        status=extra | _status(release, wind, summary.arrival_probability, overspeed, gap_s,
-                               cfg),
+        status=extra | _status(release, wind, summary.arrival_probability, overspeed, gap_s, cfg),
     )
 
 
@@ -471,8 +546,12 @@ def _shown(text: object) -> str:
 
 def _good_id(text: object) -> bool:
     """A cut or detector id: a printable, non-blank string of at most MAX_CUT_ID_LENGTH."""
-    return (isinstance(text, str) and bool(text.strip()) and len(text) <= MAX_CUT_ID_LENGTH
-            and text.isprintable())
+    return (
+        isinstance(text, str)
+        and bool(text.strip())
+        and len(text) <= MAX_CUT_ID_LENGTH
+        and text.isprintable()
+    )
 
 
 def _measured(value: float, sigma: float, lower: float) -> Distribution:
@@ -482,8 +561,14 @@ def _measured(value: float, sigma: float, lower: float) -> Distribution:
     return TruncatedNormal(value, sigma, max(value - 5 * sigma, lower), value + 5 * sigma)
 
 
-def _status(release: Release, wind: WindEstimate, arrival: np.ndarray, overspeed: float,
-            gap: float, cfg: PredictorConfig) -> Status:
+def _status(
+    release: Release,
+    wind: WindEstimate,
+    arrival: np.ndarray,
+    overspeed: float,
+    gap: float,
+    cfg: PredictorConfig,
+) -> Status:
     dec = cfg.decision
     status = Status.OK
     if wind.status is WindStatus.STALE:

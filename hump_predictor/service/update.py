@@ -111,8 +111,9 @@ def update(
         return None, None, None, "nothing_ahead"
     aug, det = with_detector(profile, c)
     inserted = aug is not profile
-    caps = {(i + 1 if inserted and i >= det else i): v
-            for i, v in cfg.decision.speed_caps_mps.items()}
+    caps = {
+        (i + 1 if inserted and i >= det else i): v for i, v in cfg.decision.speed_caps_mps.items()
+    }
     n = int(cfg["ensemble.samples"])
     step = float(cfg["ensemble.step_m"])
     if release_run is not None and not inserted:
@@ -124,8 +125,9 @@ def update(
     reached = np.isfinite(v_det)
     if not reached.any():
         return None, None, None, "no_sample_reaches"
-    log_w = np.where(reached, -0.5 * ((v_det - measurement.speed_mps) / detector_sigma_mps) ** 2,
-                     -np.inf)
+    log_w = np.where(
+        reached, -0.5 * ((v_det - measurement.speed_mps) / detector_sigma_mps) ** 2, -np.inf
+    )
     weights = np.exp(log_w - log_w.max())
     weights /= weights.sum()
     f = inputs.resistance_permille
@@ -140,25 +142,36 @@ def update(
     rng = np.random.default_rng([*seed, 2, round(c * 1000)])
     picked = systematic_resample(weights, rng)
     post = inputs.take(picked)
-    start_speed = np.maximum(measurement.speed_mps
-                             + detector_sigma_mps * rng.standard_normal(n), 1e-3)
+    start_speed = np.maximum(
+        measurement.speed_mps + detector_sigma_mps * rng.standard_normal(n), 1e-3
+    )
     # the detector's clock, unless it is implausible for this cut (a clock offset, or a
     # replay at a changed rate): then the posterior's own arrival times
     elapsed = measurement.stamp_s - release.stamp_s
     predicted = run.time_s[picked, det]
     plausible = 0.5 * np.min(predicted) <= elapsed <= 2.0 * np.max(predicted)
     start_time = elapsed if plausible and elapsed < MAX_ELAPSED_S else predicted
-    onward = integrate_distance(profile, replace(post, release_speed_mps=start_speed),
-                                gravity_mps2=float(cfg["physics.gravity_mps2"]), step_m=step,
-                                start_chainage_m=c, start_time_s=start_time,
-                                speed_caps_mps=cfg.decision.speed_caps_mps)
+    onward = integrate_distance(
+        profile,
+        replace(post, release_speed_mps=start_speed),
+        gravity_mps2=float(cfg["physics.gravity_mps2"]),
+        step_m=step,
+        start_chainage_m=c,
+        start_time_s=start_time,
+        speed_caps_mps=cfg.decision.speed_caps_mps,
+    )
     keep = [j for j, name in enumerate(aug.chainage_names) if not (inserted and j == det)]
     behind = profile.chainage_m <= c
     old = run.speed_mps[picked][:, keep]
     old_t = run.time_s[picked][:, keep]
     speed = np.where(behind, old, onward.speed_mps)
     times = np.where(behind, old_t, onward.time_s)
-    merged = EnsembleRun(chainage_m=profile.chainage_m, speed_mps=speed, time_s=times,
-                         arrived=np.isfinite(speed), stop_chainage_m=onward.stop_chainage_m,
-                         mass_kg=np.asarray(post.mass_kg, dtype=float))
+    merged = EnsembleRun(
+        chainage_m=profile.chainage_m,
+        speed_mps=speed,
+        time_s=times,
+        arrived=np.isfinite(speed),
+        stop_chainage_m=onward.stop_chainage_m,
+        mass_kg=np.asarray(post.mass_kg, dtype=float),
+    )
     return post, merged, posterior, None

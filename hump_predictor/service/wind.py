@@ -59,8 +59,9 @@ def along_track_mps(
         Along-track wind [m/s], positive = tailwind; a float for scalar inputs, otherwise
         an array of the broadcast shape.
     """
-    angle = np.radians(np.asarray(direction_from_deg, dtype=float)
-                       - np.asarray(track_bearing_deg, dtype=float))
+    angle = np.radians(
+        np.asarray(direction_from_deg, dtype=float) - np.asarray(track_bearing_deg, dtype=float)
+    )
     result = -np.asarray(speed_mps, dtype=float) * np.cos(angle)
     return float(result) if result.ndim == 0 else result
 
@@ -137,16 +138,18 @@ class WindEstimator:
         if sample.speed_mps > MAX_PLAUSIBLE_WIND_MPS:
             return "implausible_speed"
         gust = sample.gust_mps
-        if not math.isnan(gust) and (not math.isfinite(gust) or gust < sample.speed_mps
-                                     or gust > MAX_PLAUSIBLE_WIND_MPS):
+        if not math.isnan(gust) and (
+            not math.isfinite(gust) or gust < sample.speed_mps or gust > MAX_PLAUSIBLE_WIND_MPS
+        ):
             return "bad_gust"
         if sample.stamp_s > now_s + self.config.future_tolerance_s:
             return "future_stamp"
         if sample.stamp_s <= self._newest_s:
             return "out_of_order"
         self._newest_s = sample.stamp_s
-        along = float(along_track_mps(sample.speed_mps, sample.direction_from_deg,
-                                      self.track_bearing_deg))
+        along = float(
+            along_track_mps(sample.speed_mps, sample.direction_from_deg, self.track_bearing_deg)
+        )
         excess = 0.0 if math.isnan(gust) else gust - sample.speed_mps
         self._samples.append((sample.stamp_s, along, excess))
         horizon = self._newest_s - max(self.config.window_s, self.config.stale_after_s)
@@ -160,8 +163,9 @@ class WindEstimator:
         usable = [s for s in self._samples if s[0] <= at_s + cfg.future_tolerance_s]
         if not usable:
             status = WindStatus.MISSING if self._newest_s == -math.inf else WindStatus.STALE
-            return self._fallback(status, math.nan if status is WindStatus.MISSING
-                                  else at_s - self._newest_s)
+            return self._fallback(
+                status, math.nan if status is WindStatus.MISSING else at_s - self._newest_s
+            )
         newest = usable[-1][0]
         age = max(at_s - newest, 0.0)
         if age > cfg.stale_after_s:
@@ -169,10 +173,12 @@ class WindEstimator:
         window = np.array([s for s in usable if s[0] >= newest - cfg.window_s])
         along, excess = window[:, 1], window[:, 2]
         mean = float(along.mean())
-        sigma = max(cfg.sigma_floor_mps, float(along.std()),
-                    cfg.gust_factor * float(excess.mean()))
-        return WindEstimate(WindStatus.OK, mean, sigma, len(window), age,
-                            _bounded_normal(mean, sigma))
+        sigma = max(
+            cfg.sigma_floor_mps, float(along.std()), cfg.gust_factor * float(excess.mean())
+        )
+        return WindEstimate(
+            WindStatus.OK, mean, sigma, len(window), age, _bounded_normal(mean, sigma)
+        )
 
     def _fallback(self, status: WindStatus, age: float) -> WindEstimate:
         dist = self.config.fallback
@@ -182,5 +188,6 @@ class WindEstimator:
 def _bounded_normal(mean: float, sigma: float) -> Distribution:
     if sigma <= 0:
         return Fixed(mean)
-    return TruncatedNormal(mean, sigma, max(mean - 6 * sigma, -MAX_WIND_MPS),
-                           min(mean + 6 * sigma, MAX_WIND_MPS))
+    return TruncatedNormal(
+        mean, sigma, max(mean - 6 * sigma, -MAX_WIND_MPS), min(mean + 6 * sigma, MAX_WIND_MPS)
+    )

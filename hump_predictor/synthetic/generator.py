@@ -83,10 +83,15 @@ class TruthModel:
             for loading in (Loading.EMPTY, Loading.LOADED):
                 dist = self.resistance_permille.get((season, loading))
                 if not isinstance(dist, Gamma):
-                    raise InputError(f"truth.resistance_permille[{season}, {loading.label}]",
-                                     dist, "permille", "a Gamma distribution")
-        in_range("truth.air_density_kgpm3", self.air_density_kgpm3, "kg/m^3", 0.5, 2.0,
-                 low_open=True)
+                    raise InputError(
+                        f"truth.resistance_permille[{season}, {loading.label}]",
+                        dist,
+                        "permille",
+                        "a Gamma distribution",
+                    )
+        in_range(
+            "truth.air_density_kgpm3", self.air_density_kgpm3, "kg/m^3", 0.5, 2.0, low_open=True
+        )
 
     def distribution(self, season: str, loading: Loading | str) -> Gamma:
         """The per-wagon f_eq distribution [‰] of one season and true loading."""
@@ -108,15 +113,18 @@ DEFAULT_RESISTANCE_PERMILLE: dict[str, dict[str, tuple[float, float]]] = {
 
 def default_truth() -> TruthModel:
     """The default :class:`TruthModel`, from :data:`DEFAULT_RESISTANCE_PERMILLE` (illustrative)."""
-    return TruthModel({
-        (season, Loading[label.upper()]): Gamma(mean, std)
-        for season, table in DEFAULT_RESISTANCE_PERMILLE.items()
-        for label, (mean, std) in table.items()
-    })
+    return TruthModel(
+        {
+            (season, Loading[label.upper()]): Gamma(mean, std)
+            for season, table in DEFAULT_RESISTANCE_PERMILLE.items()
+            for label, (mean, std) in table.items()
+        }
+    )
 
 
-def _check_range(name: str, bounds: tuple[float, float], unit: str, low: float,
-                 high: float) -> None:
+def _check_range(
+    name: str, bounds: tuple[float, float], unit: str, low: float, high: float
+) -> None:
     lo = in_range(f"{name}[0]", bounds[0], unit, low, high)
     in_range(f"{name}[1]", bounds[1], unit, lo, high)
 
@@ -168,32 +176,54 @@ class CutPopulation:
 
     def __post_init__(self) -> None:
         shares = (self.loaded_fraction, self.empty_fraction, self.unknown_fraction)
-        for name, value in zip(("loaded_fraction", "empty_fraction", "unknown_fraction"),
-                               shares, strict=True):
+        for name, value in zip(
+            ("loaded_fraction", "empty_fraction", "unknown_fraction"), shares, strict=True
+        ):
             in_range(f"cuts.{name}", value, "-", 0.0, 1.0)
-        in_range("cuts.loaded_fraction + empty_fraction + unknown_fraction", sum(shares), "-",
-                 1.0 - 1e-9, 1.0 + 1e-9)
+        in_range(
+            "cuts.loaded_fraction + empty_fraction + unknown_fraction",
+            sum(shares),
+            "-",
+            1.0 - 1e-9,
+            1.0 + 1e-9,
+        )
         if self.loaded_fraction + self.empty_fraction <= 0.0:
-            raise InputError("cuts.loaded_fraction + empty_fraction", 0.0, "-",
-                             "a positive share of cuts with a reported loading")
+            raise InputError(
+                "cuts.loaded_fraction + empty_fraction",
+                0.0,
+                "-",
+                "a positive share of cuts with a reported loading",
+            )
         if not self.wagon_count_weights:
             raise InputError("cuts.wagon_count_weights", [], "-", "at least one weight")
         for i, weight in enumerate(self.wagon_count_weights):
             in_range(f"cuts.wagon_count_weights[{i}]", weight, "-", 0.0, 1.0)
-        in_range("sum(cuts.wagon_count_weights)", sum(self.wagon_count_weights), "-",
-                 1.0 - 1e-9, 1.0 + 1e-9)
-        _check_range("cuts.empty_mass_per_wagon_kg", self.empty_mass_per_wagon_kg, "kg",
-                     5_000.0, 200_000.0)
-        _check_range("cuts.loaded_mass_per_wagon_kg", self.loaded_mass_per_wagon_kg, "kg",
-                     5_000.0, 200_000.0)
+        in_range(
+            "sum(cuts.wagon_count_weights)",
+            sum(self.wagon_count_weights),
+            "-",
+            1.0 - 1e-9,
+            1.0 + 1e-9,
+        )
+        _check_range(
+            "cuts.empty_mass_per_wagon_kg", self.empty_mass_per_wagon_kg, "kg", 5_000.0, 200_000.0
+        )
+        _check_range(
+            "cuts.loaded_mass_per_wagon_kg",
+            self.loaded_mass_per_wagon_kg,
+            "kg",
+            5_000.0,
+            200_000.0,
+        )
         _check_range("cuts.release_speed_mps", self.release_speed_mps, "m/s", 0.05, 10.0)
         in_range("cuts.frontal_area_m2", self.frontal_area_m2, "m^2", 0.0, 30.0)
         in_range("cuts.drag_coefficient", self.drag_coefficient, "-", 0.0, 5.0)
         in_range("cuts.kappa", self.kappa, "-", 0.0, 0.5)
         in_range("cuts.override_fraction", self.override_fraction, "-", 0.0, 1.0)
         _check_range("cuts.override_area_m2", self.override_area_m2, "m^2", 0.0, 30.0)
-        _check_range("cuts.override_drag_coefficient", self.override_drag_coefficient, "-",
-                     0.0, 5.0)
+        _check_range(
+            "cuts.override_drag_coefficient", self.override_drag_coefficient, "-", 0.0, 5.0
+        )
 
 
 @dataclass(frozen=True)
@@ -479,8 +509,9 @@ def _resolve_detectors(profile: Profile, detectors: Sequence[str] | None) -> dic
             raise InputError("detectors", names, "-", "at least one chainage name")
         for name in names:
             if name not in positions:
-                raise InputError("detectors", name, "-",
-                                 f"a chainage name of the profile: {list(positions)}")
+                raise InputError(
+                    "detectors", name, "-", f"a chainage name of the profile: {list(positions)}"
+                )
         if len(set(names)) != len(names):
             raise InputError("detectors", names, "-", "unique chainage names")
     return {n: positions[n] for n in sorted(names, key=positions.__getitem__)}
@@ -489,17 +520,27 @@ def _resolve_detectors(profile: Profile, detectors: Sequence[str] | None) -> dic
 def _retarder_caps(profile: Profile, exits: Mapping[str, float] | None) -> dict[int, float]:
     if exits is None:  # the node's default retarders, where the profile has them
         values = defaults()
-        exits = {name: speed for name, speed in zip(
-            values["decision.retarder_chainage_names"],
-            values["decision.retarder_exit_speeds_mps"], strict=True)
-            if name in profile.chainage_names}
+        exits = {
+            name: speed
+            for name, speed in zip(
+                values["decision.retarder_chainage_names"],
+                values["decision.retarder_exit_speeds_mps"],
+                strict=True,
+            )
+            if name in profile.chainage_names
+        }
     caps = {}
     for name, speed in exits.items():
         if name not in profile.chainage_names:
-            raise InputError("retarder_exits_mps", name, "-",
-                             f"a report chainage of the profile {list(profile.chainage_names)}")
+            raise InputError(
+                "retarder_exits_mps",
+                name,
+                "-",
+                f"a report chainage of the profile {list(profile.chainage_names)}",
+            )
         caps[profile.chainage_names.index(name)] = in_range(
-            f"retarder_exits_mps[{name}]", speed, "m/s", 0.3, 15.0)
+            f"retarder_exits_mps[{name}]", speed, "m/s", 0.3, 15.0
+        )
     return caps
 
 
@@ -581,14 +622,16 @@ def generate_stream(
     _check_season(season)
     bearing = finite("track_bearing_deg", track_bearing_deg, "deg")
     if not 0.0 <= bearing < 360.0:
-        raise InputError("track_bearing_deg", track_bearing_deg, "deg",
-                         "a value in [0, 360) deg")
-    interval = in_range("release_interval_s", release_interval_s, "s", 0.0, 3600.0,
-                        low_open=True)
+        raise InputError("track_bearing_deg", track_bearing_deg, "deg", "a value in [0, 360) deg")
+    interval = in_range("release_interval_s", release_interval_s, "s", 0.0, 3600.0, low_open=True)
     jitter = in_range("release_jitter_s", release_jitter_s, "s", 0.0)
     if jitter >= interval / 2.0:
-        raise InputError("release_jitter_s", release_jitter_s, "s",
-                         f"a value in [0, {interval / 2.0:g}) s (half the release interval)")
+        raise InputError(
+            "release_jitter_s",
+            release_jitter_s,
+            "s",
+            f"a value in [0, {interval / 2.0:g}) s (half the release interval)",
+        )
     window = in_range("wind_window_s", wind_window_s, "s", 0.0, 3600.0, low_open=True)
     profile = default_yard() if profile is None else profile
     detector_m = _resolve_detectors(profile, detectors)
@@ -597,8 +640,9 @@ def generate_stream(
     wind = WindModel() if wind is None else wind
     noise = SensorNoise() if noise is None else noise
 
-    wind_rng, cut_rng, noise_rng = (np.random.default_rng(s)
-                                    for s in np.random.SeedSequence(int(seed)).spawn(3))
+    wind_rng, cut_rng, noise_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(3)
+    )
     process = _WindProcess(wind, wind_rng)
     n_wind = math.floor(duration / wind.period_s) + 1
     speed, direction, gust = process.advance(n_wind)
@@ -611,8 +655,10 @@ def generate_stream(
 
     # cuts: reported loading, true loading, wagons, masses, resistances
     reported = cut_rng.choice(
-        np.array([Loading.LOADED, Loading.EMPTY, Loading.UNKNOWN]), size=n,
-        p=[cuts.loaded_fraction, cuts.empty_fraction, cuts.unknown_fraction])
+        np.array([Loading.LOADED, Loading.EMPTY, Loading.UNKNOWN]),
+        size=n,
+        p=[cuts.loaded_fraction, cuts.empty_fraction, cuts.unknown_fraction],
+    )
     p_loaded = cuts.loaded_fraction / (cuts.loaded_fraction + cuts.empty_fraction)
     hidden = np.where(cut_rng.random(n) < p_loaded, Loading.LOADED, Loading.EMPTY)
     true_loading = np.where(reported == Loading.UNKNOWN, hidden, reported)
@@ -625,14 +671,16 @@ def generate_stream(
         bounds = cuts.loaded_mass_per_wagon_kg if loaded else cuts.empty_mass_per_wagon_kg
         wagon_mass = cut_rng.uniform(*bounds, wagons[i])
         wagon_f = truth.distribution(season, Loading(int(true_loading[i]))).sample(
-            cut_rng, int(wagons[i]))
+            cut_rng, int(wagons[i])
+        )
         mass[i] = wagon_mass.sum()
         resistance[i] = float(np.dot(wagon_mass, wagon_f) / mass[i])
     v0 = cut_rng.uniform(*cuts.release_speed_mps, n)
     override = cut_rng.random(n) < cuts.override_fraction
     area = np.where(override, cut_rng.uniform(*cuts.override_area_m2, n), cuts.frontal_area_m2)
-    cd = np.where(override, cut_rng.uniform(*cuts.override_drag_coefficient, n),
-                  cuts.drag_coefficient)
+    cd = np.where(
+        override, cut_rng.uniform(*cuts.override_drag_coefficient, n), cuts.drag_coefficient
+    )
 
     along = along_track_mps(speed, direction, bearing)
     wind_at_release = np.empty(n)
@@ -647,10 +695,17 @@ def generate_stream(
     if n:
         run = integrate_distance(
             profile,
-            SampleSet(release_speed_mps=v0, mass_kg=mass, kappa=cuts.kappa,
-                      frontal_area_m2=area, drag_coefficient=cd,
-                      resistance_permille=resistance, gradient_offset_permille=0.0,
-                      wind_mps=wind_at_release, air_density_kgpm3=truth.air_density_kgpm3),
+            SampleSet(
+                release_speed_mps=v0,
+                mass_kg=mass,
+                kappa=cuts.kappa,
+                frontal_area_m2=area,
+                drag_coefficient=cd,
+                resistance_permille=resistance,
+                gradient_offset_permille=0.0,
+                wind_mps=wind_at_release,
+                air_density_kgpm3=truth.air_density_kgpm3,
+            ),
             gravity_mps2=gravity_mps2,
             speed_caps_mps=_retarder_caps(profile, retarder_exits_mps),
         )
@@ -661,11 +716,11 @@ def generate_stream(
         stop = np.empty(0)
 
     # sensors
-    reported_v0 = np.maximum(v0 + noise.release_speed_std_mps * noise_rng.standard_normal(n),
-                             0.01)
+    reported_v0 = np.maximum(v0 + noise.release_speed_std_mps * noise_rng.standard_normal(n), 0.01)
     reported_mass = mass * (1.0 + noise.mass_rel_std * noise_rng.standard_normal(n))
     measured = true_speed + noise.detector_speed_std_mps * noise_rng.standard_normal(
-        true_speed.shape)
+        true_speed.shape
+    )
     measured = np.maximum(measured, 0.0)
 
     releases: list[Release] = []
@@ -673,50 +728,82 @@ def generate_stream(
     records: list[CutTruth] = []
     for i in range(n):
         cut_id = f"C{i + 1:04d}"
-        releases.append(Release(
-            stamp_s=float(release_t[i]), cut_id=cut_id, sequence=i + 1,
-            speed_mps=float(reported_v0[i]), mass_kg=float(reported_mass[i]),
-            wagon_count=int(wagons[i]), loading=Loading(int(reported[i])),
-            frontal_area_m2=float(area[i]) if override[i] else math.nan,
-            drag_coefficient=float(cd[i]) if override[i] else math.nan,
-        ))
+        releases.append(
+            Release(
+                stamp_s=float(release_t[i]),
+                cut_id=cut_id,
+                sequence=i + 1,
+                speed_mps=float(reported_v0[i]),
+                mass_kg=float(reported_mass[i]),
+                wagon_count=int(wagons[i]),
+                loading=Loading(int(reported[i])),
+                frontal_area_m2=float(area[i]) if override[i] else math.nan,
+                drag_coefficient=float(cd[i]) if override[i] else math.nan,
+            )
+        )
         for j, name in enumerate(names):
             if np.isfinite(true_speed[i, j]):
-                measurements.append(Measurement(
-                    stamp_s=float(release_t[i] + true_time[i, j]), cut_id=cut_id,
-                    detector_id=name, chainage_m=detector_m[name],
-                    speed_mps=float(measured[i, j]),
-                ))
-        records.append(CutTruth(
-            cut_id=cut_id, release_stamp_s=float(release_t[i]), season=season,
-            true_loading=Loading(int(true_loading[i])), reported_loading=Loading(int(reported[i])),
-            wagon_count=int(wagons[i]), resistance_permille=float(resistance[i]),
-            release_speed_mps=float(v0[i]), mass_kg=float(mass[i]),
-            frontal_area_m2=float(area[i]), drag_coefficient=float(cd[i]),
-            kappa=float(cuts.kappa), override=bool(override[i]),
-            wind_along_track_mps=float(wind_at_release[i]),
-            arrived=bool(np.isfinite(true_speed[i, -1])), stop_chainage_m=float(stop[i]),
-            speed_mps={name: float(true_speed[i, j]) for j, name in enumerate(names)},
-            time_s={name: float(true_time[i, j]) for j, name in enumerate(names)},
-        ))
+                measurements.append(
+                    Measurement(
+                        stamp_s=float(release_t[i] + true_time[i, j]),
+                        cut_id=cut_id,
+                        detector_id=name,
+                        chainage_m=detector_m[name],
+                        speed_mps=float(measured[i, j]),
+                    )
+                )
+        records.append(
+            CutTruth(
+                cut_id=cut_id,
+                release_stamp_s=float(release_t[i]),
+                season=season,
+                true_loading=Loading(int(true_loading[i])),
+                reported_loading=Loading(int(reported[i])),
+                wagon_count=int(wagons[i]),
+                resistance_permille=float(resistance[i]),
+                release_speed_mps=float(v0[i]),
+                mass_kg=float(mass[i]),
+                frontal_area_m2=float(area[i]),
+                drag_coefficient=float(cd[i]),
+                kappa=float(cuts.kappa),
+                override=bool(override[i]),
+                wind_along_track_mps=float(wind_at_release[i]),
+                arrived=bool(np.isfinite(true_speed[i, -1])),
+                stop_chainage_m=float(stop[i]),
+                speed_mps={name: float(true_speed[i, j]) for j, name in enumerate(names)},
+                time_s={name: float(true_time[i, j]) for j, name in enumerate(names)},
+            )
+        )
 
     end = max([start + (n_wind - 1) * wind.period_s] + [m.stamp_s for m in measurements])
     extra = math.ceil((end - wind_t[-1]) / wind.period_s - 1e-9)
     if extra > 0:
         more = process.advance(extra)
-        speed, direction, gust = (np.concatenate(pair) for pair in
-                                  zip((speed, direction, gust), more, strict=True))
+        speed, direction, gust = (
+            np.concatenate(pair) for pair in zip((speed, direction, gust), more, strict=True)
+        )
         wind_t = start + wind.period_s * np.arange(n_wind + extra)
     samples = [
-        WindSample(stamp_s=float(t), anemometer_id=wind.anemometer_id, speed_mps=float(s),
-                   direction_from_deg=float(d), gust_mps=float(g))
+        WindSample(
+            stamp_s=float(t),
+            anemometer_id=wind.anemometer_id,
+            speed_mps=float(s),
+            direction_from_deg=float(d),
+            gust_mps=float(g),
+        )
         for t, s, d, g in zip(wind_t, speed, direction, gust, strict=True)
     ]
     rank = {WindSample: 0, Release: 1, Measurement: 2}
-    events: list[Event] = sorted([*samples, *releases, *measurements],
-                                 key=lambda e: (e.stamp_s, rank[type(e)]))
-    return SyntheticStream(
-        events=events, truth=records, start_s=start, end_s=float(wind_t[-1]), seed=int(seed),
-        season=season, track_bearing_deg=bearing, detectors=detector_m,
+    events: list[Event] = sorted(
+        [*samples, *releases, *measurements], key=lambda e: (e.stamp_s, rank[type(e)])
     )
-
+    return SyntheticStream(
+        events=events,
+        truth=records,
+        start_s=start,
+        end_s=float(wind_t[-1]),
+        seed=int(seed),
+        season=season,
+        track_bearing_deg=bearing,
+        detectors=detector_m,
+    )

@@ -34,8 +34,12 @@ class Distribution:
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
         """Quantile function: the values at probabilities ``u`` in (0, 1), same shape."""
-        raise InputError("distribution", describe(self), "-",
-                         "a family with a quantile function for Latin hypercube sampling")
+        raise InputError(
+            "distribution",
+            describe(self),
+            "-",
+            "a family with a quantile function for Latin hypercube sampling",
+        )
 
     @property
     def mean(self) -> float:
@@ -124,8 +128,9 @@ class Triangular(Distribution):
         a, c, b = self.low, self.mode, self.high
         u = np.asarray(u)
         split = (c - a) / (b - a)
-        return np.where(u < split, a + np.sqrt(u * (b - a) * (c - a)),
-                        b - np.sqrt((1 - u) * (b - a) * (b - c)))
+        return np.where(
+            u < split, a + np.sqrt(u * (b - a) * (c - a)), b - np.sqrt((1 - u) * (b - a) * (b - c))
+        )
 
     def support(self) -> tuple[float, float]:
         return (self.low, self.high)
@@ -189,8 +194,7 @@ class TruncatedNormal(Distribution):
         finite("truncated_normal.mean", self.mu, "field unit")
         in_range("truncated_normal.std", self.sigma, "field unit", 0.0, None, low_open=True)
         finite("truncated_normal.low", self.low, "field unit")
-        in_range("truncated_normal.high", self.high, "field unit", self.low, None,
-                 low_open=True)
+        in_range("truncated_normal.high", self.high, "field unit", self.low, None, low_open=True)
 
     def _frozen(self) -> stats.rv_continuous:
         a, b = (self.low - self.mu) / self.sigma, (self.high - self.mu) / self.sigma
@@ -286,8 +290,9 @@ class Empirical(Distribution):
 
     def __post_init__(self) -> None:
         if len(self.values) < 2:
-            raise InputError("empirical.values", list(self.values), "field unit",
-                             "at least two observations")
+            raise InputError(
+                "empirical.values", list(self.values), "field unit", "at least two observations"
+            )
         for i, value in enumerate(self.values):
             finite(f"empirical.values[{i}]", value, "field unit")
 
@@ -318,15 +323,20 @@ class Mixture(Distribution):
 
     def __post_init__(self) -> None:
         if not self.components or len(self.components) != len(self.weights):
-            raise InputError("mixture.weights", list(self.weights), "-",
-                             f"one weight per component ({len(self.components)})")
+            raise InputError(
+                "mixture.weights",
+                list(self.weights),
+                "-",
+                f"one weight per component ({len(self.components)})",
+            )
         for i, weight in enumerate(self.weights):
             in_range(f"mixture.weights[{i}]", weight, "-", 0.0, 1.0)
         in_range("sum(mixture.weights)", sum(self.weights), "-", 1.0 - 1e-9, 1.0 + 1e-9)
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        choice = rng.choice(len(self.components), size=n, p=np.asarray(self.weights) /
-                            sum(self.weights))
+        choice = rng.choice(
+            len(self.components), size=n, p=np.asarray(self.weights) / sum(self.weights)
+        )
         out = np.empty(n)
         for i, component in enumerate(self.components):
             picked = choice == i
@@ -339,13 +349,13 @@ class Mixture(Distribution):
 
     @property
     def mean(self) -> float:
-        return float(sum(w * c.mean for w, c in zip(self.weights, self.components,
-                                                     strict=True)))
+        return float(sum(w * c.mean for w, c in zip(self.weights, self.components, strict=True)))
 
     @property
     def std(self) -> float:
-        second = sum(w * (c.std**2 + c.mean**2) for w, c in zip(self.weights, self.components,
-                                                                 strict=True))
+        second = sum(
+            w * (c.std**2 + c.mean**2) for w, c in zip(self.weights, self.components, strict=True)
+        )
         return float(np.sqrt(max(second - self.mean**2, 0.0)))
 
 
@@ -354,7 +364,9 @@ def check_support(field: str, dist: Distribution, unit: str, low: float, high: f
     lo, hi = dist.support()
     if lo < low or hi > high:
         raise InputError(
-            field, describe(dist), unit,
+            field,
+            describe(dist),
+            unit,
             f"draws within [{low:g}, {high:g}] {unit}; this one reaches [{lo:.4g}, {hi:.4g}]"
             " (use a bounded family: uniform, triangular, truncated_normal, gamma)",
         )
@@ -365,16 +377,27 @@ def describe(dist: Distribution) -> str:
     if isinstance(dist, Empirical):
         return f"empirical({len(dist.values)} values)"
     if isinstance(dist, Mixture):
-        return "mixture(" + ", ".join(f"{w:g}*{describe(c)}" for c, w in
-                                      zip(dist.components, dist.weights, strict=True)) + ")"
+        return (
+            "mixture("
+            + ", ".join(
+                f"{w:g}*{describe(c)}" for c, w in zip(dist.components, dist.weights, strict=True)
+            )
+            + ")"
+        )
     name = _NAMES[type(dist)]
     return f"{name}(" + ", ".join(f"{v:g}" for v in dist.__dict__.values()) + ")"
 
 
 _NAMES: dict[type, str] = {
-    Fixed: "fixed", Uniform: "uniform", Triangular: "triangular", Normal: "normal",
-    TruncatedNormal: "truncated_normal", LogNormal: "lognormal", Gamma: "gamma",
-    Empirical: "empirical", Mixture: "mixture",
+    Fixed: "fixed",
+    Uniform: "uniform",
+    Triangular: "triangular",
+    Normal: "normal",
+    TruncatedNormal: "truncated_normal",
+    LogNormal: "lognormal",
+    Gamma: "gamma",
+    Empirical: "empirical",
+    Mixture: "mixture",
 }
 _KEYS: dict[str, tuple[type, tuple[str, ...]]] = {
     "fixed": (Fixed, ("value",)),
@@ -403,9 +426,10 @@ def from_mapping(field: str, data: Mapping[str, object] | float) -> Distribution
         return Empirical(tuple(float(v) for v in _sequence(field, data.get("values"))))
     if kind == "mixture":
         parts = _sequence(field, data.get("components"))
-        return Mixture(tuple(from_mapping(f"{field}.components[{i}]", p)
-                             for i, p in enumerate(parts)),
-                       tuple(float(w) for w in _sequence(field, data.get("weights"))))
+        return Mixture(
+            tuple(from_mapping(f"{field}.components[{i}]", p) for i, p in enumerate(parts)),
+            tuple(float(w) for w in _sequence(field, data.get("weights"))),
+        )
     if kind not in _KEYS:
         kinds = sorted([*_KEYS, "empirical", "mixture"])
         raise InputError(f"{field}.kind", kind, "-", f"one of {kinds}")

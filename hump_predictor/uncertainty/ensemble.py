@@ -47,8 +47,11 @@ _RANGES = {
     "frontal_area_m2": ("m^2", 0.0, 30.0),
     "drag_coefficient": ("-", 0.0, 5.0),
     "resistance_permille": ("permille", 0.0, RESISTANCE_LIMIT_PERMILLE),
-    "gradient_offset_permille": ("permille", -GRADIENT_OFFSET_LIMIT_PERMILLE,
-                                 GRADIENT_OFFSET_LIMIT_PERMILLE),
+    "gradient_offset_permille": (
+        "permille",
+        -GRADIENT_OFFSET_LIMIT_PERMILLE,
+        GRADIENT_OFFSET_LIMIT_PERMILLE,
+    ),
     "wind_mps": ("m/s", -MAX_WIND_MPS, MAX_WIND_MPS),
     "air_density_kgpm3": ("kg/m^3", 0.5, 2.0),
 }
@@ -99,12 +102,15 @@ class EnsembleSpec:
         less from seed to seed.
         """
         if method == "random":
-            return SampleSet(**{f.name: getattr(self, f.name).sample(rng, n)
-                                for f in fields(self)})
+            return SampleSet(
+                **{f.name: getattr(self, f.name).sample(rng, n) for f in fields(self)}
+            )
         if method != "lhs":
             raise InputError("sampling", method, "-", "'random' or 'lhs'")
-        columns = {f.name: getattr(self, f.name).ppf((rng.permutation(n) + rng.random(n)) / n)
-                   for f in fields(self)}
+        columns = {
+            f.name: getattr(self, f.name).ppf((rng.permutation(n) + rng.random(n)) / n)
+            for f in fields(self)
+        }
         return SampleSet(**decorrelate(columns))
 
     @classmethod
@@ -206,11 +212,19 @@ def simulate(
     rng = np.random.default_rng(entropy)
     inputs = spec.sample(rng, n, sampling)
     if n <= size:  # one chunk: no slicing, no copies
-        return inputs, integrate_distance(profile, inputs, level, step_m=step_m,
-                                          speed_caps_mps=speed_caps_mps)
-    runs = [integrate_distance(profile, inputs.take(slice(i, i + size)), level, step_m=step_m,
-                               speed_caps_mps=speed_caps_mps)
-            for i in range(0, n, size)]
+        return inputs, integrate_distance(
+            profile, inputs, level, step_m=step_m, speed_caps_mps=speed_caps_mps
+        )
+    runs = [
+        integrate_distance(
+            profile,
+            inputs.take(slice(i, i + size)),
+            level,
+            step_m=step_m,
+            speed_caps_mps=speed_caps_mps,
+        )
+        for i in range(0, n, size)
+    ]
     run = EnsembleRun(
         chainage_m=profile.chainage_m,
         speed_mps=np.concatenate([r.speed_mps for r in runs]),
@@ -262,10 +276,10 @@ def run_ensemble(
     ``percentiles`` are in [%]; ``with_spearman`` adds the rank correlations
     (a sort per column).  Other parameters as in :func:`simulate`.
     """
-    pct = tuple(in_range(f"percentiles[{i}]", p, "%", 0.0, 100.0)
-                for i, p in enumerate(percentiles))
-    inputs, run = simulate(profile, spec, samples, seed, level, step_m, chunk,
-                           sampling=sampling)
+    pct = tuple(
+        in_range(f"percentiles[{i}]", p, "%", 0.0, 100.0) for i, p in enumerate(percentiles)
+    )
+    inputs, run = simulate(profile, spec, samples, seed, level, step_m, chunk, sampling=sampling)
     return summarise(profile, run, inputs if with_spearman else None, pct, seed)
 
 
@@ -283,8 +297,11 @@ def summarise(
     table = percentiles(np.hstack((speed, energy, run.time_s)), percentiles_pct)
     spearman = {}
     if inputs is not None:
-        outputs = {"speed": speed, "time": np.where(run.arrived, run.time_s, np.inf),
-                   "energy": energy}
+        outputs = {
+            "speed": speed,
+            "time": np.where(run.arrived, run.time_s, np.inf),
+            "energy": energy,
+        }
         spearman = {name: rank_correlations(inputs, values) for name, values in outputs.items()}
     stops = run.stop_chainage_m
     return EnsembleSummary(
@@ -292,8 +309,8 @@ def summarise(
         chainage_m=run.chainage_m,
         percentiles=tuple(float(p) for p in percentiles_pct),
         speed_mps=table[:, :k],
-        time_s=table[:, 2 * k:],
-        energy_j=table[:, k:2 * k],
+        time_s=table[:, 2 * k :],
+        energy_j=table[:, k : 2 * k],
         arrival_probability=run.arrived.mean(axis=0),
         stop_chainage_m=stops[np.isfinite(stops)],
         spearman=spearman,

@@ -58,8 +58,9 @@ def full_factorial(levels: Mapping[str, Sequence[float]]) -> tuple[tuple[str, ..
     """
     for name, values in levels.items():
         if len(values) < 2 or any(b <= a for a, b in itertools.pairwise(values)):
-            raise InputError(f"levels[{name}]", list(values), "-",
-                             "at least two strictly increasing levels")
+            raise InputError(
+                f"levels[{name}]", list(values), "-", "at least two strictly increasing levels"
+            )
     factors = tuple(levels)
     design = np.array(list(itertools.product(*(levels[f] for f in factors))), dtype=float)
     return factors, design

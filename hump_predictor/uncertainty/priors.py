@@ -55,8 +55,9 @@ def design_rule_category(mass_per_wagon_kg: float) -> WeightCategory:
 
     Above 72 t the heaviest category is used (the rules stop there).
     """
-    tonnes = in_range("mass_per_wagon_kg", mass_per_wagon_kg, "kg", 0.0, None,
-                      low_open=True) / 1000.0
+    tonnes = (
+        in_range("mass_per_wagon_kg", mass_per_wagon_kg, "kg", 0.0, None, low_open=True) / 1000.0
+    )
     for category in DESIGN_RULES_1520:
         if tonnes < category.upper_t:
             return category

@@ -78,9 +78,11 @@ def test_burst_and_sustained_load_every_release_answered_or_counted(ros, params:
     assert counts["release_rejected.bad_mass"] == str(invalid)
     assert counts["envelopes"] == str(len(valid))
     lat_b, lat_s = stream.latencies_ms(burst), stream.latencies_ms(sustained)
-    print(f"\nburst 60 in {burst_s:.2f} s: {len(lat_b)} envelopes, {invalid} rejections counted; "
-          f"latency p50 {np.median(lat_b):.0f} ms max {lat_b.max():.0f} ms; sustained 10/s: "
-          f"p50 {np.median(lat_s):.0f} ms p99 {np.percentile(lat_s, 99):.0f} ms")
+    print(
+        f"\nburst 60 in {burst_s:.2f} s: {len(lat_b)} envelopes, {invalid} rejections counted; "
+        f"latency p50 {np.median(lat_b):.0f} ms max {lat_b.max():.0f} ms; sustained 10/s: "
+        f"p50 {np.median(lat_s):.0f} ms p99 {np.percentile(lat_s, 99):.0f} ms"
+    )
     assert code == 0, output[-2000:]
 
 
@@ -109,10 +111,12 @@ def test_kill_9_mid_stream_then_restart(ros, params: Path) -> None:
         tail = [stream.release() for _ in range(5)]
         assert client.spin_until(lambda: all(c in stream.got for c in tail), 30.0)
         # a detector reports a cut released before the crash: the new node never saw it
-        client.measure_pub.publish(measurement_to_msg(Measurement(time.time(), before[0],
-                                                                  "radar_1", 130.0, 3.0)))
+        client.measure_pub.publish(
+            measurement_to_msg(Measurement(time.time(), before[0], "radar_1", 130.0, 3.0))
+        )
         assert client.spin_until(
-            lambda: counters(client).get("measurement_rejected.unknown_cut") == "1", 10.0)
+            lambda: counters(client).get("measurement_rejected.unknown_cut") == "1", 10.0
+        )
     finally:
         client.close()
         code, output = process.stop()
@@ -129,23 +133,30 @@ def test_kill_9_mid_stream_then_restart(ros, params: Path) -> None:
     np.testing.assert_array_equal(got.time_s, want.time_s)
     assert int(got.status) == int(want.status)
     answered_after = sum(c in stream.got for c in after)
-    print(f"\nkill -9 then restart: first envelope {recovery_s:.2f} s after the new process "
-          f"was spawned; {sum(c in stream.got for c in lost)}/{len(lost)} in-flight releases "
-          f"answered, {answered_after}/{len(after)} published during the restart answered; "
-          f"0 duplicates")
+    print(
+        f"\nkill -9 then restart: first envelope {recovery_s:.2f} s after the new process "
+        f"was spawned; {sum(c in stream.got for c in lost)}/{len(lost)} in-flight releases "
+        f"answered, {answered_after}/{len(after)} published during the restart answered; "
+        f"0 duplicates"
+    )
 
 
 def test_sensor_dropout_and_recovery(ros, tmp_path: Path) -> None:
-    params = write_params(tmp_path / "params.yaml", {
-        "ensemble.samples": SAMPLES, "wind.window_s": 4.0, "wind.stale_after_s": 3.0,
-        "release.stale_after_s": 4.0})
+    params = write_params(
+        tmp_path / "params.yaml",
+        {
+            "ensemble.samples": SAMPLES,
+            "wind.window_s": 4.0,
+            "wind.stale_after_s": 3.0,
+            "release.stale_after_s": 4.0,
+        },
+    )
     process, client, stream = start(params)
 
     def wind(seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            client.wind_pub.publish(wind_to_msg(WindSample(time.time(), "anemometer_1", 6.0,
-                                                           0.0)))
+            client.wind_pub.publish(wind_to_msg(WindSample(time.time(), "anemometer_1", 6.0, 0.0)))
             client.spin_for(0.25)
 
     def diag_level(name: str) -> str:
@@ -172,8 +183,10 @@ def test_sensor_dropout_and_recovery(ros, tmp_path: Path) -> None:
         wind(1.5)
         back = flags(stream.release())
         assert not back & (Status.WIND_STALE | Status.WIND_MISSING)
-        assert client.spin_until(lambda: diag_level("wind") == LEVEL["OK"]
-                                 and diag_level("releases") == LEVEL["OK"], 5.0)
+        assert client.spin_until(
+            lambda: diag_level("wind") == LEVEL["OK"] and diag_level("releases") == LEVEL["OK"],
+            5.0,
+        )
     finally:
         client.close()
         code, output = process.stop()

@@ -37,8 +37,16 @@ pytestmark = [pytest.mark.dds, pytest.mark.slow]
 SAMPLES = 300
 BATCH = {"wind": 100, "release": 250, "measurement": 250}  # messages between two settles
 # diagnostics keys of the wind and releases reports that are not counters
-NOT_COUNTERS = {"status", "along_track_mps", "sigma_mps", "samples", "age_s", "level", "message",
-                "hardware_id"}
+NOT_COUNTERS = {
+    "status",
+    "along_track_mps",
+    "sigma_mps",
+    "samples",
+    "age_s",
+    "level",
+    "message",
+    "hardware_id",
+}
 
 
 class Fuzz:
@@ -50,11 +58,18 @@ class Fuzz:
         # a reader deep enough for every envelope of the run: a KEEP_LAST reader that is not
         # read while the fuzzer publishes would drop the oldest ones silently
         self.client.node.create_subscription(
-            SpeedEnvelope, "envelope", self.on_envelope,
-            QoSProfile(depth=100_000, history=HistoryPolicy.KEEP_LAST,
-                       reliability=ReliabilityPolicy.RELIABLE))
-        self.twin = Predictor(PredictorConfig.from_parameters(parameters_from_file(params)),
-                              time.time())
+            SpeedEnvelope,
+            "envelope",
+            self.on_envelope,
+            QoSProfile(
+                depth=100_000,
+                history=HistoryPolicy.KEEP_LAST,
+                reliability=ReliabilityPolicy.RELIABLE,
+            ),
+        )
+        self.twin = Predictor(
+            PredictorConfig.from_parameters(parameters_from_file(params)), time.time()
+        )
         self.sender = Sender()
         self.sent = {"wind": 0, "release": 0, "measurement": 0}  # probes included
         self.fuzzed = {"wind": 0, "release": 0, "measurement": 0}
@@ -65,9 +80,12 @@ class Fuzz:
         self.probe_count = 0
         # wind: a reliable, deep writer into the node's best-effort reader; events as the yard
         self.wind_pub = self.client.node.create_publisher(
-            WindObservation, "wind",
-            QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
-                       reliability=ReliabilityPolicy.RELIABLE))
+            WindObservation,
+            "wind",
+            QoSProfile(
+                depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+            ),
+        )
 
     def on_envelope(self, msg) -> None:
         envelope = envelope_from_msg(msg)
@@ -103,9 +121,17 @@ class Fuzz:
         """A valid release; with ``exact``, its envelope must equal the twin's."""
         self.probe_count += 1
         cut = f"PROBE{self.probe_count}"
-        spec = {"stamp": ("now", 0.0, 0), "cut_id": cut, "sequence": "fresh", "speed": 1.1,
-                "mass": 62_000.0, "wagon_count": 2, "loading_state": 2,
-                "frontal_area": math.nan, "drag_coefficient": math.nan}
+        spec = {
+            "stamp": ("now", 0.0, 0),
+            "cut_id": cut,
+            "sequence": "fresh",
+            "speed": 1.1,
+            "mass": 62_000.0,
+            "wagon_count": 2,
+            "loading_state": 2,
+            "frontal_area": math.nan,
+            "drag_coefficient": math.nan,
+        }
         outcome = self.send("release", spec, fuzzed=False)
         assert outcome.envelope is not None, outcome
         self.probes[cut] = outcome.envelope if exact else None
@@ -129,20 +155,27 @@ class Fuzz:
 
         def caught_up() -> bool:
             counts = self.node_counters()
-            return (counts.get("wind_received", 0) == self.sent["wind"]
-                    and counts.get("releases_received", 0) == self.sent["release"]
-                    and counts.get("measurements_received", 0) == self.sent["measurement"]
-                    and len(self.envelopes) >= envelopes)
+            return (
+                counts.get("wind_received", 0) == self.sent["wind"]
+                and counts.get("releases_received", 0) == self.sent["release"]
+                and counts.get("measurements_received", 0) == self.sent["measurement"]
+                and len(self.envelopes) >= envelopes
+            )
 
         if not self.client.spin_until(caught_up, timeout_s):
             counts = self.node_counters()
             got = [counts.get(f"{k}_received") for k in ("wind", "releases", "measurements")]
-            pytest.fail(f"node did not catch up: received {got} of {self.sent}; envelopes "
-                        f"{len(self.envelopes)} of {envelopes}")
+            pytest.fail(
+                f"node did not catch up: received {got} of {self.sent}; envelopes "
+                f"{len(self.envelopes)} of {envelopes}"
+            )
         self.client.spin_for(1.2)  # the next diagnostics, after the last envelope
         counts = self.node_counters()
-        differ = {k: (counts.get(k), expected.get(k)) for k in set(counts) | set(expected)
-                  if counts.get(k) != expected.get(k)}
+        differ = {
+            k: (counts.get(k), expected.get(k))
+            for k in set(counts) | set(expected)
+            if counts.get(k) != expected.get(k)
+        }
         assert differ == {}, f"node vs twin: {differ}"
         assert len(self.envelopes) == envelopes  # one per valid release or update, no more
         assert self.guard_problems == []
@@ -152,8 +185,9 @@ class Fuzz:
 @pytest.fixture(scope="module")
 def fuzz(tmp_path_factory):
     rclpy.init()
-    params = write_params(tmp_path_factory.mktemp("fuzz") / "params.yaml",
-                          {"ensemble.samples": SAMPLES})
+    params = write_params(
+        tmp_path_factory.mktemp("fuzz") / "params.yaml", {"ensemble.samples": SAMPLES}
+    )
     process = NodeProcess(params)
     state = None
     try:
@@ -169,14 +203,20 @@ def fuzz(tmp_path_factory):
     assert code == 0, output[-2000:]
 
 
-def run_topic(fuzz: Fuzz, kind: str, spec, request: pytest.FixtureRequest,
-              exact_probes: bool) -> None:
+def run_topic(
+    fuzz: Fuzz, kind: str, spec, request: pytest.FixtureRequest, exact_probes: bool
+) -> None:
     """Publish ``--fuzz-messages`` hypothesis examples of ``spec``, settling every batch."""
     count = request.config.getoption("--fuzz-messages")
 
     # one example is one message; no shrinking: the node's state moves on with every message
-    @settings(max_examples=count, deadline=None, database=None, phases=[Phase.generate],
-              suppress_health_check=list(HealthCheck))
+    @settings(
+        max_examples=count,
+        deadline=None,
+        database=None,
+        phases=[Phase.generate],
+        suppress_health_check=list(HealthCheck),
+    )
     @given(spec)
     def one_message(s: dict) -> None:
         fuzz.send(kind, s)
@@ -202,8 +242,9 @@ def test_fuzzed_releases(fuzz: Fuzz, request: pytest.FixtureRequest) -> None:
 
 def test_fuzzed_measurements(fuzz: Fuzz, request: pytest.FixtureRequest) -> None:
     assert len(fuzz.cut_ids) > 20  # releases the measurements can refer to
-    run_topic(fuzz, "measurement", measurement_specs(fuzz.cut_ids[-200:]), request,
-              exact_probes=True)
+    run_topic(
+        fuzz, "measurement", measurement_specs(fuzz.cut_ids[-200:]), request, exact_probes=True
+    )
     assert fuzz.twin.counters["measurements_scored"] > 0  # some got through to the scoring
 
 
@@ -225,10 +266,15 @@ def test_probes_answered_with_the_cores_values(fuzz: Fuzz) -> None:
         for name in ("speed_mps", "time_s", "energy_j", "arrival_probability"):
             np.testing.assert_array_equal(getattr(got, name), getattr(want, name), name)
         assert (got.season, got.calibration_id, int(got.status)) == (
-            want.season, want.calibration_id, int(want.status))
+            want.season,
+            want.calibration_id,
+            int(want.status),
+        )
         exact += 1
     assert exact >= 2 * fuzz.probe_count // 3
     counts = fuzz.node_counters()
-    print(f"\nfuzzed messages: {fuzz.fuzzed}; envelopes {len(fuzz.envelopes)}; "
-          f"probes {fuzz.probe_count} ({exact} compared with the core); counters {counts}")
+    print(
+        f"\nfuzzed messages: {fuzz.fuzzed}; envelopes {len(fuzz.envelopes)}; "
+        f"probes {fuzz.probe_count} ({exact} compared with the core); counters {counts}"
+    )
     assert counts.get("callback_exceptions", 0) == 0 and counts.get("guard_failures", 0) == 0

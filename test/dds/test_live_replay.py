@@ -58,8 +58,9 @@ def wait_for_line(log, text: str, proc: subprocess.Popen, timeout_s: float = 30.
 def session(tmp_path_factory: pytest.TempPathFactory):
     tmp = tmp_path_factory.mktemp("live")
     # the recorded day lies in the past: a live node replaying it takes old release stamps
-    params = write_params(tmp / "params.yaml", {"ensemble.samples": SAMPLES,
-                                                "release.max_age_s": 0.0})
+    params = write_params(
+        tmp / "params.yaml", {"ensemble.samples": SAMPLES, "release.max_age_s": 0.0}
+    )
     offline = replay_offline(BAG, params)
     rclpy.init()
     node = NodeProcess(params)
@@ -68,26 +69,46 @@ def session(tmp_path_factory: pytest.TempPathFactory):
     record_log = tempfile.TemporaryFile(mode="w+")
     try:
         client.wait_for_node()
-        recorder = subprocess.Popen(cli("record", str(tmp / "recorded"), "--topics", "wind",
-                                        "release", "measured_speed", "envelope"),
-                                    stdout=record_log, stderr=subprocess.STDOUT, text=True)
+        recorder = subprocess.Popen(
+            cli(
+                "record",
+                str(tmp / "recorded"),
+                "--topics",
+                "wind",
+                "release",
+                "measured_speed",
+                "envelope",
+            ),
+            stdout=record_log,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         assert wait_for_line(record_log, "recording", recorder), "recorder did not start"
         client.spin_for(1.0)  # discovery between the recorder and the node
-        replay = subprocess.Popen(cli("replay", str(BAG), "--fast", "--subscribers", "2"),
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        done = client.spin_until(lambda: replay.poll() is not None
-                                 and len(client.envelopes) >= len(offline.envelopes), 240.0)
+        replay = subprocess.Popen(
+            cli("replay", str(BAG), "--fast", "--subscribers", "2"),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        done = client.spin_until(
+            lambda: replay.poll() is not None and len(client.envelopes) >= len(offline.envelopes),
+            240.0,
+        )
         replay_out, replay_err = replay.communicate(timeout=30)
         client.spin_for(1.5)  # anything late, and one more diagnostics message
         recorder.send_signal(signal.SIGINT)
         recorder.wait(timeout=30)
         record_log.seek(0)
         yield {
-            "offline": offline, "done": done, "client": client,
+            "offline": offline,
+            "done": done,
+            "client": client,
             "envelopes": [envelope_from_msg(m) for m in client.envelopes],
             "diagnostics": client.diagnostic_values(),
             "replay": (replay.returncode, replay_out, replay_err),
-            "record": (recorder.returncode, record_log.read()), "recorded": tmp / "recorded",
+            "record": (recorder.returncode, record_log.read()),
+            "recorded": tmp / "recorded",
         }
     finally:
         for proc in (replay, recorder):
@@ -108,10 +129,20 @@ def as_recorded(env: Envelope) -> Envelope:
 def assert_identical(got: Envelope, want: Envelope) -> None:
     for name in ("chainage_m", "speed_mps", "time_s", "energy_j", "arrival_probability"):
         np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
-    for name in ("cut_id", "stamp_s", "chainage_name", "season", "calibration_id", "samples",
-                 "status", "wind_along_track_mps", "coupling_speed_limit_mps",
-                 "coupling_overspeed_probability", "retarder_energy_p50_j",
-                 "retarder_energy_p95_j"):
+    for name in (
+        "cut_id",
+        "stamp_s",
+        "chainage_name",
+        "season",
+        "calibration_id",
+        "samples",
+        "status",
+        "wind_along_track_mps",
+        "coupling_speed_limit_mps",
+        "coupling_overspeed_probability",
+        "retarder_energy_p50_j",
+        "retarder_energy_p95_j",
+    ):
         assert getattr(got, name) == getattr(want, name), name
     gaps = (got.catch_up_gap_p05_s, want.catch_up_gap_p05_s)
     assert gaps[0] == gaps[1] or all(math.isnan(g) for g in gaps)
@@ -147,8 +178,7 @@ def test_recorded_bag_holds_the_envelopes_and_the_inputs(session) -> None:
     assert set(info.topics) == set(DEFAULT_TOPICS.values())
     for topic in info.topics.values():
         assert topic.digest == store.hash_rihs01(topic.msgtype) and topic.definition
-    envelopes = [v for _, _, v in read_bag(recorded, topics=["envelope"],
-                                           required=("envelope",))]
+    envelopes = [v for _, _, v in read_bag(recorded, topics=["envelope"], required=("envelope",))]
     offline = session["offline"].envelopes
     assert len(envelopes) == len(offline)
     for got, (_, want) in zip(envelopes, offline, strict=True):
@@ -168,8 +198,12 @@ def test_bag_qos_is_the_nodes_and_stamps_convert_alike() -> None:
     from hump_predictor.ros.conversions import s_to_stamp
     from hump_predictor.ros.node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
 
-    for role, qos in (("wind", WIND_QOS), ("release", EVENT_QOS),
-                      ("measured_speed", EVENT_QOS), ("envelope", ENVELOPE_QOS)):
+    for role, qos in (
+        ("wind", WIND_QOS),
+        ("release", EVENT_QOS),
+        ("measured_speed", EVENT_QOS),
+        ("envelope", ENVELOPE_QOS),
+    ):
         stored = role_qos(role)
         assert stored.depth == qos.depth, role
         assert stored.reliability.name == qos.reliability.name, role

@@ -35,37 +35,75 @@ D = "double"
 S = "string"
 FIELDS = {
     WindObservation: {
-        "header": "std_msgs/Header", "speed": D, "direction_from": D, "gust": D,
+        "header": "std_msgs/Header",
+        "speed": D,
+        "direction_from": D,
+        "gust": D,
     },
     ReleaseEvent: {
-        "header": "std_msgs/Header", "cut_id": S, "sequence": "uint32", "speed": D, "mass": D,
-        "wagon_count": "uint16", "loading_state": "uint8", "frontal_area": D,
+        "header": "std_msgs/Header",
+        "cut_id": S,
+        "sequence": "uint32",
+        "speed": D,
+        "mass": D,
+        "wagon_count": "uint16",
+        "loading_state": "uint8",
+        "frontal_area": D,
         "drag_coefficient": D,
     },
     SpeedMeasurement: {
-        "header": "std_msgs/Header", "cut_id": S, "detector_id": S, "chainage": D, "speed": D,
+        "header": "std_msgs/Header",
+        "cut_id": S,
+        "detector_id": S,
+        "chainage": D,
+        "speed": D,
     },
     SpeedEnvelope: {
-        "header": "std_msgs/Header", "cut_id": S, "chainage_name": "sequence<string>",
+        "header": "std_msgs/Header",
+        "cut_id": S,
+        "chainage_name": "sequence<string>",
         **dict.fromkeys(
             (
-                "chainage", "speed_p05", "speed_p50", "speed_p95", "time_p05", "time_p50",
-                "time_p95", "energy_p05", "energy_p50", "energy_p95", "arrival_probability",
+                "chainage",
+                "speed_p05",
+                "speed_p50",
+                "speed_p95",
+                "time_p05",
+                "time_p50",
+                "time_p95",
+                "energy_p05",
+                "energy_p50",
+                "energy_p95",
+                "arrival_probability",
             ),
             "sequence<double>",
         ),
-        "wind_along_track": D, "coupling_speed_limit": D, "coupling_overspeed_probability": D,
-        "retarder_energy_p50": D, "retarder_energy_p95": D, "catch_up_gap_p05": D,
-        "season": S, "calibration_id": S, "samples": "uint32", "status": "uint16",
+        "wind_along_track": D,
+        "coupling_speed_limit": D,
+        "coupling_overspeed_probability": D,
+        "retarder_energy_p50": D,
+        "retarder_energy_p95": D,
+        "catch_up_gap_p05": D,
+        "season": S,
+        "calibration_id": S,
+        "samples": "uint32",
+        "status": "uint16",
     },
 }
 
 CONSTANTS = {
     ReleaseEvent: {"LOADING_UNKNOWN": 0, "LOADING_EMPTY": 1, "LOADING_LOADED": 2},
     SpeedEnvelope: {
-        "STATUS_OK": 0, "WIND_STALE": 1, "WIND_MISSING": 2, "UPDATED_FROM_MEASUREMENT": 4,
-        "CATCH_UP_RISK": 8, "OVERSPEED_RISK": 16, "STALL_RISK": 32,
-        "LOW_ARRIVAL_PROBABILITY": 64, "LOADING_UNKNOWN_PRIOR": 128, "OVERRIDE_APPLIED": 256,
+        "STATUS_OK": 0,
+        "WIND_STALE": 1,
+        "WIND_MISSING": 2,
+        "UPDATED_FROM_MEASUREMENT": 4,
+        "CATCH_UP_RISK": 8,
+        "OVERSPEED_RISK": 16,
+        "STALL_RISK": 32,
+        "LOW_ARRIVAL_PROBABILITY": 64,
+        "LOADING_UNKNOWN_PRIOR": 128,
+        "OVERRIDE_APPLIED": 256,
     },
 }
 
@@ -119,7 +157,6 @@ def _output(path: Path) -> str:
     return path.read_text(errors="replace") if path.exists() else "<no output>"
 
 
-
 @pytest.mark.dds
 def test_all_messages_over_dds(tmp_path):
     assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST"
@@ -128,7 +165,10 @@ def test_all_messages_over_dds(tmp_path):
     with open(out, "w") as fout, open(err, "w") as ferr:
         proc = subprocess.Popen(
             [sys.executable, str(HELPERS / "publish_all.py"), prefix, "--timeout", "90"],
-            stdout=fout, stderr=ferr, stdin=subprocess.DEVNULL, start_new_session=True,
+            stdout=fout,
+            stderr=ferr,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
         )
 
     def publisher_log() -> str:
@@ -145,6 +185,7 @@ def test_all_messages_over_dds(tmp_path):
         classes = msg_samples.msg_classes()
         subs = {}
         for suffix, type_name in msg_samples.TOPICS.items():
+
             def callback(msg, type_name=type_name):
                 received[type_name] = msg
 
@@ -174,8 +215,7 @@ def test_all_messages_over_dds(tmp_path):
         while len(received) < len(subs):
             assert proc.poll() is None, f"publisher exited with {proc.returncode}{publisher_log()}"
             assert time.monotonic() < deadline, (
-                f"received only {sorted(received)} within {DISCOVERY_TIMEOUT_S} s"
-                f"{publisher_log()}"
+                f"received only {sorted(received)} within {DISCOVERY_TIMEOUT_S} s{publisher_log()}"
             )
             executor.spin_once(timeout_sec=0.05)
         executor.remove_node(node)

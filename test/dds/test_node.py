@@ -28,8 +28,9 @@ SAMPLES = 2000  # small ensembles keep the suite quick; the figures use 10,000
 @pytest.fixture
 def params(tmp_path: Path) -> Path:
     # unlocked: these tests switch seasons and load season files at runtime
-    return write_params(tmp_path / "params.yaml",
-                        {"ensemble.samples": SAMPLES, "calibration.locked": False})
+    return write_params(
+        tmp_path / "params.yaml", {"ensemble.samples": SAMPLES, "calibration.locked": False}
+    )
 
 
 @pytest.fixture
@@ -48,16 +49,26 @@ def now_s() -> float:
     return time.time()
 
 
-def release(seq: int, stamp: float, loading: Loading = Loading.LOADED,
-            mass: float = 68_000.0, **kw) -> Release:
-    return Release(stamp_s=stamp, cut_id=kw.pop("cut_id", f"C{seq:04d}"), sequence=seq,
-                   speed_mps=kw.pop("speed_mps", 0.8), mass_kg=mass, wagon_count=1,
-                   loading=loading, **kw)
+def release(
+    seq: int, stamp: float, loading: Loading = Loading.LOADED, mass: float = 68_000.0, **kw
+) -> Release:
+    return Release(
+        stamp_s=stamp,
+        cut_id=kw.pop("cut_id", f"C{seq:04d}"),
+        sequence=seq,
+        speed_mps=kw.pop("speed_mps", 0.8),
+        mass_kg=mass,
+        wagon_count=1,
+        loading=loading,
+        **kw,
+    )
 
 
 def publish_wind(client: YardClient, start: float, count: int = 20) -> list[WindSample]:
-    samples = [WindSample(start + i, "anemometer_1", 4.0 + 0.1 * i, 10.0 * i, 6.0 + 0.1 * i)
-               for i in range(count)]
+    samples = [
+        WindSample(start + i, "anemometer_1", 4.0 + 0.1 * i, 10.0 * i, 6.0 + 0.1 * i)
+        for i in range(count)
+    ]
     for sample in samples:
         client.wind_pub.publish(wind_to_msg(sample))
         client.spin_for(0.01)
@@ -65,8 +76,12 @@ def publish_wind(client: YardClient, start: float, count: int = 20) -> list[Wind
     return samples
 
 
-def expected(params: Path, winds: list[WindSample], releases: list[Release],
-             changes: list[dict] | None = None) -> list:
+def expected(
+    params: Path,
+    winds: list[WindSample],
+    releases: list[Release],
+    changes: list[dict] | None = None,
+) -> list:
     """The core's envelopes for the same inputs, configuration and seed."""
     config = PredictorConfig.from_parameters(parameters_from_file(params))
     predictor = Predictor(config, now_s())
@@ -84,8 +99,10 @@ def test_one_envelope_per_valid_release_equal_to_the_core(node, params: Path) ->
     _, client = node
     t0 = now_s() - 30
     winds = publish_wind(client, t0)
-    releases = [release(i + 1, t0 + 20 + i, loading) for i, loading in
-                enumerate([Loading.LOADED, Loading.EMPTY, Loading.UNKNOWN])]
+    releases = [
+        release(i + 1, t0 + 20 + i, loading)
+        for i, loading in enumerate([Loading.LOADED, Loading.EMPTY, Loading.UNKNOWN])
+    ]
     for r in releases:
         client.release_pub.publish(release_to_msg(r))
     assert client.spin_until(lambda: len(client.envelopes) >= 3)
@@ -136,16 +153,24 @@ def test_season_switch_changes_only_the_following_releases(node) -> None:
     client.release_pub.publish(release_to_msg(release(3, t + 2)))
     assert client.spin_until(lambda: len(client.envelopes) == 3)
     seasons = [(e.season, e.calibration_id) for e in client.envelopes]
-    assert seasons == [("summer", "default-summer"), ("winter", "default-winter"),
-                       ("winter", "default-winter")]
+    assert seasons == [
+        ("summer", "default-summer"),
+        ("winter", "default-winter"),
+        ("winter", "default-winter"),
+    ]
     # winter resistance is higher: the loaded cut arrives slower at the coupling point
     assert client.envelopes[1].speed_p50[4] < client.envelopes[0].speed_p50[4]
 
 
 def test_rejected_batches_leave_every_value_unchanged(node) -> None:
     _, client = node
-    names = ["calibration.summer.loaded_resistance_mean_permille", "ensemble.samples",
-             "calibration.active_season", "wind.window_s", "track_bearing_deg"]
+    names = [
+        "calibration.summer.loaded_resistance_mean_permille",
+        "ensemble.samples",
+        "calibration.active_season",
+        "wind.window_s",
+        "track_bearing_deg",
+    ]
     before = client.parameters(names)
     bad_batches = [
         {"ensemble.samples": 5000, "calibration.summer.loaded_resistance_mean_permille": 0.0013},
@@ -183,36 +208,53 @@ def next_calibration_id(client: YardClient) -> str:
 def test_season_file_loaded_through_a_parameter(node, tmp_path: Path) -> None:
     _, client = node
     season = tmp_path / "winter.yaml"
-    season.write_text(yaml.safe_dump({
-        "season": "winter", "calibration_id": "yard-2026-winter-v2",
-        "empty": {"resistance_mean_permille": 3.1, "resistance_std_permille": 0.9},
-        "loaded": {"resistance_mean_permille": 2.0, "resistance_std_permille": 0.5}}))
-    result = client.set_parameters({"calibration.file": str(season),
-                                    "calibration.active_season": "winter"})
+    season.write_text(
+        yaml.safe_dump(
+            {
+                "season": "winter",
+                "calibration_id": "yard-2026-winter-v2",
+                "empty": {"resistance_mean_permille": 3.1, "resistance_std_permille": 0.9},
+                "loaded": {"resistance_mean_permille": 2.0, "resistance_std_permille": 0.5},
+            }
+        )
+    )
+    result = client.set_parameters(
+        {"calibration.file": str(season), "calibration.active_season": "winter"}
+    )
     assert result.successful, result.reason
-    values = client.parameters(["calibration.winter.calibration_id",
-                                "calibration.winter.empty_resistance_mean_permille"])
-    assert values == {"calibration.winter.calibration_id": "yard-2026-winter-v2",
-                      "calibration.winter.empty_resistance_mean_permille": 3.1}
+    values = client.parameters(
+        ["calibration.winter.calibration_id", "calibration.winter.empty_resistance_mean_permille"]
+    )
+    assert values == {
+        "calibration.winter.calibration_id": "yard-2026-winter-v2",
+        "calibration.winter.empty_resistance_mean_permille": 3.1,
+    }
     assert next_calibration_id(client) == "yard-2026-winter-v2"
 
 
-def test_a_file_written_by_calibrate_is_accepted_through_set_parameters(node,
-                                                                         tmp_path: Path) -> None:
+def test_a_file_written_by_calibrate_is_accepted_through_set_parameters(
+    node, tmp_path: Path
+) -> None:
     """The season file ``hump-predictor calibrate`` writes (same writer) loads into the node."""
     from hump_predictor.params.season import SeasonCalibration, write_season_file
     from hump_predictor.uncertainty.distributions import Gamma
 
     _, client = node
     path = tmp_path / "season_summer.yaml"
-    write_season_file(SeasonCalibration("summer", "calibrated-summer", Gamma(1.88, 0.58),
-                                        Gamma(1.31, 0.30)), path, {"split": {"by": "day"}})
+    write_season_file(
+        SeasonCalibration("summer", "calibrated-summer", Gamma(1.88, 0.58), Gamma(1.31, 0.30)),
+        path,
+        {"split": {"by": "day"}},
+    )
     result = client.set_parameters({"calibration.file": str(path)})
     assert result.successful, result.reason
-    values = client.parameters(["calibration.summer.calibration_id",
-                                "calibration.summer.loaded_resistance_std_permille"])
-    assert values == {"calibration.summer.calibration_id": "calibrated-summer",
-                      "calibration.summer.loaded_resistance_std_permille": 0.30}
+    values = client.parameters(
+        ["calibration.summer.calibration_id", "calibration.summer.loaded_resistance_std_permille"]
+    )
+    assert values == {
+        "calibration.summer.calibration_id": "calibrated-summer",
+        "calibration.summer.loaded_resistance_std_permille": 0.30,
+    }
     assert next_calibration_id(client) == "calibrated-summer"
 
 
@@ -247,8 +289,14 @@ def test_bad_messages_are_counted_and_do_not_crash_the_node(node) -> None:
     assert client.spin_until(counted, 10.0)
     diag = client.diagnostic_values()
     rel = diag["hump_predictor: releases"]
-    for reason in ("non_finite", "bad_mass", "bad_cut_id", "future_stamp", "bad_frontal_area",
-                   "duplicate"):
+    for reason in (
+        "non_finite",
+        "bad_mass",
+        "bad_cut_id",
+        "future_stamp",
+        "bad_frontal_area",
+        "duplicate",
+    ):
         assert rel[f"release_rejected.{reason}"] == "1", reason
     assert rel["sequence_gaps"] == "1" and rel["sequence_missing"] == "2"
     assert rel["level"] == "1"  # WARN: a gap in the release sequence
@@ -307,20 +355,36 @@ def test_clean_shutdown_exits_zero(ros, params: Path, sig: int) -> None:
     assert "Traceback" not in output
 
 
-@pytest.mark.parametrize(("override", "fragment"), [
-    ({"calibration.summer.loaded_resistance_mean_permille": 0.0013}, "given as a ratio"),
-    ({"track_bearing_deg": 180}, "write 180.0"),
-    ({"profile.chainage_m": [60.0, 30.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]},
-     "strictly increasing"),
-    ({"calibration.active_season": "monsoon"}, "one of the calibrated seasons"),
-    ({"decision.coupling_chainage_name": "nowhere"}, "one of the report chainages"),
-])
-def test_bad_parameter_file_refuses_to_start(tmp_path: Path, override: dict,
-                                             fragment: str) -> None:
+@pytest.mark.parametrize(
+    ("override", "fragment"),
+    [
+        ({"calibration.summer.loaded_resistance_mean_permille": 0.0013}, "given as a ratio"),
+        ({"track_bearing_deg": 180}, "write 180.0"),
+        (
+            {"profile.chainage_m": [60.0, 30.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]},
+            "strictly increasing",
+        ),
+        ({"calibration.active_season": "monsoon"}, "one of the calibrated seasons"),
+        ({"decision.coupling_chainage_name": "nowhere"}, "one of the report chainages"),
+    ],
+)
+def test_bad_parameter_file_refuses_to_start(
+    tmp_path: Path, override: dict, fragment: str
+) -> None:
     params = write_params(tmp_path / "bad.yaml", override)
-    out = subprocess.run([sys.executable, "-m", "hump_predictor.ros.node", "--ros-args",
-                          "--params-file", str(params)], capture_output=True, text=True,
-                         timeout=60)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hump_predictor.ros.node",
+            "--ros-args",
+            "--params-file",
+            str(params),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 2
     assert "refusing to start" in out.stderr and fragment in out.stderr
     assert "Traceback" not in out.stderr
@@ -331,9 +395,25 @@ def test_a_synthetic_stream_replayed_over_dds(node, tmp_path: Path) -> None:
     _, client = node
     truth = tmp_path / "truth.jsonl"
     stream = subprocess.Popen(
-        [sys.executable, "-m", "hump_predictor.ros.stream", "--duration-s", "200", "--rate", "20",
-         "--seed", "5", "--release-interval-s", "15", "--truth-out", str(truth)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-m",
+            "hump_predictor.ros.stream",
+            "--duration-s",
+            "200",
+            "--rate",
+            "20",
+            "--seed",
+            "5",
+            "--release-interval-s",
+            "15",
+            "--truth-out",
+            str(truth),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         # keep spinning while it publishes: a KEEP_LAST queue unread would drop envelopes
         assert client.spin_until(lambda: stream.poll() is not None, 120.0)
@@ -346,13 +426,16 @@ def test_a_synthetic_stream_replayed_over_dds(node, tmp_path: Path) -> None:
     assert len(cuts) >= 10
     assert client.spin_until(lambda: {e.cut_id for e in client.envelopes} >= cuts, 30.0)
     client.spin_for(1.0)
-    at_release = [e for e in client.envelopes
-                  if not Status(e.status) & Status.UPDATED_FROM_MEASUREMENT]
+    at_release = [
+        e for e in client.envelopes if not Status(e.status) & Status.UPDATED_FROM_MEASUREMENT
+    ]
     updated = [e for e in client.envelopes if Status(e.status) & Status.UPDATED_FROM_MEASUREMENT]
     assert sorted(e.cut_id for e in at_release) == sorted(cuts)  # one per release, no duplicate
     assert updated and {e.cut_id for e in updated} <= cuts  # and the online updates
-    readings = sum(sum(1 for v in r["speed_mps"].values() if v is not None and math.isfinite(v))
-                   for r in records)
+    readings = sum(
+        sum(1 for v in r["speed_mps"].values() if v is not None and math.isfinite(v))
+        for r in records
+    )
 
     def scored() -> bool:
         rel = client.diagnostic_values().get("hump_predictor: releases", {})

@@ -44,9 +44,15 @@ KEYSTORE_SCRIPT = ROOT / "scripts" / "make_keystore.sh"
 SECURITY_DOC = ROOT / "docs" / "security.md"
 SAMPLES = 500
 # every variable that changes how a participant secures itself or whom it discovers
-_NETWORK_VARS = ("ROS_SECURITY_ENABLE", "ROS_SECURITY_STRATEGY", "ROS_SECURITY_KEYSTORE",
-                 "ROS_SECURITY_ENCLAVE_OVERRIDE", "ROS_STATIC_PEERS",
-                 "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+_NETWORK_VARS = (
+    "ROS_SECURITY_ENABLE",
+    "ROS_SECURITY_STRATEGY",
+    "ROS_SECURITY_KEYSTORE",
+    "ROS_SECURITY_ENCLAVE_OVERRIDE",
+    "ROS_STATIC_PEERS",
+    "FASTRTPS_DEFAULT_PROFILES_FILE",
+    "FASTDDS_DEFAULT_PROFILES_FILE",
+)
 
 
 def clean_env(**overrides: str) -> dict[str, str]:
@@ -57,22 +63,47 @@ def clean_env(**overrides: str) -> dict[str, str]:
 
 
 def release(cut_id: str, sequence: int) -> Release:
-    return Release(stamp_s=time.time(), cut_id=cut_id, sequence=sequence, speed_mps=0.8,
-                   mass_kg=68_000.0, wagon_count=1, loading=Loading.LOADED)
+    return Release(
+        stamp_s=time.time(),
+        cut_id=cut_id,
+        sequence=sequence,
+        speed_mps=0.8,
+        mass_kg=68_000.0,
+        wagon_count=1,
+        loading=Loading.LOADED,
+    )
 
 
 class Probe:
     """A probe participant in its own process (``python test_security.py probe``)."""
 
-    def __init__(self, env: dict[str, str], cut_id: str, sequence: int, batches: list[dict],
-                 wait_s: float, prefix: list[str] | None = None,
-                 transitions: tuple[str, ...] = ()) -> None:
-        cmd = [*(prefix or []), sys.executable, str(Path(__file__).resolve()), "probe",
-               "--cut-id", cut_id, "--sequence", str(sequence), "--wait-s", str(wait_s),
-               *[arg for batch in batches for arg in ("--set", json.dumps(batch))],
-               *[arg for label in transitions for arg in ("--transition", label)]]
-        self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, text=True)
+    def __init__(
+        self,
+        env: dict[str, str],
+        cut_id: str,
+        sequence: int,
+        batches: list[dict],
+        wait_s: float,
+        prefix: list[str] | None = None,
+        transitions: tuple[str, ...] = (),
+    ) -> None:
+        cmd = [
+            *(prefix or []),
+            sys.executable,
+            str(Path(__file__).resolve()),
+            "probe",
+            "--cut-id",
+            cut_id,
+            "--sequence",
+            str(sequence),
+            "--wait-s",
+            str(wait_s),
+            *[arg for batch in batches for arg in ("--set", json.dumps(batch))],
+            *[arg for label in transitions for arg in ("--transition", label)],
+        ]
+        self.proc = subprocess.Popen(
+            cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
 
     def report(self, timeout_s: float = 60.0) -> dict:
         """Wait for the probe and return its JSON report; the probe never outlives this."""
@@ -107,7 +138,6 @@ def wait_active(log: Path, proc: subprocess.Popen, timeout_s: float = 30.0) -> f
     raise AssertionError(f"the node did not come up active:\n{log.read_text()}")
 
 
-
 def seen(client: YardClient, cut_id: str) -> bool:
     return any(e.cut_id == cut_id for e in client.envelopes)
 
@@ -119,9 +149,12 @@ def keystore(tmp_path_factory: pytest.TempPathFactory) -> Path:
     if shutil.which("openssl") is None or shutil.which("bash") is None:
         pytest.skip("needs bash and openssl (apt-get install openssl)")
     path = tmp_path_factory.mktemp("sec") / "keystore"
-    out = subprocess.run(["bash", str(KEYSTORE_SCRIPT), str(path), "--domain",
-                          os.environ["ROS_DOMAIN_ID"]], capture_output=True, text=True,
-                         timeout=120)
+    out = subprocess.run(
+        ["bash", str(KEYSTORE_SCRIPT), str(path), "--domain", os.environ["ROS_DOMAIN_ID"]],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     assert "keystore ready" in out.stdout
     return path
@@ -134,8 +167,9 @@ def start_node(ros, tmp_path: Path):
     started: list[tuple[NodeProcess, YardClient]] = []
 
     def start(overrides: dict[str, object]) -> YardClient:
-        params = write_params(tmp_path / f"params{len(started)}.yaml",
-                              {"ensemble.samples": SAMPLES, **overrides})
+        params = write_params(
+            tmp_path / f"params{len(started)}.yaml", {"ensemble.samples": SAMPLES, **overrides}
+        )
         process = NodeProcess(params)
         observer = YardClient("observer")
         started.append((process, observer))
@@ -157,8 +191,13 @@ def test_the_wheels_fast_dds_is_built_without_dds_security() -> None:
     assert re.search(r"#define HAVE_SECURITY 0\b", config_h.read_text())
     data = library.resolve().read_bytes()
     # the builtin plugins' names are compiled in only with -DSECURITY=ON ...
-    for plugin in (b"builtin.PKI-DH", b"builtin.Access-Permissions", b"builtin.AES-GCM-GMAC",
-                   b"DDS:Auth:PKI-DH", b"DDS:Crypto:AES-GCM-GMAC"):
+    for plugin in (
+        b"builtin.PKI-DH",
+        b"builtin.Access-Permissions",
+        b"builtin.AES-GCM-GMAC",
+        b"DDS:Auth:PKI-DH",
+        b"DDS:Crypto:AES-GCM-GMAC",
+    ):
         assert plugin not in data, plugin
     # ... and these warnings only without it (the #else of HAVE_SECURITY)
     assert b"Received PID_IDENTITY_TOKEN but security is disabled" in data
@@ -167,27 +206,62 @@ def test_the_wheels_fast_dds_is_built_without_dds_security() -> None:
 def test_the_keystore_script_writes_the_sros2_layout(keystore: Path) -> None:
     ca = keystore / "public" / "ca.cert.pem"
     assert (keystore / "private" / "ca.key.pem").stat().st_mode & 0o077 == 0
-    files = ("cert.pem", "key.pem", "identity_ca.cert.pem", "permissions_ca.cert.pem",
-             "governance.p7s", "permissions.p7s", "permissions.xml")
+    files = (
+        "cert.pem",
+        "key.pem",
+        "identity_ca.cert.pem",
+        "permissions_ca.cert.pem",
+        "governance.p7s",
+        "permissions.p7s",
+        "permissions.xml",
+    )
     for enclave in ("hump_predictor", "yard_client", "display", "release_source"):
         folder = keystore / "enclaves" / enclave
         for name in files:
             assert (folder / name).is_file(), folder / name
-        cert = subprocess.run(["openssl", "x509", "-in", str(folder / "cert.pem"), "-noout",
-                               "-subject", "-nameopt", "RFC2253"], capture_output=True,
-                              text=True, check=True)
+        cert = subprocess.run(
+            [
+                "openssl",
+                "x509",
+                "-in",
+                str(folder / "cert.pem"),
+                "-noout",
+                "-subject",
+                "-nameopt",
+                "RFC2253",
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         assert cert.stdout.strip() == f"subject=CN=/{enclave}"
-        verify = subprocess.run(["openssl", "verify", "-CAfile", str(ca),
-                                 str(folder / "cert.pem")], capture_output=True, text=True)
+        verify = subprocess.run(
+            ["openssl", "verify", "-CAfile", str(ca), str(folder / "cert.pem")],
+            capture_output=True,
+            text=True,
+        )
         assert verify.returncode == 0, verify.stderr
         for signed in ("governance.p7s", "permissions.p7s"):
-            check = subprocess.run(["openssl", "smime", "-verify", "-text", "-in",
-                                    str(folder / signed), "-CAfile", str(ca)],
-                                   capture_output=True, text=True)
+            check = subprocess.run(
+                [
+                    "openssl",
+                    "smime",
+                    "-verify",
+                    "-text",
+                    "-in",
+                    str(folder / signed),
+                    "-CAfile",
+                    str(ca),
+                ],
+                capture_output=True,
+                text=True,
+            )
             assert check.returncode == 0, (signed, check.stderr)
             assert "<dds" in check.stdout
-    grants = {e: (keystore / "enclaves" / e / "permissions.xml").read_text()
-              for e in ("hump_predictor", "yard_client", "display")}
+    grants = {
+        e: (keystore / "enclaves" / e / "permissions.xml").read_text()
+        for e in ("hump_predictor", "yard_client", "display")
+    }
 
     def section(text: str, kind: str) -> str:
         return text.split(f"<{kind}>")[1].split(f"</{kind}>")[0]
@@ -197,8 +271,9 @@ def test_the_keystore_script_writes_the_sros2_layout(keystore: Path) -> None:
     assert "<topic>rq/hump_predictor/set_parametersRequest</topic>" in node_sub
     assert "<topic>rt/envelope</topic>" in section(grants["hump_predictor"], "publish")
     assert "<topic>rt/release</topic>" in section(grants["yard_client"], "publish")
-    assert ("<topic>rq/hump_predictor/set_parametersRequest</topic>"
-            in section(grants["yard_client"], "publish"))
+    assert "<topic>rq/hump_predictor/set_parametersRequest</topic>" in section(
+        grants["yard_client"], "publish"
+    )
     assert "rt/release" not in grants["display"]  # a display can neither publish nor call
     assert "rq/hump_predictor/" not in grants["display"]
     assert "<default>DENY</default>" in grants["display"]
@@ -208,21 +283,47 @@ def test_the_keystore_script_writes_the_sros2_layout(keystore: Path) -> None:
 
 
 @pytest.mark.dds
-@pytest.mark.parametrize(("strategy", "enclave", "fragment"), [
-    ("Enforce", "/hump_predictor", "This Fast DDS version doesn't have the security libraries"),
-    ("Permissive", "/hump_predictor",
-     "This Fast DDS version doesn't have the security libraries"),
-    ("Enforce", "/nobody", "SECURITY ERROR: directory"),
-])
-def test_a_secured_node_cannot_start_on_these_wheels(keystore: Path, tmp_path: Path,
-                                                     strategy: str, enclave: str,
-                                                     fragment: str) -> None:
+@pytest.mark.parametrize(
+    ("strategy", "enclave", "fragment"),
+    [
+        (
+            "Enforce",
+            "/hump_predictor",
+            "This Fast DDS version doesn't have the security libraries",
+        ),
+        (
+            "Permissive",
+            "/hump_predictor",
+            "This Fast DDS version doesn't have the security libraries",
+        ),
+        ("Enforce", "/nobody", "SECURITY ERROR: directory"),
+    ],
+)
+def test_a_secured_node_cannot_start_on_these_wheels(
+    keystore: Path, tmp_path: Path, strategy: str, enclave: str, fragment: str
+) -> None:
     params = write_params(tmp_path / "params.yaml", {"ensemble.samples": SAMPLES})
-    env = clean_env(ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY=strategy,
-                    ROS_SECURITY_KEYSTORE=str(keystore))
-    out = subprocess.run([sys.executable, "-m", "hump_predictor.ros.node", "--ros-args",
-                          "--params-file", str(params), "--enclave", enclave], env=env,
-                         capture_output=True, text=True, timeout=60)
+    env = clean_env(
+        ROS_SECURITY_ENABLE="true",
+        ROS_SECURITY_STRATEGY=strategy,
+        ROS_SECURITY_KEYSTORE=str(keystore),
+    )
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hump_predictor.ros.node",
+            "--ros-args",
+            "--params-file",
+            str(params),
+            "--enclave",
+            enclave,
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode != 0
     assert fragment in out.stderr
     assert "active" not in out.stdout + out.stderr
@@ -232,13 +333,28 @@ def test_a_secured_node_cannot_start_on_these_wheels(keystore: Path, tmp_path: P
 def test_permissive_without_an_enclave_runs_unsecured(keystore: Path, tmp_path: Path) -> None:
     """The trap: with Permissive, a missing enclave silently means no security at all."""
     params = write_params(tmp_path / "params.yaml", {"ensemble.samples": SAMPLES})
-    env = clean_env(ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Permissive",
-                    ROS_SECURITY_KEYSTORE=str(keystore))
+    env = clean_env(
+        ROS_SECURITY_ENABLE="true",
+        ROS_SECURITY_STRATEGY="Permissive",
+        ROS_SECURITY_KEYSTORE=str(keystore),
+    )
     log = tmp_path / "node.log"
     with log.open("w") as sink:
-        proc = subprocess.Popen([sys.executable, "-m", "hump_predictor.ros.node", "--ros-args",
-                                 "--params-file", str(params), "--enclave", "/nobody"],
-                                env=env, stdout=sink, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "hump_predictor.ros.node",
+                "--ros-args",
+                "--params-file",
+                str(params),
+                "--enclave",
+                "/nobody",
+            ],
+            env=env,
+            stdout=sink,
+            stderr=subprocess.STDOUT,
+        )
         try:
             assert wait_active(log, proc) > 0
             assert proc.poll() is None
@@ -252,12 +368,14 @@ def test_the_calibration_lock_refuses_changes_not_repeats() -> None:
     locked = PredictorConfig.from_parameters(parameters_from_file(DEFAULT_PARAMS))
     assert locked["calibration.locked"] is True  # the shipped default: see docs/security.md
     base = PredictorConfig.from_parameters({**locked.values, "calibration.locked": False})
-    for change in ({"calibration.active_season": "winter"},
-                   {"calibration.summer.loaded_resistance_mean_permille": 1.4},
-                   {"calibration.summer.calibration_id": "forged"},
-                   {"calibration.unknown_loaded_share": 0.9},
-                   {"calibration.file": "/tmp/season.yaml"},
-                   {"ensemble.samples": 600, "calibration.active_season": "autumn"}):
+    for change in (
+        {"calibration.active_season": "winter"},
+        {"calibration.summer.loaded_resistance_mean_permille": 1.4},
+        {"calibration.summer.calibration_id": "forged"},
+        {"calibration.unknown_loaded_share": 0.9},
+        {"calibration.file": "/tmp/season.yaml"},
+        {"ensemble.samples": 600, "calibration.active_season": "autumn"},
+    ):
         with pytest.raises(InputError, match="calibration is locked"):
             locked.updated(change)
         assert base.updated(change).values != base.values  # unlocked, each one is accepted
@@ -269,24 +387,35 @@ def test_the_calibration_lock_refuses_changes_not_repeats() -> None:
 
 @pytest.mark.dds
 @pytest.mark.parametrize("locked", [False, True])
-def test_a_stranger_on_the_domain_and_the_calibration_lock(start_node, tmp_path: Path,
-                                                           locked: bool) -> None:
+def test_a_stranger_on_the_domain_and_the_calibration_lock(
+    start_node, tmp_path: Path, locked: bool
+) -> None:
     observer = start_node({"calibration.locked": locked})
     season = tmp_path / "winter.yaml"
-    season.write_text("season: winter\ncalibration_id: stranger-winter\n"
-                      "empty: {resistance_mean_permille: 9.0, resistance_std_permille: 1.0}\n"
-                      "loaded: {resistance_mean_permille: 9.0, resistance_std_permille: 1.0}\n")
-    batches = [{"calibration.active_season": "winter"},
-               {"calibration.file": str(season)},
-               {"calibration.file": "/nonexistent/probe.yaml"},
-               {"calibration.locked": not locked},
-               {"ensemble.samples": SAMPLES + 1}]
-    stranger = Probe(clean_env(), "STRANGER1", 500, batches, wait_s=20.0,
-                     transitions=("deactivate",))
+    season.write_text(
+        "season: winter\ncalibration_id: stranger-winter\n"
+        "empty: {resistance_mean_permille: 9.0, resistance_std_permille: 1.0}\n"
+        "loaded: {resistance_mean_permille: 9.0, resistance_std_permille: 1.0}\n"
+    )
+    batches = [
+        {"calibration.active_season": "winter"},
+        {"calibration.file": str(season)},
+        {"calibration.file": "/nonexistent/probe.yaml"},
+        {"calibration.locked": not locked},
+        {"ensemble.samples": SAMPLES + 1},
+    ]
+    stranger = Probe(
+        clean_env(), "STRANGER1", 500, batches, wait_s=20.0, transitions=("deactivate",)
+    )
     try:
         # not wait_for_node(): the stranger may deactivate the node before it is asked
-        assert observer.spin_until(lambda: observer.get_state.service_is_ready()
-                                   and observer.release_pub.get_subscription_count() > 0, 30.0)
+        assert observer.spin_until(
+            lambda: (
+                observer.get_state.service_is_ready()
+                and observer.release_pub.get_subscription_count() > 0
+            ),
+            30.0,
+        )
         report = stranger.report()
     finally:
         stranger.kill()
@@ -311,12 +440,14 @@ def test_a_stranger_on_the_domain_and_the_calibration_lock(start_node, tmp_path:
     else:
         assert active["successful"] and from_file["successful"]
         assert not probe_file["successful"] and "readable YAML file" in probe_file["reason"]
-    values = observer.parameters(["calibration.active_season", "calibration.winter.calibration_id",
-                                  "ensemble.samples"])
+    values = observer.parameters(
+        ["calibration.active_season", "calibration.winter.calibration_id", "ensemble.samples"]
+    )
     assert values["ensemble.samples"] == SAMPLES + 1
     assert values["calibration.active_season"] == ("summer" if locked else "winter")
-    assert values["calibration.winter.calibration_id"] == ("default-winter" if locked
-                                                           else "stranger-winter")
+    assert values["calibration.winter.calibration_id"] == (
+        "default-winter" if locked else "stranger-winter"
+    )
     # the stranger took sequence 500: the genuine release with that number is refused
     observer.release_pub.publish(release_to_msg(release("GENUINE500", 500)))
     observer.release_pub.publish(release_to_msg(release("GENUINE501", 501)))
@@ -333,8 +464,13 @@ def test_a_participant_on_another_domain_cannot_reach_the_node(start_node) -> No
     observer.wait_for_node()
     other = str(102 + os.getpid() % 100)  # conftest's domains are 1..101
     assert other != os.environ["ROS_DOMAIN_ID"]
-    report = run_probe(clean_env(ROS_DOMAIN_ID=other), "FARAWAY1", 700,
-                       [{"ensemble.samples": SAMPLES + 7}], wait_s=2.5)
+    report = run_probe(
+        clean_env(ROS_DOMAIN_ID=other),
+        "FARAWAY1",
+        700,
+        [{"ensemble.samples": SAMPLES + 7}],
+        wait_s=2.5,
+    )
     assert not report["matched"] and not report["service_ready"]
     assert not report["own_envelope"] and report["envelope_cut_ids"] == []
     assert "not available" in report["results"][0]["error"]
@@ -364,12 +500,25 @@ class Hosts:
         self.yard, self.stranger = f"{tag}y", f"{tag}s"
         self.ok = True
         steps = [
-            ["ip", "netns", "add", self.yard], ["ip", "netns", "add", self.stranger],
-            ["ip", "link", "add", f"{tag}a", "netns", self.yard, "type", "veth", "peer", "name",
-             f"{tag}b", "netns", self.stranger],
+            ["ip", "netns", "add", self.yard],
+            ["ip", "netns", "add", self.stranger],
+            [
+                "ip",
+                "link",
+                "add",
+                f"{tag}a",
+                "netns",
+                self.yard,
+                "type",
+                "veth",
+                "peer",
+                "name",
+                f"{tag}b",
+                "netns",
+                self.stranger,
+            ],
             ["ip", "-n", self.yard, "addr", "add", f"{self.YARD_IP}/24", "dev", f"{tag}a"],
-            ["ip", "-n", self.stranger, "addr", "add", f"{self.STRANGER_IP}/24", "dev",
-             f"{tag}b"],
+            ["ip", "-n", self.stranger, "addr", "add", f"{self.STRANGER_IP}/24", "dev", f"{tag}b"],
             ["ip", "-n", self.yard, "link", "set", f"{tag}a", "up"],
             ["ip", "-n", self.stranger, "link", "set", f"{tag}b", "up"],
             ["ip", "-n", self.yard, "link", "set", "lo", "up"],
@@ -385,8 +534,19 @@ class Hosts:
 
     def on_stranger(self) -> list[str]:
         # its own hostname and /dev/shm too, so that Fast DDS cannot use shared memory
-        return ["ip", "netns", "exec", self.stranger, "unshare", "--uts", "--mount", "sh", "-c",
-                'hostname stranger-host && mount -t tmpfs tmpfs /dev/shm && exec "$@"', "sh"]
+        return [
+            "ip",
+            "netns",
+            "exec",
+            self.stranger,
+            "unshare",
+            "--uts",
+            "--mount",
+            "sh",
+            "-c",
+            'hostname stranger-host && mount -t tmpfs tmpfs /dev/shm && exec "$@"',
+            "sh",
+        ]
 
     def close(self) -> None:
         for name in (self.yard, self.stranger):
@@ -417,16 +577,34 @@ def test_a_stranger_on_another_host(hosts: Hosts, tmp_path: Path, profile: bool)
     params = write_params(tmp_path / "params.yaml", {"ensemble.samples": SAMPLES})
     log = tmp_path / "node.log"
     with log.open("w") as sink:
-        node = subprocess.Popen([*hosts.on_yard(), sys.executable, "-m", "hump_predictor.ros.node",
-                                 "--ros-args", "--params-file", str(params)], env=env,
-                                stdout=sink, stderr=subprocess.STDOUT)
+        node = subprocess.Popen(
+            [
+                *hosts.on_yard(),
+                sys.executable,
+                "-m",
+                "hump_predictor.ros.node",
+                "--ros-args",
+                "--params-file",
+                str(params),
+            ],
+            env=env,
+            stdout=sink,
+            stderr=subprocess.STDOUT,
+        )
         try:
             active_at = wait_active(log, node)
             # the stranger knows the yard host's address and names it as its static peer
-            stranger_env = clean_env(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                                     ROS_STATIC_PEERS=hosts.YARD_IP)
-            stranger = run_probe(stranger_env, "REMOTE1", 900, [{"ensemble.samples": 901}],
-                                 wait_s=3.0 if profile else 20.0, prefix=hosts.on_stranger())
+            stranger_env = clean_env(
+                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_STATIC_PEERS=hosts.YARD_IP
+            )
+            stranger = run_probe(
+                stranger_env,
+                "REMOTE1",
+                900,
+                [{"ensemble.samples": 901}],
+                wait_s=3.0 if profile else 20.0,
+                prefix=hosts.on_stranger(),
+            )
             # a client on the yard host, started afterwards, sees the latest envelopes
             local = run_probe(env, "LOCAL1", 950, [], wait_s=20.0, prefix=hosts.on_yard())
         finally:
@@ -449,24 +627,42 @@ def probe(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="test_security.py probe")
     parser.add_argument("--cut-id", required=True)
     parser.add_argument("--sequence", type=int, required=True)
-    parser.add_argument("--wait-s", type=float, default=5.0,
-                        help="how long to wait for the node to match [s]")
-    parser.add_argument("--set", action="append", default=[], type=json.loads,
-                        help="a JSON object: one atomic set_parameters batch")
-    parser.add_argument("--transition", action="append", default=[],
-                        help="a lifecycle transition to ask for, after the batches")
+    parser.add_argument(
+        "--wait-s", type=float, default=5.0, help="how long to wait for the node to match [s]"
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        type=json.loads,
+        help="a JSON object: one atomic set_parameters batch",
+    )
+    parser.add_argument(
+        "--transition",
+        action="append",
+        default=[],
+        help="a lifecycle transition to ask for, after the batches",
+    )
     args = parser.parse_args(argv)
     rclpy.init()
     client = YardClient("probe")
     try:
-        client.spin_until(lambda: client.release_pub.get_subscription_count() > 0
-                          and client.set_atomic.service_is_ready(), args.wait_s)
-        report = {"matched": client.release_pub.get_subscription_count() > 0,
-                  "service_ready": client.set_atomic.service_is_ready(),
-                  "wait_ended": time.time()}
+        client.spin_until(
+            lambda: (
+                client.release_pub.get_subscription_count() > 0
+                and client.set_atomic.service_is_ready()
+            ),
+            args.wait_s,
+        )
+        report = {
+            "matched": client.release_pub.get_subscription_count() > 0,
+            "service_ready": client.set_atomic.service_is_ready(),
+            "wait_ended": time.time(),
+        }
         client.release_pub.publish(release_to_msg(release(args.cut_id, args.sequence)))
-        report["own_envelope"] = client.spin_until(lambda: seen(client, args.cut_id),
-                                                   args.wait_s if report["matched"] else 0.3)
+        report["own_envelope"] = client.spin_until(
+            lambda: seen(client, args.cut_id), args.wait_s if report["matched"] else 0.3
+        )
         results = []
         for batch in args.set:
             if not client.set_atomic.wait_for_service(timeout_sec=0.2):
@@ -478,8 +674,10 @@ def probe(argv: list[str]) -> int:
             except TimeoutError as err:
                 results.append({"error": str(err)})
         report["results"] = results
-        report["transitions"] = [client.transition(label) if report["service_ready"] else None
-                                 for label in args.transition]
+        report["transitions"] = [
+            client.transition(label) if report["service_ready"] else None
+            for label in args.transition
+        ]
         client.spin_for(0.3)
         report["envelope_cut_ids"] = sorted({e.cut_id for e in client.envelopes})
     finally:

@@ -49,8 +49,9 @@ FIGURES = {"batches": 0, "rejected": 0, "accepted": 0, "steps": 0}
 
 def values_for(spec: ParameterSpec) -> st.SearchStrategy[object]:
     """Values for one parameter: plausible, out of range, wrong unit, wrong type, NaN."""
-    hostile = st.sampled_from([math.nan, math.inf, -math.inf, -1.0, 0.0, 1e12, "18", True,
-                               [1.0, 2.0], ["a"], 7])
+    hostile = st.sampled_from(
+        [math.nan, math.inf, -math.inf, -1.0, 0.0, 1e12, "18", True, [1.0, 2.0], ["a"], 7]
+    )
     default = spec.default
     kind = spec.kind
     if kind == "float":
@@ -63,18 +64,33 @@ def values_for(spec: ParameterSpec) -> st.SearchStrategy[object]:
         low = int(spec.low) if spec.low is not None else 0
         high = int(spec.high) if spec.high is not None else 10
         plausible = st.integers(low, min(high, low + 20_000))
-        return st.one_of(plausible, st.sampled_from([high + 1, low - 1, float(default)]),
-                         hostile)
+        return st.one_of(plausible, st.sampled_from([high + 1, low - 1, float(default)]), hostile)
     if kind == "bool":
         return st.one_of(st.booleans(), hostile)
     if kind == "str":
-        plausible = st.sampled_from(["winter", "spring", "summer", "autumn", "monsoon", "",
-                                     "coupling_point", "switch_3", "nowhere",
-                                     "/nonexistent/season.yaml", "yard-v7"])
+        plausible = st.sampled_from(
+            [
+                "winter",
+                "spring",
+                "summer",
+                "autumn",
+                "monsoon",
+                "",
+                "coupling_point",
+                "switch_3",
+                "nowhere",
+                "/nonexistent/season.yaml",
+                "yard-v7",
+            ]
+        )
         return st.one_of(plausible, plausible, st.text(max_size=30), hostile)
     # arrays: mostly structural (read-only)
-    return st.one_of(st.just(default), st.lists(st.floats(0.5, 5.0), min_size=1, max_size=4),
-                     st.just(["a", "b"]), hostile)
+    return st.one_of(
+        st.just(default),
+        st.lists(st.floats(0.5, 5.0), min_size=1, max_size=4),
+        st.just(["a", "b"]),
+        hostile,
+    )
 
 
 @st.composite
@@ -82,9 +98,13 @@ def batches(draw) -> dict[str, object]:
     size = draw(st.integers(1, 4))
     out = {}
     for _ in range(size):
-        name = draw(st.one_of(st.sampled_from(NAMES), st.sampled_from(NAMES),
-                              st.sampled_from(["no.such.parameter", "calibration.monsoon.x",
-                                               "ensemble.sample"])))
+        name = draw(
+            st.one_of(
+                st.sampled_from(NAMES),
+                st.sampled_from(NAMES),
+                st.sampled_from(["no.such.parameter", "calibration.monsoon.x", "ensemble.sample"]),
+            )
+        )
         spec = TABLE.get(name)
         out[name] = draw(values_for(spec)) if spec else draw(st.sampled_from([1.0, "x"]))
     return out
@@ -127,28 +147,36 @@ class Yard:
         self.received[msg.cut_id] = msg
 
     def values(self) -> dict[str, object]:
-        return {k: list(v) if not isinstance(v, str | bool | int | float) else v
-                for k, v in self.client.parameters(NAMES).items()}
+        return {
+            k: list(v) if not isinstance(v, str | bool | int | float) else v
+            for k, v in self.client.parameters(NAMES).items()
+        }
 
     def release(self, valid: bool = True) -> str:
         """Publish a release stamped now; a valid one must get its envelope."""
         self.sequence += 1
         cut = f"S{self.sequence:05d}"
-        r = Release(time.time(), cut, self.sequence, 1.0, 62_000.0 if valid else 62.0, 1,
-                    Loading.LOADED)
+        r = Release(
+            time.time(), cut, self.sequence, 1.0, 62_000.0 if valid else 62.0, 1, Loading.LOADED
+        )
         now = self.values() if valid and self.active else None
         if now is not None:
             active = now["calibration.active_season"]
-            self.expect[cut] = (active, now[f"calibration.{active}.calibration_id"],
-                                now["ensemble.samples"])
+            self.expect[cut] = (
+                active,
+                now[f"calibration.{active}.calibration_id"],
+                now["ensemble.samples"],
+            )
         self.client.release_pub.publish(release_to_msg(r))
         if now is None:
             self.client.spin_for(0.4)
             assert cut not in self.received
         elif not self.client.spin_until(lambda: cut in self.received, 15.0):
             rel = self.client.diagnostic_values().get("hump_predictor: releases", {})
-            pytest.fail(f"no envelope for the valid release {cut}; node alive "
-                        f"{self.process.alive()}; diagnostics {rel}")
+            pytest.fail(
+                f"no envelope for the valid release {cut}; node alive "
+                f"{self.process.alive()}; diagnostics {rel}"
+            )
         return cut
 
     def attack(self, batch: dict[str, object], atomic: bool) -> None:
@@ -161,8 +189,11 @@ class Yard:
         if atomic:
             accepted = dict(batch) if result.successful else {}
         else:
-            accepted = {name: v for (name, v), r in zip(batch.items(), results, strict=True)
-                        if r.successful}
+            accepted = {
+                name: v
+                for (name, v), r in zip(batch.items(), results, strict=True)
+                if r.successful
+            }
         FIGURES["accepted" if accepted else "rejected"] += 1
         if accepted.get("calibration.file"):
             pytest.fail(f"a season file that does not exist was accepted: {batch}")
@@ -179,8 +210,10 @@ class Yard:
 @pytest.fixture(scope="module")
 def yard(tmp_path_factory):
     rclpy.init()
-    params = write_params(tmp_path_factory.mktemp("attack") / "params.yaml",
-                          {"ensemble.samples": SAMPLES, "calibration.locked": False})
+    params = write_params(
+        tmp_path_factory.mktemp("attack") / "params.yaml",
+        {"ensemble.samples": SAMPLES, "calibration.locked": False},
+    )
     state = Yard(params)
     try:
         state.client.wait_for_node()
@@ -194,8 +227,12 @@ def yard(tmp_path_factory):
     assert code == 0, output[-2000:]
 
 
-NO_SHRINK = {"deadline": None, "database": None, "phases": [Phase.generate],
-             "suppress_health_check": list(HealthCheck)}
+NO_SHRINK = {
+    "deadline": None,
+    "database": None,
+    "phases": [Phase.generate],
+    "suppress_health_check": list(HealthCheck),
+}
 
 
 def test_parameter_attacks_leave_a_consistent_node(yard: Yard) -> None:
@@ -214,10 +251,14 @@ SEASON_BATCHES = [
     {"calibration.active_season": "winter"},
     {"calibration.active_season": "summer"},
     {"calibration.active_season": "monsoon"},  # refused
-    {"calibration.winter.calibration_id": "winter-v2",
-     "calibration.winter.loaded_resistance_mean_permille": 1.9},
-    {"calibration.winter.calibration_id": "winter-v3",
-     "calibration.winter.loaded_resistance_mean_permille": 0.0019},  # a ratio: refused
+    {
+        "calibration.winter.calibration_id": "winter-v2",
+        "calibration.winter.loaded_resistance_mean_permille": 1.9,
+    },
+    {
+        "calibration.winter.calibration_id": "winter-v3",
+        "calibration.winter.loaded_resistance_mean_permille": 0.0019,
+    },  # a ratio: refused
     {"calibration.summer.calibration_id": "summer-v2", "ensemble.samples": 400},
     {"ensemble.samples": 250, "calibration.summer.empty_resistance_std_permille": -1.0},
     {"ensemble.samples": 350},
@@ -243,17 +284,22 @@ class NodeMachine(RuleBasedStateMachine):
 
     @rule(speed=st.floats(0.0, 20.0), direction=st.floats(0.0, 360.0))
     def wind(self, speed: float, direction: float) -> None:
-        self.yard.client.wind_pub.publish(wind_to_msg(
-            WindSample(time.time(), "anemometer_1", speed, direction)))
+        self.yard.client.wind_pub.publish(
+            wind_to_msg(WindSample(time.time(), "anemometer_1", speed, direction))
+        )
         self.yard.client.spin_for(0.05)
 
     @precondition(lambda self: bool(self.yard.received))
     @rule(speed=st.floats(0.0, 8.0), data=st.data())
     def measurement(self, speed: float, data) -> None:
         cut = data.draw(st.sampled_from(sorted(self.yard.received)[-5:]))
-        self.yard.client.measure_pub.publish(measurement_to_msg(
-            Measurement(time.time(), cut, f"radar_{data.draw(st.integers(1, 3))}", 130.0,
-                        speed)))
+        self.yard.client.measure_pub.publish(
+            measurement_to_msg(
+                Measurement(
+                    time.time(), cut, f"radar_{data.draw(st.integers(1, 3))}", 130.0, speed
+                )
+            )
+        )
         self.yard.client.spin_for(0.2)
 
     @rule(batch=st.one_of(st.sampled_from(SEASON_BATCHES), batches()), atomic=st.booleans())
@@ -290,9 +336,9 @@ class NodeMachine(RuleBasedStateMachine):
 def test_interleaved_events_parameters_and_lifecycle(yard: Yard) -> None:
     NodeMachine.yard = yard
     before = FIGURES["steps"]
-    run_state_machine_as_test(NodeMachine, settings=settings(max_examples=8,
-                                                              stateful_step_count=25,
-                                                              **NO_SHRINK))
+    run_state_machine_as_test(
+        NodeMachine, settings=settings(max_examples=8, stateful_step_count=25, **NO_SHRINK)
+    )
     assert FIGURES["steps"] - before >= 100
     assert yard.mismatches == []
     assert yard.process.alive()

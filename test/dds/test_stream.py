@@ -32,13 +32,31 @@ from hump_predictor.service.events import stamp_to_s
 ROOT = Path(__file__).resolve().parents[2]
 DEADLINE_S = 40.0  # a safety net against a hung publisher, not a timing assertion
 RATE = 50.0
-FLAGS = ["--duration-s", "40", "--rate", str(RATE), "--seed", "7", "--season", "summer",
-         "--release-interval-s", "8", "--track-bearing-deg", "200", "--start-s", "1700000000",
-         "--wait-for-subscribers-s", "20"]
+FLAGS = [
+    "--duration-s",
+    "40",
+    "--rate",
+    str(RATE),
+    "--seed",
+    "7",
+    "--season",
+    "summer",
+    "--release-interval-s",
+    "8",
+    "--track-bearing-deg",
+    "200",
+    "--start-s",
+    "1700000000",
+    "--wait-for-subscribers-s",
+    "20",
+]
 # Best effort like the sensor profile, but as deep as the node's wind queue.
-WIND_QOS = QoSProfile(reliability=qos_profile_sensor_data.reliability,
-                      durability=qos_profile_sensor_data.durability,
-                      history=HistoryPolicy.KEEP_LAST, depth=200)
+WIND_QOS = QoSProfile(
+    reliability=qos_profile_sensor_data.reliability,
+    durability=qos_profile_sensor_data.durability,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=200,
+)
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
@@ -51,13 +69,24 @@ def _same(a: float, b: float) -> bool:
     return (math.isnan(a) and math.isnan(b)) or a == b
 
 
-
 def test_cli_hook_registers_synth_stream():
     parser = argparse.ArgumentParser(prog="hump-predictor")
     sub = parser.add_subparsers(dest="command", required=True)
     synth.add_parser(sub)
-    args = parser.parse_args(["synth-stream", "--rate", "10", "--season", "winter",
-                              "--ros-args", "-r", "__ns:=/yard", "-r", "wind:=/met/wind"])
+    args = parser.parse_args(
+        [
+            "synth-stream",
+            "--rate",
+            "10",
+            "--season",
+            "winter",
+            "--ros-args",
+            "-r",
+            "__ns:=/yard",
+            "-r",
+            "wind:=/met/wind",
+        ]
+    )
     assert args.func is synth.run
     assert (args.rate, args.season, args.duration_s) == (10.0, "winter", 60.0)
     assert args.ros_args == ["-r", "__ns:=/yard", "-r", "wind:=/met/wind"]
@@ -73,8 +102,9 @@ def test_registering_the_subcommand_loads_no_ros():
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'"
         " or m.split('.')[0].endswith('_msgs')))\n"
     )
-    proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "[]"
 
@@ -85,12 +115,15 @@ def test_wall_stamps_scale_with_rate():
     assert synth.wall_stamp_s(1030.0, 1000.0, 5000.0, 1.0) == 5030.0
 
 
-@pytest.mark.parametrize(("argv", "flag"), [
-    (["--rate", "0"], "--rate ="),
-    (["--duration-s", "-1"], "--duration-s ="),
-    (["--track-bearing-deg", "400"], "--track-bearing-deg ="),
-    (["--release-interval-s", "nan"], "--release-interval-s ="),
-])
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (["--rate", "0"], "--rate ="),
+        (["--duration-s", "-1"], "--duration-s ="),
+        (["--track-bearing-deg", "400"], "--track-bearing-deg ="),
+        (["--release-interval-s", "nan"], "--release-interval-s ="),
+    ],
+)
 def test_bad_flags_exit_with_2_naming_the_flag(capsys, argv, flag):
     assert synth.main(argv) == synth.EXIT_INPUT_ERROR
     assert flag in capsys.readouterr().err
@@ -116,29 +149,49 @@ def test_stream_over_dds(tmp_path):
     started = time.time()
     try:
         node = rclpy.create_node("synth_stream_test", context=context)
-        for topic, cls, qos in (("wind", WindObservation, WIND_QOS),
-                                ("release", ReleaseEvent, synth.event_qos()),
-                                ("measured_speed", SpeedMeasurement, synth.event_qos())):
-            node.create_subscription(cls, f"{namespace}/{topic}",
-                                     lambda msg, topic=topic: received[topic].append(msg), qos)
+        for topic, cls, qos in (
+            ("wind", WindObservation, WIND_QOS),
+            ("release", ReleaseEvent, synth.event_qos()),
+            ("measured_speed", SpeedMeasurement, synth.event_qos()),
+        ):
+            node.create_subscription(
+                cls,
+                f"{namespace}/{topic}",
+                lambda msg, topic=topic: received[topic].append(msg),
+                qos,
+            )
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         with open(out, "w") as fout, open(err, "w") as ferr:
             proc = subprocess.Popen(
-                [sys.executable, "-m", "hump_predictor.ros.stream", *FLAGS,
-                 "--truth-out", str(truth_out), "--ros-args", "-r", f"__ns:={namespace}"],
-                cwd=ROOT, stdout=fout, stderr=ferr, stdin=subprocess.DEVNULL,
+                [
+                    sys.executable,
+                    "-m",
+                    "hump_predictor.ros.stream",
+                    *FLAGS,
+                    "--truth-out",
+                    str(truth_out),
+                    "--ros-args",
+                    "-r",
+                    f"__ns:={namespace}",
+                ],
+                cwd=ROOT,
+                stdout=fout,
+                stderr=ferr,
+                stdin=subprocess.DEVNULL,
                 start_new_session=True,
             )
         deadline = time.monotonic() + DEADLINE_S
         complete = False
         while not complete:
             assert time.monotonic() < deadline, (
-                f"received {[(k, len(v)) for k, v in received.items()]}{log()}")
+                f"received {[(k, len(v)) for k, v in received.items()]}{log()}"
+            )
             executor.spin_once(timeout_sec=0.05)
             complete = proc.poll() is not None and (
                 len(received["release"]) >= len(expected.releases)
-                and len(received["measured_speed"]) >= len(expected.measurements))
+                and len(received["measured_speed"]) >= len(expected.measurements)
+            )
         # drain what is still queued (best-effort wind), then stop spinning
         for _ in range(20):
             executor.spin_once(timeout_sec=0.01)
@@ -153,13 +206,17 @@ def test_stream_over_dds(tmp_path):
         rclpy.try_shutdown(context=context)
 
     assert rc == 0, f"publisher exit code {rc}{log()}"
-    assert (f"published {len(expected.releases)} releases, {len(expected.measurements)} "
-            f"measurements, {len(expected.wind)} wind samples") in out.read_text(), log()
+    assert (
+        f"published {len(expected.releases)} releases, {len(expected.measurements)} "
+        f"measurements, {len(expected.wind)} wind samples"
+    ) in out.read_text(), log()
 
     # stamps follow wall time: stamp - (t_event - start) / rate is one constant, t0_wall
     def offsets(msgs: list, events: list) -> list[float]:
-        return [stamp_to_s(m.header.stamp) - (e.stamp_s - expected.start_s) / RATE
-                for m, e in zip(msgs, events, strict=True)]
+        return [
+            stamp_to_s(m.header.stamp) - (e.stamp_s - expected.start_s) / RATE
+            for m, e in zip(msgs, events, strict=True)
+        ]
 
     # releases: each exactly once, in order, fields as generated
     releases = received["release"]
@@ -196,10 +253,14 @@ def test_stream_over_dds(tmp_path):
         key = round((stamp_to_s(msg.header.stamp) - t0_wall) * RATE)
         want = samples[key]
         assert (msg.speed, msg.direction_from, msg.gust) == (
-            want.speed_mps, want.direction_from_deg, want.gust_mps)
+            want.speed_mps,
+            want.direction_from_deg,
+            want.gust_mps,
+        )
         assert msg.header.frame_id == want.anemometer_id
-    stamp_offsets += offsets(wind, [samples[round((stamp_to_s(m.header.stamp) - t0_wall)
-                                                  * RATE)] for m in wind])
+    stamp_offsets += offsets(
+        wind, [samples[round((stamp_to_s(m.header.stamp) - t0_wall) * RATE)] for m in wind]
+    )
     assert max(stamp_offsets) - min(stamp_offsets) < 1e-5
     assert started - 1.0 <= t0_wall <= time.time()
 
@@ -210,4 +271,5 @@ def test_stream_over_dds(tmp_path):
         assert record["rate"] == RATE
         assert abs(record["published_release_stamp_s"] - stamp_to_s(msg.header.stamp)) < 1e-5
         assert record["resistance_permille"] == pytest.approx(
-            next(t for t in expected.truth if t.cut_id == msg.cut_id).resistance_permille)
+            next(t for t in expected.truth if t.cut_id == msg.cut_id).resistance_permille
+        )

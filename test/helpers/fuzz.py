@@ -25,17 +25,26 @@ UINT32_MAX = 2**32 - 1
 
 SPECIAL_FLOATS = (math.nan, math.inf, -math.inf, 0.0, -0.0, 1e308, -1e308, 5e-324, -1.0, 1e9)
 HOSTILE_FLOATS = st.one_of(st.sampled_from(SPECIAL_FLOATS), st.floats(allow_nan=True))
-HOSTILE_TEXTS = st.one_of(st.sampled_from(["", " ", "\t", "a\nb", "\x00", "é" * 65]),
-                          st.text(max_size=80), st.text(min_size=65, max_size=200),
-                          st.builds(lambda n: "x" * n, st.integers(1_000, 20_000)))
+HOSTILE_TEXTS = st.one_of(
+    st.sampled_from(["", " ", "\t", "a\nb", "\x00", "é" * 65]),
+    st.text(max_size=80),
+    st.text(min_size=65, max_size=200),
+    st.builds(lambda n: "x" * n, st.integers(1_000, 20_000)),
+)
 # a stamp: (kind, a, b); offsets [s] avoid the node's thresholds by >= 1.5 s
-GOOD_STAMPS = st.one_of(st.tuples(st.just("now"), st.floats(-0.5, 0.5), st.just(0)),
-                        st.tuples(st.just("now"), st.just(-20.0), st.just(0)))
+GOOD_STAMPS = st.one_of(
+    st.tuples(st.just("now"), st.floats(-0.5, 0.5), st.just(0)),
+    st.tuples(st.just("now"), st.just(-20.0), st.just(0)),
+)
 HOSTILE_STAMPS = st.one_of(
-    st.tuples(st.just("now"), st.sampled_from([-3_600.0, -86_400.0 * 400, 600.0, 1e6]),
-              st.just(0)),
-    st.tuples(st.just("abs"), st.sampled_from([0, 1, -1, *INT32]),
-              st.sampled_from([0, 999_999_999, 1_000_000_000, UINT32_MAX])),
+    st.tuples(
+        st.just("now"), st.sampled_from([-3_600.0, -86_400.0 * 400, 600.0, 1e6]), st.just(0)
+    ),
+    st.tuples(
+        st.just("abs"),
+        st.sampled_from([0, 1, -1, *INT32]),
+        st.sampled_from([0, 999_999_999, 1_000_000_000, UINT32_MAX]),
+    ),
 )
 IDS = st.from_regex(r"\AF[0-9]{1,7}\Z")
 
@@ -50,44 +59,80 @@ def messages(good: dict, hostile: dict) -> st.SearchStrategy[dict]:
     return st.one_of(
         st.fixed_dictionaries(good),
         st.sampled_from(fields).flatmap(
-            lambda name: st.builds(one_bad, st.fixed_dictionaries(good), st.just(name),
-                                   hostile[name])),
+            lambda name: st.builds(
+                one_bad, st.fixed_dictionaries(good), st.just(name), hostile[name]
+            )
+        ),
         st.fixed_dictionaries({k: st.one_of(good[k], hostile[k]) for k in fields}),
     )
 
 
 def wind_specs() -> st.SearchStrategy[dict]:
     return messages(
-        {"stamp": GOOD_STAMPS, "frame_id": st.sampled_from(["anemometer_1", "anemometer_2"]),
-         "speed": st.floats(0.0, 30.0), "direction_from": st.floats(0.0, 360.0),
-         "gust": st.one_of(st.just(math.nan), st.floats(30.0, 40.0))},
-        {"stamp": HOSTILE_STAMPS, "frame_id": HOSTILE_TEXTS, "speed": HOSTILE_FLOATS,
-         "direction_from": HOSTILE_FLOATS, "gust": HOSTILE_FLOATS})
+        {
+            "stamp": GOOD_STAMPS,
+            "frame_id": st.sampled_from(["anemometer_1", "anemometer_2"]),
+            "speed": st.floats(0.0, 30.0),
+            "direction_from": st.floats(0.0, 360.0),
+            "gust": st.one_of(st.just(math.nan), st.floats(30.0, 40.0)),
+        },
+        {
+            "stamp": HOSTILE_STAMPS,
+            "frame_id": HOSTILE_TEXTS,
+            "speed": HOSTILE_FLOATS,
+            "direction_from": HOSTILE_FLOATS,
+            "gust": HOSTILE_FLOATS,
+        },
+    )
 
 
 def release_specs() -> st.SearchStrategy[dict]:
     return messages(
-        {"stamp": GOOD_STAMPS, "cut_id": IDS, "sequence": st.just("next"),
-         "speed": st.floats(0.3, 3.0), "mass": st.floats(15_000.0, 120_000.0),
-         "wagon_count": st.integers(1, 6), "loading_state": st.integers(0, 2),
-         "frontal_area": st.one_of(st.just(math.nan), st.floats(5.0, 12.0)),
-         "drag_coefficient": st.one_of(st.just(math.nan), st.floats(0.8, 1.6))},
-        {"stamp": HOSTILE_STAMPS, "cut_id": st.one_of(st.just("repeat"), HOSTILE_TEXTS),
-         "sequence": st.one_of(st.sampled_from(["repeat", "back", 0, UINT32_MAX]),
-                               st.integers(0, UINT32_MAX)),
-         "speed": HOSTILE_FLOATS, "mass": HOSTILE_FLOATS,
-         "wagon_count": st.integers(0, 65_535), "loading_state": st.integers(3, 255),
-         "frontal_area": HOSTILE_FLOATS, "drag_coefficient": HOSTILE_FLOATS})
+        {
+            "stamp": GOOD_STAMPS,
+            "cut_id": IDS,
+            "sequence": st.just("next"),
+            "speed": st.floats(0.3, 3.0),
+            "mass": st.floats(15_000.0, 120_000.0),
+            "wagon_count": st.integers(1, 6),
+            "loading_state": st.integers(0, 2),
+            "frontal_area": st.one_of(st.just(math.nan), st.floats(5.0, 12.0)),
+            "drag_coefficient": st.one_of(st.just(math.nan), st.floats(0.8, 1.6)),
+        },
+        {
+            "stamp": HOSTILE_STAMPS,
+            "cut_id": st.one_of(st.just("repeat"), HOSTILE_TEXTS),
+            "sequence": st.one_of(
+                st.sampled_from(["repeat", "back", 0, UINT32_MAX]), st.integers(0, UINT32_MAX)
+            ),
+            "speed": HOSTILE_FLOATS,
+            "mass": HOSTILE_FLOATS,
+            "wagon_count": st.integers(0, 65_535),
+            "loading_state": st.integers(3, 255),
+            "frontal_area": HOSTILE_FLOATS,
+            "drag_coefficient": HOSTILE_FLOATS,
+        },
+    )
 
 
 def measurement_specs(known_cut_ids: list[str]) -> st.SearchStrategy[dict]:
     known = st.sampled_from(known_cut_ids) if known_cut_ids else st.just("F1")
     return messages(
-        {"stamp": GOOD_STAMPS, "cut_id": known,
-         "detector_id": st.sampled_from(["radar_1", "radar_2", "radar_3"]),
-         "chainage": st.floats(60.0, 340.0), "speed": st.floats(0.0, 8.0)},
-        {"stamp": HOSTILE_STAMPS, "cut_id": st.one_of(IDS, HOSTILE_TEXTS),
-         "detector_id": HOSTILE_TEXTS, "chainage": HOSTILE_FLOATS, "speed": HOSTILE_FLOATS})
+        {
+            "stamp": GOOD_STAMPS,
+            "cut_id": known,
+            "detector_id": st.sampled_from(["radar_1", "radar_2", "radar_3"]),
+            "chainage": st.floats(60.0, 340.0),
+            "speed": st.floats(0.0, 8.0),
+        },
+        {
+            "stamp": HOSTILE_STAMPS,
+            "cut_id": st.one_of(IDS, HOSTILE_TEXTS),
+            "detector_id": HOSTILE_TEXTS,
+            "chainage": HOSTILE_FLOATS,
+            "speed": HOSTILE_FLOATS,
+        },
+    )
 
 
 class Sender:
@@ -113,15 +158,19 @@ class Sender:
     def build(self, kind: str, spec: dict):
         """The ROS message of ``spec``; ``kind`` is wind, release or measurement."""
         if kind == "wind":
-            msg = WindObservation(speed=spec["speed"], direction_from=spec["direction_from"],
-                                  gust=spec["gust"])
+            msg = WindObservation(
+                speed=spec["speed"], direction_from=spec["direction_from"], gust=spec["gust"]
+            )
             msg.header.frame_id = spec["frame_id"]
         elif kind == "release":
-            msg = ReleaseEvent(speed=spec["speed"], mass=spec["mass"],
-                               wagon_count=spec["wagon_count"],
-                               loading_state=spec["loading_state"],
-                               frontal_area=spec["frontal_area"],
-                               drag_coefficient=spec["drag_coefficient"])
+            msg = ReleaseEvent(
+                speed=spec["speed"],
+                mass=spec["mass"],
+                wagon_count=spec["wagon_count"],
+                loading_state=spec["loading_state"],
+                frontal_area=spec["frontal_area"],
+                drag_coefficient=spec["drag_coefficient"],
+            )
             msg.cut_id = self.cut_id if spec["cut_id"] == "repeat" else spec["cut_id"]
             seq = spec["sequence"]
             if seq == "next":
@@ -137,7 +186,11 @@ class Sender:
             self.sequence = max(self.sequence, seq) if seq != UINT32_MAX else self.sequence
             self.cut_id = msg.cut_id
         else:
-            msg = SpeedMeasurement(cut_id=spec["cut_id"], detector_id=spec["detector_id"],
-                                   chainage=spec["chainage"], speed=spec["speed"])
+            msg = SpeedMeasurement(
+                cut_id=spec["cut_id"],
+                detector_id=spec["detector_id"],
+                chainage=spec["chainage"],
+                speed=spec["speed"],
+            )
         msg.header.stamp = self.stamp(spec["stamp"])
         return msg

@@ -51,8 +51,9 @@ def main() -> int:
         pubs = []
         for suffix, type_name in TOPICS.items():
             sample = build(type_name)
-            pubs.append((node.create_publisher(type(sample), f"{args.prefix}/{suffix}", QOS),
-                         sample))
+            pubs.append(
+                (node.create_publisher(type(sample), f"{args.prefix}/{suffix}", QOS), sample)
+            )
         print("ready", flush=True)
         deadline = time.monotonic() + args.timeout
         count = 0

@@ -48,16 +48,25 @@ T0 = 1_767_592_800.25
 def envelope(cut: str, stamp_s: float, status: Status = Status.OK) -> Envelope:
     k = 3
     return Envelope(
-        cut_id=cut, stamp_s=stamp_s, chainage_name=("a", "b", "c"),
+        cut_id=cut,
+        stamp_s=stamp_s,
+        chainage_name=("a", "b", "c"),
         chainage_m=np.array([10.0, 60.5, 120.0]),
         speed_mps=np.array([[1.0, 2.0, 0.0], [1.5, 2.5, 0.1], [2.0, 3.0, 0.2]]),
         time_s=np.array([[1.0, 5.0, math.nan], [1.1, 5.5, math.nan], [1.2, 6.0, math.nan]]),
         energy_j=np.arange(9.0).reshape(3, k) * 1e4,
-        arrival_probability=np.array([1.0, 0.97, 0.0]), wind_along_track_mps=-3.25,
-        coupling_speed_limit_mps=1.5, coupling_overspeed_probability=0.125,
-        retarder_energy_p50_j=1.5e5, retarder_energy_p95_j=2.5e5, catch_up_gap_p05_s=math.nan,
-        season="winter", calibration_id="yard-2026-winter-v2", samples=2000,
-        status=status | Status.LOW_ARRIVAL_PROBABILITY)
+        arrival_probability=np.array([1.0, 0.97, 0.0]),
+        wind_along_track_mps=-3.25,
+        coupling_speed_limit_mps=1.5,
+        coupling_overspeed_probability=0.125,
+        retarder_energy_p50_j=1.5e5,
+        retarder_energy_p95_j=2.5e5,
+        catch_up_gap_p05_s=math.nan,
+        season="winter",
+        calibration_id="yard-2026-winter-v2",
+        samples=2000,
+        status=status | Status.LOW_ARRIVAL_PROBABILITY,
+    )
 
 
 def sample_records() -> list:
@@ -65,17 +74,32 @@ def sample_records() -> list:
     return [
         ("wind", stamp_ns(T0), WindSample(T0, "anemometer_1", 4.5, 250.0, 6.25)),
         ("wind", stamp_ns(T0 + 1), WindSample(T0 + 1, "anemometer_1", 0.0, 359.5)),
-        ("release", stamp_ns(T0 + 2), Release(T0 + 2, "D01-C0001", 1, 0.9, 68_000.0, 1,
-                                                Loading.LOADED)),
-        ("release", stamp_ns(T0 + 3), Release(T0 + 3, "D01-C0002", 2, 1.1, 44_500.5, 2,
-                                                Loading.UNKNOWN, 10.5, 1.3)),
-        ("release", stamp_ns(T0 + 4), Release(T0 + 4, "D01-C0003", 3, 1.2, 24_000.0, 1,
-                                                Loading.EMPTY)),
-        ("measured_speed", stamp_ns(T0 + 30), Measurement(T0 + 30, "D01-C0001",
-                                                           "retarder_1_entry", 60.0, 4.25)),
+        (
+            "release",
+            stamp_ns(T0 + 2),
+            Release(T0 + 2, "D01-C0001", 1, 0.9, 68_000.0, 1, Loading.LOADED),
+        ),
+        (
+            "release",
+            stamp_ns(T0 + 3),
+            Release(T0 + 3, "D01-C0002", 2, 1.1, 44_500.5, 2, Loading.UNKNOWN, 10.5, 1.3),
+        ),
+        (
+            "release",
+            stamp_ns(T0 + 4),
+            Release(T0 + 4, "D01-C0003", 3, 1.2, 24_000.0, 1, Loading.EMPTY),
+        ),
+        (
+            "measured_speed",
+            stamp_ns(T0 + 30),
+            Measurement(T0 + 30, "D01-C0001", "retarder_1_entry", 60.0, 4.25),
+        ),
         ("envelope", stamp_ns(T0 + 2) + 12_345, envelope("D01-C0001", T0 + 2)),
-        ("envelope", stamp_ns(T0 + 31), envelope("D01-C0001", T0 + 2,
-                                                 Status.UPDATED_FROM_MEASUREMENT)),
+        (
+            "envelope",
+            stamp_ns(T0 + 31),
+            envelope("D01-C0001", T0 + 2, Status.UPDATED_FROM_MEASUREMENT),
+        ),
     ]
 
 
@@ -130,10 +154,10 @@ def test_every_message_type_round_trips_field_by_field(tmp_path: Path, storage: 
     store = typestore()
     raw = read_raw(tmp_path / "bag")
     for rec, (_, _, want) in zip(raw, records, strict=True):
-        assert rec.msgtype == ROLE_TYPES[next(k for k, v in DEFAULT_TOPICS.items()
-                                              if v == rec.topic)]
-        assert_same_message(store.deserialize_cdr(rec.data, rec.msgtype),
-                            to_message(want, store))
+        assert (
+            rec.msgtype == ROLE_TYPES[next(k for k, v in DEFAULT_TOPICS.items() if v == rec.topic)]
+        )
+        assert_same_message(store.deserialize_cdr(rec.data, rec.msgtype), to_message(want, store))
 
 
 def test_message_mapping_matches_the_msg_fields_and_readers() -> None:
@@ -151,8 +175,7 @@ def test_message_mapping_matches_the_msg_fields_and_readers() -> None:
 
 
 @pytest.mark.parametrize("storage", STORAGES)
-def test_connections_carry_definition_and_rosidl_type_hash(tmp_path: Path,
-                                                           storage: str) -> None:
+def test_connections_carry_definition_and_rosidl_type_hash(tmp_path: Path, storage: str) -> None:
     write_bag(tmp_path / "bag", sample_records(), storage)
     info = bag_info(tmp_path / "bag")
     assert info.storage == storage and info.message_count == 8
@@ -170,8 +193,10 @@ def test_connections_carry_definition_and_rosidl_type_hash(tmp_path: Path,
         # the hash rosidl generated when msg_defs was built (make setup installs it)
         generated = installed / f"{msgtype.rsplit('/')[-1]}.json"
         if generated.is_file():
-            hashes = {h["type_name"]: h["hash_string"]
-                      for h in json.loads(generated.read_text())["type_hashes"]}
+            hashes = {
+                h["type_name"]: h["hash_string"]
+                for h in json.loads(generated.read_text())["type_hashes"]
+            }
             assert topic.digest == hashes[msgtype]
     assert "float64[] speed_p05" in info.topics["/envelope"].definition
     # what ros2 bag reads: rosbags' own reader, the metadata and the storage tables
@@ -183,8 +208,10 @@ def test_connections_carry_definition_and_rosidl_type_hash(tmp_path: Path,
     assert "version: 9" in meta and meta.count("type_description_hash") == 4
     if storage == "sqlite3":
         with sqlite3.connect(tmp_path / "bag" / "bag.db3") as db:
-            rows = db.execute("SELECT topic_type, encoding, encoded_message_definition, "
-                              "type_description_hash FROM message_definitions").fetchall()
+            rows = db.execute(
+                "SELECT topic_type, encoding, encoded_message_definition, "
+                "type_description_hash FROM message_definitions"
+            ).fetchall()
         assert {r[0] for r in rows} == set(ROLE_TYPES.values())
         assert all(r[1] == "ros2msg" and r[2] and r[3].startswith("RIHS01_") for r in rows)
 
@@ -266,11 +293,14 @@ def test_not_a_bag_is_refused_with_the_path(tmp_path: Path) -> None:
         read_bag(tmp_path / "nofile")
 
 
-@pytest.mark.parametrize(("name", "storage_file"), [("yard_mcap", "yard_mcap.mcap"),
-                                                    ("yard_sqlite3", "yard_sqlite3.db3")])
+@pytest.mark.parametrize(
+    ("name", "storage_file"),
+    [("yard_mcap", "yard_mcap.mcap"), ("yard_sqlite3", "yard_sqlite3.db3")],
+)
 @pytest.mark.parametrize("keep", [0.5, 0.98])
-def test_truncated_storage_file_is_refused(tmp_path: Path, name: str, storage_file: str,
-                                           keep: float) -> None:
+def test_truncated_storage_file_is_refused(
+    tmp_path: Path, name: str, storage_file: str, keep: float
+) -> None:
     bag = tmp_path / name
     shutil.copytree(DATA / name, bag)
     size = (bag / storage_file).stat().st_size
@@ -295,10 +325,16 @@ def test_wrong_type_on_a_topic_is_refused(tmp_path: Path) -> None:
     with BagWriter(tmp_path / "bag", "sqlite3") as writer:
         writer.write("wind", stamp_ns(T0), sample_records()[0][2])
         writer.add_topic("release", "std_msgs/msg/String")
-        writer.write_raw("release", stamp_ns(T0) + 1,
-                         store.serialize_cdr(string(data="C0001"), "std_msgs/msg/String"))
-    with pytest.raises(InputError, match=r"topic /release of type "
-                       r"hump_predictor_msgs/msg/ReleaseEvent \(it is std_msgs/msg/String\)"):
+        writer.write_raw(
+            "release",
+            stamp_ns(T0) + 1,
+            store.serialize_cdr(string(data="C0001"), "std_msgs/msg/String"),
+        )
+    with pytest.raises(
+        InputError,
+        match=r"topic /release of type "
+        r"hump_predictor_msgs/msg/ReleaseEvent \(it is std_msgs/msg/String\)",
+    ):
         read_bag(tmp_path / "bag")
     with pytest.raises(InputError, match="/release"):
         read_bag(tmp_path / "bag", required=("release",), topics=["wind"])
@@ -315,8 +351,9 @@ def test_type_recorded_with_another_definition_is_refused(tmp_path: Path) -> Non
     store = typestore()
     msg = to_message(sample_records()[0][2], store)
     with Writer(tmp_path / "bag", version=9) as writer:
-        conn = writer.add_connection("/wind", WIND_TYPE, msgdef="float64 speed",
-                                     rihs01="RIHS01_" + "0" * 64)
+        conn = writer.add_connection(
+            "/wind", WIND_TYPE, msgdef="float64 speed", rihs01="RIHS01_" + "0" * 64
+        )
         writer.write(conn, 1, store.serialize_cdr(msg, WIND_TYPE))
     with pytest.raises(InputError, match="recorded with this build's definition"):
         read_bag(tmp_path / "bag")
@@ -324,8 +361,11 @@ def test_type_recorded_with_another_definition_is_refused(tmp_path: Path) -> Non
 
 def test_missing_required_topics_are_named(tmp_path: Path) -> None:
     write_bag(tmp_path / "bag", sample_records()[:2])
-    with pytest.raises(InputError, match=r"required topic\(s\) \['/measured_speed', "
-                       r"'/release'\]") as err:
+    with pytest.raises(
+        InputError,
+        match=r"required topic\(s\) \['/measured_speed', "
+        r"'/release'\]",
+    ) as err:
         read_bag(tmp_path / "bag", required=("release", "/measured_speed"))
     assert str(tmp_path / "bag") in str(err.value)
     assert len(read_bag(tmp_path / "bag", required=("wind",))) == 2
@@ -346,10 +386,18 @@ def test_topic_selection_and_names(tmp_path: Path) -> None:
 
 def test_synth_bag_writes_days_with_their_truth(tmp_path: Path) -> None:
     out = tmp_path / "days"
-    result = synth_bag(out, days=3, seasons=["winter", "summer"], duration_s=120.0,
-                       release_interval_s=30.0, seed=4, storage="sqlite3")
-    assert result.bag == out and result.truth == truth_path_for(out) == tmp_path / \
-        "days.truth.jsonl"
+    result = synth_bag(
+        out,
+        days=3,
+        seasons=["winter", "summer"],
+        duration_s=120.0,
+        release_interval_s=30.0,
+        seed=4,
+        storage="sqlite3",
+    )
+    assert (
+        result.bag == out and result.truth == truth_path_for(out) == tmp_path / "days.truth.jsonl"
+    )
     records = read_bag(out, required=("wind", "release", "measured_speed"))
     releases = [v for _, _, v in records if isinstance(v, Release)]
     assert len(releases) == result.releases >= 9
@@ -369,8 +417,14 @@ def test_synth_bag_writes_days_with_their_truth(tmp_path: Path) -> None:
     measured = {v.cut_id for _, _, v in records if isinstance(v, Measurement)}
     assert measured <= {r.cut_id for r in releases}
     # deterministic, and never overwriting
-    again = synth_bag(tmp_path / "again", days=3, seasons=["winter", "summer"],
-                      duration_s=120.0, release_interval_s=30.0, seed=4)
+    again = synth_bag(
+        tmp_path / "again",
+        days=3,
+        seasons=["winter", "summer"],
+        duration_s=120.0,
+        release_interval_s=30.0,
+        seed=4,
+    )
     for (_, t1, v1), (_, t2, v2) in zip(read_bag(again.bag), records, strict=True):
         assert t1 == t2
         assert_same_value(v1, v2)
@@ -390,7 +444,6 @@ def test_typestore_is_jazzy_plus_our_types() -> None:
     for msgtype in (WIND_TYPE, RELEASE_TYPE, MEASUREMENT_TYPE, ENVELOPE_TYPE):
         assert msgtype in store.types and msgtype not in jazzy.types
     assert store.types[RELEASE_TYPE].LOADING_LOADED == Loading.LOADED
-    assert store.types[ENVELOPE_TYPE].UPDATED_FROM_MEASUREMENT == \
-        Status.UPDATED_FROM_MEASUREMENT
+    assert store.types[ENVELOPE_TYPE].UPDATED_FROM_MEASUREMENT == Status.UPDATED_FROM_MEASUREMENT
     with pytest.raises(InputError, match=r"WindObservation\.msg"):
         typestore(Path("/nonexistent"))

@@ -39,8 +39,9 @@ def params(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def replayed(params: Path, tmp_path_factory: pytest.TempPathFactory):
     out = tmp_path_factory.mktemp("replay")
-    result = replay_offline(DATA / "yard_mcap", params, out_bag=out / "envelopes",
-                            csv_path=out / "envelopes.csv")
+    result = replay_offline(
+        DATA / "yard_mcap", params, out_bag=out / "envelopes", csv_path=out / "envelopes.csv"
+    )
     return result, out
 
 
@@ -68,18 +69,28 @@ def by_hand(bag: Path, params: Path) -> tuple[list[Envelope], Predictor]:
 def assert_same_envelope(got: Envelope, want: Envelope) -> None:
     for name in ("chainage_m", "speed_mps", "time_s", "energy_j", "arrival_probability"):
         np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
-    for name in ("cut_id", "chainage_name", "season", "calibration_id", "samples", "status",
-                 "wind_along_track_mps", "coupling_speed_limit_mps",
-                 "coupling_overspeed_probability", "retarder_energy_p50_j",
-                 "retarder_energy_p95_j"):
+    for name in (
+        "cut_id",
+        "chainage_name",
+        "season",
+        "calibration_id",
+        "samples",
+        "status",
+        "wind_along_track_mps",
+        "coupling_speed_limit_mps",
+        "coupling_overspeed_probability",
+        "retarder_energy_p50_j",
+        "retarder_energy_p95_j",
+    ):
         assert getattr(got, name) == getattr(want, name), name
     gap = (got.catch_up_gap_p05_s, want.catch_up_gap_p05_s)
     assert gap[0] == gap[1] or all(math.isnan(g) for g in gap)
     assert got.stamp_s == pytest.approx(want.stamp_s, abs=1e-9)
 
 
-def test_one_envelope_per_release_and_equal_to_a_predictor_run_by_hand(replayed,
-                                                                       params: Path) -> None:
+def test_one_envelope_per_release_and_equal_to_a_predictor_run_by_hand(
+    replayed, params: Path
+) -> None:
     result, _ = replayed
     releases = [v for _, _, v in read_bag(DATA / "yard_mcap") if isinstance(v, Release)]
     assert result.inputs["release"] == len(releases) == 30
@@ -99,13 +110,15 @@ def test_one_envelope_per_release_and_equal_to_a_predictor_run_by_hand(replayed,
     names = [d.name for d in result.diagnostics]
     assert names == ["wind", "releases", "calibration", "validation"]
     assert result.span_s == pytest.approx(
-        (read_bag(DATA / "yard_mcap")[-1][1] - read_bag(DATA / "yard_mcap")[0][1]) * 1e-9)
+        (read_bag(DATA / "yard_mcap")[-1][1] - read_bag(DATA / "yard_mcap")[0][1]) * 1e-9
+    )
 
 
 def test_envelopes_are_stamped_with_the_receive_time_of_their_input(replayed) -> None:
     result, _ = replayed
-    received = {t for _, t, v in read_bag(DATA / "yard_mcap")
-                if isinstance(v, Release | Measurement)}
+    received = {
+        t for _, t, v in read_bag(DATA / "yard_mcap") if isinstance(v, Release | Measurement)
+    }
     assert all(t in received for t, _ in result.envelopes)
     times = [t for t, _ in result.envelopes]
     assert times == sorted(times)
@@ -125,15 +138,18 @@ def test_csv_has_the_header_and_one_row_per_envelope_and_chainage(replayed) -> N
             assert row[col["cut_id"]] == env.cut_id
             assert row[col["chainage_name"]] == env.chainage_name[j]
             assert float(row[col["stamp_s"]]) == pytest.approx(env.stamp_s, abs=1e-6)
-            assert (row[col["season"]], row[col["calibration_id"]]) == (env.season,
-                                                                        env.calibration_id)
+            assert (row[col["season"]], row[col["calibration_id"]]) == (
+                env.season,
+                env.calibration_id,
+            )
             assert int(row[col["status"]]) == int(env.status)
             for i, pct in enumerate(("p05", "p50", "p95")):
                 assert float(row[col[f"speed_{pct}"]]) == env.speed_mps[i, j]
                 assert float(row[col[f"energy_{pct}"]]) == env.energy_j[i, j]
                 text = row[col[f"time_{pct}"]]
-                assert (text == "" and math.isnan(env.time_s[i, j])) or \
-                    float(text) == env.time_s[i, j]
+                assert (text == "" and math.isnan(env.time_s[i, j])) or float(text) == env.time_s[
+                    i, j
+                ]
             assert float(row[col["arrival_probability"]]) == env.arrival_probability[j]
 
 
@@ -146,10 +162,12 @@ def test_output_bag_reads_back_equal(replayed) -> None:
 
 
 def test_the_sqlite3_bag_replays_too(params: Path, tmp_path: Path) -> None:
-    result = replay_offline(DATA / "yard_sqlite3", params, out_bag=tmp_path / "e",
-                            storage="sqlite3")
-    truth = [json.loads(line) for line in
-             (DATA / "yard_sqlite3.truth.jsonl").read_text().splitlines()]
+    result = replay_offline(
+        DATA / "yard_sqlite3", params, out_bag=tmp_path / "e", storage="sqlite3"
+    )
+    truth = [
+        json.loads(line) for line in (DATA / "yard_sqlite3.truth.jsonl").read_text().splitlines()
+    ]
     assert [e.cut_id for e in result.release_envelopes] == [t["cut_id"] for t in truth]
     expected, _ = by_hand(DATA / "yard_sqlite3", params)
     for (_, got), want in zip(result.envelopes, expected, strict=True):
@@ -161,10 +179,12 @@ def test_the_sqlite3_bag_replays_too(params: Path, tmp_path: Path) -> None:
 def test_truth_sidecars_match_their_bags() -> None:
     for name in ("yard_mcap", "yard_sqlite3"):
         releases = [(t, v) for _, t, v in read_bag(DATA / name) if isinstance(v, Release)]
-        truth = [json.loads(line) for line in
-                 (DATA / f"{name}.truth.jsonl").read_text().splitlines()]
-        assert [(t["cut_id"], t["release_time_ns"], t["sequence"]) for t in truth] == \
-            [(v.cut_id, t, v.sequence) for t, v in releases]
+        truth = [
+            json.loads(line) for line in (DATA / f"{name}.truth.jsonl").read_text().splitlines()
+        ]
+        assert [(t["cut_id"], t["release_time_ns"], t["sequence"]) for t in truth] == [
+            (v.cut_id, t, v.sequence) for t, v in releases
+        ]
 
 
 def test_outputs_are_checked_before_the_work(params: Path, tmp_path: Path) -> None:
@@ -186,8 +206,13 @@ def test_load_config_accepts_every_form(params: Path) -> None:
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "hump_predictor.cli.main", *args],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+    return subprocess.run(
+        [sys.executable, "-m", "hump_predictor.cli.main", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
 
 
 def test_replay_offline_command_loads_no_ros(params: Path, tmp_path: Path) -> None:
@@ -200,9 +225,11 @@ def test_replay_offline_command_loads_no_ros(params: Path, tmp_path: Path) -> No
         "ros = sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy' "
         "or m.split('.')[0].endswith('_msgs'))\n"
         "print('ROS', ros)\n"
-        "sys.exit(code)\n")
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         timeout=300, cwd=ROOT)
+        "sys.exit(code)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, cwd=ROOT
+    )
     assert out.returncode == 0, out.stderr
     assert "ROS []" in out.stdout
     assert "9 envelopes at release" in out.stdout
@@ -219,8 +246,18 @@ def test_replay_command_errors_exit_2_with_one_line(tmp_path: Path) -> None:
 
 
 def test_synth_command_writes_a_bag_and_refuses_to_overwrite(tmp_path: Path) -> None:
-    out = cli("synth", str(tmp_path / "day"), "--duration-s", "60", "--seasons", "winter",
-              "--storage", "sqlite3", "--seed", "3")
+    out = cli(
+        "synth",
+        str(tmp_path / "day"),
+        "--duration-s",
+        "60",
+        "--seasons",
+        "winter",
+        "--storage",
+        "sqlite3",
+        "--seed",
+        "3",
+    )
     assert out.returncode == 0, out.stderr
     assert "wrote" in out.stdout and (tmp_path / "day.truth.jsonl").is_file()
     records = read_bag(tmp_path / "day", required=("release",))

@@ -16,8 +16,12 @@ from hump_predictor.physics.profile import default_yard
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "hump_predictor.cli.main", *args],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "hump_predictor.cli.main", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_reproduce_json_has_the_published_keys_and_values() -> None:
@@ -26,15 +30,32 @@ def test_reproduce_json_has_the_published_keys_and_values() -> None:
     data = json.loads(out.stdout)
     assert set(data["verification"]) >= {"analytic_mps", "numeric_mps", "relative_difference"}
     assert len(data["table2"]) == 6
-    row_keys = {"loading", "mass_kg", "wind_mps", "ideal_mps", "constant_mps",
-                "relative_wind_mps", "time_s", "energy_J"}
+    row_keys = {
+        "loading",
+        "mass_kg",
+        "wind_mps",
+        "ideal_mps",
+        "constant_mps",
+        "relative_wind_mps",
+        "time_s",
+        "energy_J",
+    }
     for row in data["table2"]:
         assert row_keys <= set(row)
         expected = paper.TABLE2[(row["loading"], row["mass_kg"], row["wind_mps"])][2]
         assert abs(row["relative_wind_mps"] - expected) <= 0.002
     assert set(data["factorial"]) == {
-        "wind", "grade", "resistance", "mass", "grade:resistance", "grade:wind", "grade:mass",
-        "resistance:wind", "resistance:mass", "wind:mass"}
+        "wind",
+        "grade",
+        "resistance",
+        "mass",
+        "grade:resistance",
+        "grade:wind",
+        "grade:mass",
+        "resistance:wind",
+        "resistance:mass",
+        "wind:mass",
+    }
 
 
 def test_reproduce_text_shows_ours_paper_and_difference() -> None:
@@ -48,8 +69,14 @@ def test_simulate_json_baseline() -> None:
     out = cli("simulate", "--json")
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
-    assert set(data) == {"end_speed_mps", "time_s", "energy_J", "arrived", "stop_chainage_m",
-                         "chainages"}
+    assert set(data) == {
+        "end_speed_mps",
+        "time_s",
+        "energy_J",
+        "arrived",
+        "stop_chainage_m",
+        "chainages",
+    }
     assert data["end_speed_mps"] == pytest.approx(4.1667, abs=1e-4)
     assert data["arrived"] is True and data["stop_chainage_m"] is None
     assert data["chainages"][0]["name"] == "end"
@@ -79,24 +106,34 @@ def test_simulate_profile_file_and_history(tmp_path: Path) -> None:
 
 def test_simulate_stall_is_reported_not_raised(tmp_path: Path) -> None:
     profile = tmp_path / "counter.yaml"
-    profile.write_text(yaml.safe_dump({"section_length_m": [60, 200],
-                                       "section_gradient_permille": [18, -10],
-                                       "chainage_name": ["a", "b"], "chainage_m": [60, 260]}))
+    profile.write_text(
+        yaml.safe_dump(
+            {
+                "section_length_m": [60, 200],
+                "section_gradient_permille": [18, -10],
+                "chainage_name": ["a", "b"],
+                "chainage_m": [60, 260],
+            }
+        )
+    )
     out = cli("simulate", "--profile", str(profile))
     assert out.returncode == 0, out.stderr
     assert "STALL: the cut stops at" in out.stdout and "not reached" in out.stdout
 
 
-@pytest.mark.parametrize(("args", "fragment"), [
-    (("--mass-t", "0.068"), "--mass-t = 0.068 [t]"),
-    (("--gradient-permille", "0.018"), "looks like 18 permille"),
-    (("--resistance-permille", "-1"), "resistance_permille = -1.0 [permille]"),
-    (("--dt-s", "0", "--method", "paper"), "dt_s = 0.0 [s]"),
-    (("--area-m2", "-2"), "frontal_area_m2 = -2.0 [m^2]"),
-    (("--v0-mps", "nan"), "release_speed_mps = nan [m/s]"),
-    (("--profile", "/nonexistent.yaml"), "--profile = '/nonexistent.yaml'"),
-    (("--profile", "x.yaml", "--length-m", "50"), "either --profile"),
-])
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (("--mass-t", "0.068"), "--mass-t = 0.068 [t]"),
+        (("--gradient-permille", "0.018"), "looks like 18 permille"),
+        (("--resistance-permille", "-1"), "resistance_permille = -1.0 [permille]"),
+        (("--dt-s", "0", "--method", "paper"), "dt_s = 0.0 [s]"),
+        (("--area-m2", "-2"), "frontal_area_m2 = -2.0 [m^2]"),
+        (("--v0-mps", "nan"), "release_speed_mps = nan [m/s]"),
+        (("--profile", "/nonexistent.yaml"), "--profile = '/nonexistent.yaml'"),
+        (("--profile", "x.yaml", "--length-m", "50"), "either --profile"),
+    ],
+)
 def test_bad_input_exits_2_with_a_clear_message(args: tuple, fragment: str) -> None:
     out = cli("simulate", *args)
     assert out.returncode == 2
@@ -108,11 +145,15 @@ def test_figures_are_written_as_png(tmp_path: Path) -> None:
     out = cli("figures", "--out", str(tmp_path))
     assert out.returncode == 0, out.stderr
     paths = [Path(p) for p in out.stdout.split()]
-    assert {p.name for p in paths} >= {"fig4_model_levels.png", "fig5_speed_distance.png",
-                                       "fig6_speed_time.png", "fig7_factorial_effects.png",
-                                       "fig8_response_surface.png",
-                                       "fig9_monte_carlo_histogram.png",
-                                       "fig9b_rank_correlations.png"}
+    assert {p.name for p in paths} >= {
+        "fig4_model_levels.png",
+        "fig5_speed_distance.png",
+        "fig6_speed_time.png",
+        "fig7_factorial_effects.png",
+        "fig8_response_surface.png",
+        "fig9_monte_carlo_histogram.png",
+        "fig9b_rank_correlations.png",
+    }
     for path in paths:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000
 
@@ -123,12 +164,34 @@ def test_calibrate_writes_a_season_file_the_node_accepts(tmp_path: Path) -> None
     from hump_predictor.params.season import load_season_file
 
     bag = tmp_path / "days"
-    out = cli("synth", str(bag), "--days", "2", "--seasons", "summer", "--duration-s", "2400",
-              "--seed", "4", "--release-interval-s", "45")
+    out = cli(
+        "synth",
+        str(bag),
+        "--days",
+        "2",
+        "--seasons",
+        "summer",
+        "--duration-s",
+        "2400",
+        "--seed",
+        "4",
+        "--release-interval-s",
+        "45",
+    )
     assert out.returncode == 0, out.stderr
     result = tmp_path / "calibration"
-    out = cli("calibrate", str(bag), "--season", "summer", "--seed", "1", "--out", str(result),
-              "--champion", str(Path(__file__).parents[2] / "config" / "season_example.yaml"))
+    out = cli(
+        "calibrate",
+        str(bag),
+        "--season",
+        "summer",
+        "--seed",
+        "1",
+        "--out",
+        str(result),
+        "--champion",
+        str(Path(__file__).parents[2] / "config" / "season_example.yaml"),
+    )
     assert out.returncode == 0, out.stderr
     assert "kept blind" in out.stdout and "champion/challenger:" in out.stdout
     season = load_season_file(result / "season_summer.yaml")

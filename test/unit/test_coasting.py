@@ -21,8 +21,13 @@ def days():
     config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": 2000})
     events = []
     for day in range(3):
-        events += generate_stream(START + day * 86_400.0, 2 * 3600.0, seed=20 + day,
-                                  release_interval_s=45.0, season="summer").events
+        events += generate_stream(
+            START + day * 86_400.0,
+            2 * 3600.0,
+            seed=20 + day,
+            release_interval_s=45.0,
+            season="summer",
+        ).events
     runs = coasting.runs_from_events(events, config, season="summer")
     split = coasting.split_runs(runs, "day", 0.5, seed=3)
     calib = [r for r in runs if r.key in set(split.calibration_ids)]
@@ -51,8 +56,10 @@ def test_calibration_recovers_each_class_mean_within_02_permille(days) -> None:
     for loading in (Loading.EMPTY, Loading.LOADED):
         true = truth.distribution("summer", loading)
         fit = found[loading.label]
-        print(f"{loading.label}: fitted {fit.mean_permille:.3f} +/- {fit.std_permille:.3f}, "
-              f"truth {true.mean:.3f} +/- {true.std:.3f} permille ({fit.runs} runs)")
+        print(
+            f"{loading.label}: fitted {fit.mean_permille:.3f} +/- {fit.std_permille:.3f}, "
+            f"truth {true.mean:.3f} +/- {true.std:.3f} permille ({fit.runs} runs)"
+        )
         assert abs(fit.mean_permille - true.mean) < 0.2
         assert abs(fit.std_permille - true.std) < 0.15
 
@@ -61,8 +68,10 @@ def test_blind_validation_coverage_is_85_to_95_percent(days) -> None:
     *_, scored = days
     inside = float(np.mean([r["inside"] for r in scored.rows]))
     errors = np.array([r["error_mps"] for r in scored.rows])
-    print(f"{len(errors)} blind readings: bias {errors.mean():+.3f} m/s, "
-          f"RMSE {np.sqrt((errors**2).mean()):.3f} m/s, P5-P95 coverage {inside:.4f}")
+    print(
+        f"{len(errors)} blind readings: bias {errors.mean():+.3f} m/s, "
+        f"RMSE {np.sqrt((errors**2).mean()):.3f} m/s, P5-P95 coverage {inside:.4f}"
+    )
     assert len(errors) > 100
     assert 0.85 <= inside <= 0.95
     classes = set(scored.by_class)
@@ -76,8 +85,9 @@ def test_survey_error_is_flagged_and_a_true_profile_is_not(days) -> None:
     gradient = list(config["profile.section_gradient_permille"])
     gradient[4] += 1.0  # the survey is 1 permille off on two late sections
     gradient[5] += 1.0
-    wrong = PredictorConfig.from_parameters({**config.values,
-                                             "profile.section_gradient_permille": gradient})
+    wrong = PredictorConfig.from_parameters(
+        {**config.values, "profile.section_gradient_permille": gradient}
+    )
     warnings = coasting.identifiability_warnings(coasting.profile_consistency(runs, wrong))
     assert warnings and all("gradient (survey) error" in w for w in warnings)
 

@@ -67,27 +67,38 @@ def test_unbounded_family_refused_where_it_can_leave_the_physical_range() -> Non
 
 def test_from_mapping_every_kind() -> None:
     assert from_mapping("x", 3.0) == Fixed(3.0)
-    assert from_mapping("x", {"kind": "triangular", "low": 1, "mode": 2, "high": 3}) == \
-        Triangular(1, 2, 3)
+    assert from_mapping("x", {"kind": "triangular", "low": 1, "mode": 2, "high": 3}) == Triangular(
+        1, 2, 3
+    )
     assert from_mapping("x", {"kind": "gamma", "mean": 1.5, "std": 0.5}) == Gamma(1.5, 0.5)
-    assert from_mapping("x", {"kind": "truncated_normal", "mean": 0, "std": 1, "low": -1,
-                              "high": 1}) == TruncatedNormal(0, 1, -1, 1)
+    assert from_mapping(
+        "x", {"kind": "truncated_normal", "mean": 0, "std": 1, "low": -1, "high": 1}
+    ) == TruncatedNormal(0, 1, -1, 1)
     assert from_mapping("x", {"kind": "empirical", "values": [1, 2]}) == Empirical((1.0, 2.0))
-    mixed = from_mapping("x", {"kind": "mixture", "weights": [0.5, 0.5],
-                               "components": [1.0, {"kind": "uniform", "low": 0, "high": 1}]})
+    mixed = from_mapping(
+        "x",
+        {
+            "kind": "mixture",
+            "weights": [0.5, 0.5],
+            "components": [1.0, {"kind": "uniform", "low": 0, "high": 1}],
+        },
+    )
     assert mixed == Mixture((Fixed(1.0), Uniform(0.0, 1.0)), (0.5, 0.5))
 
 
-@pytest.mark.parametrize(("data", "fragment"), [
-    ({"kind": "weibull"}, "x.kind = 'weibull'"),
-    ({"kind": "uniform", "low": 1}, "uniform takes exactly the keys"),
-    ({"kind": "uniform", "low": 2, "high": 1}, "uniform.high = 1"),
-    ({"kind": "triangular", "low": 1, "mode": 5, "high": 3}, "triangular.mode = 5"),
-    ({"kind": "gamma", "mean": -1, "std": 1}, "gamma.mean = -1"),
-    ({"kind": "normal", "mean": float("nan"), "std": 1}, "x.mean = nan"),
-    ({"kind": "mixture", "components": [1.0, 2.0], "weights": [0.5, 0.6]}, "sum(mixture"),
-    ("fast", "a number or a mapping"),
-])
+@pytest.mark.parametrize(
+    ("data", "fragment"),
+    [
+        ({"kind": "weibull"}, "x.kind = 'weibull'"),
+        ({"kind": "uniform", "low": 1}, "uniform takes exactly the keys"),
+        ({"kind": "uniform", "low": 2, "high": 1}, "uniform.high = 1"),
+        ({"kind": "triangular", "low": 1, "mode": 5, "high": 3}, "triangular.mode = 5"),
+        ({"kind": "gamma", "mean": -1, "std": 1}, "gamma.mean = -1"),
+        ({"kind": "normal", "mean": float("nan"), "std": 1}, "x.mean = nan"),
+        ({"kind": "mixture", "components": [1.0, 2.0], "weights": [0.5, 0.6]}, "sum(mixture"),
+        ("fast", "a number or a mapping"),
+    ],
+)
 def test_bad_distributions_are_named(data, fragment: str) -> None:
     with pytest.raises(InputError) as info:
         from_mapping("x", data)

@@ -45,8 +45,13 @@ def test_engine_matches_closed_forms_sample_by_sample() -> None:
     run = integrate_distance(profile, samples)
     coef = coefficients(profile, samples, ModelLevel.WIND, 9.81)
     for i in range(samples.size):
-        v, t = exact.section_speed(samples.release_speed_mps[i], 60.0, coef.a_static[i, 0],
-                                   coef.drag[i], samples.wind_mps[i])
+        v, t = exact.section_speed(
+            samples.release_speed_mps[i],
+            60.0,
+            coef.a_static[i, 0],
+            coef.drag[i],
+            samples.wind_mps[i],
+        )
         assert abs(run.speed_mps[i, 0] - v) < 1e-4
         assert abs(run.time_s[i, 0] - t) < 1e-3
 
@@ -57,9 +62,12 @@ def test_engine_equals_the_single_cut_method_sample_by_sample() -> None:
     run = integrate_distance(profile, samples)
     for i in range(samples.size):
         scenario = Scenario(
-            cut=Cut(mass_kg=samples.mass_kg[i], kappa=samples.kappa[i],
-                    frontal_area_m2=samples.frontal_area_m2[i],
-                    drag_coefficient=samples.drag_coefficient[i]),
+            cut=Cut(
+                mass_kg=samples.mass_kg[i],
+                kappa=samples.kappa[i],
+                frontal_area_m2=samples.frontal_area_m2[i],
+                drag_coefficient=samples.drag_coefficient[i],
+            ),
             environment=Environment(wind_mps=samples.wind_mps[i]),
             release_speed_mps=samples.release_speed_mps[i],
             resistance_permille=samples.resistance_permille[i],
@@ -87,10 +95,13 @@ def test_seed_reproducible_and_seeds_differ() -> None:
 def test_non_arrival_accounting_against_the_energy_balance() -> None:
     """Zero drag: a sample stops on the counter-slope iff its kinetic energy at the crest
     end is below the work the counter-slope and resistance take over its length."""
-    profile = Profile.from_arrays([60.0, 120.0], [18.0, -4.0], ["crest_end", "far"],
-                                  [60.0, 180.0])
-    spec = EnsembleSpec(release_speed_mps=Uniform(0.25, 0.8), mass_kg=Fixed(68_000),
-                        resistance_permille=Uniform(1.0, 4.0), drag_coefficient=Fixed(0.0))
+    profile = Profile.from_arrays([60.0, 120.0], [18.0, -4.0], ["crest_end", "far"], [60.0, 180.0])
+    spec = EnsembleSpec(
+        release_speed_mps=Uniform(0.25, 0.8),
+        mass_kg=Fixed(68_000),
+        resistance_permille=Uniform(1.0, 4.0),
+        drag_coefficient=Fixed(0.0),
+    )
     summary = run_ensemble(profile, spec, 4000, seed=4, percentiles=(1, 5, 50, 95))
     samples = draw(4000, seed=4, spec=spec)
     f = samples.resistance_permille / 1000
@@ -137,23 +148,33 @@ def test_summary_percentiles_are_ordered_and_energies_consistent() -> None:
 
 
 def test_latin_hypercube_is_stratified_and_paired_to_independence() -> None:
-    spec = EnsembleSpec(release_speed_mps=Uniform(0.25, 0.8), mass_kg=Uniform(24_000, 68_000),
-                        wind_mps=Triangular(-15.0, 0.0, 15.0),
-                        resistance_permille=Triangular(1.8, 2.5, 4.2))
+    spec = EnsembleSpec(
+        release_speed_mps=Uniform(0.25, 0.8),
+        mass_kg=Uniform(24_000, 68_000),
+        wind_mps=Triangular(-15.0, 0.0, 15.0),
+        resistance_permille=Triangular(1.8, 2.5, 4.2),
+    )
     n = 2000
     lhs = spec.sample(np.random.default_rng(3), n, "lhs")
     # one draw in each of n equal-probability strata, for every input
     strata = np.floor((lhs.release_speed_mps - 0.25) / 0.55 * n).astype(int)
     assert sorted(strata.tolist()) == list(range(n))
-    columns = np.column_stack([lhs.release_speed_mps, lhs.mass_kg, lhs.wind_mps,
-                               lhs.resistance_permille])
+    columns = np.column_stack(
+        [lhs.release_speed_mps, lhs.mass_kg, lhs.wind_mps, lhs.resistance_permille]
+    )
     ranks = np.argsort(np.argsort(columns, axis=0), axis=0)
     off = np.corrcoef(ranks, rowvar=False)[~np.eye(4, dtype=bool)]
     assert np.max(np.abs(off)) < 0.01  # random draws of this size scatter by about 0.02
     plain = spec.sample(np.random.default_rng(3), n)
-    raw = np.corrcoef(np.argsort(np.argsort(np.column_stack(
-        [plain.release_speed_mps, plain.mass_kg, plain.wind_mps]), axis=0), axis=0),
-        rowvar=False)[~np.eye(3, dtype=bool)]
+    raw = np.corrcoef(
+        np.argsort(
+            np.argsort(
+                np.column_stack([plain.release_speed_mps, plain.mass_kg, plain.wind_mps]), axis=0
+            ),
+            axis=0,
+        ),
+        rowvar=False,
+    )[~np.eye(3, dtype=bool)]
     assert np.max(np.abs(raw)) > np.max(np.abs(off))
     with pytest.raises(InputError, match="'random' or 'lhs'"):
         spec.sample(np.random.default_rng(3), n, "sobol")

@@ -21,20 +21,29 @@ ROUNDING_S = 1e-5
 
 
 def one(mass_kg: float = 68_000.0, wind_mps: float = 0.0, v0: float = 0.5, **cut) -> SampleSet:
-    return SampleSet.from_scenario(Scenario(cut=Cut(mass_kg=mass_kg, **cut),
-                                            environment=Environment(wind_mps=wind_mps),
-                                            release_speed_mps=v0))
+    return SampleSet.from_scenario(
+        Scenario(
+            cut=Cut(mass_kg=mass_kg, **cut),
+            environment=Environment(wind_mps=wind_mps),
+            release_speed_mps=v0,
+        )
+    )
 
 
 def yard_cuts(n: int, min_speed_mps: float, wind_mps: float, seed: int) -> SampleSet:
     """``n`` cuts released at [min_speed_mps, 2) m/s into ``wind_mps``, light to heavy."""
     rng = np.random.default_rng(seed)
-    return SampleSet(release_speed_mps=rng.uniform(min_speed_mps, 2.0, n),
-                     mass_kg=rng.uniform(24_000, 90_000, n), kappa=0.06,
-                     frontal_area_m2=9.5, drag_coefficient=1.2,
-                     resistance_permille=rng.uniform(1.0, 2.0, n),
-                     gradient_offset_permille=0.0, wind_mps=wind_mps,
-                     air_density_kgpm3=1.225)
+    return SampleSet(
+        release_speed_mps=rng.uniform(min_speed_mps, 2.0, n),
+        mass_kg=rng.uniform(24_000, 90_000, n),
+        kappa=0.06,
+        frontal_area_m2=9.5,
+        drag_coefficient=1.2,
+        resistance_permille=rng.uniform(1.0, 2.0, n),
+        gradient_offset_permille=0.0,
+        wind_mps=wind_mps,
+        air_density_kgpm3=1.225,
+    )
 
 
 def test_eq5_zero_drag_single_section() -> None:
@@ -47,8 +56,13 @@ def test_eq5_zero_drag_single_section() -> None:
 
 
 def test_eq5_zero_drag_every_chainage_of_a_multisection_profile() -> None:
-    profile = Profile.from_arrays([40.0, 70.0, 90.0], [35.0, 10.0, -4.0], ["a", "b", "c", "d"],
-                                  [25.0, 40.0, 150.0, 200.0], [0.0, 0.6, 0.0])
+    profile = Profile.from_arrays(
+        [40.0, 70.0, 90.0],
+        [35.0, 10.0, -4.0],
+        ["a", "b", "c", "d"],
+        [25.0, 40.0, 150.0, 200.0],
+        [0.0, 0.6, 0.0],
+    )
     run = integrate_distance(profile, one(drag_coefficient=0.0, v0=1.2))
     v, t = 1.2, 0.0
     expected_v, expected_t = [], []
@@ -84,9 +98,12 @@ def test_drag_closed_form_single_section(mass_kg: float, wind_mps: float) -> Non
 
 
 def test_closed_form_chained_over_long_descending_profile_with_tailwind_faster_than_cut() -> None:
-    profile = Profile.from_arrays([60.0, 200.0, 300.0, 400.0], [18.0, 8.0, 5.0, 3.0],
-                                  [f"p{i}" for i in range(8)],
-                                  [30.0, 60.0, 100.0, 260.0, 400.0, 560.0, 800.0, 960.0])
+    profile = Profile.from_arrays(
+        [60.0, 200.0, 300.0, 400.0],
+        [18.0, 8.0, 5.0, 3.0],
+        [f"p{i}" for i in range(8)],
+        [30.0, 60.0, 100.0, 260.0, 400.0, 560.0, 800.0, 960.0],
+    )
     samples = one(mass_kg=24_000.0, wind_mps=15.0)
     coef = coefficients(profile, samples, ModelLevel.WIND, 9.81)
     run = integrate_distance(profile, samples)
@@ -142,7 +159,9 @@ def test_paper_method_converges_to_reference_at_first_order() -> None:
     samples = one(mass_kg=24_000.0, wind_mps=-12.0)
     profile = paper_profile()
     reference = reference_run(profile, samples, 0)[0][0]
-    errors = [abs(integrate_time(profile, samples, dt_s=dt).speed_mps[0, 0] - reference)
-              for dt in (0.02, 0.01, 0.005)]
+    errors = [
+        abs(integrate_time(profile, samples, dt_s=dt).speed_mps[0, 0] - reference)
+        for dt in (0.02, 0.01, 0.005)
+    ]
     assert errors[0] > errors[1] > errors[2]
     assert errors[1] / errors[2] == pytest.approx(2.0, rel=0.25)

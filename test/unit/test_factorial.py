@@ -27,9 +27,10 @@ def test_three_factors_three_levels_known_model() -> None:
 def test_two_level_interaction_equals_the_signed_contrast() -> None:
     rng = np.random.default_rng(3)
     table = dict(zip([(i, j) for i in (0, 1) for j in (0, 1)], rng.normal(size=4), strict=True))
-    result = run_factorial({"x": (0.0, 1.0), "y": (0.0, 1.0)},
-                           lambda d: np.array([table[(int(a), int(b))]
-                                               for a, b in zip(d["x"], d["y"], strict=True)]))
+    result = run_factorial(
+        {"x": (0.0, 1.0), "y": (0.0, 1.0)},
+        lambda d: np.array([table[(int(a), int(b))] for a, b in zip(d["x"], d["y"], strict=True)]),
+    )
     sign = (2 * result.design[:, 0] - 1) * (2 * result.design[:, 1] - 1)
     contrast = result.response[sign > 0].mean() - result.response[sign < 0].mean()
     assert result.interaction["x:y"] == pytest.approx(contrast)

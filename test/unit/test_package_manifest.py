@@ -46,11 +46,15 @@ IMPORT_TO_ROSDEP = {
 }
 
 # Our own top-level packages/modules, never dependencies.
-OWN = {"hump_predictor"} | {
-    p.stem if p.is_file() else p.name
-    for p in TEST_DIR.iterdir()
-    if p.suffix == ".py" or (p.is_dir() and (p / "__init__.py").exists())
-} | {p.stem for p in (TEST_DIR / "helpers").glob("*.py")}
+OWN = (
+    {"hump_predictor"}
+    | {
+        p.stem if p.is_file() else p.name
+        for p in TEST_DIR.iterdir()
+        if p.suffix == ".py" or (p.is_dir() and (p / "__init__.py").exists())
+    }
+    | {p.stem for p in (TEST_DIR / "helpers").glob("*.py")}
+)
 
 
 def _parse(path: Path):
@@ -84,8 +88,16 @@ def test_main_package_manifest(main_pkg):
     assert main_pkg.package_format == 3
     assert _build_type(main_pkg) == "ament_python"
     run = _names(main_pkg.exec_depends)
-    for dep in ("rclpy", "std_msgs", "diagnostic_msgs", "hump_predictor_msgs",
-                "python3-numpy", "python3-scipy", "python3-yaml", "python3-matplotlib"):
+    for dep in (
+        "rclpy",
+        "std_msgs",
+        "diagnostic_msgs",
+        "hump_predictor_msgs",
+        "python3-numpy",
+        "python3-scipy",
+        "python3-yaml",
+        "python3-matplotlib",
+    ):
         assert dep in run, f"package.xml: {dep} must be an exec dependency"
     tests = _names(main_pkg.test_depends)
     for dep in ("python3-pytest", "python3-hypothesis"):

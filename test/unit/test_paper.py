@@ -25,13 +25,17 @@ def test_verification_eq5_within_002_percent() -> None:
     check = verification()
     side_by_side("Eq. 5 analytic [m/s]", check.analytic_mps, paper.VERIFICATION["analytic_mps"])
     side_by_side("paper method, interpolated [m/s]", check.numeric_mps, check.analytic_mps)
-    msg = side_by_side("paper method, first state past L [m/s]", check.first_past_end_mps,
-                       paper.VERIFICATION["numeric_mps"])
+    msg = side_by_side(
+        "paper method, first state past L [m/s]",
+        check.first_past_end_mps,
+        paper.VERIFICATION["numeric_mps"],
+    )
     assert check.analytic_mps == pytest.approx(paper.VERIFICATION["analytic_mps"], abs=5e-7)
     assert abs(check.relative_difference) < 0.0002
     # the paper's 4.179444 is the uninterpolated first state beyond L of the same scheme
-    assert check.first_past_end_mps == pytest.approx(paper.VERIFICATION["numeric_mps"],
-                                                     abs=5e-7), msg
+    assert check.first_past_end_mps == pytest.approx(
+        paper.VERIFICATION["numeric_mps"], abs=5e-7
+    ), msg
 
 
 @pytest.mark.parametrize("method", [Method.ACCURATE, Method.PAPER])
@@ -40,8 +44,11 @@ def test_table2_speeds_within_0002(method: Method) -> None:
     for row in table2(method):
         ref = paper.TABLE2[(row.loading, row.mass_kg, row.wind_mps)]
         for i, key in enumerate(("ideal_mps", "constant_mps", "relative_wind_mps")):
-            line = side_by_side(f"{method.value} {row.loading} {row.wind_mps:+.0f} {key}",
-                                getattr(row, key), ref[i])
+            line = side_by_side(
+                f"{method.value} {row.loading} {row.wind_mps:+.0f} {key}",
+                getattr(row, key),
+                ref[i],
+            )
             if abs(getattr(row, key) - ref[i]) > SPEED_TOL_MPS:
                 failures.append(line)
     assert not failures, "\n".join(failures)
@@ -51,15 +58,19 @@ def test_table2_deviations_time_and_energy() -> None:
     rows = {(r.loading, r.wind_mps): r for r in table2()}
     for (loading, wind), (ideal_pct, constant_pct) in paper.TABLE2_DEVIATION_PCT.items():
         row = rows[(loading, wind)]
-        side_by_side(f"{loading} {wind:+.0f} ideal deviation [%]", row.ideal_deviation_pct,
-                     ideal_pct)
+        side_by_side(
+            f"{loading} {wind:+.0f} ideal deviation [%]", row.ideal_deviation_pct, ideal_pct
+        )
         assert row.ideal_deviation_pct == pytest.approx(ideal_pct, abs=0.06)
         assert row.constant_deviation_pct == pytest.approx(constant_pct, abs=0.06)
     for wind, time_s in paper.LOADED_TIME_S.items():
         row = rows[("loaded", wind)]
         side_by_side(f"loaded {wind:+.0f} time [s]", row.time_s, time_s)
-        side_by_side(f"loaded {wind:+.0f} energy [MJ]", row.energy_J / 1e6,
-                     paper.LOADED_ENERGY_J[wind] / 1e6)
+        side_by_side(
+            f"loaded {wind:+.0f} energy [MJ]",
+            row.energy_J / 1e6,
+            paper.LOADED_ENERGY_J[wind] / 1e6,
+        )
         assert row.time_s == pytest.approx(time_s, abs=0.015)
         assert row.energy_J == pytest.approx(paper.LOADED_ENERGY_J[wind], abs=0.0006e6)
 

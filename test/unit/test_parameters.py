@@ -31,8 +31,11 @@ def test_yaml_documents_every_key_with_its_unit_and_default() -> None:
     table = parameter_table()
     for name, spec in table.items():
         leaf = name.rsplit(".", 1)[-1]
-        index = next(i for i, line in enumerate(lines) if line.strip().startswith(f"{leaf}:")
-                     and _path_of(lines, i) == name)
+        index = next(
+            i
+            for i, line in enumerate(lines)
+            if line.strip().startswith(f"{leaf}:") and _path_of(lines, i) == name
+        )
         comment = lines[index - 1].strip()
         assert comment.startswith("#"), name
         assert f"[{spec.unit}]" in comment, name
@@ -72,8 +75,13 @@ def test_every_parameter_has_a_unit_and_numbers_a_range() -> None:
 
 def test_structural_parameters_are_read_only() -> None:
     table = parameter_table()
-    for name in ("profile.section_length_m", "profile.chainage_m", "track_bearing_deg",
-                 "physics.gravity_mps2", "calibration.seasons"):
+    for name in (
+        "profile.section_length_m",
+        "profile.chainage_m",
+        "track_bearing_deg",
+        "physics.gravity_mps2",
+        "calibration.seasons",
+    ):
         assert table[name].read_only, name
     assert not table["calibration.active_season"].read_only
 
@@ -92,17 +100,19 @@ def test_status_bits_equal_the_message_constants() -> None:
         assert getattr(SpeedEnvelope, name) == flag.value, name
 
 
-@pytest.mark.parametrize(("name", "value", "fragment"), [
-    ("ensemble.samples", 10.5, "an integer"),
-    ("ensemble.samples", True, "an integer"),
-    ("wind.window_s", "60", "finite number"),
-    ("wind.window_s", -1.0, "[1, 3600] s"),
-    ("calibration.summer.empty_resistance_mean_permille", 0.0019, "given as a ratio"),
-    ("calibration.seasons", "winter", "a list of strings"),
-    ("autostart", 1, "true or false"),
-])
-def test_check_value_names_field_value_and_unit(name: str, value: object,
-                                                fragment: str) -> None:
+@pytest.mark.parametrize(
+    ("name", "value", "fragment"),
+    [
+        ("ensemble.samples", 10.5, "an integer"),
+        ("ensemble.samples", True, "an integer"),
+        ("wind.window_s", "60", "finite number"),
+        ("wind.window_s", -1.0, "[1, 3600] s"),
+        ("calibration.summer.empty_resistance_mean_permille", 0.0019, "given as a ratio"),
+        ("calibration.seasons", "winter", "a list of strings"),
+        ("autostart", 1, "true or false"),
+    ],
+)
+def test_check_value_names_field_value_and_unit(name: str, value: object, fragment: str) -> None:
     with pytest.raises(InputError) as info:
         spec = parameter_table()[name]
         check_value(spec, value)
@@ -111,8 +121,9 @@ def test_check_value_names_field_value_and_unit(name: str, value: object,
 
 
 def test_updates_are_validated_as_a_whole() -> None:
-    config = PredictorConfig.from_parameters({**parameters_from_file(CONFIG),
-                                              "calibration.locked": False})
+    config = PredictorConfig.from_parameters(
+        {**parameters_from_file(CONFIG), "calibration.locked": False}
+    )
     with pytest.raises(InputError, match="monsoon"):
         config.updated({"ensemble.samples": 500, "calibration.active_season": "monsoon"})
     assert config["ensemble.samples"] == 10_000  # unchanged

@@ -38,8 +38,10 @@ def test_tailwind_faster_than_the_cut_pushes_it() -> None:
     # at v < u_w the drag term changes sign: the wind accelerates the cut
     a = acceleration(np.array([2.0]), np.array([0.1]), np.array([1e-4]), np.array([12.0]))
     assert a[0] > 0.1
-    assert acceleration(np.array([2.0]), np.array([0.1]), np.array([1e-4]),
-                        np.array([-12.0]))[0] < 0.1
+    assert (
+        acceleration(np.array([2.0]), np.array([0.1]), np.array([1e-4]), np.array([-12.0]))[0]
+        < 0.1
+    )
 
 
 def test_no_discontinuity_at_relative_speed_zero() -> None:
@@ -52,8 +54,7 @@ def test_no_discontinuity_at_relative_speed_zero() -> None:
     assert abs(left[0] - right[0]) < 1e-15  # q|q| has zero slope at q = 0
 
 
-@pytest.mark.parametrize(("wind", "label"), [(-3.0, "headwind"), (0.0, "calm"),
-                                             (0.5, "tailwind")])
+@pytest.mark.parametrize(("wind", "label"), [(-3.0, "headwind"), (0.0, "calm"), (0.5, "tailwind")])
 def test_scenario_label_from_sign(wind: float, label: str) -> None:
     assert wind_label(wind) == label
     assert Environment(wind_mps=wind).label == label
@@ -61,8 +62,9 @@ def test_scenario_label_from_sign(wind: float, label: str) -> None:
 
 @pytest.mark.parametrize("method", [Method.ACCURATE, Method.PAPER])
 def test_counter_slope_stall_is_a_result_with_its_stop_chainage(method: Method) -> None:
-    profile = Profile.from_arrays([60.0, 200.0], [18.0, -10.0], ["crest_end", "far"],
-                                  [60.0, 260.0])
+    profile = Profile.from_arrays(
+        [60.0, 200.0], [18.0, -10.0], ["crest_end", "far"], [60.0, 260.0]
+    )
     scenario = Scenario(cut=Cut(drag_coefficient=0.0))
     result = simulate(scenario, profile, method=method)
     assert result.chainages[0].arrived and not result.arrived
@@ -76,10 +78,17 @@ def test_counter_slope_stall_is_a_result_with_its_stop_chainage(method: Method) 
 
 def test_per_sample_non_arrival_in_an_ensemble() -> None:
     profile = Profile.from_arrays([60.0, 100.0], [18.0, -2.0], ["a", "b"], [60.0, 160.0])
-    samples = SampleSet(release_speed_mps=0.5, mass_kg=[24_000.0, 68_000.0, 24_000.0],
-                        kappa=0.06, frontal_area_m2=9.5, drag_coefficient=1.2,
-                        resistance_permille=2.5, gradient_offset_permille=0.0,
-                        wind_mps=[-15.0, 0.0, 15.0], air_density_kgpm3=1.225)
+    samples = SampleSet(
+        release_speed_mps=0.5,
+        mass_kg=[24_000.0, 68_000.0, 24_000.0],
+        kappa=0.06,
+        frontal_area_m2=9.5,
+        drag_coefficient=1.2,
+        resistance_permille=2.5,
+        gradient_offset_permille=0.0,
+        wind_mps=[-15.0, 0.0, 15.0],
+        air_density_kgpm3=1.225,
+    )
     run = integrate_distance(profile, samples)
     assert run.arrived[:, 0].all()
     np.testing.assert_array_equal(run.arrived[:, 1], [False, True, True])
@@ -87,13 +96,15 @@ def test_per_sample_non_arrival_in_an_ensemble() -> None:
     assert np.isnan(run.stop_chainage_m[1:]).all()
 
 
-inputs = st.fixed_dictionaries({
-    "mass_kg": st.floats(20_000, 120_000),
-    "wind_mps": st.floats(-15, 15),
-    "gradient_permille": st.floats(12, 40),
-    "resistance_permille": st.floats(1.0, 5.0),
-    "release_speed_mps": st.floats(0.2, 2.0),
-})
+inputs = st.fixed_dictionaries(
+    {
+        "mass_kg": st.floats(20_000, 120_000),
+        "wind_mps": st.floats(-15, 15),
+        "gradient_permille": st.floats(12, 40),
+        "resistance_permille": st.floats(1.0, 5.0),
+        "release_speed_mps": st.floats(0.2, 2.0),
+    }
+)
 
 
 @settings(max_examples=60, deadline=None)
@@ -122,20 +133,29 @@ def test_energy_never_exceeds_initial_plus_potential_drop_without_tailwind(
     kw: dict, kappa: float
 ) -> None:
     mass = kw["mass_kg"]
-    scenario = Scenario(cut=Cut(mass_kg=mass, kappa=kappa),
-                        environment=Environment(wind_mps=kw["wind_mps"]),
-                        release_speed_mps=kw["release_speed_mps"],
-                        resistance_permille=kw["resistance_permille"])
-    profile = Profile.from_arrays([60.0, 80.0], [kw["gradient_permille"], 6.0], ["a", "b"],
-                                  [60.0, 140.0])
+    scenario = Scenario(
+        cut=Cut(mass_kg=mass, kappa=kappa),
+        environment=Environment(wind_mps=kw["wind_mps"]),
+        release_speed_mps=kw["release_speed_mps"],
+        resistance_permille=kw["resistance_permille"],
+    )
+    profile = Profile.from_arrays(
+        [60.0, 80.0], [kw["gradient_permille"], 6.0], ["a", "b"], [60.0, 140.0]
+    )
     for method in Method:
         run = simulate(scenario, profile, method=method)
         for state in run.chainages:
             if not state.arrived:  # a stall has no energy at the chainage to compare
                 assert run.stop_chainage_m is not None
                 continue
-            drop = 9.81 * (kw["gradient_permille"] * min(state.chainage_m, 60.0)
-                           + 6.0 * max(state.chainage_m - 60.0, 0.0)) / 1000.0
+            drop = (
+                9.81
+                * (
+                    kw["gradient_permille"] * min(state.chainage_m, 60.0)
+                    + 6.0 * max(state.chainage_m - 60.0, 0.0)
+                )
+                / 1000.0
+            )
             initial = 0.5 * mass * (1 + kappa) * kw["release_speed_mps"] ** 2
             final = 0.5 * mass * (1 + kappa) * state.speed_mps**2
             assert final <= initial + mass * drop + 1e-6 * initial
@@ -148,8 +168,11 @@ def test_accurate_and_paper_agree_within_the_paper_methods_error_bound(
 ) -> None:
     """Semi-implicit Euler plus linear interpolation: |error| <= dt * max|a| along the run."""
     profile = Profile.from_arrays([60.0], [kw.pop("gradient_permille")], ["end"], [60.0])
-    scenario = Scenario(cut=Cut(mass_kg=kw.pop("mass_kg")),
-                        environment=Environment(wind_mps=kw.pop("wind_mps")), **kw)
+    scenario = Scenario(
+        cut=Cut(mass_kg=kw.pop("mass_kg")),
+        environment=Environment(wind_mps=kw.pop("wind_mps")),
+        **kw,
+    )
     samples = SampleSet.from_scenario(scenario)
     accurate = integrate_distance(profile, samples).speed_mps[0, 0]
     paper = integrate_time(profile, samples, ModelLevel.WIND, dt_s=dt_s, keep_history=True)
@@ -159,6 +182,7 @@ def test_accurate_and_paper_agree_within_the_paper_methods_error_bound(
 
 
 def test_model_levels_order_in_calm_air() -> None:
-    ends = {level: simulate(Scenario(), paper_profile(), level).end.speed_mps
-            for level in ModelLevel}
+    ends = {
+        level: simulate(Scenario(), paper_profile(), level).end.speed_mps for level in ModelLevel
+    }
     assert ends[ModelLevel.IDEAL] > ends[ModelLevel.CONSTANT] > ends[ModelLevel.WIND]

@@ -25,19 +25,33 @@ def make(**changes: object) -> Predictor:
 
 
 def rel(seq: int, t: float = T0 + 100, loading: Loading = Loading.LOADED, **kw) -> Release:
-    return Release(stamp_s=t, cut_id=kw.pop("cut_id", f"C{seq}"), sequence=seq,
-                   speed_mps=kw.pop("speed_mps", 0.8), mass_kg=kw.pop("mass_kg", 68_000.0),
-                   wagon_count=1, loading=loading, **kw)
+    return Release(
+        stamp_s=t,
+        cut_id=kw.pop("cut_id", f"C{seq}"),
+        sequence=seq,
+        speed_mps=kw.pop("speed_mps", 0.8),
+        mass_kg=kw.pop("mass_kg", 68_000.0),
+        wagon_count=1,
+        loading=loading,
+        **kw,
+    )
 
 
-def feed_wind(p: Predictor, speed: float, direction: float, gust: float = math.nan,
-              n: int = 30, start: float = T0 + 70) -> None:
+def feed_wind(
+    p: Predictor,
+    speed: float,
+    direction: float,
+    gust: float = math.nan,
+    n: int = 30,
+    start: float = T0 + 70,
+) -> None:
     for i in range(n):
         assert p.on_wind(WindSample(start + i, "a", speed, direction, gust), start + i) is None
 
 
-@pytest.mark.parametrize(("direction", "expected"), [(0.0, 5.0), (180.0, -5.0), (90.0, 0.0),
-                                                     (270.0, 0.0), (60.0, 2.5)])
+@pytest.mark.parametrize(
+    ("direction", "expected"), [(0.0, 5.0), (180.0, -5.0), (90.0, 0.0), (270.0, 0.0), (60.0, 2.5)]
+)
 def test_projection_onto_a_southbound_track(direction: float, expected: float) -> None:
     assert along_track_mps(5.0, direction, 180.0) == pytest.approx(expected, abs=1e-12)
 
@@ -57,12 +71,14 @@ def test_wind_window_mean_and_gust_spread() -> None:
 def test_wind_rejections_by_reason() -> None:
     p = make()
     t = T0 + 10
-    cases = [(WindSample(t, "a", math.nan, 0.0), "non_finite"),
-             (WindSample(t, "a", -1.0, 0.0), "negative_speed"),
-             (WindSample(t, "a", 90.0, 0.0), "implausible_speed"),
-             (WindSample(t, "a", 5.0, 0.0, 3.0), "bad_gust"),
-             (WindSample(t, "a", 5.0, 1e9), "bad_direction"),
-             (WindSample(t + 60, "a", 5.0, 0.0), "future_stamp")]
+    cases = [
+        (WindSample(t, "a", math.nan, 0.0), "non_finite"),
+        (WindSample(t, "a", -1.0, 0.0), "negative_speed"),
+        (WindSample(t, "a", 90.0, 0.0), "implausible_speed"),
+        (WindSample(t, "a", 5.0, 0.0, 3.0), "bad_gust"),
+        (WindSample(t, "a", 5.0, 1e9), "bad_direction"),
+        (WindSample(t + 60, "a", 5.0, 0.0), "future_stamp"),
+    ]
     for sample, reason in cases:
         assert p.on_wind(sample, t) == reason
     assert p.on_wind(WindSample(t, "a", 5.0, 0.0), t) is None
@@ -99,15 +115,24 @@ def test_duplicates_gaps_and_out_of_order_are_counted() -> None:
     assert levels["releases"] == "WARN"
 
 
-@pytest.mark.parametrize(("field", "value", "reason"), [
-    ("speed_mps", 0.0, "bad_speed"), ("speed_mps", math.inf, "non_finite"),
-    ("mass_kg", 68.0, "bad_mass"), ("cut_id", "", "bad_cut_id"), ("cut_id", "x" * 65,
-                                                                 "bad_cut_id"),
-    ("cut_id", "bad\nid", "bad_cut_id"), ("frontal_area_m2", 0.0, "bad_frontal_area"),
-    ("drag_coefficient", 9.0, "bad_drag_coefficient"), ("t", T0 + 1000, "future_stamp"),
-    ("t", math.nan, "non_finite"), ("t", -5.0, "non_finite"), ("t", T0 + 100 - 61, "old_stamp"),
-    ("loading", 7, "bad_loading_state"),
-])
+@pytest.mark.parametrize(
+    ("field", "value", "reason"),
+    [
+        ("speed_mps", 0.0, "bad_speed"),
+        ("speed_mps", math.inf, "non_finite"),
+        ("mass_kg", 68.0, "bad_mass"),
+        ("cut_id", "", "bad_cut_id"),
+        ("cut_id", "x" * 65, "bad_cut_id"),
+        ("cut_id", "bad\nid", "bad_cut_id"),
+        ("frontal_area_m2", 0.0, "bad_frontal_area"),
+        ("drag_coefficient", 9.0, "bad_drag_coefficient"),
+        ("t", T0 + 1000, "future_stamp"),
+        ("t", math.nan, "non_finite"),
+        ("t", -5.0, "non_finite"),
+        ("t", T0 + 100 - 61, "old_stamp"),
+        ("loading", 7, "bad_loading_state"),
+    ],
+)
 def test_bad_releases_are_rejected_by_reason(field: str, value: object, reason: str) -> None:
     p = make()
     outcome = p.on_release(rel(1, **{field: value}), T0 + 100)
@@ -115,18 +140,22 @@ def test_bad_releases_are_rejected_by_reason(field: str, value: object, reason: 
     assert p.counters[f"release_rejected.{reason}"] == 1
 
 
-@pytest.mark.parametrize(("field", "value", "fragments"), [
-    ("mass_kg", 68.0, ("mass = 68 kg", "[5000, 5e+06] kg", "tonnes given as kg")),
-    ("speed_mps", 45.0, ("speed = 45 m/s", "(0, 30] m/s")),
-    ("speed_mps", math.nan, ("speed = nan m/s", "finite")),
-    ("frontal_area_m2", 0.5, ("frontal_area = 0.5 m^2", "[1, 30] m^2")),
-    ("t", T0 + 1000, ("900.000 s ahead", "release.future_tolerance_s = 5 s")),
-    ("t", T0 + 100 - 61, ("61.000 s old", "release.max_age_s = 60 s")),
-    ("loading", 7, ("loading_state = 7", "2 (loaded)")),
-    ("cut_id", "x" * 500, ("... (500 characters)", "1-64 printable characters")),
-])
+@pytest.mark.parametrize(
+    ("field", "value", "fragments"),
+    [
+        ("mass_kg", 68.0, ("mass = 68 kg", "[5000, 5e+06] kg", "tonnes given as kg")),
+        ("speed_mps", 45.0, ("speed = 45 m/s", "(0, 30] m/s")),
+        ("speed_mps", math.nan, ("speed = nan m/s", "finite")),
+        ("frontal_area_m2", 0.5, ("frontal_area = 0.5 m^2", "[1, 30] m^2")),
+        ("t", T0 + 1000, ("900.000 s ahead", "release.future_tolerance_s = 5 s")),
+        ("t", T0 + 100 - 61, ("61.000 s old", "release.max_age_s = 60 s")),
+        ("loading", 7, ("loading_state = 7", "2 (loaded)")),
+        ("cut_id", "x" * 500, ("... (500 characters)", "1-64 printable characters")),
+    ],
+)
 def test_a_rejected_release_says_which_field_which_value_and_the_unit(
-        field: str, value: object, fragments: tuple[str, ...]) -> None:
+    field: str, value: object, fragments: tuple[str, ...]
+) -> None:
     outcome = make().on_release(rel(1, **{field: value}), T0 + 100)
     assert outcome.envelope is None
     for fragment in fragments:
@@ -137,11 +166,13 @@ def test_a_rejected_release_says_which_field_which_value_and_the_unit(
 def test_a_rejected_measurement_says_which_field_which_value_and_the_unit() -> None:
     p = make()
     assert p.on_release(rel(1), T0 + 100).envelope is not None
-    cases = [(Measurement(T0, "C1", "r", 9e9, 4.0), "chainage = 9e+09 m: expected (0, 400] m"),
-             (Measurement(T0, "C1", "r", 130.0, -1.0), "speed = -1 m/s: expected [0, 30] m/s"),
-             (Measurement(T0, "C1", "", 130.0, 4.0), "detector_id = ''"),
-             (Measurement(T0, "C9", "r", 130.0, 4.0), "cut_id 'C9': no recent release"),
-             (Measurement(T0, "C1", "r", 10.0, 4.0), "chainage = 10 m: expected [60, 340] m")]
+    cases = [
+        (Measurement(T0, "C1", "r", 9e9, 4.0), "chainage = 9e+09 m: expected (0, 400] m"),
+        (Measurement(T0, "C1", "r", 130.0, -1.0), "speed = -1 m/s: expected [0, 30] m/s"),
+        (Measurement(T0, "C1", "", 130.0, 4.0), "detector_id = ''"),
+        (Measurement(T0, "C9", "r", 130.0, 4.0), "cut_id 'C9': no recent release"),
+        (Measurement(T0, "C1", "r", 10.0, 4.0), "chainage = 10 m: expected [60, 340] m"),
+    ]
     for m, fragment in cases:
         outcome = p.on_measurement(m, T0 + 101)
         assert outcome.rejected and fragment in outcome.detail, outcome.detail
@@ -161,9 +192,17 @@ def test_message_conversion_keeps_bad_loading_states_and_stamps_visible() -> Non
 
     assert math.isnan(stamp_to_s(Msg(sec=5, nanosec=1_000_000_000)))
     assert stamp_to_s(Msg(sec=5, nanosec=500_000_000)) == 5.5
-    msg = Msg(header=Msg(stamp=Msg(sec=1, nanosec=0)), cut_id="C1", sequence=1, speed=1.0,
-              mass=60_000.0, wagon_count=1, loading_state=9, frontal_area=math.nan,
-              drag_coefficient=math.nan)
+    msg = Msg(
+        header=Msg(stamp=Msg(sec=1, nanosec=0)),
+        cut_id="C1",
+        sequence=1,
+        speed=1.0,
+        mass=60_000.0,
+        wagon_count=1,
+        loading_state=9,
+        frontal_area=math.nan,
+        drag_coefficient=math.nan,
+    )
     assert release_from_msg(msg).loading == 9
     assert release_from_msg(Msg(**{**vars(msg), "loading_state": 1})).loading is Loading.EMPTY
 
@@ -193,6 +232,7 @@ def test_guard_finds_each_defect() -> None:
     good = make().on_release(rel(1), T0 + 100).envelope
     assert guard(good) == []
     from dataclasses import replace
+
     swapped = good.speed_mps.copy()
     swapped[[0, 2]] = swapped[[2, 0]]
     assert "speed percentiles not ordered" in guard(replace(good, speed_mps=swapped))
@@ -202,10 +242,11 @@ def test_guard_finds_each_defect() -> None:
     times = good.time_s.copy()
     times[:, 5] = times[:, 4] - 1
     assert any("time" in p for p in guard(replace(good, time_s=times)))
-    assert any("arrival" in p for p in guard(replace(good, arrival_probability=good.
-                                                      arrival_probability + 0.5)))
-    assert any("outside [0, 30]" in p for p in guard(replace(good, speed_mps=good.speed_mps
-                                                             + 40)))
+    assert any(
+        "arrival" in p
+        for p in guard(replace(good, arrival_probability=good.arrival_probability + 0.5))
+    )
+    assert any("outside [0, 30]" in p for p in guard(replace(good, speed_mps=good.speed_mps + 40)))
 
 
 def test_unknown_loading_is_wider_than_either_known_loading() -> None:
@@ -245,8 +286,9 @@ def test_catch_up_risk_for_cuts_released_too_close() -> None:
     feed_wind(p, 0.0, 90.0)
     first = p.on_release(rel(1, t=T0 + 100), T0 + 100).envelope
     assert math.isnan(first.catch_up_gap_p05_s)
-    close = p.on_release(rel(2, t=T0 + 101, loading=Loading.EMPTY, mass_kg=24_000.0),
-                         T0 + 101).envelope
+    close = p.on_release(
+        rel(2, t=T0 + 101, loading=Loading.EMPTY, mass_kg=24_000.0), T0 + 101
+    ).envelope
     assert close.catch_up_gap_p05_s < 6.0 and close.status & Status.CATCH_UP_RISK
     far = p.on_release(rel(3, t=T0 + 200), T0 + 200).envelope
     assert far.catch_up_gap_p05_s > 60 and not far.status & Status.CATCH_UP_RISK
@@ -267,20 +309,24 @@ def test_measurements_are_matched_interpolated_and_scored() -> None:
     env = p.on_release(rel(1), T0 + 100).envelope
     mid = 0.5 * (env.chainage_m[2] + env.chainage_m[3])
     expected_p50 = 0.5 * (env.speed_mps[1, 2] + env.speed_mps[1, 3])
-    outcome = p.on_measurement(Measurement(T0 + 130, "C1", "radar_1", mid, expected_p50 + 0.1),
-                               T0 + 130)
+    outcome = p.on_measurement(
+        Measurement(T0 + 130, "C1", "radar_1", mid, expected_p50 + 0.1), T0 + 130
+    )
     assert outcome.rejected is None
     assert outcome.predicted_mps[1] == pytest.approx(expected_p50)
     assert outcome.error_mps == pytest.approx(0.1)
     dup = p.on_measurement(Measurement(T0 + 131, "C1", "radar_1", mid, 4.0), T0 + 131)
     assert dup.rejected == "duplicate"
     assert p.on_measurement(Measurement(T0, "C9", "r", mid, 4.0), T0).rejected == "unknown_cut"
-    assert p.on_measurement(Measurement(T0, "C1", "r2", 10.0, 4.0), T0).rejected == \
-        "outside_envelope"
+    assert (
+        p.on_measurement(Measurement(T0, "C1", "r2", 10.0, 4.0), T0).rejected == "outside_envelope"
+    )
     assert p.on_measurement(Measurement(T0, "C1", "r3", 9e9, 4.0), T0).rejected == "bad_chainage"
     for detector in ("", " ", "d" * 65, "d\x00"):
-        assert p.on_measurement(Measurement(T0, "C1", detector, mid, 4.0),
-                                T0).rejected == "bad_detector_id"
+        assert (
+            p.on_measurement(Measurement(T0, "C1", detector, mid, 4.0), T0).rejected
+            == "bad_detector_id"
+        )
     m = p.metrics[("loaded", "summer")]
     assert m.count == 1 and m.bias_mps == pytest.approx(0.1) and m.rmse_mps == pytest.approx(0.1)
 

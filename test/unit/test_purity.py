@@ -19,15 +19,17 @@ PKG = ROOT / "hump_predictor"
 # The ROS adapter modules: the only modules of hump_predictor/ that may import rclpy or
 # message packages. Everything else is the pure-Python core (usable without ROS, e.g. by
 # the command-line tool and the paper reproductions). Paths relative to hump_predictor/.
-ROS_ADAPTER_MODULES = frozenset({
-    "node.py",
-    "conversions.py",
-    "ros_io.py",
-    "ros_demo.py",
-    "stream.py",
-    "record.py",
-    "replay_live.py",
-})
+ROS_ADAPTER_MODULES = frozenset(
+    {
+        "node.py",
+        "conversions.py",
+        "ros_io.py",
+        "ros_demo.py",
+        "stream.py",
+        "record.py",
+        "replay_live.py",
+    }
+)
 
 
 # The command-line front end dispatches some commands (synth-stream, record, live replay) to
@@ -60,8 +62,9 @@ def forbidden_imports(path: Path, root: Path = ROOT) -> list[str]:
     tree = ast.parse(path.read_text(), filename=str(path))
     lazy = set()
     if path.name in LAZY_DISPATCHERS:
-        lazy = {id(n) for f in ast.walk(tree) if isinstance(f, ast.FunctionDef)
-                for n in ast.walk(f)}
+        lazy = {
+            id(n) for f in ast.walk(tree) if isinstance(f, ast.FunctionDef) for n in ast.walk(f)
+        }
     for node in ast.walk(tree):
         modules: list[str] = []
         if isinstance(node, ast.Import):
@@ -120,22 +123,32 @@ def test_checker_catches_ros_imports(tmp_path):
         "from hump_predictor import ros_io, dynamics\nimport numpy\n"
     )
     found = [p.split(": ", 1)[1] for p in forbidden_imports(src, root=tmp_path)]
-    assert sorted(found) == sorted({
-        "rclpy.node", "std_msgs.msg", "hump_predictor_msgs.msg", "hump_predictor.ros.node",
-        "hump_predictor.ros.conversions", "rclpy", "hump_predictor.ros.harness",
-    })
+    assert sorted(found) == sorted(
+        {
+            "rclpy.node",
+            "std_msgs.msg",
+            "hump_predictor_msgs.msg",
+            "hump_predictor.ros.node",
+            "hump_predictor.ros.conversions",
+            "rclpy",
+            "hump_predictor.ros.harness",
+        }
+    )
 
 
 def test_only_the_cli_may_dispatch_lazily(tmp_path):
     src = tmp_path / "cli.py"
-    src.write_text("import rclpy\nfrom . import stream\n"
-                   "def run():\n    from .stream import main\n    import rclpy.node\n")
+    src.write_text(
+        "import rclpy\nfrom . import stream\n"
+        "def run():\n    from .stream import main\n    import rclpy.node\n"
+    )
     found = sorted(p.split(": ", 1)[1] for p in forbidden_imports(src, root=tmp_path))
     assert found == ["hump_predictor.ros.stream", "rclpy", "rclpy.node"]
     other = tmp_path / "dynamics.py"
     other.write_text("def run():\n    from .stream import main\n")
     assert [p.split(": ", 1)[1] for p in forbidden_imports(other, root=tmp_path)] == [
-        "hump_predictor.ros.stream"]
+        "hump_predictor.ros.stream"
+    ]
 
 
 def _module_name(path: Path) -> str:
@@ -163,7 +176,10 @@ print(json.dumps(bad))
 """
     proc = subprocess.run(
         [sys.executable, "-c", script, json.dumps(modules)],
-        cwd=ROOT, capture_output=True, text=True, timeout=300,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert proc.returncode == 0, f"importing the core failed:\n{proc.stdout}\n{proc.stderr}"
     bad = json.loads(proc.stdout.strip().splitlines()[-1])

@@ -41,15 +41,22 @@ def hour():
 @pytest.fixture(scope="module")
 def long_streams():
     """Six hours per season, to compare the true resistances empirically."""
-    return {season: generate_stream(START_S, 6 * 3600.0, seed=21, season=season,
-                                    wind=WindModel(period_s=10.0))
-            for season in ("winter", "summer")}
+    return {
+        season: generate_stream(
+            START_S, 6 * 3600.0, seed=21, season=season, wind=WindModel(period_s=10.0)
+        )
+        for season in ("winter", "summer")
+    }
 
 
 def _counter_slope() -> Profile:
     """A crest, then a 100 m counter-slope on which slow or high-resistance cuts stall."""
-    return Profile.from_arrays([60.0, 100.0, 100.0], [18.0, -6.0, 2.0],
-                               ["crest_exit", "hump_back", "track_end"], [50.0, 150.0, 250.0])
+    return Profile.from_arrays(
+        [60.0, 100.0, 100.0],
+        [18.0, -6.0, 2.0],
+        ["crest_exit", "hump_back", "track_end"],
+        [50.0, 150.0, 250.0],
+    )
 
 
 def test_same_seed_same_stream_other_seed_other_stream():
@@ -110,8 +117,9 @@ def test_wind_series(hour):
 
 
 def test_wind_direction_shifts():
-    stream = generate_stream(START_S, 4 * 3600.0, seed=2,
-                             wind=WindModel(shift_rate_per_h=6.0, direction_walk_deg=0.0))
+    stream = generate_stream(
+        START_S, 4 * 3600.0, seed=2, wind=WindModel(shift_rate_per_h=6.0, direction_walk_deg=0.0)
+    )
     direction = np.array([w.direction_from_deg for w in stream.wind])
     step = np.abs((np.diff(direction) + 180.0) % 360.0 - 180.0)
     assert 5 <= int(np.sum(step >= 20.0)) <= 60
@@ -190,14 +198,19 @@ def test_truth_model_is_used(long_streams):
 
 def test_truth_model_drives_the_speeds(long_streams):
     """The same cuts in winter (higher f_eq) arrive slower than in summer."""
-    speed = {season: np.nanmean([t.speed_mps["coupling_point"] for t in stream.truth])
-             for season, stream in long_streams.items()}
+    speed = {
+        season: np.nanmean([t.speed_mps["coupling_point"] for t in stream.truth])
+        for season, stream in long_streams.items()
+    }
     assert speed["winter"] < speed["summer"] - 0.2
 
 
 def test_custom_truth_model():
-    table = {(s, loading): Gamma(4.0, 0.1) for s in SEASONS
-             for loading in (Loading.EMPTY, Loading.LOADED)}
+    table = {
+        (s, loading): Gamma(4.0, 0.1)
+        for s in SEASONS
+        for loading in (Loading.EMPTY, Loading.LOADED)
+    }
     stream = generate_stream(START_S, 600.0, seed=1, truth=TruthModel(table))
     values = np.array([t.resistance_permille for t in stream.truth])
     assert values.size > 20
@@ -233,13 +246,24 @@ def test_measurements_match_an_independent_roll(hour):
         assert recent.sum() == min(30, int(np.sum(wind_t <= t.release_stamp_s)))
         wind_mps = float(np.mean(along[recent]))
         assert wind_mps == pytest.approx(t.wind_along_track_mps, abs=1e-12)
-        run = integrate_distance(profile, SampleSet(
-            release_speed_mps=t.release_speed_mps, mass_kg=t.mass_kg, kappa=t.kappa,
-            frontal_area_m2=t.frontal_area_m2, drag_coefficient=t.drag_coefficient,
-            resistance_permille=t.resistance_permille, gradient_offset_permille=0.0,
-            wind_mps=wind_mps, air_density_kgpm3=1.225),
-            speed_caps_mps={profile.chainage_names.index("retarder_1_entry"): 3.5,
-                            profile.chainage_names.index("retarder_2_entry"): 1.6})
+        run = integrate_distance(
+            profile,
+            SampleSet(
+                release_speed_mps=t.release_speed_mps,
+                mass_kg=t.mass_kg,
+                kappa=t.kappa,
+                frontal_area_m2=t.frontal_area_m2,
+                drag_coefficient=t.drag_coefficient,
+                resistance_permille=t.resistance_permille,
+                gradient_offset_permille=0.0,
+                wind_mps=wind_mps,
+                air_density_kgpm3=1.225,
+            ),
+            speed_caps_mps={
+                profile.chainage_names.index("retarder_1_entry"): 3.5,
+                profile.chainage_names.index("retarder_2_entry"): 1.6,
+            },
+        )
         for name in DEFAULT_DETECTORS:
             j = profile.chainage_names.index(name)
             v, dt = run.speed_mps[0, j], run.time_s[0, j]
@@ -276,8 +300,11 @@ def test_no_measurement_after_a_stall():
     for m in stream.measurements:
         seen.setdefault(m.cut_id, set()).add(m.detector_id)
     for t in stream.truth:
-        reached = {name for name, pos in stream.detectors.items()
-                   if math.isnan(t.stop_chainage_m) or pos < t.stop_chainage_m}
+        reached = {
+            name
+            for name, pos in stream.detectors.items()
+            if math.isnan(t.stop_chainage_m) or pos < t.stop_chainage_m
+        }
         assert seen.get(t.cut_id, set()) == reached, t.cut_id
         assert {n for n, v in t.speed_mps.items() if math.isfinite(v)} == reached
         if not t.arrived:
@@ -294,9 +321,18 @@ def test_truth_sidecar(tmp_path):
     records = [json.loads(line) for line in lines]
     assert records == stream.truth_records()
     first = records[0]
-    assert set(first) >= {"cut_id", "season", "true_loading", "reported_loading",
-                          "resistance_permille", "release_speed_mps", "mass_kg",
-                          "wind_along_track_mps", "arrived", "speed_mps"}
+    assert set(first) >= {
+        "cut_id",
+        "season",
+        "true_loading",
+        "reported_loading",
+        "resistance_permille",
+        "release_speed_mps",
+        "mass_kg",
+        "wind_along_track_mps",
+        "arrived",
+        "speed_mps",
+    }
     assert first["season"] == "winter"
     assert first["true_loading"] in ("empty", "loaded")
     assert any(r["speed_mps"]["track_end"] is None and r["arrived"] is False for r in records)
@@ -364,11 +400,15 @@ def test_bad_arguments_name_the_field(kwargs, field):
 @pytest.mark.parametrize(
     ("build", "field"),
     [
-        (lambda: CutPopulation(loaded_fraction=0.9), "cuts.loaded_fraction + empty_fraction"
-                                                     " + unknown_fraction"),
+        (
+            lambda: CutPopulation(loaded_fraction=0.9),
+            "cuts.loaded_fraction + empty_fraction + unknown_fraction",
+        ),
         (lambda: CutPopulation(release_speed_mps=(1.6, 0.4)), "cuts.release_speed_mps[1]"),
-        (lambda: CutPopulation(loaded_mass_per_wagon_kg=(55.0, 88.0)),
-         "cuts.loaded_mass_per_wagon_kg[0]"),
+        (
+            lambda: CutPopulation(loaded_mass_per_wagon_kg=(55.0, 88.0)),
+            "cuts.loaded_mass_per_wagon_kg[0]",
+        ),
         (lambda: WindModel(period_s=0.0), "wind.period_s"),
         (lambda: WindModel(mean_speed_mps=-1.0), "wind.mean_speed_mps"),
         (lambda: SensorNoise(mass_rel_std=0.5), "noise.mass_rel_std"),

@@ -15,12 +15,17 @@ SPEARMAN_TOL = 0.03
 def check(seed: int) -> list[str]:
     mc = table4(seed=seed)
     failures = []
-    for key, values in (("speed_mps", mc.speed_mps), ("time_s", mc.time_s),
-                        ("energy_J", mc.energy_j)):
+    for key, values in (
+        ("speed_mps", mc.speed_mps),
+        ("time_s", mc.time_s),
+        ("energy_J", mc.energy_j),
+    ):
         for i, p in enumerate(("P5", "P50", "P95")):
             ours, theirs = float(values[i, -1]), paper.TABLE4[key][i]
-            line = (f"seed {seed} {key} {p}: ours {ours:.4f} paper {theirs:.4f} "
-                    f"diff {ours - theirs:+.4f}")
+            line = (
+                f"seed {seed} {key} {p}: ours {ours:.4f} paper {theirs:.4f} "
+                f"diff {ours - theirs:+.4f}"
+            )
             print(line)
             if abs(ours - theirs) > TOLERANCE[key]:
                 failures.append(line)
@@ -58,8 +63,7 @@ def test_the_distribution_choice_matters_and_uniform_is_too_wide() -> None:
         ours, theirs = float(chosen.speed_mps[i, -1]), paper.TABLE4["speed_mps"][i]
         print(f"chosen speed P{(5, 50, 95)[i]}: ours {ours:.3f} paper {theirs:.3f}")
         assert abs(ours - theirs) <= TOLERANCE["speed_mps"]
-    spread = {name: float(mc.speed_mps[2, -1] - mc.speed_mps[0, -1])
-              for name, mc in rows.items()}
+    spread = {name: float(mc.speed_mps[2, -1] - mc.speed_mps[0, -1]) for name, mc in rows.items()}
     paper_spread = paper.TABLE4["speed_mps"][2] - paper.TABLE4["speed_mps"][0]
     print(f"P5-P95 spread [m/s]: {spread}, paper {paper_spread:.3f}")
     assert spread["all uniform"] - paper_spread > 0.3

@@ -52,8 +52,10 @@ def test_update_lowers_the_error_at_the_last_chainage(yard_day) -> None:
             continue
         before.append(abs(first[truth.cut_id].speed_mps[1, -1] - true_speed))
         after.append(abs(latest[truth.cut_id].speed_mps[1, -1] - true_speed))
-    print(f"MAE at the coupling point: release-time {np.mean(before):.3f} m/s, "
-          f"after the update {np.mean(after):.3f} m/s over {len(after)} cuts")
+    print(
+        f"MAE at the coupling point: release-time {np.mean(before):.3f} m/s, "
+        f"after the update {np.mean(after):.3f} m/s over {len(after)} cuts"
+    )
     assert len(after) >= 20
     assert np.mean(after) < 0.8 * np.mean(before)
     assert predictor.counters["updates"] > 0
@@ -87,8 +89,12 @@ def test_update_is_reproducible_and_can_be_disabled() -> None:
     for cut in a:
         np.testing.assert_array_equal(a[cut].speed_mps, b[cut].speed_mps)
     stream = generate_stream(START, 300.0, seed=11, release_interval_s=40.0)
-    off = Predictor(PredictorConfig.from_parameters(
-        {**defaults(), "ensemble.samples": 500, "update.enabled": False}), START)
+    off = Predictor(
+        PredictorConfig.from_parameters(
+            {**defaults(), "ensemble.samples": 500, "update.enabled": False}
+        ),
+        START,
+    )
     for event in stream.events:
         if isinstance(event, Release):
             off.on_release(event, event.stamp_s)

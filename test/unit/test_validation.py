@@ -29,8 +29,7 @@ def test_non_positive_mass(mass: float) -> None:
 
 
 def test_mass_in_tonnes_is_caught() -> None:
-    err = rejects(lambda: Cut(mass_kg=68.0), "mass_kg = 68.0 [kg]", "looks like tonnes",
-                  "68000")
+    err = rejects(lambda: Cut(mass_kg=68.0), "mass_kg = 68.0 [kg]", "looks like tonnes", "68000")
     assert err.field == "mass_kg" and err.unit == "kg"
 
 
@@ -61,21 +60,29 @@ def test_non_positive_release_speed() -> None:
 
 def test_profile_shorter_than_current_position() -> None:
     samples = SampleSet.from_scenario(Scenario())
-    rejects(lambda: integrate_distance(paper_profile(), samples, start_chainage_m=75.0),
-            "start_chainage_m = 75.0 [m]")
-    rejects(lambda: integrate_distance(paper_profile(), samples, start_chainage_m=60.0),
-            "before the last report chainage 60 m")
+    rejects(
+        lambda: integrate_distance(paper_profile(), samples, start_chainage_m=75.0),
+        "start_chainage_m = 75.0 [m]",
+    )
+    rejects(
+        lambda: integrate_distance(paper_profile(), samples, start_chainage_m=60.0),
+        "before the last report chainage 60 m",
+    )
 
 
 @pytest.mark.parametrize("value", [0.018, -0.018, 0.05])
 def test_gradient_given_as_ratio(value: float) -> None:
-    rejects(lambda: Section(60.0, value), "section.gradient_permille", "looks like",
-            "given as a ratio")
+    rejects(
+        lambda: Section(60.0, value), "section.gradient_permille", "looks like", "given as a ratio"
+    )
 
 
 def test_resistance_given_as_ratio() -> None:
-    rejects(lambda: Scenario(resistance_permille=0.0025), "resistance_permille",
-            "0.0025 looks like 2.5 permille")
+    rejects(
+        lambda: Scenario(resistance_permille=0.0025),
+        "resistance_permille",
+        "0.0025 looks like 2.5 permille",
+    )
 
 
 def test_gradient_implausibly_steep() -> None:
@@ -83,34 +90,59 @@ def test_gradient_implausibly_steep() -> None:
 
 
 def test_chainage_beyond_profile_end() -> None:
-    rejects(lambda: Profile((Section(60.0, 18.0),), (Chainage("far", 61.0),)),
-            "chainage[far].chainage_m", "within the profile length 60 m")
+    rejects(
+        lambda: Profile((Section(60.0, 18.0),), (Chainage("far", 61.0),)),
+        "chainage[far].chainage_m",
+        "within the profile length 60 m",
+    )
 
 
 def test_chainages_must_increase_and_be_unique() -> None:
     sections = (Section(100.0, 18.0),)
-    rejects(lambda: Profile(sections, (Chainage("a", 50.0), Chainage("b", 40.0))),
-            "strictly increasing")
+    rejects(
+        lambda: Profile(sections, (Chainage("a", 50.0), Chainage("b", 40.0))),
+        "strictly increasing",
+    )
     rejects(lambda: Profile(sections, (Chainage("a", 40.0), Chainage("a", 50.0))), "unique")
 
 
 def test_profile_array_lengths_must_match() -> None:
-    rejects(lambda: Profile.from_arrays([60.0, 20.0], [18.0], ["end"], [60.0]),
-            "2 entries each")
+    rejects(lambda: Profile.from_arrays([60.0, 20.0], [18.0], ["end"], [60.0]), "2 entries each")
     rejects(lambda: Profile.from_mapping({"section_length_m": [60.0]}), "these keys")
     rejects(lambda: Profile.from_mapping({"sections": []}), "only the keys")
 
 
 def test_sample_set_names_the_bad_element() -> None:
-    rejects(lambda: SampleSet(release_speed_mps=0.5, mass_kg=[68_000.0, np.nan], kappa=0.06,
-                              frontal_area_m2=9.5, drag_coefficient=1.2,
-                              resistance_permille=2.5, gradient_offset_permille=0.0,
-                              wind_mps=0.0, air_density_kgpm3=1.225),
-            "mass_kg[1]", "finite")
-    rejects(lambda: SampleSet(release_speed_mps=[0.5, 0.5, 0.5], mass_kg=[68_000.0, 1e4],
-                              kappa=0.06, frontal_area_m2=9.5, drag_coefficient=1.2,
-                              resistance_permille=2.5, gradient_offset_permille=0.0,
-                              wind_mps=0.0, air_density_kgpm3=1.225), "mass_kg", "shape (3,)")
+    rejects(
+        lambda: SampleSet(
+            release_speed_mps=0.5,
+            mass_kg=[68_000.0, np.nan],
+            kappa=0.06,
+            frontal_area_m2=9.5,
+            drag_coefficient=1.2,
+            resistance_permille=2.5,
+            gradient_offset_permille=0.0,
+            wind_mps=0.0,
+            air_density_kgpm3=1.225,
+        ),
+        "mass_kg[1]",
+        "finite",
+    )
+    rejects(
+        lambda: SampleSet(
+            release_speed_mps=[0.5, 0.5, 0.5],
+            mass_kg=[68_000.0, 1e4],
+            kappa=0.06,
+            frontal_area_m2=9.5,
+            drag_coefficient=1.2,
+            resistance_permille=2.5,
+            gradient_offset_permille=0.0,
+            wind_mps=0.0,
+            air_density_kgpm3=1.225,
+        ),
+        "mass_kg",
+        "shape (3,)",
+    )
 
 
 def test_boolean_is_not_a_number() -> None:
