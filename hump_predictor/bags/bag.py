@@ -2,8 +2,9 @@
 
 A bag holds WindObservation, ReleaseEvent, SpeedMeasurement and SpeedEnvelope messages as
 CDR, exactly as ``ros2 bag record`` stores them; this module converts them from and to the
-core values (:class:`~hump_predictor.service.events.WindSample`, :class:`~hump_predictor.service.events.Release`,
-:class:`~hump_predictor.service.events.Measurement`, :class:`~hump_predictor.service.envelope.Envelope`).
+core values (:class:`~hump_predictor.service.events.WindSample`,
+:class:`~hump_predictor.service.events.Release`, :class:`~hump_predictor.service.events.Measurement`,
+:class:`~hump_predictor.service.envelope.Envelope`).
 
 Types: :func:`typestore` is rosbags' ROS 2 Jazzy store plus the four hump_predictor_msgs
 types parsed from ``msg_defs/msg/*.msg``.  Every connection a bag gets from this module
@@ -23,8 +24,8 @@ naming the path and the problem: a path that is not a bag, unreadable metadata, 
 or corrupt storage file, a topic of the wrong type, a type recorded with another message
 definition, and missing required topics.
 
-:func:`synth_bag` writes synthetic recorded days (:func:`hump_predictor.synthetic.generator.generate_stream`)
-with their truth.
+:func:`synth_bag` writes synthetic recorded days
+(:func:`hump_predictor.synthetic.generator.generate_stream`) with their truth.
 """
 
 from __future__ import annotations
@@ -893,8 +894,8 @@ def synth_bag(
 ) -> SynthResult:
     """Write synthetic recorded yard days to a new bag, with their truth.
 
-    Day ``d`` (0, 1, ...) is one :func:`~hump_predictor.synthetic.generator.generate_stream` starting
-    at ``start_s + d * 86400`` s, with season ``seasons[d % len(seasons)]``, its own seed
+    Day ``d`` (0, 1, ...) is one
+    :func:`~hump_predictor.synthetic.generator.generate_stream` starting at ``start_s + d * 86400`` s, with season ``seasons[d % len(seasons)]``, its own seed
     and a wind regime (:data:`WIND_REGIMES`, calm/breezy/windy, and a wind direction) drawn
     from ``(seed, d)``.  Loads, wagon counts, overrides, release-radar and detector noise are
     the generator's.  Cut ids are made unique over the days (``D01-C0001``) and sequence
@@ -908,7 +909,8 @@ def synth_bag(
     days : int
         Number of days, in [1, 366].
     seasons : sequence of str
-        Seasons of the days, cycled; each one of :data:`hump_predictor.synthetic.generator.SEASONS`.
+        Seasons of the days, cycled; each one of
+        :data:`hump_predictor.synthetic.generator.SEASONS`.
     seed : int
         Seed of the whole recording, >= 0.
     duration_s : float
@@ -928,7 +930,8 @@ def synth_bag(
         Direction of motion [deg from north].
     truth_path : str or Path, optional
         The truth sidecar; :func:`truth_path_for` (``<out>.truth.jsonl``) by default.  One
-        JSON object per cut (:meth:`~hump_predictor.synthetic.generator.SyntheticStream.truth_records`)
+        JSON object per cut
+        (:meth:`~hump_predictor.synthetic.generator.SyntheticStream.truth_records`)
         plus ``day``, ``day_seed``, ``wind_regime``, ``sequence`` and ``release_time_ns``
         (the release's ``time_ns`` in the bag).
     store : Typestore, optional

@@ -30,9 +30,9 @@ from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.season import SeasonCalibration
 from hump_predictor.physics.dynamics import integrate_distance
-from hump_predictor.physics.inputs import SampleSet
+from hump_predictor.physics.inputs import Loading, SampleSet
 from hump_predictor.physics.profile import Chainage, Profile
-from hump_predictor.service.events import Loading, Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Release, WindSample
 from hump_predictor.service.metrics import RunningMetrics
 from hump_predictor.service.predictor import Predictor
 from hump_predictor.uncertainty.distributions import Gamma

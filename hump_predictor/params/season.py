@@ -18,8 +18,7 @@ import numpy as np
 import yaml
 
 from hump_predictor.checks import InputError, in_range, permille, read_yaml
-from hump_predictor.physics.inputs import RESISTANCE_LIMIT_PERMILLE
-from hump_predictor.service.events import Loading
+from hump_predictor.physics.inputs import RESISTANCE_LIMIT_PERMILLE, Loading
 from hump_predictor.uncertainty.distributions import Distribution, Gamma, Mixture, check_support
 
 SEASON_NAME = re.compile(r"^[a-z][a-z0-9_]{0,31}$")

@@ -23,6 +23,19 @@ RESISTANCE_LIMIT_PERMILLE = 30.0
 GRADIENT_OFFSET_LIMIT_PERMILLE = 30.0
 
 
+class Loading(enum.IntEnum):
+    """Loading state; values equal ReleaseEvent.LOADING_* constants."""
+
+    UNKNOWN = 0
+    EMPTY = 1
+    LOADED = 2
+
+    @property
+    def label(self) -> str:
+        """``unknown``, ``empty`` or ``loaded``."""
+        return self.name.lower()
+
+
 class ModelLevel(enum.Enum):
     """The paper's three modelling levels."""
 

@@ -31,10 +31,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from hump_predictor.physics.inputs import Loading
 from hump_predictor.ros.conversions import release_to_msg
 from hump_predictor.ros.node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
 from hump_predictor.service.envelope import envelope_from_msg, guard
-from hump_predictor.service.events import Loading, Release
+from hump_predictor.service.events import Release
 
 DEFAULT_PARAMS = Path(__file__).resolve().parents[2] / "config" / "hump_predictor.yaml"
 

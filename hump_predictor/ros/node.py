@@ -1,4 +1,6 @@
-"""hump_predictor_node: the ROS 2 adapter around :class:`~hump_predictor.service.predictor.Predictor`.
+"""hump_predictor_node: the ROS 2 adapter around the prediction service.
+
+It wraps :class:`~hump_predictor.service.predictor.Predictor`.
 
 Callbacks convert a message to core values, call the predictor, and convert
 the result back; nothing else happens here.  The node is a managed (lifecycle)

@@ -1,7 +1,7 @@
 """Publish a synthetic yard stream over DDS: ``hump-predictor synth-stream``.
 
-The events of a :class:`hump_predictor.synthetic.generator.SyntheticStream` are published with their
-original relative timing divided by ``rate`` (1 = real time, 10 = ten times faster), on
+The events of a :class:`hump_predictor.synthetic.generator.SyntheticStream` are published
+with their original relative timing divided by ``rate`` (1 = real time, 10 = ten times faster), on
 these topics (relative names, so ``--ros-args -r __ns:=/yard`` or ``-r wind:=...`` remap
 them):
 
@@ -380,7 +380,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Stand-alone entry point (``python -m hump_predictor.ros.stream``); returns the exit status."""
+    """Stand-alone entry point (``python -m hump_predictor.ros.stream``); the exit status."""
     parser = argparse.ArgumentParser(prog="synth-stream", description=__doc__.splitlines()[0])
     add_arguments(parser)
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))

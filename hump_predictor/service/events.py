@@ -7,23 +7,11 @@ The ``*_from_msg`` readers take any object with the hump_predictor_msgs fields
 
 from __future__ import annotations
 
-import enum
 import math
 from dataclasses import dataclass
 from typing import Any
 
-
-class Loading(enum.IntEnum):
-    """Loading state; values equal ReleaseEvent.LOADING_* constants."""
-
-    UNKNOWN = 0
-    EMPTY = 1
-    LOADED = 2
-
-    @property
-    def label(self) -> str:
-        """``unknown``, ``empty`` or ``loaded``."""
-        return self.name.lower()
+from hump_predictor.physics.inputs import Loading
 
 
 @dataclass(frozen=True)

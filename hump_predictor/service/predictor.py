@@ -17,9 +17,15 @@ import numpy as np
 
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.physics.dynamics import EnsembleRun
-from hump_predictor.physics.inputs import MAX_MASS_KG, MAX_SPEED_MPS, MIN_MASS_KG, SampleSet
+from hump_predictor.physics.inputs import (
+    MAX_MASS_KG,
+    MAX_SPEED_MPS,
+    MIN_MASS_KG,
+    Loading,
+    SampleSet,
+)
 from hump_predictor.service.envelope import Envelope, Status, guard
-from hump_predictor.service.events import Loading, Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Release, WindSample
 from hump_predictor.service.metrics import RunningMetrics
 from hump_predictor.service.update import Posterior, update
 from hump_predictor.service.wind import WindEstimate, WindEstimator, WindStatus

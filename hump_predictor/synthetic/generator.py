@@ -28,9 +28,9 @@ import numpy as np
 from hump_predictor.checks import InputError, finite, in_range
 from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.dynamics import integrate_distance
-from hump_predictor.physics.inputs import MAX_WIND_MPS, SampleSet
+from hump_predictor.physics.inputs import MAX_WIND_MPS, Loading, SampleSet
 from hump_predictor.physics.profile import Profile, default_yard
-from hump_predictor.service.events import Loading, Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Release, WindSample
 from hump_predictor.service.wind import along_track_mps
 from hump_predictor.uncertainty.distributions import Gamma
 

@@ -15,10 +15,11 @@ import pytest
 import yaml
 
 from hump_predictor.params.config import PredictorConfig, parameters_from_file
+from hump_predictor.physics.inputs import Loading
 from hump_predictor.ros.conversions import measurement_to_msg, release_to_msg, wind_to_msg
 from hump_predictor.ros.harness import NodeProcess, YardClient, write_params
 from hump_predictor.service.envelope import Status, envelope_from_msg
-from hump_predictor.service.events import Loading, Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Release, WindSample
 from hump_predictor.service.predictor import Predictor
 
 pytestmark = pytest.mark.dds

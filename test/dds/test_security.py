@@ -35,9 +35,10 @@ import rclpy
 from helpers.processes import stop
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig, parameters_from_file
+from hump_predictor.physics.inputs import Loading
 from hump_predictor.ros.conversions import release_to_msg
 from hump_predictor.ros.harness import DEFAULT_PARAMS, NodeProcess, YardClient, write_params
-from hump_predictor.service.events import Loading, Release
+from hump_predictor.service.events import Release
 
 ROOT = Path(__file__).resolve().parents[2]
 KEYSTORE_SCRIPT = ROOT / "scripts" / "make_keystore.sh"

@@ -35,10 +35,11 @@ from hypothesis.stateful import (
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import ParameterSpec, parameter_table
+from hump_predictor.physics.inputs import Loading
 from hump_predictor.ros.conversions import measurement_to_msg, release_to_msg, wind_to_msg
 from hump_predictor.ros.harness import NodeProcess, YardClient, write_params
 from hump_predictor.service.envelope import Status, envelope_from_msg, guard
-from hump_predictor.service.events import Loading, Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Release, WindSample
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 SAMPLES = 300

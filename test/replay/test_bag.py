@@ -37,8 +37,9 @@ from hump_predictor.bags.bag import (
     write_bag,
 )
 from hump_predictor.checks import InputError
+from hump_predictor.physics.inputs import Loading
 from hump_predictor.service.envelope import Envelope, Status
-from hump_predictor.service.events import Loading, Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Release, WindSample
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 STORAGES = ("mcap", "sqlite3")

@@ -9,7 +9,7 @@ from hump_predictor.calibration import coasting
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
 from hump_predictor.params.season import SeasonCalibration
-from hump_predictor.service.events import Loading
+from hump_predictor.physics.inputs import Loading
 from hump_predictor.synthetic.generator import default_truth, generate_stream
 from hump_predictor.uncertainty.distributions import Gamma
 

@@ -10,9 +10,10 @@ import pytest
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
+from hump_predictor.physics.inputs import Loading
 from hump_predictor.service import predictor as predictor_module
 from hump_predictor.service.envelope import Status, guard
-from hump_predictor.service.events import Loading, Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Release, WindSample
 from hump_predictor.service.predictor import Predictor
 from hump_predictor.service.wind import WindStatus, along_track_mps
 

@@ -11,9 +11,9 @@ import pytest
 
 from hump_predictor.checks import InputError
 from hump_predictor.physics.dynamics import integrate_distance
-from hump_predictor.physics.inputs import SampleSet
+from hump_predictor.physics.inputs import Loading, SampleSet
 from hump_predictor.physics.profile import Profile, default_yard
-from hump_predictor.service.events import Loading, Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Release, WindSample
 from hump_predictor.synthetic.generator import (
     DEFAULT_DETECTORS,
     DEFAULT_RESISTANCE_PERMILLE,

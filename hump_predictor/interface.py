@@ -1,0 +1,1 @@
+"""Topics, QoS, message mappings and stamp conversion: written once (being filled in)."""
