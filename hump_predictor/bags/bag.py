@@ -3,7 +3,8 @@
 A bag holds WindObservation, ReleaseEvent, SpeedMeasurement and SpeedEnvelope messages as
 CDR, exactly as ``ros2 bag record`` stores them; this module converts them from and to the
 core values (:class:`~hump_predictor.service.events.WindSample`,
-:class:`~hump_predictor.service.events.Release`, :class:`~hump_predictor.service.events.Measurement`,
+:class:`~hump_predictor.service.events.Release`,
+:class:`~hump_predictor.service.events.Measurement`,
 :class:`~hump_predictor.service.envelope.Envelope`).
 
 Types: :func:`typestore` is rosbags' ROS 2 Jazzy store plus the four hump_predictor_msgs
@@ -895,8 +896,8 @@ def synth_bag(
     """Write synthetic recorded yard days to a new bag, with their truth.
 
     Day ``d`` (0, 1, ...) is one
-    :func:`~hump_predictor.synthetic.generator.generate_stream` starting at ``start_s + d * 86400`` s, with season ``seasons[d % len(seasons)]``, its own seed
-    and a wind regime (:data:`WIND_REGIMES`, calm/breezy/windy, and a wind direction) drawn
+    :func:`~hump_predictor.synthetic.generator.generate_stream` starting at
+    ``start_s + d * 86400`` s, with season ``seasons[d % len(seasons)]``, its own seed and a wind regime (:data:`WIND_REGIMES`, calm/breezy/windy, and a wind direction) drawn
     from ``(seed, d)``.  Loads, wagon counts, overrides, release-radar and detector noise are
     the generator's.  Cut ids are made unique over the days (``D01-C0001``) and sequence
     numbers run on across days, as one release source would count.  Every message is
