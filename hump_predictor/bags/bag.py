@@ -897,7 +897,8 @@ def synth_bag(
 
     Day ``d`` (0, 1, ...) is one
     :func:`~hump_predictor.synthetic.generator.generate_stream` starting at
-    ``start_s + d * 86400`` s, with season ``seasons[d % len(seasons)]``, its own seed and a wind regime (:data:`WIND_REGIMES`, calm/breezy/windy, and a wind direction) drawn
+    ``start_s + d * 86400`` s, with season ``seasons[d % len(seasons)]``, its own seed and a
+    wind regime (:data:`WIND_REGIMES`, calm/breezy/windy, and a wind direction) drawn
     from ``(seed, d)``.  Loads, wagon counts, overrides, release-radar and detector noise are
     the generator's.  Cut ids are made unique over the days (``D01-C0001``) and sequence
     numbers run on across days, as one release source would count.  Every message is
