@@ -84,9 +84,8 @@ class Envelope:
 def guard(envelope: Envelope, max_speed_mps: float = MAX_SPEED_MPS) -> list[str]:
     """Problems that forbid publishing ``envelope`` as valid; empty when it is sound.
 
-    Checks: finite values (times may be NaN only where no sample arrives),
-    P5 <= P50 <= P95, speeds within [0, ``max_speed_mps``], median times
-    increasing along the chainages, probabilities within [0, 1].
+    Checks: finite values, P5 <= P50 <= P95, speeds within [0, ``max_speed_mps``],
+    probabilities within [0, 1], and times as :func:`_time_problems` states them.
     """
     problems = []
     arrive = envelope.arrival_probability
@@ -100,14 +99,7 @@ def guard(envelope: Envelope, max_speed_mps: float = MAX_SPEED_MPS) -> list[str]
     speed = envelope.speed_mps
     if np.all(np.isfinite(speed)) and (np.any(speed < 0) or np.any(speed > max_speed_mps)):
         problems.append(f"speed outside [0, {max_speed_mps:g}] m/s")
-    times = envelope.time_s
-    reached = arrive > 0
-    if not np.all(np.isfinite(times[:, reached])) or np.any(np.isfinite(times[:, ~reached])):
-        problems.append("time not finite where samples arrive (or finite where none do)")
-    elif np.any(np.diff(times[:, reached], axis=0) < 0):
-        problems.append("time percentiles not ordered")
-    elif np.any(np.diff(times[1, reached]) <= 0) or np.any(times[:, reached] < 0):
-        problems.append("median time not increasing along the chainages")
+    problems.extend(_time_problems(envelope.time_s, arrive))
     for name in (
         "wind_along_track_mps",
         "coupling_speed_limit_mps",
@@ -123,6 +115,30 @@ def guard(envelope: Envelope, max_speed_mps: float = MAX_SPEED_MPS) -> list[str]
     if np.isinf(gap):
         problems.append("catch_up_gap_p05_s infinite")
     return problems
+
+
+def _time_problems(times: np.ndarray, arrive: np.ndarray) -> list[str]:
+    """Problems of the time percentiles, shape (3, k), under the arrival rule.
+
+    The time percentile p is the time by which p % of the ensemble has passed a chainage
+    (:func:`~hump_predictor.uncertainty.ensemble.summarise`): NaN where fewer than p % get
+    there.  So a time is finite where every sample arrives and NaN where none does; once
+    NaN along the route or up the percentiles it stays NaN; the finite times are
+    non-negative, ordered P5 <= P50 <= P95, and increase along the route.
+    """
+    if np.any(np.isinf(times)):
+        return ["time infinite"]
+    finite = np.isfinite(times)
+    if not finite[:, arrive >= 1.0].all() or finite[:, arrive <= 0.0].any():
+        return ["time not finite where every sample arrives (or finite where none does)"]
+    if np.any(finite[:, 1:] & ~finite[:, :-1]) or np.any(finite[1:] & ~finite[:-1]):
+        return ["time reached by a share of the ensemble after a smaller share missed it"]
+    with np.errstate(invalid="ignore"):  # NaN compares False: only finite pairs count
+        if np.any(times[1:] - times[:-1] < 0):
+            return ["time percentiles not ordered"]
+        if np.any(np.diff(times, axis=1) <= 0) or np.any(times < 0):
+            return ["time not increasing along the chainages"]
+    return []
 
 
 def envelope_from_msg(msg: Any) -> Envelope:

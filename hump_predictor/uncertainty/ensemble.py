@@ -290,18 +290,24 @@ def summarise(
     percentiles_pct: Sequence[float],
     seed: int | Sequence[int],
 ) -> EnsembleSummary:
-    """Percentiles, arrival probability and (if ``inputs``) rank correlations of a run."""
+    """Percentiles, arrival probability and (if ``inputs``) rank correlations of a run.
+
+    Every percentile is taken over all n samples.  A sample that stops short counts with
+    speed 0 and energy 0 at the chainages it does not reach, and with a time that never
+    comes: the time percentile p at a chainage is the time by which p % of the ensemble
+    has passed it, NaN where fewer than p % of the samples get there.  So times increase
+    along the route sample by sample and percentile by percentile, and they agree with
+    the arrival probability.
+    """
     speed = np.where(run.arrived, run.speed_mps, 0.0)
     energy = np.where(run.arrived, run.energy_j, 0.0)
     k = run.chainage_m.size
-    table = percentiles(np.hstack((speed, energy, run.time_s)), percentiles_pct)
+    # A sample that stops short never passes the later chainages: its time there is +inf.
+    time = np.where(run.arrived, run.time_s, np.inf)
+    table = percentiles(np.hstack((speed, energy, time)), percentiles_pct)
     spearman = {}
     if inputs is not None:
-        outputs = {
-            "speed": speed,
-            "time": np.where(run.arrived, run.time_s, np.inf),
-            "energy": energy,
-        }
+        outputs = {"speed": speed, "time": time, "energy": energy}
         spearman = {name: rank_correlations(inputs, values) for name, values in outputs.items()}
     stops = run.stop_chainage_m
     return EnsembleSummary(
@@ -309,7 +315,7 @@ def summarise(
         chainage_m=run.chainage_m,
         percentiles=tuple(float(p) for p in percentiles_pct),
         speed_mps=table[:, :k],
-        time_s=table[:, 2 * k :],
+        time_s=np.where(np.isinf(table[:, 2 * k :]), np.nan, table[:, 2 * k :]),
         energy_j=table[:, k : 2 * k],
         arrival_probability=run.arrived.mean(axis=0),
         stop_chainage_m=stops[np.isfinite(stops)],
@@ -320,35 +326,40 @@ def summarise(
 
 
 def percentiles(values: np.ndarray, percentiles_pct: Sequence[float]) -> np.ndarray:
-    """Linear-interpolation percentiles of each column over its finite entries.
+    """Linear-interpolation percentiles of each column over its entries that are not NaN.
 
     ``numpy.nanpercentile(values, q, axis=0)`` (method "linear"), computed on one
     float32 sort of the columns laid out as rows: sorting float32 is 2-3x faster, and
-    its rounding (6e-8 relative) is far below any spread it summarises.
+    its rounding (6e-8 relative) is far below any spread it summarises.  ``+inf`` is an
+    entry larger than every number (a time that never comes): a percentile that falls
+    on it, or between a number and it, is ``+inf``.
 
     Parameters
     ----------
     values : ndarray, shape (n, k)
-        NaN marks a missing entry.
+        NaN marks a missing entry; +inf an entry beyond every number.
     percentiles_pct : sequence of float
         Percentiles [%], each in [0, 100].
 
     Returns
     -------
     ndarray, shape (len(percentiles_pct), k)
-        NaN for a column without finite entries.
+        NaN for a column without entries.
     """
     q = np.asarray(percentiles_pct, dtype=float) / 100.0
     rows = np.ascontiguousarray(values.T, dtype=np.float32)
-    rows[np.isinf(rows)] = np.nan  # only finite entries count
     count = rows.shape[1] - np.isnan(rows).sum(axis=1)
-    rows.sort(axis=1)  # NaN last
+    rows.sort(axis=1)  # +inf after every number, NaN last
     position = q[:, None] * np.maximum(count - 1, 0)[None, :]
     low = np.floor(position).astype(int)
     high = np.minimum(low + 1, np.maximum(count - 1, 0))
     at_low = np.take_along_axis(rows, low.T, axis=1).T.astype(float)
     at_high = np.take_along_axis(rows, high.T, axis=1).T.astype(float)
-    out = at_low + (position - low) * (at_high - at_low)
+    fraction = position - low
+    with np.errstate(invalid="ignore"):  # inf - inf and 0 * inf, resolved just below
+        out = at_low + fraction * (at_high - at_low)
+    out = np.where(np.isposinf(at_high) & (fraction == 0), at_low, out)
+    out[np.isposinf(at_low)] = np.inf
     out[:, count == 0] = np.nan
     return out
 

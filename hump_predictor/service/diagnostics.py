@@ -1,0 +1,117 @@
+"""Diagnostics content: the service's state as named statuses with string values.
+
+The ROS adapter turns these reports into ``diagnostic_msgs/DiagnosticArray`` unchanged; the
+offline replay prints them.  Levels are ``OK``, ``WARN``, ``ERROR`` and ``STALE``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from hump_predictor.params.season import SeasonCalibration
+from hump_predictor.service.metrics import RunningMetrics
+from hump_predictor.service.wind import WindEstimate, WindStatus
+
+
+@dataclass(frozen=True)
+class DiagnosticReport:
+    """One diagnostic status: ``level`` is OK, WARN, ERROR or STALE."""
+
+    name: str
+    level: str
+    message: str
+    values: dict[str, str]
+
+
+@dataclass(frozen=True)
+class ReleaseActivity:
+    """When the release stream last did something notable.
+
+    Attributes
+    ----------
+    start_s : float
+        Time the service started [s since the epoch].
+    last_release_s : float
+        Receive time of the last accepted release [s since the epoch]; -inf before one.
+    last_gap_s : float
+        Receive time of the last release after a sequence gap [s since the epoch]; -inf if none.
+    last_failure : (float, str) or None
+        Time [s since the epoch] and description of the last release without an envelope.
+    """
+
+    start_s: float
+    last_release_s: float
+    last_gap_s: float
+    last_failure: tuple[float, str] | None
+
+
+def diagnostic_reports(
+    now_s: float,
+    counters: Mapping[str, int],
+    wind: WindEstimate,
+    activity: ReleaseActivity,
+    horizon_s: float,
+    metrics: Mapping[tuple[str, str], RunningMetrics],
+    active: SeasonCalibration,
+) -> list[DiagnosticReport]:
+    """Wind, release, calibration and validation statuses at ``now_s``.
+
+    Parameters
+    ----------
+    now_s : float
+        The time of the report [s since the epoch].
+    counters : mapping of str to int
+        Event counters by key (``releases_received``, ``wind_rejected.<reason>``, ...).
+    wind : WindEstimate
+        The wind estimate at ``now_s``.
+    activity : ReleaseActivity
+    horizon_s : float
+        How long a release silence, a sequence gap or a failure stays reported [s].
+    metrics : mapping of (loading, season) to RunningMetrics
+    active : SeasonCalibration
+        The calibration in force.
+    """
+    counts = {k: str(v) for k, v in sorted(counters.items())}
+    wind_level = "OK" if wind.status is WindStatus.OK else "WARN"
+    wind_values = {
+        "status": wind.status.value,
+        "along_track_mps": f"{wind.mean_mps:.2f}",
+        "sigma_mps": f"{wind.sigma_mps:.2f}",
+        "samples": str(wind.samples),
+        "age_s": f"{wind.age_s:.1f}",
+    }
+    wind_values.update({k: v for k, v in counts.items() if k.startswith("wind_")})
+    silent_since = max(activity.last_release_s, activity.start_s)
+    level, message = "OK", "predicting"
+    if now_s - silent_since > horizon_s:
+        level, message = "STALE", f"no release for {now_s - silent_since:.0f} s"
+    if now_s - activity.last_gap_s <= horizon_s:
+        level, message = "WARN", "gap in release sequence"
+    failure = activity.last_failure
+    if failure and now_s - failure[0] <= horizon_s:
+        level, message = "ERROR", f"no envelope for {failure[1]}"
+    release_values = {k: v for k, v in counts.items() if not k.startswith("wind_")}
+    scores: dict[str, str] = {}
+    for (loading, season), m in sorted(metrics.items()):
+        prefix = f"{season}.{loading}"
+        scores.update(
+            {
+                f"{prefix}.n": str(m.count),
+                f"{prefix}.bias_mps": f"{m.bias_mps:.4f}",
+                f"{prefix}.mae_mps": f"{m.mae_mps:.4f}",
+                f"{prefix}.rmse_mps": f"{m.rmse_mps:.4f}",
+                f"{prefix}.coverage_p05_p95": f"{m.coverage:.3f}",
+            }
+        )
+    return [
+        DiagnosticReport("wind", wind_level, f"wind {wind.status.value}", wind_values),
+        DiagnosticReport("releases", level, message, release_values),
+        DiagnosticReport(
+            "calibration",
+            "OK",
+            f"season {active.season}",
+            {"season": active.season, "calibration_id": active.calibration_id},
+        ),
+        DiagnosticReport("validation", "OK", f"{len(metrics)} classes scored", scores),
+    ]
