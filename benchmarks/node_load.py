@@ -17,15 +17,21 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import rclpy
 
-from hump_predictor.ros.conversions import wind_to_msg
-from hump_predictor.ros.harness import DEFAULT_PARAMS, NodeProcess, ReleaseProbe
+from hump_predictor.interface import to_message
+from hump_predictor.ros.client import NodeProcess
+from hump_predictor.ros.messages import MESSAGES
 from hump_predictor.service.events import WindSample
+
+# The release probe is a test helper; the benchmarks run from the source checkout.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+from helpers.probe import ReleaseProbe
 
 
 def peak_rss_mb(pid: int) -> float:
@@ -48,7 +54,7 @@ def summary(values: np.ndarray) -> dict:
 
 def run(quick: bool) -> dict:
     rclpy.init()
-    node = NodeProcess(DEFAULT_PARAMS)
+    node = NodeProcess()  # the declared defaults (config/hump_predictor.yaml)
     probe = ReleaseProbe("load_probe")
     client = probe.client
     out: dict = {"samples": 10_000, "chainages": 8}
@@ -56,7 +62,9 @@ def run(quick: bool) -> dict:
         client.wait_for_node()
         start = time.time() - 30
         for i in range(30):  # a measured wind, so the envelope is the normal one
-            client.wind_pub.publish(wind_to_msg(WindSample(start + i, "a", 4.0, 30.0, 7.0)))
+            client.wind_pub.publish(
+                to_message(WindSample(start + i, "a", 4.0, 30.0, 7.0), MESSAGES)
+            )
         client.spin_for(1.0)
         # 1. latency, one at a time
         cuts = []

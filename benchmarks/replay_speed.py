@@ -1,6 +1,6 @@
 """Offline replay speed: one recorded hour through the predictor; prints figures.
 
-Synthesises a one-hour recorded day (``hump_predictor.bags.bag.synth_bag``, default yard, one
+Synthesises a one-hour recorded day (``hump_predictor.synthetic.days.synth_bag``, default yard, one
 release every 20 s on average, wind at 1 Hz, four detectors) into a temporary directory,
 replays it offline (``hump_predictor.bags.replay.replay_offline``) with the default parameters
 (10,000 samples per ensemble), and prints the wall time, the recorded span and the speed-up
@@ -21,9 +21,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from hump_predictor.bags.bag import bag_info, read_bag, synth_bag
+from hump_predictor.bags.reader import bag_info, read_bag
 from hump_predictor.bags.replay import load_config, replay_offline, replay_records
 from hump_predictor.params.declarations import defaults
+from hump_predictor.synthetic.days import synth_bag
 
 TARGET_SPEEDUP = 100.0
 

@@ -5,6 +5,9 @@
 # a value below 0.1 permille is refused as a probable ratio. Masses are in kg.
 # A value out of range, of the wrong type or in the wrong unit makes the node
 # refuse to start, naming the key.
+#
+# Generated from hump_predictor/params/declarations.py by
+# `python -m hump_predictor.params.docs`: edit the table there, not this file.
 hump_predictor:
   ros__parameters:
 
@@ -19,7 +22,7 @@ hump_predictor:
       section_extra_resistance_permille: [0.0, 0.0, 0.5, 0.0, 0.0, 0.3, 0.0]
       # Names of the fixed report chainages (retarders, switches, coupling point) [-]. Default ["retarder_1_entry", "retarder_1_exit", "switch_1", "switch_2", "retarder_2_entry", "switch_3", "switch_4", "coupling_point"]. Read-only.
       chainage_name: ["retarder_1_entry", "retarder_1_exit", "switch_1", "switch_2", "retarder_2_entry", "switch_3", "switch_4", "coupling_point"]
-      # Report chainages, strictly increasing [m from the release point]. Range [0, 5000]. Default [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]. Read-only.
+      # Report chainages from the release point, strictly increasing [m]. Range [0, 5000]. Default [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]. Read-only.
       chainage_m: [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]
     # Direction of motion down the hump, clockwise from true north; projects the wind onto the track [deg]. Range [0, 360]. Default 180.0. Read-only.
     track_bearing_deg: 180.0
@@ -46,7 +49,7 @@ hump_predictor:
     ensemble:
       # Monte Carlo samples per release [-]. Range [100, 200000]. Default 10000.
       samples: 10000
-      # Base seed; a release's ensemble is seeded with (seed, sequence) [-]. Range [0, 2.14748e+09]. Default 0.
+      # Base seed; a release's ensemble is seeded with (seed, sequence) [-]. Range [0, 2147483647]. Default 0.
       seed: 0
       # Largest integration step of the accurate method [m]. Range [0.5, 50]. Default 20.0.
       step_m: 20.0

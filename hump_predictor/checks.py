@@ -11,12 +11,17 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import SupportsFloat, SupportsIndex
 
 import yaml
 
-# |x| below this, in a field that expects per mille, almost certainly is a
+# |x| below this [‰], in a field that expects per mille, almost certainly is a
 # ratio (0.018 typed for 18 permille): the paper's "18 vs 0.018" warning.
 RATIO_SUSPECT_PERMILLE = 0.1
+# What float() converts; float and int first because the protocol checks are slow (~4 us).
+_NUMBER = float | int | SupportsFloat | SupportsIndex
+EXIT_INPUT_ERROR = 2
+"""Exit status of a command that refused an input (an :class:`InputError` or an OSError)."""
 
 
 class InputError(ValueError):
@@ -42,25 +47,28 @@ class InputError(ValueError):
         super().__init__(f"{field} = {value!r} [{unit}] rejected: expected {expected}")
 
 
-def finite(field: str, value: float, unit: str) -> float:
+def finite(field: str, value: object, unit: str) -> float:
     """Return ``value`` as float if it is a finite real number.
 
     Parameters
     ----------
     field : str
         Field name for the error message.
-    value : float
-        Value to check, in ``unit``.
+    value : object
+        Value to check, in ``unit``; anything (a YAML or message field), since
+        refusing what is not a number is this function's job.
     unit : str
         Unit of ``value``.
 
     Returns
     -------
     float
-        The value, converted to float.
+        The value, converted to float, in ``unit``.
     """
     if isinstance(value, bool | str | bytes):
         raise InputError(field, value, unit, f"a finite number, not a {type(value).__name__}")
+    if not isinstance(value, _NUMBER):
+        raise InputError(field, value, unit, "a finite number")
     try:
         number = float(value)
     except (TypeError, ValueError):
@@ -72,7 +80,7 @@ def finite(field: str, value: float, unit: str) -> float:
 
 def in_range(
     field: str,
-    value: float,
+    value: object,
     unit: str,
     low: float | None = None,
     high: float | None = None,
@@ -85,8 +93,8 @@ def in_range(
     ----------
     field, unit : str
         Name and unit for the error message.
-    value : float
-        Value to check, in ``unit``.
+    value : object
+        Value to check, in ``unit``; see :func:`finite`.
     low, high : float or None
         Inclusive bounds in ``unit``; None means unbounded.
     low_open : bool
@@ -95,7 +103,7 @@ def in_range(
     Returns
     -------
     float
-        The checked value.
+        The checked value, in ``unit``.
     """
     number = finite(field, value, unit)
     below = low is not None and (number <= low if low_open else number < low)
@@ -108,7 +116,7 @@ def in_range(
     return number
 
 
-def permille(field: str, value: float, low: float, high: float) -> float:
+def permille(field: str, value: object, low: float, high: float) -> float:
     """Check a gradient or resistance given in per mille and return it.
 
     A non-zero magnitude below 0.1 permille is refused as a probable ratio,
@@ -118,8 +126,8 @@ def permille(field: str, value: float, low: float, high: float) -> float:
     ----------
     field : str
         Field name; by convention it ends in ``_permille``.
-    value : float
-        The value in per mille [‰].
+    value : object
+        The value in per mille [‰]; see :func:`finite`.
     low, high : float
         Plausible inclusive range [‰].
 
@@ -141,7 +149,26 @@ def permille(field: str, value: float, low: float, high: float) -> float:
 
 
 def read_yaml(field: str, path: str | Path) -> object:
-    """The content of a YAML file; an unreadable or invalid file is an InputError on ``field``."""
+    """The content of a YAML file.
+
+    Parameters
+    ----------
+    field : str
+        Field named by the error when the file cannot be read or parsed.
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    object
+        What ``yaml.safe_load`` makes of the text (mapping, list, scalar or None),
+        unchecked: the caller validates it.
+
+    Raises
+    ------
+    InputError
+        On ``field``, when the file is unreadable or not valid YAML.
+    """
     try:
         return yaml.safe_load(Path(path).read_text())
     except OSError as err:

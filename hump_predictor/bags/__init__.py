@@ -1,0 +1,1 @@
+"""rosbag2 bags without ROS (rosbags): the typestore, reading, writing, the offline replay."""

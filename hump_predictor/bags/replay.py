@@ -11,7 +11,7 @@ are skipped.
 
 The outputs are a new bag with the envelopes on ``/envelope`` (each at the receive time of
 the message that produced it) and a CSV with one row per envelope and chainage.  No ROS is
-loaded: this module and :mod:`hump_predictor.bags.bag` are pure Python.
+loaded: this module and the rest of :mod:`hump_predictor.bags` are pure Python.
 
 The same parser serves the live replay (``hump_predictor.ros.replay_live``); the command-line
 tool dispatches on ``--offline``.
@@ -29,21 +29,17 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hump_predictor.bags.bag import (
-    DEFAULT_TOPICS,
-    INPUT_ROLES,
-    STORAGES,
-    Record,
-    check_new_path,
-    read_bag,
-    write_bag,
-)
+from hump_predictor.bags.reader import read_bag
+from hump_predictor.bags.records import DEFAULT_TOPICS, STORAGES, Record
+from hump_predictor.bags.writer import check_new_path, write_bag
 from hump_predictor.checks import InputError
+from hump_predictor.interface import INPUT_ROLES, ROLE_TYPES
 from hump_predictor.params.config import PredictorConfig, parameters_from_file
 from hump_predictor.params.declarations import defaults
+from hump_predictor.service.diagnostics import DiagnosticReport
 from hump_predictor.service.envelope import Envelope, Status
 from hump_predictor.service.events import Measurement, Release, WindSample
-from hump_predictor.service.predictor import DiagnosticReport, Predictor
+from hump_predictor.service.predictor import Predictor
 
 CSV_HEADER = (
     "cut_id",
@@ -153,7 +149,7 @@ def replay_records(records: Iterable[Record], config: PredictorConfig) -> Replay
     envelopes: list[tuple[int, Envelope]] = []
     inputs: Counter[str] = Counter()
     rejected: Counter[str] = Counter()
-    first_ns = last_ns = None
+    first_ns = last_ns = 0  # receive times [ns] of the first and last message fed
     for _, time_ns, value in records:
         if not isinstance(value, WindSample | Release | Measurement):
             continue
@@ -271,7 +267,7 @@ def replay_offline(
         Storage of ``out_bag``: ``mcap`` or ``sqlite3``.
     topics : mapping of str to str, optional
         Role (``wind``, ``release``, ``measured_speed``) -> recorded topic name;
-        :data:`hump_predictor.bags.bag.DEFAULT_TOPICS` by default.
+        :data:`hump_predictor.bags.records.DEFAULT_TOPICS` by default.
     envelope_topic : str
         Topic of the envelopes in ``out_bag``.
 
@@ -289,14 +285,7 @@ def replay_offline(
     if out_bag is not None:
         check_new_path(out_bag, "--out")  # fail before the work, not after
     config = load_config(params)
-    expected = {
-        names[role]: t
-        for role, t in (
-            ("wind", "hump_predictor_msgs/msg/WindObservation"),
-            ("release", "hump_predictor_msgs/msg/ReleaseEvent"),
-            ("measured_speed", "hump_predictor_msgs/msg/SpeedMeasurement"),
-        )
-    }
+    expected = {names[role]: ROLE_TYPES[role] for role in INPUT_ROLES}
     records = read_bag(
         bag, topics=list(names.values()), required=(names["release"],), expected=expected
     )

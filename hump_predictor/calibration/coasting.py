@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ from hump_predictor.service.metrics import RunningMetrics
 from hump_predictor.service.predictor import Predictor
 from hump_predictor.uncertainty.distributions import Gamma
 
+Event = WindSample | Release | Measurement  # a recorded event, in the core's types
 F_GRID_PERMILLE = np.linspace(0.1, 10.0, 397)  # candidate f_eq values of the search
 WIND_CLASS_MPS = 2.0  # |u_w| below this is "calm"
 MIN_RUNS_PER_CLASS = 3
@@ -95,7 +97,7 @@ def season_of(stamp_s: float) -> str:
 
 
 def runs_from_events(
-    events: Iterable[object], config: PredictorConfig, season: str | None = None
+    events: Iterable[Event], config: PredictorConfig, season: str | None = None
 ) -> list[CoastingRun]:
     """Group recorded wind, releases and measurements into coasting runs.
 
@@ -165,9 +167,8 @@ def split_runs(runs: Sequence[CoastingRun], by: str, fraction: float, seed: int)
     order = rng.permutation(len(keys))
     count = min(max(1, round(fraction * len(keys))), len(keys) - 1)
     chosen = {keys[i] for i in order[:count]}
-    key = (lambda r: r.day) if by == "day" else (lambda r: r.key)
-    calib = tuple(r.key for r in runs if key(r) in chosen)
-    valid = tuple(r.key for r in runs if key(r) not in chosen)
+    calib = tuple(r.key for r in runs if (r.day if by == "day" else r.key) in chosen)
+    valid = tuple(r.key for r in runs if (r.day if by == "day" else r.key) not in chosen)
     return Split(by, seed, fraction, calib, valid)
 
 
@@ -206,32 +207,25 @@ def _roll(
 ) -> np.ndarray:
     """Speeds [m/s] at ``profile``'s chainages of one run, one row per f_eq value."""
     r = run.release
-    area = (
-        float(config["vehicle.frontal_area_m2"])
-        if math.isnan(r.frontal_area_m2)
-        else r.frontal_area_m2
-    )
-    cd = (
-        float(config["vehicle.drag_coefficient"])
-        if math.isnan(r.drag_coefficient)
-        else r.drag_coefficient
-    )
+    vehicle = config.vehicle
+    area = vehicle.frontal_area_m2 if math.isnan(r.frontal_area_m2) else r.frontal_area_m2
+    cd = vehicle.drag_coefficient if math.isnan(r.drag_coefficient) else r.drag_coefficient
     samples = SampleSet(
         release_speed_mps=r.speed_mps,
         mass_kg=r.mass_kg,
-        kappa=float(config["vehicle.kappa"]),
+        kappa=vehicle.kappa,
         frontal_area_m2=area,
         drag_coefficient=cd,
         resistance_permille=f_permille,
         gradient_offset_permille=0.0,
         wind_mps=run.wind_mps,
-        air_density_kgpm3=float(config["physics.air_density_kgpm3"]),
+        air_density_kgpm3=config.physics.air_density_kgpm3,
     )
     out = integrate_distance(
         profile,
         samples,
-        gravity_mps2=float(config["physics.gravity_mps2"]),
-        step_m=float(config["ensemble.step_m"]),
+        gravity_mps2=config.physics.gravity_mps2,
+        step_m=config.ensemble.step_m,
         speed_caps_mps=_caps_for(profile, config),
     )
     return out.speed_mps
@@ -282,7 +276,7 @@ def fit_classes(
         f_hat, _ = identify(run, config)
         if math.isfinite(f_hat):
             estimates[run.key] = f_hat
-            groups.setdefault((run.season, run.release.loading.label), []).append(f_hat)
+            groups.setdefault((run.season, Loading(run.release.loading).label), []).append(f_hat)
     fits = [
         ClassFit(
             season,
@@ -303,7 +297,7 @@ def calibrations_from(
     """Season calibrations from class fits; a class without a fit keeps the current prior."""
     out = {}
     for season in sorted({f.season for f in fits}):
-        current = config.calibrations.get(season, config.active)
+        current = config.calibration.seasons.get(season, config.calibration.active)
         by_loading = {
             f.loading: Gamma(f.mean_permille, max(f.std_permille, 0.05))
             for f in fits
@@ -322,10 +316,10 @@ def calibrations_from(
 class Scored:
     """Measured against release-time predicted speeds of the validation runs."""
 
-    rows: list[dict] = field(default_factory=list)
+    rows: list[dict[str, Any]] = field(default_factory=list)
     by_class: dict[tuple[str, str], RunningMetrics] = field(default_factory=dict)
 
-    def add(self, row: dict) -> None:
+    def add(self, row: dict[str, Any]) -> None:
         self.rows.append(row)
         key = (row["loading"], row["wind_class"])
         self.by_class.setdefault(key, RunningMetrics()).add(row["error_mps"], row["inside"])
@@ -342,7 +336,7 @@ def validate(
     runs: Sequence[CoastingRun],
     config: PredictorConfig,
     calibrations: dict[str, SeasonCalibration],
-    events: Sequence[object],
+    events: Sequence[Event],
 ) -> Scored:
     """Predict each validation run at release time with ``calibrations`` and score it.
 
@@ -356,7 +350,7 @@ def validate(
         values = dict(config.values)
         if season in calibrations:
             values.update(calibrations[season].as_parameters())
-        if season in config.calibrations:
+        if season in config.calibration.seasons:
             values["calibration.active_season"] = season
         values["update.enabled"] = False
         predictor = Predictor(PredictorConfig.from_parameters(values), 0.0)
@@ -379,7 +373,7 @@ def validate(
                     {
                         "run": run.key,
                         "season": season,
-                        "loading": run.release.loading.label,
+                        "loading": Loading(run.release.loading).label,
                         "wind_mps": run.wind_mps,
                         "wind_class": wind_class(run.wind_mps),
                         "mass_kg": run.release.mass_kg,
@@ -420,7 +414,7 @@ def profile_consistency(
         first = identify(replace(run, measurements=(usable[0],)), config)[0]
         last = identify(replace(run, measurements=(usable[-1],)), config)[0]
         if math.isfinite(first) and math.isfinite(last):
-            differences.setdefault(run.release.loading.label, []).append(last - first)
+            differences.setdefault(Loading(run.release.loading).label, []).append(last - first)
     return {
         loading: (float(np.mean(d)), float(np.std(d, ddof=1) / np.sqrt(len(d))), len(d))
         for loading, d in sorted(differences.items())

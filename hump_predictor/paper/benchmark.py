@@ -20,10 +20,12 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypedDict
 
 import numpy as np
 
 from hump_predictor.paper.studies import table4_spec
+from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import coefficients, integrate_distance, integrate_time
 from hump_predictor.physics.inputs import ModelLevel, SampleSet
 from hump_predictor.physics.profile import Profile, default_yard, paper_profile
@@ -32,9 +34,59 @@ from hump_predictor.uncertainty.ensemble import EnsembleSpec, run_ensemble
 MOVING_MPS = 0.3  # below this a cut is crawling to a stop; its error is reported apart
 
 
-def per_sample_loop(profile: Profile, samples: SampleSet, dt_s: float = 0.01) -> np.ndarray:
+class MethodFigures(TypedDict):
+    """One method's row of a case: time [s], speed-up [-], deviations [m/s]."""
+
+    method: str
+    measured_samples: int
+    seconds: float
+    speedup_vs_loop: float
+    max_deviation_mps: float
+    max_deviation_moving_mps: float
+
+
+class CaseFigures(TypedDict):
+    """One profile and ensemble size, with a row per method."""
+
+    case: str
+    samples: int
+    chainages: int
+    rows: list[MethodFigures]
+
+
+class LatencyFigures(TypedDict):
+    """Wall time of a full envelope [ms]."""
+
+    median: float
+    p90: float
+
+
+class Benchmarks(TypedDict):
+    """Every figure of ``hump-predictor bench``, keyed as ``--json`` prints it."""
+
+    cases: list[CaseFigures]
+    envelope_10000_default_yard_ms: LatencyFigures
+    peak_rss_mb_100000_samples: float
+
+
+def per_sample_loop(profile: Profile, samples: SampleSet, dt_s: float = 0.01) -> FloatArray:
     """Speed of each sample at the last report chainage by the paper's scheme, in scalar
-    code, as a spreadsheet column would compute it [m/s], shape (n,)."""
+    code, as a spreadsheet column would compute it.
+
+    Parameters
+    ----------
+    profile : Profile
+        Sections and report chainages.
+    samples : SampleSet
+        n samples.
+    dt_s : float
+        Time step [s].
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Speed at the last report chainage [m/s]; NaN where the sample stops first.
+    """
     coef = coefficients(profile, samples, ModelLevel.WIND, 9.81)
     edges = profile.boundaries_m.tolist()
     end = float(profile.chainage_m[-1])
@@ -58,7 +110,7 @@ def per_sample_loop(profile: Profile, samples: SampleSet, dt_s: float = 0.01) ->
 
 @dataclass(frozen=True)
 class Row:
-    """One method's figures."""
+    """One method's figures: time [s], deviations from the reference [m/s]."""
 
     method: str
     samples: int
@@ -73,9 +125,12 @@ class Row:
         return self.seconds * self.samples / self.measured_samples
 
 
-def _timed(func: Callable[[], np.ndarray], repeat: int) -> tuple[float, np.ndarray]:
-    best, result = np.inf, None
-    for _ in range(repeat):
+def _timed(func: Callable[[], FloatArray], repeat: int) -> tuple[float, FloatArray]:
+    """Best wall time [s] of ``repeat`` >= 1 calls of ``func``, and its last result."""
+    start = time.perf_counter()
+    result = func()
+    best = time.perf_counter() - start
+    for _ in range(repeat - 1):
         start = time.perf_counter()
         result = func()
         best = min(best, time.perf_counter() - start)
@@ -89,13 +144,14 @@ def compare(
 
     The per-sample loop runs on the first ``loop_samples`` draws only; its time
     is scaled to the full count (it is linear in the count by construction).
+    ``seed`` fixes the draws from ``spec``; returns one row per method.
     """
     inputs = spec.sample(np.random.default_rng(seed), samples)
     reference = integrate_distance(profile, inputs, step_m=0.25, state_dtype=np.float64).speed_mps[
         :, -1
     ]
 
-    def deviation(values: np.ndarray, count: int) -> tuple[float, float]:
+    def deviation(values: FloatArray, count: int) -> tuple[float, float]:
         """Largest |error| over all arriving samples, and over those at >= 0.3 m/s."""
         ref = reference[:count]
         if not np.array_equal(np.isfinite(values), np.isfinite(ref)):
@@ -130,7 +186,7 @@ def compare(
 
 def envelope_latency(
     profile: Profile, spec: EnsembleSpec, samples: int, repeat: int = 21
-) -> np.ndarray:
+) -> FloatArray:
     """Wall times [s] of full envelopes (sampling, integration, percentiles), shape (repeat,)."""
     times = []
     for seed in range(repeat):
@@ -140,18 +196,18 @@ def envelope_latency(
     return np.asarray(times)
 
 
-def run_benchmarks(quick: bool = False) -> dict:
-    """Every figure of ``hump-predictor bench``, as a dict."""
+def run_benchmarks(quick: bool = False) -> Benchmarks:
+    """Every figure of ``hump-predictor bench``; ``quick`` measures fewer loop samples."""
     spec = table4_spec()
     cases = [
         ("paper 60 m section", paper_profile(), 3500, 500 if quick else 3500),
         ("default yard, 8 chainages", default_yard(), 10_000, 200 if quick else 1000),
     ]
-    out = {"cases": []}
+    figures: list[CaseFigures] = []
     for name, profile, n, loop_n in cases:
         rows = compare(profile, spec, n, loop_n)
         base = rows[0].seconds_full
-        out["cases"].append(
+        figures.append(
             {
                 "case": name,
                 "samples": n,
@@ -170,12 +226,14 @@ def run_benchmarks(quick: bool = False) -> dict:
             }
         )
     latency = envelope_latency(default_yard(), spec, 10_000, 7 if quick else 21)
-    out["envelope_10000_default_yard_ms"] = {
-        "median": float(np.median(latency) * 1e3),
-        "p90": float(np.percentile(latency, 90) * 1e3),
+    return {
+        "cases": figures,
+        "envelope_10000_default_yard_ms": {
+            "median": float(np.median(latency) * 1e3),
+            "p90": float(np.percentile(latency, 90) * 1e3),
+        },
+        "peak_rss_mb_100000_samples": peak_rss_mb(100_000),
     }
-    out["peak_rss_mb_100000_samples"] = peak_rss_mb(100_000)
-    return out
 
 
 def peak_rss_mb(samples: int) -> float:
@@ -195,7 +253,7 @@ def peak_rss_mb(samples: int) -> float:
     return int(out.stdout.split()[-1]) / 1024.0
 
 
-def format_benchmarks(data: dict) -> str:
+def format_benchmarks(data: Benchmarks) -> str:
     """Plain-text table of :func:`run_benchmarks`."""
     lines = []
     for case in data["cases"]:

@@ -1,7 +1,12 @@
-"""PNG figures equivalent to the paper's Figs. 4-9, drawn headless (Agg)."""
+"""PNG figures equivalent to the paper's Figs. 4-9, drawn headless (Agg).
+
+Every function takes the output folder and returns the path(s) of the PNG files it wrote.
+"""
 
 from __future__ import annotations
 
+import numbers
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -9,6 +14,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from hump_predictor.paper import published as paper
 from hump_predictor.paper.studies import (
@@ -30,7 +36,8 @@ _WIND_STYLE = {
 }
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` to ``path`` as PNG at 120 dpi, close it, and return ``path``."""
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -188,22 +195,38 @@ def write_figures(out: Path) -> list[Path]:
     ]
 
 
-def calibration_figures(rows: list[dict], out: Path) -> list[Path]:
+def calibration_figures(rows: Sequence[Mapping[str, object]], out: Path) -> list[Path]:
     """Blind validation plots: measured against predicted speed, and the residuals
-    against wind, mass, release speed and chainage, coloured by loading state."""
+    against wind, mass, release speed and chainage, coloured by loading state.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        One scored measurement each, with ``loading`` (a label) and the numbers
+        ``measured_mps``, ``predicted_p05_mps``, ``predicted_p50_mps``,
+        ``predicted_p95_mps``, ``error_mps`` [m/s], ``wind_mps`` [m/s], ``mass_kg``
+        [kg], ``release_speed_mps`` [m/s] and ``chainage_m`` [m].
+    out : Path
+        Output folder, created if needed.
+
+    Returns
+    -------
+    list of Path
+        The two PNG files written.
+    """
     out.mkdir(parents=True, exist_ok=True)
     colours = {"loaded": "tab:blue", "empty": "tab:orange", "unknown": "tab:gray"}
     fig, ax = plt.subplots(figsize=(6, 6))
     for loading, colour in colours.items():
         pick = [r for r in rows if r["loading"] == loading]
         if pick:
+            p05, p50, p95 = (
+                np.array(_numbers(pick, f"predicted_p{p}_mps")) for p in ("05", "50", "95")
+            )
             ax.errorbar(
-                [r["predicted_p50_mps"] for r in pick],
-                [r["measured_mps"] for r in pick],
-                xerr=[
-                    [r["predicted_p50_mps"] - r["predicted_p05_mps"] for r in pick],
-                    [r["predicted_p95_mps"] - r["predicted_p50_mps"] for r in pick],
-                ],
+                p50,
+                _numbers(pick, "measured_mps"),
+                xerr=[p50 - p05, p95 - p50],
                 fmt="o",
                 ms=3,
                 alpha=0.5,
@@ -211,7 +234,7 @@ def calibration_figures(rows: list[dict], out: Path) -> list[Path]:
                 elinewidth=0.5,
                 label=loading,
             )
-    top = max([r["measured_mps"] for r in rows] + [r["predicted_p95_mps"] for r in rows] + [1])
+    top = max(_numbers(rows, "measured_mps") + _numbers(rows, "predicted_p95_mps") + [1])
     ax.plot([0, top], [0, top], color="black", linewidth=0.8)
     ax.set_xlabel("predicted speed, P50 with P5-P95 [m/s]")
     ax.set_ylabel("measured speed [m/s]")
@@ -232,8 +255,8 @@ def calibration_figures(rows: list[dict], out: Path) -> list[Path]:
         for loading, colour in colours.items():
             pick = [r for r in rows if r["loading"] == loading]
             ax.scatter(
-                [r[key] for r in pick],
-                [r["error_mps"] for r in pick],
+                _numbers(pick, key),
+                _numbers(pick, "error_mps"),
                 s=6,
                 alpha=0.5,
                 color=colour,
@@ -246,3 +269,12 @@ def calibration_figures(rows: list[dict], out: Path) -> list[Path]:
     fig.suptitle("Blind validation residuals")
     paths.append(_save(fig, out / "validation_residuals.png"))
     return paths
+
+
+def _numbers(rows: Sequence[Mapping[str, object]], key: str) -> list[float]:
+    """``row[key]`` of every row, each of which must hold a number there."""
+    values = [row[key] for row in rows]
+    reals = [float(v) for v in values if isinstance(v, numbers.Real)]
+    if len(reals) != len(values):
+        raise TypeError(f"calibration_figures: not every row has a number in {key!r}")
+    return reals

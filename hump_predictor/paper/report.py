@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TypedDict
+
 from hump_predictor.paper import published as paper
 from hump_predictor.paper.studies import (
     factorial_study,
@@ -10,6 +12,7 @@ from hump_predictor.paper.studies import (
     table4_sensitivity,
     verification,
 )
+from hump_predictor.physics.arrays import FloatArray
 
 SPEARMAN_KEYS = {
     "gradient": "gradient_offset_permille",
@@ -23,7 +26,71 @@ SPEARMAN_KEYS = {
 }
 
 
-def reproduce_data() -> dict:
+class VerificationData(TypedDict):
+    """Section 2.5: end speeds [m/s] and their relative difference [-]."""
+
+    analytic_mps: float
+    numeric_mps: float
+    relative_difference: float
+    first_past_end_mps: float
+
+
+class Table2Data(TypedDict):
+    """One row of Table 2: speeds [m/s], deviations [%], time [s], energy [J]."""
+
+    loading: str
+    mass_kg: float
+    wind_mps: float
+    ideal_mps: float
+    constant_mps: float
+    relative_wind_mps: float
+    ideal_deviation_pct: float
+    constant_deviation_pct: float
+    time_s: float
+    energy_J: float
+
+
+class EndPercentiles(TypedDict):
+    """P5, P50 and P95 at the end of the 60 m section, in the quantity's unit."""
+
+    p5: float
+    p50: float
+    p95: float
+
+
+class MonteCarloData(TypedDict):
+    """Table 4: end speed [m/s], time [s], energy [J]; rank correlations [-]."""
+
+    samples: int
+    seed: int | tuple[int, ...]
+    speed_mps: EndPercentiles
+    time_s: EndPercentiles
+    energy_J: EndPercentiles
+    spearman: dict[str, float]
+
+
+class SensitivityData(TypedDict):
+    """Table 4 under one choice of distributions (units as in MonteCarloData)."""
+
+    distributions: str
+    samples: int
+    speed_mps: EndPercentiles
+    time_p50_s: float
+    energy_p50_J: float
+    spearman: dict[str, float]
+
+
+class ReproduceData(TypedDict):
+    """Every reproduced study, keyed as ``hump-predictor reproduce --json`` prints it."""
+
+    verification: VerificationData
+    table2: list[Table2Data]
+    factorial: dict[str, float]
+    monte_carlo: MonteCarloData
+    monte_carlo_sensitivity: list[SensitivityData]
+
+
+def reproduce_data() -> ReproduceData:
     """Every reproduced study, keyed as ``hump-predictor reproduce --json`` prints it."""
     check = verification()
     fact = factorial_study()
@@ -55,40 +122,35 @@ def reproduce_data() -> dict:
     }
 
 
-def monte_carlo_data() -> dict:
+def _end_percentiles(values: FloatArray) -> EndPercentiles:
+    """P5, P50 and P95 at the last chainage of a (3, k) percentile table."""
+    return {"p5": float(values[0, -1]), "p50": float(values[1, -1]), "p95": float(values[2, -1])}
+
+
+def monte_carlo_data() -> MonteCarloData:
     """Table 4 recomputed: percentiles at 60 m and Spearman correlations with end speed."""
     mc = table4()
-
-    def pct(values) -> dict:
-        return {
-            "p5": float(values[0, -1]),
-            "p50": float(values[1, -1]),
-            "p95": float(values[2, -1]),
-        }
-
     speed_rho = mc.spearman["speed"]
     return {
         "samples": mc.samples,
         "seed": mc.seed,
-        "speed_mps": pct(mc.speed_mps),
-        "time_s": pct(mc.time_s),
-        "energy_J": pct(mc.energy_j),
+        "speed_mps": _end_percentiles(mc.speed_mps),
+        "time_s": _end_percentiles(mc.time_s),
+        "energy_J": _end_percentiles(mc.energy_j),
         "spearman": {key: float(speed_rho[field][-1]) for key, field in SPEARMAN_KEYS.items()},
     }
 
 
-def sensitivity_data() -> list[dict]:
+def sensitivity_data() -> list[SensitivityData]:
     """Table 4 at 60 m under other defensible distribution choices (random draws)."""
-    rows = []
+    rows: list[SensitivityData] = []
     for name, mc in table4_sensitivity().items():
         rho = mc.spearman["speed"]
         rows.append(
             {
                 "distributions": name,
                 "samples": mc.samples,
-                "speed_mps": {
-                    p: float(mc.speed_mps[i, -1]) for i, p in enumerate(("p5", "p50", "p95"))
-                },
+                "speed_mps": _end_percentiles(mc.speed_mps),
                 "time_p50_s": float(mc.time_s[1, -1]),
                 "energy_p50_J": float(mc.energy_j[1, -1]),
                 "spearman": {
@@ -100,12 +162,13 @@ def sensitivity_data() -> list[dict]:
 
 
 def _diff(ours: float, theirs: float | None, fmt: str) -> str:
+    """``ours``, ``theirs`` and their difference in format ``fmt``; dashes without theirs."""
     if theirs is None:
         return f"{ours:{fmt}} {'-':>9} {'-':>9}"
     return f"{ours:{fmt}} {theirs:{fmt}} {ours - theirs:+{fmt}}"
 
 
-def reproduce_text(data: dict) -> str:
+def reproduce_text(data: ReproduceData) -> str:
     """Render :func:`reproduce_data` as plain-text tables: ours, the paper's, the difference."""
     v, pv = data["verification"], paper.VERIFICATION
     out = [
@@ -123,8 +186,8 @@ def reproduce_text(data: dict) -> str:
     ]
     for row in data["table2"]:
         ref = paper.TABLE2[(row["loading"], row["mass_kg"], row["wind_mps"])]
-        keys = ("ideal_mps", "constant_mps", "relative_wind_mps")
-        cells = " | ".join(_diff(row[key], ref[i], "9.4f") for i, key in enumerate(keys))
+        ours = (row["ideal_mps"], row["constant_mps"], row["relative_wind_mps"])
+        cells = " | ".join(_diff(o, r, "9.4f") for o, r in zip(ours, ref, strict=True))
         out.append(f"  {row['loading']:7} {row['wind_mps']:+5.0f} | {cells}")
     out += ["", "Table 2 deviations [%], loaded time [s] and energy [MJ]: ours / paper / diff"]
     for row in data["table2"]:
@@ -155,32 +218,35 @@ def reproduce_text(data: dict) -> str:
         + " " * 14
         + "ours     paper      diff",
     ]
-    for key, label, scale, fmt in (
-        ("speed_mps", "end speed [m/s]", 1.0, "9.3f"),
-        ("time_s", "travel time [s]", 1.0, "9.2f"),
-        ("energy_J", "end kinetic energy [MJ]", 1e-6, "9.3f"),
+    for values, key, label, scale, fmt in (
+        (mc["speed_mps"], "speed_mps", "end speed [m/s]", 1.0, "9.3f"),
+        (mc["time_s"], "time_s", "travel time [s]", 1.0, "9.2f"),
+        (mc["energy_J"], "energy_J", "end kinetic energy [MJ]", 1e-6, "9.3f"),
     ):
-        for i, p in enumerate(("p5", "p50", "p95")):
-            ours = mc[key][p] * scale
+        by_p = (("p5", values["p5"]), ("p50", values["p50"]), ("p95", values["p95"]))
+        for i, (p, value) in enumerate(by_p):
             theirs = paper.TABLE4[key][i] * scale
-            out.append(f"  {label:26} {p.upper():>4}          " + _diff(ours, theirs, fmt))
+            out.append(
+                f"  {label:26} {p.upper():>4}          " + _diff(value * scale, theirs, fmt)
+            )
     for name, value in mc["spearman"].items():
         out.append(
             f"  Spearman rho, {name:16}           "
             + _diff(value, paper.SPEARMAN.get(name), "9.3f")
         )
-    rows = data["monte_carlo_sensitivity"]
+    choices = data["monte_carlo_sensitivity"]
     out += [
         "",
-        f"Table 4 sensitivity to the distributions, {rows[0]['samples']} random draws "
+        f"Table 4 sensitivity to the distributions, {choices[0]['samples']} random draws "
         "each: speed P5/P50/P95 [m/s], time P50 [s], energy P50 [MJ], rho gradient/"
         "wind/resistance",
     ]
-    for row in rows:
-        v, rho = row["speed_mps"], row["spearman"]
+    for choice in choices:
+        speed, rho = choice["speed_mps"], choice["spearman"]
         out.append(
-            f"  {row['distributions']:61} {v['p5']:.3f} {v['p50']:.3f} {v['p95']:.3f}"
-            f"  {row['time_p50_s']:.2f}  {row['energy_p50_J'] / 1e6:.3f}"
+            f"  {choice['distributions']:61} {speed['p5']:.3f} {speed['p50']:.3f}"
+            f" {speed['p95']:.3f}"
+            f"  {choice['time_p50_s']:.2f}  {choice['energy_p50_J'] / 1e6:.3f}"
             f"  {rho['gradient']:+.3f} {rho['wind']:+.3f} {rho['resistance']:+.3f}"
         )
     return "\n".join(out)

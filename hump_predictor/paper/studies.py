@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hump_predictor.paper import published as paper
+from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import integrate_distance
 from hump_predictor.physics.exact import eq5_speed
 from hump_predictor.physics.inputs import Cut, Environment, ModelLevel, SampleSet, Scenario
@@ -125,12 +126,31 @@ def table2(method: Method = Method.ACCURATE) -> list[Table2Row]:
 def samples_for(
     n: int,
     *,
-    mass_kg: np.ndarray | float = BASELINE.cut.mass_kg,
-    resistance_permille: np.ndarray | float = BASELINE.resistance_permille,
-    gradient_offset_permille: np.ndarray | float = 0.0,
-    wind_mps: np.ndarray | float = BASELINE.environment.wind_mps,
+    mass_kg: FloatArray | float = BASELINE.cut.mass_kg,
+    resistance_permille: FloatArray | float = BASELINE.resistance_permille,
+    gradient_offset_permille: FloatArray | float = 0.0,
+    wind_mps: FloatArray | float = BASELINE.environment.wind_mps,
 ) -> SampleSet:
-    """Baseline samples with the four factorial inputs varied, n samples."""
+    """Baseline samples with the four factorial inputs varied, n samples.
+
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+    mass_kg : ndarray, shape (n,), or float
+        Cut mass [kg].
+    resistance_permille : ndarray, shape (n,), or float
+        Equivalent resistance f_eq [‰].
+    gradient_offset_permille : ndarray, shape (n,), or float
+        Added to the section gradient [‰].
+    wind_mps : ndarray, shape (n,), or float
+        Track-aligned wind [m/s], positive = tailwind.
+
+    Returns
+    -------
+    SampleSet
+        n samples; every other input at its Table 1 baseline.
+    """
     cut, env = BASELINE.cut, BASELINE.environment
     return SampleSet(
         release_speed_mps=np.full(n, BASELINE.release_speed_mps),
@@ -157,12 +177,18 @@ def factorial_study(
         paper's 2^4 design by default.  Any number of levels per factor.
     profile : Profile, optional
         A one-section profile whose gradient ``grade`` replaces; the paper's by default.
+
+    Returns
+    -------
+    FactorialResult
+        Effects on the end speed [m/s].
     """
     levels = dict(paper.FACTORIAL_LEVELS if levels is None else levels)
     profile = profile or paper_profile()
     base_grade = profile.sections[0].gradient_permille
 
-    def end_speed(x: dict[str, np.ndarray]) -> np.ndarray:
+    def end_speed(x: dict[str, FloatArray]) -> FloatArray:
+        """End speed [m/s] of each run of the design, shape (n_runs,)."""
         n = x["grade"].size
         samples = samples_for(
             n,
@@ -176,17 +202,20 @@ def factorial_study(
     return run_factorial(levels, end_speed)
 
 
-def response_surface(grades_permille: np.ndarray, resistances_permille: np.ndarray) -> np.ndarray:
-    """End speed over gradient x resistance at the baseline (Fig. 8) [m/s].
+def response_surface(grades_permille: FloatArray, resistances_permille: FloatArray) -> FloatArray:
+    """End speed over gradient x resistance at the baseline (Fig. 8).
 
     Parameters
     ----------
     grades_permille : ndarray, shape (a,)
+        Section gradients [‰].
     resistances_permille : ndarray, shape (b,)
+        Equivalent resistances f_eq [‰].
 
     Returns
     -------
     ndarray, shape (a, b)
+        End speed at 60 m [m/s], one row per gradient.
     """
     profile = paper_profile()
     grade, resistance = np.meshgrid(grades_permille, resistances_permille, indexing="ij")
@@ -201,7 +230,11 @@ def response_surface(grades_permille: np.ndarray, resistances_permille: np.ndarr
 def wind_histories(
     mass_kg: float = 68_000.0, winds_mps: tuple[float, ...] = (-12.0, 0.0, 12.0)
 ) -> dict[float, RunResult]:
-    """v(s) and v(t) of the wind cases on the 60 m section (Figs. 5-6)."""
+    """v(s) and v(t) of the wind cases on the 60 m section (Figs. 5-6).
+
+    ``mass_kg`` is the cut mass [kg], ``winds_mps`` the track winds [m/s]; returns the
+    paper-method run, with its history, of each wind.
+    """
     return {
         wind: simulate(
             Scenario(cut=Cut(mass_kg=mass_kg), environment=Environment(wind_mps=wind)),
@@ -218,7 +251,11 @@ def table4(
     spec: EnsembleSpec | None = None,
     sampling: str = TABLE4_SAMPLING,
 ) -> EnsembleSummary:
-    """Table 4: the Monte Carlo ensemble over Table 1's ranges on the 60 m section."""
+    """Table 4: the Monte Carlo ensemble over Table 1's ranges on the 60 m section.
+
+    ``samples`` draws from ``spec`` (:func:`table4_spec` by default) with ``seed``, by
+    ``sampling`` (``lhs`` or ``random``).
+    """
     return run_ensemble(paper_profile(), spec or table4_spec(), samples, seed, sampling=sampling)
 
 

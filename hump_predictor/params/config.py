@@ -1,10 +1,12 @@
-"""The predictor's configuration, built and validated as a whole from parameter values.
+"""The predictor's configuration: typed, frozen, built and validated as a whole.
 
-:func:`PredictorConfig.from_parameters` checks every value against the
+:meth:`PredictorConfig.from_parameters` checks every value against the
 declaration table (type, range, per-mille plausibility) and across parameters
-(chainage names exist, the active season has a calibration).  A batch of
-updates is accepted only if the configuration it produces is valid, so a
-rejected batch leaves the configuration in force untouched.
+(chainage names exist, the active season has a calibration), then builds one
+frozen dataclass per parameter group.  The core reads these by attribute, in
+the units their field names carry.  A batch of updates is accepted only if the
+configuration it produces is valid, so a rejected batch leaves the
+configuration in force untouched.
 """
 
 from __future__ import annotations
@@ -12,33 +14,156 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 
 from hump_predictor.checks import InputError, finite, in_range, permille, read_yaml
-from hump_predictor.params.declarations import ParameterSpec, parameter_table
+from hump_predictor.params.declarations import Kind, ParameterSpec, ParameterValue, parameter_table
 from hump_predictor.params.season import (
     SeasonCalibration,
     check_season_name,
     season_from_parameters,
 )
 from hump_predictor.physics.profile import Profile
-from hump_predictor.uncertainty.distributions import Distribution, TruncatedNormal
+from hump_predictor.uncertainty.distributions import TruncatedNormal
+
+MAX_STRING_LENGTH = 4096
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """Physical constants (``physics.*``).
+
+    Attributes
+    ----------
+    gravity_mps2 : float
+        Gravitational acceleration g [m/s^2].
+    air_density_kgpm3 : float
+        Air density rho [kg/m^3].
+    """
+
+    gravity_mps2: float
+    air_density_kgpm3: float
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """Cut properties used unless a release overrides them (``vehicle.*``).
+
+    Attributes
+    ----------
+    kappa : float
+        Rotating-mass coefficient, m_eff = m (1 + kappa) [-].
+    frontal_area_m2 : float
+        Frontal area A [m^2].
+    drag_coefficient : float
+        Drag coefficient C_D [-].
+    """
+
+    kappa: float
+    frontal_area_m2: float
+    drag_coefficient: float
+
+
+@dataclass(frozen=True)
+class EnsembleConfig:
+    """The Monte Carlo ensemble of every release (``ensemble.*``).
+
+    Attributes
+    ----------
+    samples : int
+        Samples per release [-].
+    seed : int
+        Base seed; a release's ensemble is seeded with (seed, sequence) [-].
+    step_m : float
+        Largest integration step [m].
+    release_speed_sigma_mps : float
+        Standard deviation of the release radar [m/s].
+    mass_sigma_pct : float
+        Standard deviation of the weighed mass [% of the mass].
+    gradient_sigma_permille : float
+        Standard deviation of the surveyed gradient [permille].
+    """
+
+    samples: int
+    seed: int
+    step_m: float
+    release_speed_sigma_mps: float
+    mass_sigma_pct: float
+    gradient_sigma_permille: float
 
 
 @dataclass(frozen=True)
 class WindConfig:
-    """Wind handling; see the ``wind.*`` parameters for meanings and units."""
+    """Wind handling (``wind.*``).
+
+    Attributes
+    ----------
+    window_s : float
+        Averaging window of the anemometer samples [s].
+    stale_after_s : float
+        Age of the newest valid sample after which the wind is stale [s].
+    future_tolerance_s : float
+        A sample stamped further than this in the future is rejected [s].
+    sigma_floor_mps : float
+        Smallest standard deviation of the sampled track wind [m/s].
+    gust_factor : float
+        Share of the mean gust excess added as wind spread [-].
+    fallback : TruncatedNormal
+        Track wind [m/s] assumed when wind is stale or missing: ``wind.fallback_mean_mps``,
+        ``wind.fallback_sigma_mps``, truncated to +/- ``wind.fallback_limit_mps``.
+    """
 
     window_s: float
     stale_after_s: float
     future_tolerance_s: float
     sigma_floor_mps: float
     gust_factor: float
-    fallback: Distribution
+    fallback: TruncatedNormal
+
+
+@dataclass(frozen=True)
+class ReleaseConfig:
+    """Release validation and the release STALE timer (``release.*``).
+
+    Attributes
+    ----------
+    stale_after_s : float
+        No release for this long turns the release diagnostics STALE [s].
+    future_tolerance_s : float
+        A release stamped further than this in the future is rejected [s].
+    max_age_s : float
+        A release older than this when received is rejected; 0 = no limit [s].
+    history : int
+        Recent cuts kept for duplicate detection and measurement matching [-].
+    """
+
+    stale_after_s: float
+    future_tolerance_s: float
+    max_age_s: float
+    history: int
 
 
 @dataclass(frozen=True)
 class DecisionConfig:
-    """Decision limits; see the ``decision.*`` parameters."""
+    """Decision limits (``decision.*``), chainage names resolved to report indices.
+
+    Attributes
+    ----------
+    coupling_index : int
+        Report chainage where cuts couple.
+    max_coupling_speed_mps : float
+        Largest acceptable coupling speed [m/s].
+    max_overspeed_probability, max_stall_probability, min_arrival_probability : float
+        Flag thresholds [-].
+    retarder_indices : tuple of int
+        Report chainages of the retarders.
+    retarder_exit_speeds_mps : tuple of float
+        Target exit speed of each retarder, same order [m/s].
+    switch_indices : tuple of int
+        Switch chainages checked for catch-up.
+    min_headway_s : float
+        CATCH_UP_RISK below this P5 time gap [s].
+    """
 
     coupling_index: int
     max_coupling_speed_mps: float
@@ -57,111 +182,155 @@ class DecisionConfig:
 
 
 @dataclass(frozen=True)
+class UpdateConfig:
+    """The online rollability update (``update.*``).
+
+    Attributes
+    ----------
+    enabled : bool
+        Publish an updated envelope after each measured speed.
+    detector_sigma_mps : float
+        Standard deviation of a detector's speed error [m/s].
+    """
+
+    enabled: bool
+    detector_sigma_mps: float
+
+
+@dataclass(frozen=True)
+class CalibrationConfig:
+    """Seasonal resistance calibrations (``calibration.*``).
+
+    Attributes
+    ----------
+    seasons : dict of str to SeasonCalibration
+        Every calibrated season, in the order of ``calibration.seasons``.
+    active_season : str
+        The season in force.
+    locked : bool
+        Runtime changes of ``calibration.*`` are refused.
+    file : str
+        Path of the season file last loaded, or empty.
+    unknown_loaded_share : float
+        Loaded share of the f_eq mixture of LOADING_UNKNOWN cuts [-].
+    """
+
+    seasons: dict[str, SeasonCalibration]
+    active_season: str
+    locked: bool
+    file: str
+    unknown_loaded_share: float
+
+    @property
+    def active(self) -> SeasonCalibration:
+        """The calibration in force."""
+        return self.seasons[self.active_season]
+
+
+@dataclass(frozen=True)
 class PredictorConfig:
     """Everything the predictor needs, validated.
 
     Attributes
     ----------
-    values : dict
-        The parameter values it was built from (name -> value).
     profile : Profile
-    wind : WindConfig
-    decision : DecisionConfig
-    calibrations : dict of str to SeasonCalibration
+        From the ``profile.*`` parameters.
+    track_bearing_deg : float
+        Direction of motion, clockwise from true north [deg].
+    autostart : bool
+        The node configures and activates itself at start-up.
+    physics, vehicle, ensemble, wind, release, decision, update, calibration
+        One typed group per parameter group.
+    values : mapping of str to value
+        The dotted parameter values it was built from, for the node's parameter services
+        and :meth:`updated`; the core reads the typed fields.
     """
 
-    values: dict[str, object]
     profile: Profile
+    track_bearing_deg: float
+    autostart: bool
+    physics: PhysicsConfig
+    vehicle: VehicleConfig
+    ensemble: EnsembleConfig
     wind: WindConfig
+    release: ReleaseConfig
     decision: DecisionConfig
-    calibrations: dict[str, SeasonCalibration]
-
-    def __getitem__(self, name: str) -> object:
-        return self.values[name]
-
-    @property
-    def active(self) -> SeasonCalibration:
-        """The calibration in force."""
-        return self.calibrations[str(self.values["calibration.active_season"])]
+    update: UpdateConfig
+    calibration: CalibrationConfig
+    values: Mapping[str, ParameterValue]
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, object]) -> PredictorConfig:
-        """Validate a complete set of parameter values and build the configuration."""
-        seasons = values.get("calibration.seasons")
-        if not isinstance(seasons, list | tuple) or not seasons:
-            raise InputError("calibration.seasons", seasons, "-", "a non-empty list of seasons")
-        seasons = [check_season_name("calibration.seasons", s) for s in seasons]
-        if len(set(seasons)) != len(seasons):
-            raise InputError("calibration.seasons", seasons, "-", "unique season names")
+        """Validate a complete set of parameter values and build the configuration.
+
+        ``calibration.seasons`` must be given; any other name left out takes its
+        default.  Raises InputError naming the parameter, the value, its unit and
+        what was expected.
+        """
+        seasons = _seasons(values.get("calibration.seasons"))
         table = parameter_table(seasons)
         unknown = sorted(set(values) - set(table))
         if unknown:
             raise InputError("parameters", unknown, "-", "only declared parameter names")
-        merged = {name: spec.default for name, spec in table.items()}
-        merged.update(values)
-        checked = {name: check_value(spec, merged[name]) for name, spec in table.items()}
-        profile = _profile(checked)
+        merged = {**{name: spec.default for name, spec in table.items()}, **values}
+        v = _Checked({name: check_value(spec, merged[name]) for name, spec in table.items()})
+        profile = _profile(v)
         names = list(profile.chainage_names)
-        calibrations = {s: season_from_parameters(s, checked) for s in seasons}
-        active = checked["calibration.active_season"]
-        if active not in calibrations:
+        calibration = CalibrationConfig(
+            seasons={s: season_from_parameters(s, v.values) for s in seasons},
+            active_season=v.text("calibration.active_season"),
+            locked=v.flag("calibration.locked"),
+            file=v.text("calibration.file"),
+            unknown_loaded_share=v.number("calibration.unknown_loaded_share"),
+        )
+        if calibration.active_season not in calibration.seasons:
             raise InputError(
                 "calibration.active_season",
-                active,
+                calibration.active_season,
                 "-",
                 f"one of the calibrated seasons {seasons}",
             )
-        if 0.0 < checked["release.max_age_s"] < 1.0:  # shorter than transport jitter
+        release = ReleaseConfig(
+            stale_after_s=v.number("release.stale_after_s"),
+            future_tolerance_s=v.number("release.future_tolerance_s"),
+            max_age_s=v.number("release.max_age_s"),
+            history=v.integer("release.history"),
+        )
+        if 0.0 < release.max_age_s < 1.0:  # shorter than transport jitter
             raise InputError(
-                "release.max_age_s",
-                checked["release.max_age_s"],
-                "s",
-                "0 (no age limit) or at least 1 s",
+                "release.max_age_s", release.max_age_s, "s", "0 (no age limit) or at least 1 s"
             )
-        limit = checked["wind.fallback_limit_mps"]
-        fallback = TruncatedNormal(
-            checked["wind.fallback_mean_mps"], checked["wind.fallback_sigma_mps"], -limit, limit
-        )
-        in_range("wind.fallback_mean_mps", checked["wind.fallback_mean_mps"], "m/s", -limit, limit)
-        wind = WindConfig(
-            window_s=checked["wind.window_s"],
-            stale_after_s=checked["wind.stale_after_s"],
-            future_tolerance_s=checked["wind.future_tolerance_s"],
-            sigma_floor_mps=checked["wind.sigma_floor_mps"],
-            gust_factor=checked["wind.gust_factor"],
-            fallback=fallback,
-        )
-        retarders = tuple(
-            _index("decision.retarder_chainage_names", names, n)
-            for n in checked["decision.retarder_chainage_names"]
-        )
-        exits = checked["decision.retarder_exit_speeds_mps"]
-        if not retarders or len(exits) != len(retarders):
-            raise InputError(
-                "decision.retarder_exit_speeds_mps",
-                exits,
-                "m/s",
-                f"one exit speed per retarder ({len(retarders)})",
-            )
-        decision = DecisionConfig(
-            coupling_index=_index(
-                "decision.coupling_chainage_name",
-                names,
-                checked["decision.coupling_chainage_name"],
+        return cls(
+            profile=profile,
+            track_bearing_deg=v.number("track_bearing_deg"),
+            autostart=v.flag("autostart"),
+            physics=PhysicsConfig(
+                gravity_mps2=v.number("physics.gravity_mps2"),
+                air_density_kgpm3=v.number("physics.air_density_kgpm3"),
             ),
-            max_coupling_speed_mps=checked["decision.max_coupling_speed_mps"],
-            max_overspeed_probability=checked["decision.max_overspeed_probability"],
-            max_stall_probability=checked["decision.max_stall_probability"],
-            min_arrival_probability=checked["decision.min_arrival_probability"],
-            retarder_indices=retarders,
-            retarder_exit_speeds_mps=tuple(exits),
-            switch_indices=tuple(
-                _index("decision.switch_chainage_names", names, n)
-                for n in checked["decision.switch_chainage_names"]
+            vehicle=VehicleConfig(
+                kappa=v.number("vehicle.kappa"),
+                frontal_area_m2=v.number("vehicle.frontal_area_m2"),
+                drag_coefficient=v.number("vehicle.drag_coefficient"),
             ),
-            min_headway_s=checked["decision.min_headway_s"],
+            ensemble=EnsembleConfig(
+                samples=v.integer("ensemble.samples"),
+                seed=v.integer("ensemble.seed"),
+                step_m=v.number("ensemble.step_m"),
+                release_speed_sigma_mps=v.number("ensemble.release_speed_sigma_mps"),
+                mass_sigma_pct=v.number("ensemble.mass_sigma_pct"),
+                gradient_sigma_permille=v.number("ensemble.gradient_sigma_permille"),
+            ),
+            wind=_wind(v),
+            release=release,
+            decision=_decision(v, names),
+            update=UpdateConfig(
+                enabled=v.flag("update.enabled"),
+                detector_sigma_mps=v.number("update.detector_sigma_mps"),
+            ),
+            calibration=calibration,
+            values=MappingProxyType(v.values),
         )
-        return cls(dict(checked), profile, wind, decision, calibrations)
 
     def updated(self, changes: Mapping[str, object]) -> PredictorConfig:
         """A new configuration with ``changes`` applied, validated as a whole.
@@ -170,8 +339,7 @@ class PredictorConfig:
         if a read-only parameter would change, or if a calibration.* parameter would change
         while calibration.locked is true.
         """
-        table = parameter_table(self.values["calibration.seasons"])
-        locked = self.values["calibration.locked"]
+        table = parameter_table(tuple(self.calibration.seasons))
         for name, value in changes.items():
             spec = table.get(name)
             if spec is None:
@@ -184,7 +352,11 @@ class PredictorConfig:
                     "no change: the parameter is read-only "
                     "(structural); restart the node with a new parameter file",
                 )
-            if locked and name.startswith("calibration.") and value != self.values[name]:
+            if (
+                self.calibration.locked
+                and name.startswith("calibration.")
+                and value != self.values[name]
+            ):
                 raise InputError(
                     name,
                     value,
@@ -196,56 +368,150 @@ class PredictorConfig:
         return PredictorConfig.from_parameters({**self.values, **changes})
 
 
-def check_value(spec: ParameterSpec, value: object) -> object:
-    """Type, range and unit plausibility of one value."""
-    name, kind = spec.name, spec.kind
-    unit = spec.unit
-    if kind == "bool":
+class _Checked:
+    """Parameter values that passed :func:`check_value`, read with their types."""
+
+    def __init__(self, values: dict[str, ParameterValue]) -> None:
+        self.values = values
+
+    def flag(self, name: str) -> bool:
+        value = self.values[name]
+        assert isinstance(value, bool), name
+        return value
+
+    def integer(self, name: str) -> int:
+        value = self.values[name]
+        assert isinstance(value, int) and not isinstance(value, bool), name
+        return value
+
+    def number(self, name: str) -> float:
+        value = self.values[name]
+        assert isinstance(value, float), name
+        return value
+
+    def text(self, name: str) -> str:
+        value = self.values[name]
+        assert isinstance(value, str), name
+        return value
+
+    def numbers(self, name: str) -> tuple[float, ...]:
+        value = self.values[name]
+        assert isinstance(value, list), name
+        return tuple(float(x) for x in value)
+
+    def texts(self, name: str) -> tuple[str, ...]:
+        value = self.values[name]
+        assert isinstance(value, list), name
+        return tuple(str(x) for x in value)
+
+
+def _seasons(seasons: object) -> list[str]:
+    if not isinstance(seasons, list | tuple) or not seasons:
+        raise InputError("calibration.seasons", seasons, "-", "a non-empty list of seasons")
+    names = [check_season_name("calibration.seasons", s) for s in seasons]
+    if len(set(names)) != len(names):
+        raise InputError("calibration.seasons", names, "-", "unique season names")
+    return names
+
+
+def check_value(spec: ParameterSpec, value: object) -> ParameterValue:
+    """Type, range and unit plausibility of one value; the value in its declared type."""
+    name, kind, unit = spec.name, spec.kind, spec.unit
+    if kind is Kind.BOOL:
         if not isinstance(value, bool):
             raise InputError(name, value, unit, "true or false")
         return value
-    if kind == "str":
-        if not isinstance(value, str) or len(value) > 4096:
+    if kind is Kind.STR:
+        if not isinstance(value, str) or len(value) > MAX_STRING_LENGTH:
             raise InputError(name, value, unit, "a string")
         return value
-    if kind == "str[]":
+    if kind is Kind.STR_ARRAY:
         if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
             raise InputError(name, value, unit, "a list of strings")
-        return list(value)
-    if kind == "int":
+        return [str(v) for v in value]
+    if kind is Kind.INT:
         if isinstance(value, bool) or not isinstance(value, int):
             raise InputError(name, value, unit, f"an integer in [{spec.low:g}, {spec.high:g}]")
         in_range(name, value, unit, spec.low, spec.high)
         return int(value)
-    if kind == "float":
-        return _number(spec, name, value, unit)
+    if kind is Kind.FLOAT:
+        return _number(spec, name, value)
     if not isinstance(value, list | tuple) or not value:
         raise InputError(name, value, unit, "a non-empty list of numbers")
-    return [_number(spec, f"{name}[{i}]", v, unit) for i, v in enumerate(value)]
+    return [_number(spec, f"{name}[{i}]", v) for i, v in enumerate(value)]
 
 
-def _number(spec: ParameterSpec, field: str, value: object, unit: str) -> float:
+def _number(spec: ParameterSpec, field: str, value: object) -> float:
     # an integer is accepted where a double is declared: 18 and 18.0 mean the same
-    number = finite(field, value, unit)
-    if spec.name.endswith("_permille"):
+    number = finite(field, value, spec.unit)
+    if spec.unit == "permille":
+        assert spec.low is not None and spec.high is not None
         return permille(field, number, spec.low, spec.high)
-    return in_range(field, number, unit, spec.low, spec.high)
+    return in_range(field, number, spec.unit, spec.low, spec.high)
 
 
-def _profile(values: Mapping[str, object]) -> Profile:
+def _profile(v: _Checked) -> Profile:
     try:
         return Profile.from_arrays(
-            section_length_m=values["profile.section_length_m"],
-            section_gradient_permille=values["profile.section_gradient_permille"],
-            chainage_name=values["profile.chainage_name"],
-            chainage_m=values["profile.chainage_m"],
-            section_extra_resistance_permille=values["profile.section_extra_resistance_permille"],
+            section_length_m=v.numbers("profile.section_length_m"),
+            section_gradient_permille=v.numbers("profile.section_gradient_permille"),
+            chainage_name=v.texts("profile.chainage_name"),
+            chainage_m=v.numbers("profile.chainage_m"),
+            section_extra_resistance_permille=v.numbers(
+                "profile.section_extra_resistance_permille"
+            ),
         )
     except InputError as err:
         raise InputError(f"profile.* ({err.field})", err.value, err.unit, err.expected) from None
 
 
-def _index(name: str, names: list[str], target: object) -> int:
+def _wind(v: _Checked) -> WindConfig:
+    limit = v.number("wind.fallback_limit_mps")
+    mean = v.number("wind.fallback_mean_mps")
+    fallback = TruncatedNormal(mean, v.number("wind.fallback_sigma_mps"), -limit, limit)
+    in_range("wind.fallback_mean_mps", mean, "m/s", -limit, limit)
+    return WindConfig(
+        window_s=v.number("wind.window_s"),
+        stale_after_s=v.number("wind.stale_after_s"),
+        future_tolerance_s=v.number("wind.future_tolerance_s"),
+        sigma_floor_mps=v.number("wind.sigma_floor_mps"),
+        gust_factor=v.number("wind.gust_factor"),
+        fallback=fallback,
+    )
+
+
+def _decision(v: _Checked, names: list[str]) -> DecisionConfig:
+    retarders = tuple(
+        _index("decision.retarder_chainage_names", names, n)
+        for n in v.texts("decision.retarder_chainage_names")
+    )
+    exits = v.numbers("decision.retarder_exit_speeds_mps")
+    if not retarders or len(exits) != len(retarders):
+        raise InputError(
+            "decision.retarder_exit_speeds_mps",
+            list(exits),
+            "m/s",
+            f"one exit speed per retarder ({len(retarders)})",
+        )
+    return DecisionConfig(
+        coupling_index=_index(
+            "decision.coupling_chainage_name", names, v.text("decision.coupling_chainage_name")
+        ),
+        max_coupling_speed_mps=v.number("decision.max_coupling_speed_mps"),
+        max_overspeed_probability=v.number("decision.max_overspeed_probability"),
+        max_stall_probability=v.number("decision.max_stall_probability"),
+        min_arrival_probability=v.number("decision.min_arrival_probability"),
+        retarder_indices=retarders,
+        retarder_exit_speeds_mps=exits,
+        switch_indices=tuple(
+            _index("decision.switch_chainage_names", names, n)
+            for n in v.texts("decision.switch_chainage_names")
+        ),
+        min_headway_s=v.number("decision.min_headway_s"),
+    )
+
+
+def _index(name: str, names: list[str], target: str) -> int:
     if target not in names:
         raise InputError(name, target, "-", f"one of the report chainages {names}")
     return names.index(target)
@@ -270,6 +536,25 @@ def parameters_from_file(path: str | Path, node_name: str = "hump_predictor") ->
             "params-file", str(path), "file", f"a '{node_name}: ros__parameters:' section"
         )
     return values
+
+
+def profile_from_file(path: str | Path, field: str = "--profile") -> Profile:
+    """A profile YAML file (the keys of :meth:`Profile.from_mapping`), or a node parameter
+    file, whose ``profile.*`` parameters are used; errors name ``field``."""
+    data = read_yaml(field, path)
+    if isinstance(data, dict) and "section_length_m" not in data:
+        values = parameters_from_file(path)
+        data = {
+            k.removeprefix("profile."): v for k, v in values.items() if k.startswith("profile.")
+        }
+    if not isinstance(data, dict):
+        raise InputError(
+            field,
+            path,
+            "file",
+            "a YAML mapping of profile keys, or a node parameter file with profile.*",
+        )
+    return Profile.from_mapping(data)
 
 
 def _flatten(tree: Mapping[str, object], prefix: str = "") -> dict[str, object]:

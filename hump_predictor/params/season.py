@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from hump_predictor.checks import InputError, in_range, permille, read_yaml
+from hump_predictor.params.declarations import RESISTANCE_STD_LIMIT_PERMILLE, ParameterValue
 from hump_predictor.physics.inputs import RESISTANCE_LIMIT_PERMILLE, Loading
 from hump_predictor.uncertainty.distributions import Distribution, Gamma, Mixture, check_support
 
@@ -50,7 +51,7 @@ class SeasonCalibration:
             return self.loaded
         return unknown_loading_prior(self.loaded, self.empty, float(unknown_loaded_share))
 
-    def as_parameters(self) -> dict[str, object]:
+    def as_parameters(self) -> dict[str, ParameterValue]:
         """The ``calibration.<season>.*`` parameter values of this calibration."""
         prefix = f"calibration.{self.season}"
         return {
@@ -87,22 +88,8 @@ def season_from_parameters(season: str, values: Mapping[str, object]) -> SeasonC
     def gamma(loading: str) -> Gamma:
         mean_key = f"{prefix}.{loading}_resistance_mean_permille"
         std_key = f"{prefix}.{loading}_resistance_std_permille"
-        mean = in_range(
-            mean_key,
-            permille(mean_key, values[mean_key], 0.0, 30.0),
-            "permille",
-            0.0,
-            30.0,
-            low_open=True,
-        )
-        std = in_range(
-            std_key,
-            permille(std_key, values[std_key], 0.0, 10.0),
-            "permille",
-            0.0,
-            10.0,
-            low_open=True,
-        )
+        mean = _positive_permille(mean_key, values[mean_key], RESISTANCE_LIMIT_PERMILLE)
+        std = _positive_permille(std_key, values[std_key], RESISTANCE_STD_LIMIT_PERMILLE)
         prior = Gamma(mean, std)
         check_support(
             mean_key.replace("_mean_permille", ""),
@@ -117,6 +104,12 @@ def season_from_parameters(season: str, values: Mapping[str, object]) -> SeasonC
     if not isinstance(ident, str) or not ident.strip() or len(ident) > 128:
         raise InputError(f"{prefix}.calibration_id", ident, "-", "a non-empty id of <= 128 chars")
     return SeasonCalibration(season, ident, gamma("empty"), gamma("loaded"))
+
+
+def _positive_permille(field: str, value: object, high: float) -> float:
+    """A per-mille value in (0, ``high``]: the per-mille check names 0.0013 as a ratio."""
+    checked = permille(field, value, 0.0, high)
+    return in_range(field, checked, "permille", 0.0, high, low_open=True)
 
 
 def check_season_name(field: str, season: object) -> str:
@@ -156,7 +149,9 @@ def load_season_file(path: str | Path) -> SeasonCalibration:
     return season_from_parameters(season, values)
 
 
-def write_season_file(calibration: SeasonCalibration, path: str | Path, extra: dict) -> None:
+def write_season_file(
+    calibration: SeasonCalibration, path: str | Path, extra: Mapping[str, object]
+) -> None:
     """Write a season calibration YAML that :func:`load_season_file` reads back.
 
     ``extra`` is added under ``provenance`` (split, data, fit diagnostics).
@@ -172,6 +167,6 @@ def write_season_file(calibration: SeasonCalibration, path: str | Path, extra: d
             "resistance_mean_permille": calibration.loaded.mean,
             "resistance_std_permille": calibration.loaded.std,
         },
-        "provenance": extra,
+        "provenance": dict(extra),
     }
     Path(path).write_text(yaml.safe_dump(data, sort_keys=False))

@@ -29,11 +29,13 @@ Methods
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from hump_predictor.checks import InputError, in_range
+from hump_predictor.physics.arrays import BoolArray, FloatArray, IndexArray, StateArray
 from hump_predictor.physics.inputs import MAX_SPEED_MPS, ModelLevel, SampleSet
 from hump_predictor.physics.profile import Profile
 
@@ -72,9 +74,9 @@ class Coefficients:
         Track-aligned wind u_w [m/s], positive = tailwind.
     """
 
-    a_static: np.ndarray
-    drag: np.ndarray
-    wind_mps: np.ndarray
+    a_static: FloatArray
+    drag: FloatArray
+    wind_mps: FloatArray
 
 
 def coefficients(
@@ -96,6 +98,7 @@ def coefficients(
     Returns
     -------
     Coefficients
+        ``a_static`` shape (n, n_sections), ``drag`` and ``wind_mps`` shape (n,).
     """
     grade = profile.gradient_ratio[None, :] + samples.gradient_offset_permille[:, None] / 1000.0
     if level is ModelLevel.IDEAL:
@@ -124,8 +127,8 @@ def coefficients(
 
 
 def acceleration(
-    speed_mps: np.ndarray, a_static: np.ndarray, drag: np.ndarray, wind_mps: np.ndarray
-) -> np.ndarray:
+    speed_mps: StateArray, a_static: StateArray, drag: StateArray, wind_mps: StateArray
+) -> StateArray:
     """The force balance, Eq. 1 divided by the effective mass.
 
     Parameters
@@ -157,13 +160,15 @@ class History:
     ----------
     time_s, chainage_m, speed_mps, acceleration_mps2 : ndarray, shape (n, n_nodes)
         Elapsed time [s], position [m], speed [m/s] and dv/dt [m/s^2].  A sample
-        that has stopped keeps its last state.
+        that has stopped keeps its last state.  Speed and acceleration are in the
+        integrated state's precision (float32 from the accurate method by default),
+        time and position in float64.
     """
 
-    time_s: np.ndarray
-    chainage_m: np.ndarray
-    speed_mps: np.ndarray
-    acceleration_mps2: np.ndarray
+    time_s: FloatArray
+    chainage_m: FloatArray
+    speed_mps: StateArray
+    acceleration_mps2: StateArray
 
 
 @dataclass(frozen=True)
@@ -188,28 +193,29 @@ class EnsembleRun:
         Full states, when requested.
     """
 
-    chainage_m: np.ndarray
-    speed_mps: np.ndarray
-    time_s: np.ndarray
-    arrived: np.ndarray
-    stop_chainage_m: np.ndarray
-    mass_kg: np.ndarray
+    chainage_m: FloatArray
+    speed_mps: FloatArray
+    time_s: FloatArray
+    arrived: BoolArray
+    stop_chainage_m: FloatArray
+    mass_kg: FloatArray
     history: History | None = None
 
     @property
-    def energy_j(self) -> np.ndarray:
+    def energy_j(self) -> FloatArray:
         """Translational kinetic energy 1/2 m v^2 at each chainage [J], shape (n, k)."""
         return 0.5 * self.mass_kg[:, None] * self.speed_mps**2
 
 
 def distance_grid(
     profile: Profile, step_m: float, start_chainage_m: float = 0.0
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[FloatArray, IndexArray]:
     """The shared integration grid of the accurate method.
 
     Parameters
     ----------
     profile : Profile
+        Sections and report chainages.
     step_m : float
         Largest step h_max [m], > 0.
     start_chainage_m : float
@@ -258,8 +264,8 @@ def integrate_distance(
     step_m: float = DEFAULT_STEP_M,
     keep_history: bool = False,
     start_chainage_m: float = 0.0,
-    start_time_s: float | np.ndarray = 0.0,
-    speed_caps_mps: dict[int, float] | None = None,
+    start_time_s: float | FloatArray = 0.0,
+    speed_caps_mps: Mapping[int, float] | None = None,
     state_dtype: type[np.floating] = STATE_DTYPE,
 ) -> EnsembleRun:
     """Integrate all samples at once over the profile (the accurate method).
@@ -285,7 +291,7 @@ def integrate_distance(
         Must lie before the last report chainage.
     start_time_s : float or ndarray, shape (n,)
         Time since release at the start [s].
-    speed_caps_mps : dict of int to float, optional
+    speed_caps_mps : mapping of int to float, optional
         Retarders modelled as bringing a faster cut to a target speed: report
         chainage index -> exit speed [m/s].  The speed reported at that
         chainage is the entry speed; the cut leaves it at min(v, cap).  A start
@@ -316,14 +322,14 @@ def integrate_distance(
     wind = coef.wind_mps.astype(state_dtype)
     a_static = np.ascontiguousarray(coef.a_static.T, dtype=state_dtype)  # a row per section
 
-    def accel(w: np.ndarray, a_static: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def accel(w: StateArray, a_static: StateArray) -> tuple[StateArray, StateArray]:
         v = np.sqrt(np.maximum(w, 0.0))
         return v, acceleration(v, a_static, drag, wind)
 
     w = (samples.release_speed_mps**2).astype(state_dtype)
     t = np.broadcast_to(np.asarray(start_time_s, dtype=float), (n,)).copy()
     skipped_cols = int((~ahead).sum())
-    caps = {}
+    caps: dict[int, float] = {}  # output column -> exit speed [m/s]
     for index, cap in (speed_caps_mps or {}).items():
         limit = in_range(f"speed_caps_mps[{index}]", cap, "m/s", 0.0, MAX_SPEED_MPS)
         if index >= skipped_cols:
@@ -331,7 +337,9 @@ def integrate_distance(
         elif profile.chainage_m[index] == nodes[0]:  # starting at a retarder: leave it
             w = np.minimum(w, limit**2)
     v, a1 = accel(w, a_static[section[0]])
-    hist = [(t.copy(), v, a1)] if keep_history else []
+    hist: list[tuple[FloatArray, StateArray, StateArray]] = (
+        [(t.copy(), v, a1)] if keep_history else []
+    )
     current = section[0]
     a_sec = a_static[current]
     out_col = 0
@@ -347,7 +355,7 @@ def integrate_distance(
             # a cut slowing to a crawl or a stop: sqrt(w) is not smooth there, so its step
             # is split so that each piece is short against the distance w takes to vanish
             idx = np.flatnonzero(moving & (REFINE_PER_SCALE * (w - w_new) > w_new))
-            fine = None
+            fine: tuple[IndexArray, StateArray] | None = None  # refined samples, their dt
             if idx.size:
                 # one call for every refinement level; each sample's sub-steps use only its
                 # own values and level, so a sample's result never depends on its batch
@@ -408,19 +416,21 @@ def integrate_distance(
 
 
 def _rk4(
-    w: np.ndarray,
-    a1: np.ndarray,
-    h: float | np.ndarray,
-    a_static: np.ndarray,
-    drag: np.ndarray,
-    wind: np.ndarray,
-) -> np.ndarray:
+    w: StateArray,
+    a1: StateArray,
+    h: float | StateArray,
+    a_static: StateArray,
+    drag: StateArray,
+    wind: StateArray,
+) -> StateArray:
     """One classical RK4 step of dw/ds = 2 a(sqrt(w)) from ``w`` [m^2/s^2] over ``h`` [m].
 
-    ``a1`` is the acceleration at the start [m/s^2]; stages clip w at 0.
+    ``a1`` is the acceleration at the start [m/s^2]; stages clip w at 0.  ``a_static``
+    [m/s^2], ``drag`` [1/m] and ``wind`` [m/s] as in :func:`acceleration`; arrays of
+    shape (n,), and ``h`` a scalar or shape (n,).  Returns w at the end, shape (n,).
     """
 
-    def accel(x: np.ndarray) -> np.ndarray:
+    def accel(x: StateArray) -> StateArray:
         return acceleration(np.sqrt(np.maximum(x, 0.0)), a_static, drag, wind)
 
     a2 = accel(w + h * a1)
@@ -429,30 +439,33 @@ def _rk4(
     return w + (h / 3.0) * (a1 + 2.0 * (a2 + a3) + a4)
 
 
-def _levels(w0: np.ndarray, w1: np.ndarray) -> np.ndarray:
+def _levels(w0: StateArray, w1: StateArray) -> IndexArray:
     """Refinement levels L of crawling cuts whose w falls from ``w0`` to ``w1`` [m^2/s^2].
 
     As fine as 2**L equal pieces, with 2**L <= REFINE_MAX_PIECES: REFINE_PER_SCALE pieces
     per distance over which w would vanish at the step's mean rate, (w0 - w1) / w1 of them
     per step; L = 2 for a cut that stops in the step, which places the stop.
+    ``w0`` and ``w1`` have shape (m,); returns L [-], integers in
+    [1, log2(REFINE_MAX_PIECES)], shape (m,).
     """
     with np.errstate(divide="ignore"):
         need = REFINE_PER_SCALE * (w0 - w1) / np.maximum(w1, 0.0)
-    levels = np.ceil(np.log2(np.clip(np.ceil(need), 2, REFINE_MAX_PIECES))).astype(int)
+    pieces = np.clip(np.ceil(need), 2, REFINE_MAX_PIECES)
+    levels: IndexArray = np.ceil(np.log2(pieces)).astype(np.intp)
     levels[w1 <= 0.0] = 2
     return levels
 
 
 def _sub_steps(
-    w: np.ndarray,
-    a1: np.ndarray,
+    w: StateArray,
+    a1: StateArray,
     h: float,
-    a_static: np.ndarray,
-    drag: np.ndarray,
-    wind: np.ndarray,
+    a_static: StateArray,
+    drag: StateArray,
+    wind: StateArray,
     start_m: float,
-    levels: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    levels: IndexArray,
+) -> tuple[StateArray, StateArray, StateArray, BoolArray]:
     """Cross one grid step of ``h`` [m] from ``start_m`` [m] in graded pieces.
 
     Sample i, at ``levels[i]`` = L, takes pieces h/2, h/4, ..., h/2**L, h/2**L: as fine
@@ -460,15 +473,30 @@ def _sub_steps(
     L + 1 pieces.  All samples advance together; a sample whose pieces are
     done, or that has stopped, is held.
 
+    Parameters
+    ----------
+    w : ndarray, shape (m,)
+        w = v^2 at the start of the step [m^2/s^2].
+    a1 : ndarray, shape (m,)
+        Acceleration at the start [m/s^2].
+    h : float
+        Step length [m].
+    a_static, drag, wind : ndarray, shape (m,)
+        As in :func:`acceleration` [m/s^2], [1/m], [m/s].
+    start_m : float
+        Chainage of the step's start [m].
+    levels : ndarray of int, shape (m,)
+        Refinement level L of each sample, from :func:`_levels`.
+
     Returns
     -------
-    w_end : ndarray
+    w_end : ndarray, shape (m,)
         w at the end of the step [m^2/s^2]; 0 where the cut stopped.
-    dt : ndarray
+    dt : ndarray, shape (m,)
         Time taken [s] (until the stop, for stopped cuts).
-    stop : ndarray
+    stop : ndarray, shape (m,)
         Where the cut stopped [m]; NaN if it did not.
-    moving : ndarray of bool
+    moving : ndarray of bool, shape (m,)
         Still moving at the end of the step.
     """
     pieces = levels + 1
@@ -495,14 +523,14 @@ def _sub_steps(
 
 
 def _step_time(
-    h: float | np.ndarray,
-    w0: np.ndarray,
-    w1: np.ndarray,
-    v0: np.ndarray,
-    v1: np.ndarray,
-    a0: np.ndarray,
-    a1: np.ndarray,
-) -> np.ndarray:
+    h: float | StateArray,
+    w0: StateArray,
+    w1: StateArray,
+    v0: StateArray,
+    v1: StateArray,
+    a0: StateArray,
+    a1: StateArray,
+) -> StateArray:
     """Time to cover one step of length ``h`` [m], the integral of ds / sqrt(w(s)) [s].
 
     ``w`` is the cubic Hermite interpolant of the end values ``w0``, ``w1``
@@ -513,6 +541,8 @@ def _step_time(
     exactly 1 at both ends.  Simpson's rule therefore needs w at one point only,
     ``tau = (3 v0 + v1) / (4 (v0 + v1))``, and is exact for linear w (constant
     acceleration) and for a ratio cubic in the substituted variable.
+
+    All arrays have shape (n,) (``h`` may be a scalar); returns the time [s], shape (n,).
     """
     total_speed = v0 + v1
     inv = 1.0 / total_speed
@@ -550,9 +580,11 @@ def integrate_time(
     Parameters
     ----------
     profile : Profile
+        Sections and report chainages.
     samples : SampleSet
         n validated samples.
     level : ModelLevel
+        Which terms of the force balance to keep.
     gravity_mps2 : float
         g [m/s^2].
     dt_s : float
@@ -566,6 +598,8 @@ def integrate_time(
     Returns
     -------
     EnsembleRun
+        States at the report chainages, in float64; speeds and times interpolated
+        linearly in time between the two steps around each chainage.
     """
     dt = in_range("dt_s", dt_s, "s", 0.0, 1.0, low_open=True)
     in_range("max_time_s", max_time_s, "s", 0.0, 86_400.0, low_open=True)

@@ -11,16 +11,43 @@ import enum
 from dataclasses import dataclass, fields
 
 import numpy as np
+import numpy.typing as npt
 
 from hump_predictor.checks import InputError, finite, in_range, permille
+from hump_predictor.physics.arrays import BoolArray, FloatArray, IndexArray
 
-# A cut lighter than this is almost certainly a mass given in tonnes.
+# Physical bounds of the inputs, defined here only: any other check of these inputs (the
+# ensemble's distributions, node parameters, incoming events) imports them.  They are
+# plausibility limits, wide enough for any yard and narrow enough to catch a value given
+# in the wrong unit or a corrupt field.
+#: Lightest cut [kg]: below any wagon's tare; a lighter "mass" is almost surely in tonnes.
 MIN_MASS_KG = 5_000.0
+#: Heaviest cut [kg]: a whole heavy freight train; no cut humped at once weighs more.
 MAX_MASS_KG = 5_000_000.0
+#: Fastest speed [m/s] (108 km/h): hump speeds are a few m/s, so a faster value is in
+#: another unit or corrupt.  The release speed must also be > 0.
 MAX_SPEED_MPS = 30.0
+#: Strongest track-aligned wind [m/s], either sign: far above hurricane force (33 m/s),
+#: so a faster reading is an instrument fault.
 MAX_WIND_MPS = 60.0
+#: Largest equivalent rolling resistance f_eq [‰]: wagons roll at a few per mille; 30 ‰
+#: still covers a braked or seized wagon.  The lower bound is 0.
 RESISTANCE_LIMIT_PERMILLE = 30.0
+#: Largest survey error added to every section gradient [‰], either sign.
 GRADIENT_OFFSET_LIMIT_PERMILLE = 30.0
+#: Largest rotating-mass coefficient kappa [-]: wheelsets add 0.03-0.1 of a wagon's mass.
+MAX_KAPPA = 0.5
+#: Largest frontal area [m^2]: the loading gauge's cross-section is below 20 m^2.
+MAX_FRONTAL_AREA_M2 = 30.0
+#: Largest drag coefficient C_D [-]: a wagon's is about 1-2, more in a yawed crosswind.
+MAX_DRAG_COEFFICIENT = 5.0
+#: Air density range rho [kg/m^3]: 1.225 at sea level and 15 °C, ~1.5 at -40 °C,
+#: ~0.8 at 4,000 m altitude.
+MIN_AIR_DENSITY_KGPM3 = 0.5
+MAX_AIR_DENSITY_KGPM3 = 2.0
+#: Gravitational acceleration range g [m/s^2]: 9.76-9.83 on the Earth's surface.
+MIN_GRAVITY_MPS2 = 9.7
+MAX_GRAVITY_MPS2 = 9.9
 
 
 class Loading(enum.IntEnum):
@@ -85,9 +112,9 @@ class Cut:
                 f"use a value in [{MIN_MASS_KG:g}, {MAX_MASS_KG:g}] kg",
             )
         in_range("mass_kg", mass, "kg", MIN_MASS_KG, MAX_MASS_KG)
-        in_range("kappa", self.kappa, "-", 0.0, 0.5)
-        in_range("frontal_area_m2", self.frontal_area_m2, "m^2", 0.0, 30.0)
-        in_range("drag_coefficient", self.drag_coefficient, "-", 0.0, 5.0)
+        in_range("kappa", self.kappa, "-", 0.0, MAX_KAPPA)
+        in_range("frontal_area_m2", self.frontal_area_m2, "m^2", 0.0, MAX_FRONTAL_AREA_M2)
+        in_range("drag_coefficient", self.drag_coefficient, "-", 0.0, MAX_DRAG_COEFFICIENT)
 
 
 @dataclass(frozen=True)
@@ -97,7 +124,7 @@ class Environment:
     Parameters
     ----------
     air_density_kgpm3 : float
-        Air density rho [kg/m^3], in (0.5, 2].
+        Air density rho [kg/m^3], in [0.5, 2].
     gravity_mps2 : float
         Gravitational acceleration g [m/s^2], in [9.7, 9.9].
     wind_mps : float
@@ -110,8 +137,14 @@ class Environment:
     wind_mps: float = 0.0
 
     def __post_init__(self) -> None:
-        in_range("air_density_kgpm3", self.air_density_kgpm3, "kg/m^3", 0.5, 2.0)
-        in_range("gravity_mps2", self.gravity_mps2, "m/s^2", 9.7, 9.9)
+        in_range(
+            "air_density_kgpm3",
+            self.air_density_kgpm3,
+            "kg/m^3",
+            MIN_AIR_DENSITY_KGPM3,
+            MAX_AIR_DENSITY_KGPM3,
+        )
+        in_range("gravity_mps2", self.gravity_mps2, "m/s^2", MIN_GRAVITY_MPS2, MAX_GRAVITY_MPS2)
         in_range("wind_mps", self.wind_mps, "m/s", -MAX_WIND_MPS, MAX_WIND_MPS)
 
     @property
@@ -127,7 +160,9 @@ class Scenario:
     Parameters
     ----------
     cut : Cut
+        The released cut.
     environment : Environment
+        Air, gravity and wind.
     release_speed_mps : float
         Speed at the release point [m/s], in (0, 30].
     resistance_permille : float
@@ -146,29 +181,74 @@ class Scenario:
         permille("resistance_permille", self.resistance_permille, 0.0, RESISTANCE_LIMIT_PERMILLE)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class SampleSet:
-    """Per-sample inputs of an ensemble, each an array of shape (n,).
+    """Per-sample inputs of an ensemble: n samples, each field a float64 array of shape (n,).
 
-    The same bounds as :class:`Cut`, :class:`Environment` and :class:`Scenario`
-    apply element-wise; ``gradient_offset_permille`` is a survey error added to
-    every section's gradient [‰], in [-30, 30].
+    The constructor takes array-likes: each argument an array of shape (n,), or a scalar
+    (or shape (1,)) that every sample shares; the attributes are read-only float64
+    arrays of shape (n,).  The bounds of :class:`Cut`, :class:`Environment` and
+    :class:`Scenario` apply element-wise.
+
+    Parameters
+    ----------
+    release_speed_mps : array_like
+        Speed at the release point (or at the restart chainage) [m/s], in (0, 30].
+    mass_kg : array_like
+        Cut mass [kg], in [5 000, 5 000 000].
+    kappa : array_like
+        Rotating-mass coefficient [-], in [0, 0.5].
+    frontal_area_m2 : array_like
+        Frontal area [m^2], in [0, 30].
+    drag_coefficient : array_like
+        Aerodynamic drag coefficient C_D [-], in [0, 5].
+    resistance_permille : array_like
+        Equivalent mechanical resistance f_eq [‰], in [0, 30].
+    gradient_offset_permille : array_like
+        Survey error added to every section's gradient [‰], in [-30, 30].
+    wind_mps : array_like
+        Track-aligned wind u_w [m/s], positive = tailwind, in [-60, 60].
+    air_density_kgpm3 : array_like
+        Air density rho [kg/m^3], in [0.5, 2].
     """
 
-    release_speed_mps: np.ndarray
-    mass_kg: np.ndarray
-    kappa: np.ndarray
-    frontal_area_m2: np.ndarray
-    drag_coefficient: np.ndarray
-    resistance_permille: np.ndarray
-    gradient_offset_permille: np.ndarray
-    wind_mps: np.ndarray
-    air_density_kgpm3: np.ndarray
+    release_speed_mps: FloatArray
+    mass_kg: FloatArray
+    kappa: FloatArray
+    frontal_area_m2: FloatArray
+    drag_coefficient: FloatArray
+    resistance_permille: FloatArray
+    gradient_offset_permille: FloatArray
+    wind_mps: FloatArray
+    air_density_kgpm3: FloatArray
 
-    def __post_init__(self) -> None:
+    # Written out, not generated: the arguments are array-likes, the attributes arrays.
+    def __init__(
+        self,
+        release_speed_mps: npt.ArrayLike,
+        mass_kg: npt.ArrayLike,
+        kappa: npt.ArrayLike,
+        frontal_area_m2: npt.ArrayLike,
+        drag_coefficient: npt.ArrayLike,
+        resistance_permille: npt.ArrayLike,
+        gradient_offset_permille: npt.ArrayLike,
+        wind_mps: npt.ArrayLike,
+        air_density_kgpm3: npt.ArrayLike,
+    ) -> None:
+        given = {
+            "release_speed_mps": release_speed_mps,
+            "mass_kg": mass_kg,
+            "kappa": kappa,
+            "frontal_area_m2": frontal_area_m2,
+            "drag_coefficient": drag_coefficient,
+            "resistance_permille": resistance_permille,
+            "gradient_offset_permille": gradient_offset_permille,
+            "wind_mps": wind_mps,
+            "air_density_kgpm3": air_density_kgpm3,
+        }
         arrays = {
-            f.name: np.atleast_1d(np.asarray(getattr(self, f.name), dtype=float))
-            for f in fields(self)
+            name: np.atleast_1d(np.asarray(value, dtype=np.float64))
+            for name, value in given.items()
         }
         n = max(a.size for a in arrays.values())
         for name, array in arrays.items():
@@ -199,17 +279,17 @@ class SampleSet:
             air_density_kgpm3=env.air_density_kgpm3,
         )
 
-    def take(self, index: slice | np.ndarray) -> SampleSet:
-        """The samples selected by ``index`` (a slice or an index array)."""
+    def take(self, index: slice | IndexArray | BoolArray) -> SampleSet:
+        """The samples selected by ``index``: a slice, an index array or a mask of shape (n,)."""
         return SampleSet(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
 
 
 _SAMPLE_BOUNDS = (
     ("release_speed_mps", "m/s", 0.0, MAX_SPEED_MPS, True),
     ("mass_kg", "kg", MIN_MASS_KG, MAX_MASS_KG, False),
-    ("kappa", "-", 0.0, 0.5, False),
-    ("frontal_area_m2", "m^2", 0.0, 30.0, False),
-    ("drag_coefficient", "-", 0.0, 5.0, False),
+    ("kappa", "-", 0.0, MAX_KAPPA, False),
+    ("frontal_area_m2", "m^2", 0.0, MAX_FRONTAL_AREA_M2, False),
+    ("drag_coefficient", "-", 0.0, MAX_DRAG_COEFFICIENT, False),
     ("resistance_permille", "permille", 0.0, RESISTANCE_LIMIT_PERMILLE, False),
     (
         "gradient_offset_permille",
@@ -219,14 +299,18 @@ _SAMPLE_BOUNDS = (
         False,
     ),
     ("wind_mps", "m/s", -MAX_WIND_MPS, MAX_WIND_MPS, False),
-    ("air_density_kgpm3", "kg/m^3", 0.5, 2.0, False),
+    ("air_density_kgpm3", "kg/m^3", MIN_AIR_DENSITY_KGPM3, MAX_AIR_DENSITY_KGPM3, False),
 )
 
 
 def _check_array(
-    name: str, values: np.ndarray, unit: str, low: float, high: float, low_open: bool
+    name: str, values: FloatArray, unit: str, low: float, high: float, low_open: bool
 ) -> None:
-    """Refuse the first non-finite or out-of-range element, naming its index."""
+    """Refuse the first element of ``values`` that is not finite or not in [low, high].
+
+    ``values`` has shape (n,), in ``unit`` as are ``low`` and ``high``; ``low_open`` makes
+    the lower bound exclusive.  The error names the element's index.
+    """
     bad = (
         ~np.isfinite(values) | (values > high) | ((values <= low) if low_open else (values < low))
     )

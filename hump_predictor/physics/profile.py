@@ -14,12 +14,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hump_predictor.checks import InputError, in_range, permille
+from hump_predictor.checks import InputError, finite, in_range, permille
+from hump_predictor.physics.arrays import FloatArray, IndexArray
 
-# Plausible bounds: steepest hump sections are about 50-60 permille; switch
-# and curve losses add a few permille.
+# Plausible bounds of the survey, the one definition the package checks against.
+#: Steepest section gradient [‰], either sign: the steepest hump sections are about
+#: 50-60 ‰, so a steeper one is a typing error.
 GRADIENT_LIMIT_PERMILLE = 80.0
+#: Largest switch and curve resistance of a section [‰]: these add a few per mille.
 EXTRA_RESISTANCE_LIMIT_PERMILLE = 20.0
+#: Longest section [m]: a whole classification track is well below 5 km.
 MAX_SECTION_LENGTH_M = 5000.0
 
 
@@ -118,31 +122,32 @@ class Profile:
         return float(sum(s.length_m for s in self.sections))
 
     @property
-    def boundaries_m(self) -> np.ndarray:
+    def boundaries_m(self) -> FloatArray:
         """Section start chainages plus the end, shape (n_sections + 1,) [m]."""
         return np.concatenate(([0.0], np.cumsum([s.length_m for s in self.sections])))
 
     @property
-    def gradient_ratio(self) -> np.ndarray:
+    def gradient_ratio(self) -> FloatArray:
         """Gradient of each section as a ratio [-], shape (n_sections,)."""
-        return np.array([s.gradient_permille for s in self.sections]) / 1000.0
+        return np.array([s.gradient_permille for s in self.sections], dtype=np.float64) / 1000.0
 
     @property
-    def extra_resistance_ratio(self) -> np.ndarray:
+    def extra_resistance_ratio(self) -> FloatArray:
         """Additional resistance of each section as a ratio [-], shape (n_sections,)."""
-        return np.array([s.extra_resistance_permille for s in self.sections]) / 1000.0
+        extra = [s.extra_resistance_permille for s in self.sections]
+        return np.array(extra, dtype=np.float64) / 1000.0
 
     @property
-    def chainage_m(self) -> np.ndarray:
+    def chainage_m(self) -> FloatArray:
         """Report chainages [m], shape (n_chainages,)."""
-        return np.array([c.chainage_m for c in self.chainages])
+        return np.array([c.chainage_m for c in self.chainages], dtype=np.float64)
 
     @property
     def chainage_names(self) -> tuple[str, ...]:
         """Report chainage names, in order."""
         return tuple(c.name for c in self.chainages)
 
-    def section_index(self, chainage_m: np.ndarray) -> np.ndarray:
+    def section_index(self, chainage_m: FloatArray) -> IndexArray:
         """Index of the section containing each chainage.
 
         Parameters
@@ -153,7 +158,7 @@ class Profile:
         Returns
         -------
         ndarray of int
-            Section index, same shape; points at or beyond the end map to the
+            Section index [-], same shape; points at or beyond the end map to the
             last section.
         """
         edges = self.boundaries_m[1:-1]
@@ -186,6 +191,7 @@ class Profile:
         Returns
         -------
         Profile
+            The validated profile.
         """
         lengths = list(section_length_m)
         gradients = list(section_gradient_permille)
@@ -209,7 +215,20 @@ class Profile:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, object]) -> Profile:
-        """Build a profile from a mapping with the :meth:`from_arrays` keys (a YAML file)."""
+        """Build a profile from a mapping with the :meth:`from_arrays` keys (a YAML file).
+
+        Parameters
+        ----------
+        data : mapping of str to object
+            ``section_length_m`` [m], ``section_gradient_permille`` [‰], optionally
+            ``section_extra_resistance_permille`` [‰], ``chainage_name`` and
+            ``chainage_m`` [m], each a list; no other key.
+
+        Returns
+        -------
+        Profile
+            The validated profile.
+        """
         allowed = {
             "section_length_m",
             "section_gradient_permille",
@@ -224,15 +243,17 @@ class Profile:
         if missing:
             raise InputError("profile", missing, "-", "these keys to be present")
         return cls.from_arrays(
-            section_length_m=_as_list(data, "section_length_m"),
-            section_gradient_permille=_as_list(data, "section_gradient_permille"),
+            section_length_m=_numbers(data, "section_length_m", "m"),
+            section_gradient_permille=_numbers(data, "section_gradient_permille", "permille"),
             chainage_name=[str(n) for n in _as_list(data, "chainage_name")],
-            chainage_m=_as_list(data, "chainage_m"),
-            section_extra_resistance_permille=_as_list(data, "section_extra_resistance_permille"),
+            chainage_m=_numbers(data, "chainage_m", "m"),
+            section_extra_resistance_permille=_numbers(
+                data, "section_extra_resistance_permille", "permille"
+            ),
         )
 
-    def to_mapping(self) -> dict[str, list]:
-        """The inverse of :meth:`from_mapping`."""
+    def to_mapping(self) -> dict[str, list[float] | list[str]]:
+        """The inverse of :meth:`from_mapping`: lists in [m], [‰] and names."""
         return {
             "section_length_m": [s.length_m for s in self.sections],
             "section_gradient_permille": [s.gradient_permille for s in self.sections],
@@ -244,11 +265,17 @@ class Profile:
         }
 
 
-def _as_list(data: Mapping[str, object], key: str) -> list:
+def _as_list(data: Mapping[str, object], key: str) -> list[object]:
+    """``data[key]`` as a list (empty when absent); an InputError if it is not a list."""
     value = data.get(key, [])
     if not isinstance(value, list | tuple):
         raise InputError(key, value, "-", "a list")
     return list(value)
+
+
+def _numbers(data: Mapping[str, object], key: str, unit: str) -> list[float]:
+    """``data[key]``, a list of numbers in ``unit`` (empty when absent), as floats."""
+    return [finite(f"{key}[{i}]", value, unit) for i, value in enumerate(_as_list(data, key))]
 
 
 def paper_profile() -> Profile:

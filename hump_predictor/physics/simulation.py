@@ -32,9 +32,11 @@ class ChainageState:
     Attributes
     ----------
     name : str
+        The report chainage's name.
     chainage_m : float
-        [m from the release point].
+        Its position [m from the release point].
     arrived : bool
+        Whether the cut reached it.
     speed_mps, time_s, energy_j : float
         Speed [m/s], time after release [s], translational kinetic energy [J];
         NaN when the cut did not arrive.
@@ -63,6 +65,7 @@ class RunResult:
     history : History
         States at every step, arrays of shape (1, n_steps).
     level, method : ModelLevel, Method
+        The force balance and the integrator that produced it.
     """
 
     chainages: tuple[ChainageState, ...]
@@ -106,6 +109,7 @@ def simulate(
     Returns
     -------
     RunResult
+        States at every report chainage, with the full history.
     """
     samples = SampleSet.from_scenario(scenario)
     gravity = scenario.environment.gravity_mps2

@@ -1,9 +1,9 @@
 """``make demo``: the live node on the embedded default yard, fed by a synthetic yard.
 
-Starts hump_predictor_node on config/hump_predictor.yaml and a synthetic yard
-stream (``hump-predictor synth-stream``), each in its own process, and shows
-every cut as it is released and predicted, and every detector reading against
-its prediction.  Ends after ``--duration-s`` of wall time (or Ctrl-C) with the
+Starts hump_predictor_node on its default parameters (config/hump_predictor.yaml
+documents them) and a synthetic yard stream (``hump-predictor synth-stream``), each in
+its own process, and shows every cut as it is released and predicted, and every detector
+reading against its prediction.  Ends after ``--duration-s`` of wall time (or Ctrl-C) with the
 node's validation summary, and exits 0.
 """
 
@@ -21,22 +21,31 @@ import numpy as np
 import rclpy
 from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement
 
-from hump_predictor.ros.harness import DEFAULT_PARAMS, NodeProcess, YardClient
-from hump_predictor.ros.node import EVENT_QOS
-from hump_predictor.service.envelope import Envelope, Status, envelope_from_msg
-from hump_predictor.service.events import Release, measurement_from_msg, release_from_msg
+from hump_predictor.interface import (
+    TOPICS,
+    envelope_from_msg,
+    measurement_from_msg,
+    release_from_msg,
+)
+from hump_predictor.physics.inputs import Loading
+from hump_predictor.ros.client import NodeProcess, YardClient
+from hump_predictor.ros.qos import PROFILES
+from hump_predictor.service.envelope import Envelope, Status
+from hump_predictor.service.events import Release
 
 
 def flags(status: Status) -> str:
     """Names of the set status bits, or OK."""
-    names = [flag.name for flag in Status if flag and status & flag]
+    names = [str(flag.name) for flag in Status if flag and status & flag]
     return ", ".join(names) if names else "OK"
 
 
 def format_release(release: Release) -> str:
     """One line of release data."""
+    loading = release.loading
+    label = loading.label if isinstance(loading, Loading) else f"loading_state {loading}"
     return (
-        f"{release.cut_id} seq {release.sequence}: {release.loading.label}, "
+        f"{release.cut_id} seq {release.sequence}: {label}, "
         f"{release.mass_kg / 1000:.1f} t, {release.wagon_count} wagon(s), "
         f"released at {release.speed_mps:.2f} m/s"
     )
@@ -80,9 +89,14 @@ class Display:
         self.releases: dict[str, Release] = {}
         self.scored: list[tuple[float, bool]] = []
         node = client.node
-        node.create_subscription(ReleaseEvent, "release", self._on_release, EVENT_QOS)
         node.create_subscription(
-            SpeedMeasurement, "measured_speed", self._on_measurement, EVENT_QOS
+            ReleaseEvent, TOPICS["release"], self._on_release, PROFILES["release"]
+        )
+        node.create_subscription(
+            SpeedMeasurement,
+            TOPICS["measured_speed"],
+            self._on_measurement,
+            PROFILES["measured_speed"],
         )
         self.client = client
 
@@ -175,7 +189,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not (args.duration_s > 0 and args.rate > 0):
         parser.error("--duration-s and --rate must be > 0")
     rclpy.init()
-    node = NodeProcess(DEFAULT_PARAMS)
+    node = NodeProcess()  # the declared defaults: config/hump_predictor.yaml
     stream = None
     display = None
     client = None

@@ -13,6 +13,7 @@ from __future__ import annotations
 import sys
 import traceback
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -27,53 +28,39 @@ from rcl_interfaces.msg import (
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
-from rclpy.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-    qos_profile_sensor_data,
-)
 
 from hump_predictor.checks import InputError
+from hump_predictor.interface import (
+    TOPICS,
+    diagnostics_to_message,
+    measurement_from_msg,
+    release_from_msg,
+    to_message,
+    wind_from_msg,
+)
 from hump_predictor.params.config import PredictorConfig, check_value
-from hump_predictor.params.declarations import DEFAULT_SEASONS, ParameterSpec, parameter_table
+from hump_predictor.params.declarations import (
+    DEFAULT_SEASONS,
+    Kind,
+    ParameterSpec,
+    parameter_table,
+)
 from hump_predictor.params.season import load_season_file
-from hump_predictor.ros.conversions import diagnostics_to_msg, envelope_to_msg
-from hump_predictor.service.events import measurement_from_msg, release_from_msg, wind_from_msg
+from hump_predictor.ros.messages import MESSAGES
+from hump_predictor.ros.qos import PROFILES
 from hump_predictor.service.predictor import Predictor
 
 NODE_NAME = "hump_predictor"
 EXIT_BAD_PARAMETERS = 2
-# Deep enough that a burst of releases is never dropped silently by the middleware.
-EVENT_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.RELIABLE,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
-    durability=DurabilityPolicy.VOLATILE,
-)
-WIND_QOS = QoSProfile(
-    reliability=qos_profile_sensor_data.reliability,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=200,
-    durability=qos_profile_sensor_data.durability,
-)
-# A late-joining display gets the latest envelopes.
-ENVELOPE_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.RELIABLE,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=50,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
 DIAGNOSTICS_PERIOD_S = 1.0
 
 _TYPES = {
-    "bool": ParameterType.PARAMETER_BOOL,
-    "int": ParameterType.PARAMETER_INTEGER,
-    "float": ParameterType.PARAMETER_DOUBLE,
-    "str": ParameterType.PARAMETER_STRING,
-    "float[]": ParameterType.PARAMETER_DOUBLE_ARRAY,
-    "str[]": ParameterType.PARAMETER_STRING_ARRAY,
+    Kind.BOOL: ParameterType.PARAMETER_BOOL,
+    Kind.INT: ParameterType.PARAMETER_INTEGER,
+    Kind.FLOAT: ParameterType.PARAMETER_DOUBLE,
+    Kind.STR: ParameterType.PARAMETER_STRING,
+    Kind.FLOAT_ARRAY: ParameterType.PARAMETER_DOUBLE_ARRAY,
+    Kind.STR_ARRAY: ParameterType.PARAMETER_STRING_ARRAY,
 }
 
 
@@ -82,22 +69,25 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     desc = ParameterDescriptor(
         name=spec.name,
         type=_TYPES[spec.kind],
-        description=spec.description,
+        description=spec.documentation,
         read_only=spec.read_only,
     )
-    if spec.kind == "float" and spec.low is not None:
+    low, high = spec.low, spec.high
+    if low is None or high is None:  # booleans and strings
+        return desc
+    if spec.kind is Kind.FLOAT:
         desc.floating_point_range = [
-            FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high))
+            FloatingPointRange(from_value=float(low), to_value=float(high))
         ]
-    elif spec.kind == "int" and spec.low is not None:
-        desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high))]
+    elif spec.kind is Kind.INT:
+        desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high))]
     return desc
 
 
 class HumpPredictorNode(LifecycleNode):
     """Subscribes to wind, releases and measured speeds; publishes envelopes and diagnostics."""
 
-    def __init__(self, **kwargs: object) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         seasons = self._declare_seasons()
         self._table = parameter_table(seasons)
@@ -112,8 +102,8 @@ class HumpPredictorNode(LifecycleNode):
         self._predictor: Predictor | None = None
         self._active = False
         self._entities: list = []
-        self._envelope_pub = None
-        self._diagnostics_pub = None
+        self._envelope_pub: Any = None  # lifecycle publishers while configured
+        self._diagnostics_pub: Any = None
         self.add_pre_set_parameters_callback(self._pre_set_parameters)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -145,9 +135,11 @@ class HumpPredictorNode(LifecycleNode):
         out = []
         for p in parameters:
             spec = self._table.get(p.name)
-            if spec and spec.kind == "float" and p.type_ == Parameter.Type.INTEGER:
+            if spec and spec.kind is Kind.FLOAT and p.type_ == Parameter.Type.INTEGER:
                 p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-            elif spec and spec.kind == "float[]" and p.type_ == Parameter.Type.INTEGER_ARRAY:
+            elif (
+                spec and spec.kind is Kind.FLOAT_ARRAY and p.type_ == Parameter.Type.INTEGER_ARRAY
+            ):
                 p = Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
             out.append(p)
         named = {p.name for p in out}
@@ -156,7 +148,7 @@ class HumpPredictorNode(LifecycleNode):
                 p.name == "calibration.file"
                 and isinstance(p.value, str)
                 and p.value
-                and not self._config["calibration.locked"]
+                and not self._config.calibration.locked
             ):
                 try:
                     calibration = load_season_file(p.value)
@@ -197,27 +189,34 @@ class HumpPredictorNode(LifecycleNode):
         self._apply_pending()
         self._predictor = Predictor(self._config, self._now_s())
         self._envelope_pub = self.create_lifecycle_publisher(
-            SpeedEnvelope, "envelope", ENVELOPE_QOS
+            SpeedEnvelope, TOPICS["envelope"], PROFILES["envelope"]
         )
         self._diagnostics_pub = self.create_lifecycle_publisher(
-            DiagnosticArray, "/diagnostics", 10
+            DiagnosticArray, TOPICS["diagnostics"], PROFILES["diagnostics"]
         )
         self._entities = [
             self.create_subscription(
-                WindObservation, "wind", self._guarded(self._on_wind), WIND_QOS
+                WindObservation, TOPICS["wind"], self._guarded(self._on_wind), PROFILES["wind"]
             ),
             self.create_subscription(
-                ReleaseEvent, "release", self._guarded(self._on_release), EVENT_QOS
+                ReleaseEvent,
+                TOPICS["release"],
+                self._guarded(self._on_release),
+                PROFILES["release"],
             ),
             self.create_subscription(
-                SpeedMeasurement, "measured_speed", self._guarded(self._on_measurement), EVENT_QOS
+                SpeedMeasurement,
+                TOPICS["measured_speed"],
+                self._guarded(self._on_measurement),
+                PROFILES["measured_speed"],
             ),
             self.create_timer(DIAGNOSTICS_PERIOD_S, self._guarded(self._publish_diagnostics)),
         ]
         self.get_logger().info(
             f"configured: {len(self._config.profile.chainages)} chainages, "
-            f"{self._config['ensemble.samples']} samples, season "
-            f"{self._config.active.season} ({self._config.active.calibration_id})"
+            f"{self._config.ensemble.samples} samples, season "
+            f"{self._config.calibration.active.season} "
+            f"({self._config.calibration.active.calibration_id})"
         )
         return TransitionCallbackReturn.SUCCESS
 
@@ -273,16 +272,22 @@ class HumpPredictorNode(LifecycleNode):
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def _running(self) -> Predictor:
+        """The predictor of a callback (``_guarded`` runs none without one)."""
+        if self._predictor is None:
+            raise RuntimeError("callback while not configured")
+        return self._predictor
+
     def _on_wind(self, msg: WindObservation) -> None:
-        reason = self._predictor.on_wind(wind_from_msg(msg), self._now_s())
+        reason = self._running().on_wind(wind_from_msg(msg), self._now_s())
         if reason:
             self.get_logger().debug(f"wind sample rejected: {reason}")
 
     def _on_release(self, msg: ReleaseEvent) -> None:
         release = release_from_msg(msg)
-        outcome = self._predictor.on_release(release, self._now_s())
+        outcome = self._running().on_release(release, self._now_s())
         if outcome.envelope is not None:
-            self._envelope_pub.publish(envelope_to_msg(outcome.envelope))
+            self._envelope_pub.publish(to_message(outcome.envelope, MESSAGES))
         elif outcome.rejected:
             self.get_logger().warning(
                 f"release (sequence {release.sequence}) rejected, {outcome.rejected}: "
@@ -295,9 +300,9 @@ class HumpPredictorNode(LifecycleNode):
             )
 
     def _on_measurement(self, msg: SpeedMeasurement) -> None:
-        outcome = self._predictor.on_measurement(measurement_from_msg(msg), self._now_s())
+        outcome = self._running().on_measurement(measurement_from_msg(msg), self._now_s())
         if outcome.updated is not None:
-            self._envelope_pub.publish(envelope_to_msg(outcome.updated))
+            self._envelope_pub.publish(to_message(outcome.updated, MESSAGES))
         if outcome.rejected:
             self.get_logger().debug(
                 f"measurement not scored, {outcome.rejected}: {outcome.detail}"
@@ -305,16 +310,18 @@ class HumpPredictorNode(LifecycleNode):
 
     def _publish_diagnostics(self) -> None:
         now = self._now_s()
-        reports = self._predictor.diagnostics(now)
+        reports = self._running().diagnostics(now)
         self._diagnostics_pub.publish(
-            diagnostics_to_msg(reports, now, NODE_NAME, self.get_fully_qualified_name())
+            diagnostics_to_message(
+                reports, now, NODE_NAME, self.get_fully_qualified_name(), MESSAGES
+            )
         )
 
 
 def _startup_error(spec: ParameterSpec, value: object, err: Exception) -> InputError:
     """The clearest reason a parameter-file value was refused at start-up."""
     span = f" in [{spec.low:g}, {spec.high:g}] {spec.unit}" if spec.low is not None else ""
-    if spec.kind == "float" and isinstance(value, int) and not isinstance(value, bool):
+    if spec.kind is Kind.FLOAT and isinstance(value, int) and not isinstance(value, bool):
         return InputError(
             spec.name,
             value,

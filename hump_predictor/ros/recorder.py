@@ -5,14 +5,14 @@ serialised CDR bytes), and the bytes are written unchanged with rosbags' writer,
 receive time (this node's clock, ns since epoch), as ``ros2 bag record`` does.  The type of
 a topic follows from its last name component: ``wind`` (WindObservation), ``release``
 (ReleaseEvent), ``measured_speed`` (SpeedMeasurement), ``envelope`` (SpeedEnvelope); the
-QoS is the node's (``hump_predictor.ros.node``: WIND_QOS, EVENT_QOS, ENVELOPE_QOS) and is stored
-as the offered QoS of the topic.  ``envelope`` is TRANSIENT_LOCAL: a recorder that joins
+QoS is the node's (:data:`hump_predictor.interface.QOS`) and is stored as the offered QoS of
+the topic.  ``envelope`` is TRANSIENT_LOCAL: a recorder that joins
 late also gets the node's last 50 envelopes, stamped with the time they reached it.
 
 Names are relative, so ``--ros-args -r __ns:=/yard`` records ``/yard/wind`` etc.; the bag
 stores the fully qualified names.  Recording stops on Ctrl-C, SIGTERM or after
 ``--duration-s``, with exit status 0 and a closed bag; the bag appears at OUT only then
-(:class:`hump_predictor.bags.bag.BagWriter` writes atomically).
+(:class:`hump_predictor.bags.writer.BagWriter` writes atomically).
 """
 
 from __future__ import annotations
@@ -21,14 +21,15 @@ import argparse
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
-from hump_predictor.bags.bag import ROLES, STORAGES, BagWriter, check_new_path
-from hump_predictor.checks import InputError, in_range
+from hump_predictor.bags.records import STORAGES
+from hump_predictor.bags.writer import BagWriter, check_new_path, role_qos
+from hump_predictor.checks import EXIT_INPUT_ERROR, InputError, in_range
+from hump_predictor.interface import ROLE_TYPES, ROLES
 
 NODE_NAME = "hump_predictor_recorder"
-EXIT_INPUT_ERROR = 2
 _SPIN_S = 0.1
 
 
@@ -40,24 +41,6 @@ def role_of(topic: str) -> str:
             "--topics", topic, "-", f"a topic whose last name component is one of {list(ROLES)}"
         )
     return role
-
-
-def _types_and_qos() -> dict[str, tuple[type, Any]]:
-    from hump_predictor_msgs.msg import (
-        ReleaseEvent,
-        SpeedEnvelope,
-        SpeedMeasurement,
-        WindObservation,
-    )
-
-    from hump_predictor.ros.node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
-
-    return {
-        "wind": (WindObservation, WIND_QOS),
-        "release": (ReleaseEvent, EVENT_QOS),
-        "measured_speed": (SpeedMeasurement, EVENT_QOS),
-        "envelope": (SpeedEnvelope, ENVELOPE_QOS),
-    }
 
 
 class Recorder:
@@ -72,27 +55,28 @@ class Recorder:
     """
 
     def __init__(self, node: Any, writer: BagWriter, topics: Sequence[str]) -> None:
-        from hump_predictor.bags.bag import ROLE_TYPES, role_qos
+        from hump_predictor.ros.messages import MESSAGE_CLASSES
+        from hump_predictor.ros.qos import PROFILES
 
-        table = _types_and_qos()
         self.node = node
         self.writer = writer
         self.counts: dict[str, int] = {}
         self.subscriptions: list[Any] = []
         for topic in topics:
             role = role_of(topic)
-            msg_type, qos = table[role]
             name = node.resolve_topic_name(topic)  # fully qualified, after remapping
             if name in self.counts:
                 raise InputError("--topics", topic, "-", "each topic once")
-            # stored as offered by the node (test_replay_dds checks role_qos against it)
+            # stored as the node offers it: both come from interface.QOS
             writer.add_topic(name, ROLE_TYPES[role], [role_qos(role)])
             self.counts[name] = 0
             self.subscriptions.append(
-                node.create_subscription(msg_type, topic, self._callback(name), qos, raw=True)
+                node.create_subscription(
+                    MESSAGE_CLASSES[role], topic, self._callback(name), PROFILES[role], raw=True
+                )
             )
 
-    def _callback(self, topic_name: str):
+    def _callback(self, topic_name: str) -> Callable[[bytes], None]:
         clock = self.node.get_clock()
 
         def write(data: bytes) -> None:
@@ -144,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
         if args.duration_s is None
         else in_range("--duration-s", args.duration_s, "s", 0.0, 30 * 86_400.0, low_open=True)
     )
-    from hump_predictor.ros.harness import ros_session
+    from hump_predictor.ros.session import ros_session
 
     stop = threading.Event()  # a flag, not an exception: a write is never cut in half
     with ros_session(NODE_NAME, args.ros_args or [], on_signal=stop.set) as (node, executor):

@@ -10,9 +10,10 @@ passes once the node runs with ``release.max_age_s: 0.0`` (no age limit); wind s
 judged against the release stamp, not the clock.
 
 ``--rate R`` (default 1): each message is sent ``(t - t_first) / R`` after the start, ``t``
-its receive time; wind with the node's WIND_QOS (best effort), events with EVENT_QOS.  This
-mimics the yard's feed, and like the yard's feed it leaves the interleaving of messages that
-are close in time on different topics to the middleware and the node's executor.
+its receive time; each topic with the node's QoS (:data:`hump_predictor.interface.QOS`: wind
+best effort, events reliable).  This mimics the yard's feed, and like the yard's feed it
+leaves the interleaving of messages that are close in time on different topics to the
+middleware and the node's executor.
 
 ``--fast``: as fast as the node keeps up, never dropping, with the cross-topic order kept.
 All three publishers are RELIABLE, KEEP_LAST 1000.  The node's single-threaded executor
@@ -40,13 +41,13 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
-from hump_predictor.bags.bag import INPUT_ROLES, TYPE_ROLES, RawRecord, read_raw
+from hump_predictor.bags.reader import RawRecord, read_raw
 from hump_predictor.checks import InputError, in_range
+from hump_predictor.interface import INPUT_ROLES, TOPICS, TYPE_ROLES
 from hump_predictor.ros.stream import wait_until
 
 NODE_NAME = "hump_predictor_replay"
 MAX_RATE = 100_000.0
-FAST_DEPTH = 1000
 DISCOVERY_SETTLE_S = 0.5  # after matching: lets the node's best-effort reader match us too
 
 
@@ -154,27 +155,19 @@ def publish_records(
     -------
     LiveReplayResult
     """
-    from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, WindObservation
     from rclpy.duration import Duration
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from hump_predictor.ros.node import EVENT_QOS, WIND_QOS
+    from hump_predictor.ros.messages import MESSAGE_CLASSES
+    from hump_predictor.ros.qos import PROFILES
 
     records = [r for r in records if TYPE_ROLES.get(r.msgtype) in INPUT_ROLES]
-    types = {"wind": WindObservation, "release": ReleaseEvent, "measured_speed": SpeedMeasurement}
-    reliable = QoSProfile(
-        reliability=ReliabilityPolicy.RELIABLE,
-        history=HistoryPolicy.KEEP_LAST,
-        depth=FAST_DEPTH,
-        durability=DurabilityPolicy.VOLATILE,
-    )
-    qos = {
-        "wind": reliable if fast else WIND_QOS,
-        "release": reliable if fast else EVENT_QOS,
-        "measured_speed": reliable if fast else EVENT_QOS,
-    }
+    # --fast: every topic with the events' profile (RELIABLE, KEEP_LAST 1000), wind too
+    qos = {role: PROFILES["release" if fast else role] for role in INPUT_ROLES}
     used = sorted({TYPE_ROLES[r.msgtype] for r in records}, key=INPUT_ROLES.index)
-    publishers = {role: node.create_publisher(types[role], role, qos[role]) for role in used}
+    publishers = {
+        role: node.create_publisher(MESSAGE_CLASSES[role], TOPICS[role], qos[role])
+        for role in used
+    }
     log = node.get_logger()
     timeout = Duration(nanoseconds=int(ack_timeout_s * 1e9))
     counts: Counter[str] = Counter()
@@ -213,7 +206,7 @@ def publish_records(
                     time.sleep(delay_s)
             publisher.publish(record.data)
             counts[role] += 1
-            if fast:
+            if sync is not None:  # --fast
                 sync()
         wall_s = time.monotonic() - t0
         for role, publisher in publishers.items():
@@ -266,7 +259,7 @@ def run(args: argparse.Namespace) -> int:
 def _run(
     args: argparse.Namespace, records: list[RawRecord], rate: float, wait_s: float, settle_s: float
 ) -> int:
-    from hump_predictor.ros.harness import ros_session
+    from hump_predictor.ros.session import ros_session
 
     with ros_session(NODE_NAME, args.ros_args or []) as (node, executor):
         result = publish_records(

@@ -5,14 +5,14 @@ with their original relative timing divided by ``rate`` (1 = real time, 10 = ten
 these topics (relative names, so ``--ros-args -r __ns:=/yard`` or ``-r wind:=...`` remap
 them):
 
-- ``wind``: hump_predictor_msgs/WindObservation, ``rclpy.qos.qos_profile_sensor_data``
-  (best effort);
+- ``wind``: hump_predictor_msgs/WindObservation, BEST_EFFORT, KEEP_LAST 200, VOLATILE;
 - ``release``: hump_predictor_msgs/ReleaseEvent, RELIABLE, KEEP_LAST 1000, VOLATILE;
 - ``measured_speed``: hump_predictor_msgs/SpeedMeasurement, RELIABLE, KEEP_LAST 1000,
   VOLATILE.
 
-The deep reliable queues mean a burst of releases or measurements is never dropped; a
-subscriber should use the same profile (:func:`event_qos`).
+These are the node's profiles (:data:`hump_predictor.interface.QOS`).  The deep reliable
+queues mean a burst of releases or measurements is never dropped; a subscriber should use
+the same profiles (:data:`hump_predictor.ros.qos.PROFILES`).
 
 Every event is re-stamped so that stamps follow the wall clock:
 ``stamp = t0_wall + (t_event - t0_stream) / rate``, where ``t0_wall`` is the wall time
@@ -23,7 +23,7 @@ stream's own (physical) times and adds, per cut, the ``published_release_stamp_s
 ``rate`` so that predictions can be joined to it.
 
 rclpy and the message packages are imported only when a stream is published, so that the
-command-line tool can register this subcommand without loading ROS.
+flags are checked (and a bad one refused) without loading ROS.
 """
 
 from __future__ import annotations
@@ -36,7 +36,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from hump_predictor.checks import InputError, in_range
+from hump_predictor.checks import EXIT_INPUT_ERROR, InputError, in_range
+from hump_predictor.interface import TOPICS, to_message
+from hump_predictor.params.config import profile_from_file
 from hump_predictor.physics.profile import Profile
 from hump_predictor.service.events import Measurement, Release, WindSample
 from hump_predictor.synthetic.generator import (
@@ -48,30 +50,12 @@ from hump_predictor.synthetic.generator import (
 
 if TYPE_CHECKING:
     from rclpy.node import Node
-    from rclpy.qos import QoSProfile
 
 NODE_NAME = "synthetic_stream"
-WIND_TOPIC = "wind"
-RELEASE_TOPIC = "release"
-MEASUREMENT_TOPIC = "measured_speed"
-EVENT_QUEUE_DEPTH = 1000
-EXIT_INPUT_ERROR = 2
 MAX_RATE = 10_000.0
 MAX_JITTER_S = 4.0
 JITTER_SHARE = 0.2
 _POLL_S = 0.05
-
-
-def event_qos() -> QoSProfile:
-    """The QoS of ``release`` and ``measured_speed``: RELIABLE, KEEP_LAST 1000, VOLATILE."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    return QoSProfile(
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE,
-        history=HistoryPolicy.KEEP_LAST,
-        depth=EVENT_QUEUE_DEPTH,
-    )
 
 
 def wall_stamp_s(t_event_s: float, t0_stream_s: float, t0_wall_s: float, rate: float) -> float:
@@ -162,19 +146,19 @@ def publish_stream(
     -------
     PublishResult
     """
-    from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, WindObservation
     from rclpy.duration import Duration
-    from rclpy.qos import qos_profile_sensor_data
 
-    from hump_predictor.ros.conversions import measurement_to_msg, release_to_msg, wind_to_msg
+    from hump_predictor.ros.messages import MESSAGE_CLASSES, MESSAGES
+    from hump_predictor.ros.qos import PROFILES
 
     rate = in_range("rate", rate, "-", 0.0, MAX_RATE, low_open=True)
     wait_s = in_range("wait_for_subscribers_s", wait_for_subscribers_s, "s", 0.0, 3600.0)
     ack_s = in_range("ack_timeout_s", ack_timeout_s, "s", 0.0, 3600.0)
     log = node.get_logger()
-    wind_pub = node.create_publisher(WindObservation, WIND_TOPIC, qos_profile_sensor_data)
-    release_pub = node.create_publisher(ReleaseEvent, RELEASE_TOPIC, event_qos())
-    measurement_pub = node.create_publisher(SpeedMeasurement, MEASUREMENT_TOPIC, event_qos())
+    wind_pub, release_pub, measurement_pub = (
+        node.create_publisher(MESSAGE_CLASSES[role], TOPICS[role], PROFILES[role])
+        for role in ("wind", "release", "measured_speed")
+    )
     counts = {WindSample: 0, Release: 0, Measurement: 0}
     try:
         found = wait_until(lambda: release_pub.get_subscription_count() >= 1, wait_s, node)
@@ -196,12 +180,13 @@ def publish_stream(
             stamped = dataclasses.replace(
                 event, stamp_s=wall_stamp_s(event.stamp_s, stream.start_s, t0_wall, rate)
             )
+            msg = to_message(stamped, MESSAGES)
             if isinstance(stamped, WindSample):
-                wind_pub.publish(wind_to_msg(stamped))
+                wind_pub.publish(msg)
             elif isinstance(stamped, Release):
-                release_pub.publish(release_to_msg(stamped))
+                release_pub.publish(msg)
             else:
-                measurement_pub.publish(measurement_to_msg(stamped))
+                measurement_pub.publish(msg)
             counts[type(event)] += 1
         timeout = Duration(nanoseconds=int(ack_s * 1e9))
         acked = all(
@@ -326,11 +311,7 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     rate = in_range("--rate", args.rate, "-", 0.0, MAX_RATE, low_open=True)
     wait_s = in_range("--wait-for-subscribers-s", args.wait_for_subscribers_s, "s", 0.0, 3600.0)
-    profile = None
-    if args.profile:
-        from hump_predictor.cli.main import load_profile
-
-        profile = load_profile(args.profile)
+    profile = profile_from_file(args.profile) if args.profile else None
     if args.truth_out:
         open(args.truth_out, "w").close()  # fail now, not after the wait for subscribers
     stream = stream_from_args(args, profile)
@@ -346,7 +327,7 @@ def _run(args: argparse.Namespace) -> int:
             record["rate"] = rate
         write_jsonl(args.truth_out, records)
 
-    from hump_predictor.ros.harness import ros_session
+    from hump_predictor.ros.session import ros_session
 
     # Without rclpy's handlers Ctrl-C raises KeyboardInterrupt wherever the loop is; SIGTERM
     # is treated the same way (see ros_session).

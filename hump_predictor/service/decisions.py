@@ -73,8 +73,8 @@ def envelope_of(
         retarder_energy_p50_j=float(demand[0, 0]),
         retarder_energy_p95_j=float(demand[1, 0]),
         catch_up_gap_p05_s=gap_s,
-        season=cfg.active.season,
-        calibration_id=cfg.active.calibration_id,
+        season=cfg.calibration.active.season,
+        calibration_id=cfg.calibration.active.calibration_id,
         samples=int(run.speed_mps.shape[0]),
         status=extra
         | status_of(release, wind, summary.arrival_probability, overspeed, gap_s, cfg),

@@ -7,12 +7,10 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from hump_predictor.physics.inputs import MAX_SPEED_MPS
-from hump_predictor.service.events import stamp_to_s
 
 
 class Status(enum.IntFlag):
@@ -139,27 +137,3 @@ def _time_problems(times: np.ndarray, arrive: np.ndarray) -> list[str]:
         if np.any(np.diff(times, axis=1) <= 0) or np.any(times < 0):
             return ["time not increasing along the chainages"]
     return []
-
-
-def envelope_from_msg(msg: Any) -> Envelope:
-    """SpeedEnvelope -> Envelope."""
-    return Envelope(
-        cut_id=msg.cut_id,
-        stamp_s=stamp_to_s(msg.header.stamp),
-        chainage_name=tuple(msg.chainage_name),
-        chainage_m=np.asarray(msg.chainage, dtype=float),
-        speed_mps=np.array([msg.speed_p05, msg.speed_p50, msg.speed_p95], dtype=float),
-        time_s=np.array([msg.time_p05, msg.time_p50, msg.time_p95], dtype=float),
-        energy_j=np.array([msg.energy_p05, msg.energy_p50, msg.energy_p95], dtype=float),
-        arrival_probability=np.asarray(msg.arrival_probability, dtype=float),
-        wind_along_track_mps=msg.wind_along_track,
-        coupling_speed_limit_mps=msg.coupling_speed_limit,
-        coupling_overspeed_probability=msg.coupling_overspeed_probability,
-        retarder_energy_p50_j=msg.retarder_energy_p50,
-        retarder_energy_p95_j=msg.retarder_energy_p95,
-        catch_up_gap_p05_s=msg.catch_up_gap_p05,
-        season=msg.season,
-        calibration_id=msg.calibration_id,
-        samples=int(msg.samples),
-        status=Status(int(msg.status)),
-    )

@@ -1,15 +1,13 @@
 """Yard events as the core sees them: plain values with units, no ROS types.
 
-The ``*_from_msg`` readers take any object with the hump_predictor_msgs fields
-(an rclpy message, or one read from a bag by rosbags); the other direction is in
-:mod:`hump_predictor.ros.conversions`.  Times are seconds since the Unix epoch [s].
+Messages map to and from them in :mod:`hump_predictor.interface`.  Times are seconds since
+the Unix epoch [s].
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 from hump_predictor.physics.inputs import Loading
 
@@ -93,50 +91,3 @@ class Measurement:
     detector_id: str
     chainage_m: float
     speed_mps: float
-
-
-def stamp_to_s(stamp: Any) -> float:
-    """A ROS time to seconds since the epoch [s]; NaN if nanosec is not below 1e9."""
-    if not 0 <= stamp.nanosec < 1_000_000_000:
-        return math.nan
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def wind_from_msg(msg: Any) -> WindSample:
-    """WindObservation -> WindSample."""
-    return WindSample(
-        stamp_s=stamp_to_s(msg.header.stamp),
-        anemometer_id=msg.header.frame_id,
-        speed_mps=msg.speed,
-        direction_from_deg=msg.direction_from,
-        gust_mps=msg.gust,
-    )
-
-
-def release_from_msg(msg: Any) -> Release:
-    """ReleaseEvent -> Release; a loading_state outside LOADING_* stays a bare int, refused
-    by the predictor as bad_loading_state (never silently taken as unknown)."""
-    state = int(msg.loading_state)
-    loading = Loading(state) if state in {m.value for m in Loading} else state
-    return Release(
-        stamp_s=stamp_to_s(msg.header.stamp),
-        cut_id=msg.cut_id,
-        sequence=int(msg.sequence),
-        speed_mps=msg.speed,
-        mass_kg=msg.mass,
-        wagon_count=int(msg.wagon_count),
-        loading=loading,
-        frontal_area_m2=msg.frontal_area,
-        drag_coefficient=msg.drag_coefficient,
-    )
-
-
-def measurement_from_msg(msg: Any) -> Measurement:
-    """SpeedMeasurement -> Measurement."""
-    return Measurement(
-        stamp_s=stamp_to_s(msg.header.stamp),
-        cut_id=msg.cut_id,
-        detector_id=msg.detector_id,
-        chainage_m=msg.chainage,
-        speed_mps=msg.speed,
-    )

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.physics.dynamics import EnsembleRun
-from hump_predictor.physics.inputs import MIN_MASS_KG, SampleSet
+from hump_predictor.physics.inputs import MIN_MASS_KG, Loading, SampleSet
 from hump_predictor.service.admission import Refusal, check_measurement, check_release
 from hump_predictor.service.decisions import catch_up_gap_p05_s, envelope_of
 from hump_predictor.service.diagnostics import (
@@ -139,7 +139,7 @@ class Predictor:
 
     def __init__(self, config: PredictorConfig, start_s: float) -> None:
         self._config = config
-        self.wind = WindEstimator(config.wind, float(config["track_bearing_deg"]))
+        self.wind = WindEstimator(config.wind, config.track_bearing_deg)
         self.counters: Counter[str] = Counter()
         self.metrics: dict[tuple[str, str], RunningMetrics] = {}
         self._recent: OrderedDict[str, _CutRecord] = OrderedDict()
@@ -186,8 +186,8 @@ class Predictor:
         refusal = check_release(
             release,
             now_s,
-            float(self._config["release.future_tolerance_s"]),
-            float(self._config["release.max_age_s"]),
+            self._config.release.future_tolerance_s,
+            self._config.release.max_age_s,
         )
         if refusal is None and (
             release.cut_id in self._recent or release.sequence in self._sequences
@@ -229,48 +229,42 @@ class Predictor:
 
     def spec_for(self, release: Release, wind: WindEstimate) -> EnsembleSpec:
         """The input distributions of one release's ensemble."""
-        cfg = self._config
-        cal = cfg.active
+        ens, vehicle, calibration = (
+            self._config.ensemble,
+            self._config.vehicle,
+            self._config.calibration,
+        )
         area = release.frontal_area_m2
         cd = release.drag_coefficient
         return EnsembleSpec(
-            release_speed_mps=_measured(
-                release.speed_mps, float(cfg["ensemble.release_speed_sigma_mps"]), 1e-3
-            ),
+            release_speed_mps=_measured(release.speed_mps, ens.release_speed_sigma_mps, 1e-3),
             mass_kg=_measured(
-                release.mass_kg,
-                release.mass_kg * float(cfg["ensemble.mass_sigma_pct"]) / 100,
-                MIN_MASS_KG,
+                release.mass_kg, release.mass_kg * ens.mass_sigma_pct / 100, MIN_MASS_KG
             ),
-            kappa=Fixed(float(cfg["vehicle.kappa"])),
-            frontal_area_m2=Fixed(
-                float(cfg["vehicle.frontal_area_m2"]) if math.isnan(area) else area
+            kappa=Fixed(vehicle.kappa),
+            frontal_area_m2=Fixed(vehicle.frontal_area_m2 if math.isnan(area) else area),
+            drag_coefficient=Fixed(vehicle.drag_coefficient if math.isnan(cd) else cd),
+            resistance_permille=calibration.active.resistance(
+                Loading(release.loading), calibration.unknown_loaded_share
             ),
-            drag_coefficient=Fixed(
-                float(cfg["vehicle.drag_coefficient"]) if math.isnan(cd) else cd
-            ),
-            resistance_permille=cal.resistance(
-                release.loading, float(cfg["calibration.unknown_loaded_share"])
-            ),
-            gradient_offset_permille=_measured(
-                0.0, float(cfg["ensemble.gradient_sigma_permille"]), -30.0
-            ),
+            gradient_offset_permille=_measured(0.0, ens.gradient_sigma_permille, -30.0),
             wind_mps=wind.distribution,
-            air_density_kgpm3=Fixed(float(cfg["physics.air_density_kgpm3"])),
+            air_density_kgpm3=Fixed(self._config.physics.air_density_kgpm3),
         )
 
     def _predict(self, release: Release, wind: WindEstimate) -> tuple[Envelope, np.ndarray]:
         cfg = self._config
         dec = cfg.decision
         spec = self.spec_for(release, wind)
-        seed = (int(cfg["ensemble.seed"]), int(release.sequence))
+        seed = (cfg.ensemble.seed, int(release.sequence))
         inputs, run = simulate(
             cfg.profile,
             spec,
-            int(cfg["ensemble.samples"]),
+            cfg.ensemble.samples,
             seed,
-            step_m=float(cfg["ensemble.step_m"]),
+            step_m=cfg.ensemble.step_m,
             speed_caps_mps=dec.speed_caps_mps,
+            gravity_mps2=cfg.physics.gravity_mps2,
         )
         switch_times = run.time_s[:, list(dec.switch_indices)]
         gap = catch_up_gap_p05_s(release.stamp_s, switch_times, self._previous_switch_times, seed)
@@ -279,7 +273,7 @@ class Predictor:
         return envelope, switch_times
 
     def _remember(self, release: Release, envelope: Envelope, switch_times: np.ndarray) -> None:
-        limit = int(self._config["release.history"])
+        limit = self._config.release.history
         self._recent[release.cut_id] = _CutRecord(release, envelope)
         self._sequences[release.sequence] = None
         while len(self._recent) > limit:
@@ -298,13 +292,17 @@ class Predictor:
         record = self._recent.get(m.cut_id) if refusal is None else None
         if refusal is None and record is None:
             refusal = Refusal("unknown_cut", f"cut_id {m.cut_id!r}: no recent release of that cut")
-        if refusal is None and m.detector_id in record.measured:
+        if refusal is None and record is not None and m.detector_id in record.measured:
             refusal = Refusal(
                 "duplicate",
                 f"detector {m.detector_id!r} already reported cut {m.cut_id!r}",
             )
         env = record.envelope if record else None
-        if refusal is None and not env.chainage_m[0] <= m.chainage_m <= env.chainage_m[-1]:
+        if (
+            refusal is None
+            and env is not None
+            and not env.chainage_m[0] <= m.chainage_m <= env.chainage_m[-1]
+        ):
             refusal = Refusal(
                 "outside_envelope",
                 f"chainage = {m.chainage_m:g} m: expected "
@@ -314,13 +312,14 @@ class Predictor:
         if refusal:
             self.counters[f"measurement_rejected.{refusal.reason}"] += 1
             return MatchOutcome(rejected=refusal.reason, detail=refusal.detail)
+        assert record is not None and env is not None  # not refused: a known cut
         record.measured.add(m.detector_id)
         p05, p50, p95 = (
             float(np.interp(m.chainage_m, env.chainage_m, env.speed_mps[i])) for i in range(3)
         )
         error = m.speed_mps - p50
         inside = p05 <= m.speed_mps <= p95
-        loading = record.release.loading.label
+        loading = Loading(record.release.loading).label
         key = (loading, env.season)
         self.metrics.setdefault(key, RunningMetrics()).add(error, inside)
         self.counters["measurements_scored"] += 1
@@ -335,7 +334,7 @@ class Predictor:
         """The online update of one cut from one measured speed (counted, never raised)."""
         cfg = self._config
         kept = self._ensembles.get(record.release.cut_id)
-        if not cfg["update.enabled"] or kept is None:
+        if not cfg.update.enabled or kept is None:
             return None, None
         try:
             post, run, posterior, reason = update(
@@ -344,12 +343,13 @@ class Predictor:
                 kept.spec,
                 kept.seed,
                 m,
-                float(cfg["update.detector_sigma_mps"]),
+                cfg.update.detector_sigma_mps,
                 (kept.inputs, kept.run),
             )
             if reason:
                 self.counters[f"update_skipped.{reason}"] += 1
                 return None, None
+            assert post is not None and run is not None  # no reason: an update was made
             envelope = envelope_of(
                 record.release,
                 kept.wind,
@@ -382,9 +382,9 @@ class Predictor:
             self.counters,
             self.wind.estimate(now_s),
             activity,
-            float(self._config["release.stale_after_s"]),
+            self._config.release.stale_after_s,
             self.metrics,
-            self._config.active,
+            self._config.calibration.active,
         )
 
 

@@ -9,7 +9,8 @@ among them.  The posterior samples (resampled by weight) are then rolled on
 from the detector, starting at the measured speed (with its error) and the
 measured time since release (or, if that time is implausible for the cut, the
 posterior's own arrival times).  Chainages up to the detector carry the
-posterior of the release-time run; those beyond it, the restarted run.
+posterior of the release-time run, its times stretched per sample to the measured time
+at the detector; those beyond it, the restarted run.
 """
 
 from __future__ import annotations
@@ -114,13 +115,16 @@ def update(
     caps = {
         (i + 1 if inserted and i >= det else i): v for i, v in cfg.decision.speed_caps_mps.items()
     }
-    n = int(cfg["ensemble.samples"])
-    step = float(cfg["ensemble.step_m"])
+    n = cfg.ensemble.samples
+    step = cfg.ensemble.step_m
+    gravity = cfg.physics.gravity_mps2
     if release_run is not None and not inserted:
         inputs, run = release_run
         n = inputs.size
     else:
-        inputs, run = simulate(aug, spec, n, seed, step_m=step, speed_caps_mps=caps)
+        inputs, run = simulate(
+            aug, spec, n, seed, step_m=step, speed_caps_mps=caps, gravity_mps2=gravity
+        )
     v_det = run.speed_mps[:, det]
     reached = np.isfinite(v_det)
     if not reached.any():
@@ -150,11 +154,12 @@ def update(
     elapsed = measurement.stamp_s - release.stamp_s
     predicted = run.time_s[picked, det]
     plausible = 0.5 * np.min(predicted) <= elapsed <= 2.0 * np.max(predicted)
-    start_time = elapsed if plausible and elapsed < MAX_ELAPSED_S else predicted
+    measured_clock = plausible and elapsed < MAX_ELAPSED_S
+    start_time = elapsed if measured_clock else predicted
     onward = integrate_distance(
         profile,
         replace(post, release_speed_mps=start_speed),
-        gravity_mps2=float(cfg["physics.gravity_mps2"]),
+        gravity_mps2=gravity,
         step_m=step,
         start_chainage_m=c,
         start_time_s=start_time,
@@ -164,6 +169,10 @@ def update(
     behind = profile.chainage_m <= c
     old = run.speed_mps[picked][:, keep]
     old_t = run.time_s[picked][:, keep]
+    if measured_clock:
+        # each sample passed the chainages behind the detector in the measured time: its own
+        # times there are stretched to it, so that they still increase into the onward run
+        old_t = old_t * (elapsed / predicted)[:, None]
     speed = np.where(behind, old, onward.speed_mps)
     times = np.where(behind, old_t, onward.time_s)
     merged = EnsembleRun(

@@ -1,0 +1,1 @@
+"""A synthetic yard with a hidden truth: event streams (generator) and recorded days (days)."""

@@ -17,6 +17,7 @@ standard-gauge wagons), not measurements of any yard.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -26,9 +27,20 @@ from pathlib import Path
 import numpy as np
 
 from hump_predictor.checks import InputError, finite, in_range
+from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.dynamics import integrate_distance
-from hump_predictor.physics.inputs import MAX_WIND_MPS, Loading, SampleSet
+from hump_predictor.physics.inputs import (
+    MAX_AIR_DENSITY_KGPM3,
+    MAX_DRAG_COEFFICIENT,
+    MAX_FRONTAL_AREA_M2,
+    MAX_KAPPA,
+    MAX_WIND_MPS,
+    MIN_AIR_DENSITY_KGPM3,
+    MIN_MASS_KG,
+    Loading,
+    SampleSet,
+)
 from hump_predictor.physics.profile import Profile, default_yard
 from hump_predictor.service.events import Measurement, Release, WindSample
 from hump_predictor.service.wind import along_track_mps
@@ -41,6 +53,8 @@ DEFAULT_DETECTORS = ("retarder_1_entry", "switch_2", "retarder_2_entry", "coupli
 """Chainage names of the default yard where speed detectors report."""
 
 MAX_DURATION_S = 30 * 86_400.0
+MAX_WAGON_MASS_KG = 200_000.0
+"""Heaviest single wagon of a cut population [kg] (a plausibility limit of the model)."""
 
 Event = WindSample | Release | Measurement
 """One event of the stream."""
@@ -90,7 +104,12 @@ class TruthModel:
                         "a Gamma distribution",
                     )
         in_range(
-            "truth.air_density_kgpm3", self.air_density_kgpm3, "kg/m^3", 0.5, 2.0, low_open=True
+            "truth.air_density_kgpm3",
+            self.air_density_kgpm3,
+            "kg/m^3",
+            MIN_AIR_DENSITY_KGPM3,
+            MAX_AIR_DENSITY_KGPM3,
+            low_open=True,
         )
 
     def distribution(self, season: str, loading: Loading | str) -> Gamma:
@@ -206,23 +225,33 @@ class CutPopulation:
             1.0 + 1e-9,
         )
         _check_range(
-            "cuts.empty_mass_per_wagon_kg", self.empty_mass_per_wagon_kg, "kg", 5_000.0, 200_000.0
+            "cuts.empty_mass_per_wagon_kg",
+            self.empty_mass_per_wagon_kg,
+            "kg",
+            MIN_MASS_KG,
+            MAX_WAGON_MASS_KG,
         )
         _check_range(
             "cuts.loaded_mass_per_wagon_kg",
             self.loaded_mass_per_wagon_kg,
             "kg",
-            5_000.0,
-            200_000.0,
+            MIN_MASS_KG,
+            MAX_WAGON_MASS_KG,
         )
         _check_range("cuts.release_speed_mps", self.release_speed_mps, "m/s", 0.05, 10.0)
-        in_range("cuts.frontal_area_m2", self.frontal_area_m2, "m^2", 0.0, 30.0)
-        in_range("cuts.drag_coefficient", self.drag_coefficient, "-", 0.0, 5.0)
-        in_range("cuts.kappa", self.kappa, "-", 0.0, 0.5)
+        in_range("cuts.frontal_area_m2", self.frontal_area_m2, "m^2", 0.0, MAX_FRONTAL_AREA_M2)
+        in_range("cuts.drag_coefficient", self.drag_coefficient, "-", 0.0, MAX_DRAG_COEFFICIENT)
+        in_range("cuts.kappa", self.kappa, "-", 0.0, MAX_KAPPA)
         in_range("cuts.override_fraction", self.override_fraction, "-", 0.0, 1.0)
-        _check_range("cuts.override_area_m2", self.override_area_m2, "m^2", 0.0, 30.0)
         _check_range(
-            "cuts.override_drag_coefficient", self.override_drag_coefficient, "-", 0.0, 5.0
+            "cuts.override_area_m2", self.override_area_m2, "m^2", 0.0, MAX_FRONTAL_AREA_M2
+        )
+        _check_range(
+            "cuts.override_drag_coefficient",
+            self.override_drag_coefficient,
+            "-",
+            0.0,
+            MAX_DRAG_COEFFICIENT,
         )
 
 
@@ -517,16 +546,25 @@ def _resolve_detectors(profile: Profile, detectors: Sequence[str] | None) -> dic
     return {n: positions[n] for n in sorted(names, key=positions.__getitem__)}
 
 
+@functools.lru_cache(maxsize=1)
+def _default_retarder_exits() -> tuple[tuple[str, float], ...]:
+    """The node's default retarders: (report chainage name, exit speed [m/s]) each."""
+    config = PredictorConfig.from_parameters(defaults())
+    names = config.profile.chainage_names
+    decision = config.decision
+    return tuple(
+        (names[i], speed)
+        for i, speed in zip(
+            decision.retarder_indices, decision.retarder_exit_speeds_mps, strict=True
+        )
+    )
+
+
 def _retarder_caps(profile: Profile, exits: Mapping[str, float] | None) -> dict[int, float]:
     if exits is None:  # the node's default retarders, where the profile has them
-        values = defaults()
         exits = {
             name: speed
-            for name, speed in zip(
-                values["decision.retarder_chainage_names"],
-                values["decision.retarder_exit_speeds_mps"],
-                strict=True,
-            )
+            for name, speed in _default_retarder_exits()
             if name in profile.chainage_names
         }
     caps = {}
@@ -542,6 +580,269 @@ def _retarder_caps(profile: Profile, exits: Mapping[str, float] | None) -> dict[
             f"retarder_exits_mps[{name}]", speed, "m/s", 0.3, 15.0
         )
     return caps
+
+
+@dataclass(frozen=True)
+class _StreamSpan:
+    """The checked timing arguments of :func:`generate_stream` [s]."""
+
+    start_s: float
+    duration_s: float
+    bearing_deg: float
+    interval_s: float
+    jitter_s: float
+    window_s: float
+
+
+def _check_span(
+    start_s: float,
+    duration_s: float,
+    seed: int,
+    season: str,
+    track_bearing_deg: float,
+    release_interval_s: float,
+    release_jitter_s: float,
+    wind_window_s: float,
+) -> _StreamSpan:
+    start = in_range("start_s", start_s, "s", 0.0)
+    duration = in_range("duration_s", duration_s, "s", 0.0, MAX_DURATION_S, low_open=True)
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InputError("seed", seed, "-", "a non-negative integer")
+    _check_season(season)
+    bearing = finite("track_bearing_deg", track_bearing_deg, "deg")
+    if not 0.0 <= bearing < 360.0:
+        raise InputError("track_bearing_deg", track_bearing_deg, "deg", "a value in [0, 360) deg")
+    interval = in_range("release_interval_s", release_interval_s, "s", 0.0, 3600.0, low_open=True)
+    jitter = in_range("release_jitter_s", release_jitter_s, "s", 0.0)
+    if jitter >= interval / 2.0:
+        raise InputError(
+            "release_jitter_s",
+            release_jitter_s,
+            "s",
+            f"a value in [0, {interval / 2.0:g}) s (half the release interval)",
+        )
+    window = in_range("wind_window_s", wind_window_s, "s", 0.0, 3600.0, low_open=True)
+    return _StreamSpan(start, duration, bearing, interval, jitter, window)
+
+
+def _release_times(rng: np.random.Generator, span: _StreamSpan) -> np.ndarray:
+    """Planned every interval after the start, jittered, and cut at the end of the span [s]."""
+    planned = span.start_s + span.interval_s * np.arange(
+        1, math.ceil(span.duration_s / span.interval_s) + 1
+    )
+    release_t = planned + rng.uniform(-span.jitter_s, span.jitter_s, planned.size)
+    return release_t[release_t < span.start_s + span.duration_s]
+
+
+@dataclass(frozen=True)
+class _Cuts:
+    """The true make-up of ``n`` released cuts, each field an array of shape (n,)."""
+
+    reported: np.ndarray  # reported Loading
+    true_loading: np.ndarray  # Loading.EMPTY or Loading.LOADED
+    wagons: np.ndarray
+    mass_kg: np.ndarray
+    resistance_permille: np.ndarray
+    release_speed_mps: np.ndarray
+    override: np.ndarray  # bool: the release reports area and C_D
+    frontal_area_m2: np.ndarray
+    drag_coefficient: np.ndarray
+
+
+def _draw_cuts(
+    rng: np.random.Generator, n: int, cuts: CutPopulation, truth: TruthModel, season: str
+) -> _Cuts:
+    """Loadings (reported and true), wagons, masses, resistances, speeds and overrides."""
+    reported = rng.choice(
+        np.array([Loading.LOADED, Loading.EMPTY, Loading.UNKNOWN]),
+        size=n,
+        p=[cuts.loaded_fraction, cuts.empty_fraction, cuts.unknown_fraction],
+    )
+    p_loaded = cuts.loaded_fraction / (cuts.loaded_fraction + cuts.empty_fraction)
+    hidden = np.where(rng.random(n) < p_loaded, Loading.LOADED, Loading.EMPTY)
+    true_loading = np.where(reported == Loading.UNKNOWN, hidden, reported)
+    weights = np.asarray(cuts.wagon_count_weights) / sum(cuts.wagon_count_weights)
+    wagons = 1 + rng.choice(weights.size, size=n, p=weights)
+    mass = np.empty(n)
+    resistance = np.empty(n)
+    for i in range(n):
+        loaded = true_loading[i] == Loading.LOADED
+        bounds = cuts.loaded_mass_per_wagon_kg if loaded else cuts.empty_mass_per_wagon_kg
+        wagon_mass = rng.uniform(*bounds, wagons[i])
+        wagon_f = truth.distribution(season, Loading(int(true_loading[i]))).sample(
+            rng, int(wagons[i])
+        )
+        mass[i] = wagon_mass.sum()
+        # resistance forces add up: the cut's f_eq is the mass-weighted mean
+        resistance[i] = float(np.dot(wagon_mass, wagon_f) / mass[i])
+    v0 = rng.uniform(*cuts.release_speed_mps, n)
+    override = rng.random(n) < cuts.override_fraction
+    area = np.where(override, rng.uniform(*cuts.override_area_m2, n), cuts.frontal_area_m2)
+    cd = np.where(override, rng.uniform(*cuts.override_drag_coefficient, n), cuts.drag_coefficient)
+    return _Cuts(reported, true_loading, wagons, mass, resistance, v0, override, area, cd)
+
+
+def _wind_at_releases(
+    along_mps: np.ndarray, wind_t: np.ndarray, release_t: np.ndarray, window_s: float
+) -> np.ndarray:
+    """Mean along-track wind [m/s] of the samples in the window before each release (all
+    samples up to the release when the window holds none)."""
+    wind_at_release = np.empty(release_t.size)
+    for i, t in enumerate(release_t):
+        recent = (wind_t > t - window_s) & (wind_t <= t)
+        if not recent.any():
+            recent = wind_t <= t
+        wind_at_release[i] = float(np.mean(along_mps[recent]))
+    return wind_at_release
+
+
+def _roll(
+    profile: Profile,
+    cuts: _Cuts,
+    kappa: float,
+    wind_mps: np.ndarray,
+    air_density_kgpm3: float,
+    gravity_mps2: float,
+    caps: Mapping[int, float],
+    columns: list[int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """True speed [m/s] and time after release [s] at the detectors, shape (n, detectors),
+    NaN where a cut does not arrive, and each cut's stop chainage [m]."""
+    n = cuts.mass_kg.size
+    if not n:
+        empty = np.empty((0, len(columns)))
+        return empty, empty, np.empty(0)
+    run = integrate_distance(
+        profile,
+        SampleSet(
+            release_speed_mps=cuts.release_speed_mps,
+            mass_kg=cuts.mass_kg,
+            kappa=kappa,
+            frontal_area_m2=cuts.frontal_area_m2,
+            drag_coefficient=cuts.drag_coefficient,
+            resistance_permille=cuts.resistance_permille,
+            gradient_offset_permille=0.0,
+            wind_mps=wind_mps,
+            air_density_kgpm3=air_density_kgpm3,
+        ),
+        gravity_mps2=gravity_mps2,
+        speed_caps_mps=caps,
+    )
+    return run.speed_mps[:, columns], run.time_s[:, columns], run.stop_chainage_m
+
+
+def _releases(
+    release_t: np.ndarray, cuts: _Cuts, speed_mps: np.ndarray, mass_kg: np.ndarray
+) -> list[Release]:
+    """The release events, as the release radar and the weighing report them."""
+    return [
+        Release(
+            stamp_s=float(release_t[i]),
+            cut_id=_cut_id(i),
+            sequence=i + 1,
+            speed_mps=float(speed_mps[i]),
+            mass_kg=float(mass_kg[i]),
+            wagon_count=int(cuts.wagons[i]),
+            loading=Loading(int(cuts.reported[i])),
+            frontal_area_m2=float(cuts.frontal_area_m2[i]) if cuts.override[i] else math.nan,
+            drag_coefficient=float(cuts.drag_coefficient[i]) if cuts.override[i] else math.nan,
+        )
+        for i in range(release_t.size)
+    ]
+
+
+def _cut_id(index: int) -> str:
+    return f"C{index + 1:04d}"
+
+
+def _measurements(
+    release_t: np.ndarray,
+    detector_m: Mapping[str, float],
+    true_speed: np.ndarray,
+    true_time: np.ndarray,
+    measured_mps: np.ndarray,
+) -> list[Measurement]:
+    """What the detectors report, in cut order: one per detector a cut reaches."""
+    return [
+        Measurement(
+            stamp_s=float(release_t[i] + true_time[i, j]),
+            cut_id=_cut_id(i),
+            detector_id=name,
+            chainage_m=detector_m[name],
+            speed_mps=float(measured_mps[i, j]),
+        )
+        for i in range(release_t.size)
+        for j, name in enumerate(detector_m)
+        if np.isfinite(true_speed[i, j])
+    ]
+
+
+def _truths(
+    release_t: np.ndarray,
+    season: str,
+    cuts: _Cuts,
+    kappa: float,
+    wind_at_release: np.ndarray,
+    names: list[str],
+    true_speed: np.ndarray,
+    true_time: np.ndarray,
+    stop_m: np.ndarray,
+) -> list[CutTruth]:
+    """What really happened to each cut."""
+    return [
+        CutTruth(
+            cut_id=_cut_id(i),
+            release_stamp_s=float(release_t[i]),
+            season=season,
+            true_loading=Loading(int(cuts.true_loading[i])),
+            reported_loading=Loading(int(cuts.reported[i])),
+            wagon_count=int(cuts.wagons[i]),
+            resistance_permille=float(cuts.resistance_permille[i]),
+            release_speed_mps=float(cuts.release_speed_mps[i]),
+            mass_kg=float(cuts.mass_kg[i]),
+            frontal_area_m2=float(cuts.frontal_area_m2[i]),
+            drag_coefficient=float(cuts.drag_coefficient[i]),
+            kappa=float(kappa),
+            override=bool(cuts.override[i]),
+            wind_along_track_mps=float(wind_at_release[i]),
+            arrived=bool(np.isfinite(true_speed[i, -1])),
+            stop_chainage_m=float(stop_m[i]),
+            speed_mps={name: float(true_speed[i, j]) for j, name in enumerate(names)},
+            time_s={name: float(true_time[i, j]) for j, name in enumerate(names)},
+        )
+        for i in range(release_t.size)
+    ]
+
+
+def _wind_samples(
+    process: _WindProcess,
+    first: tuple[np.ndarray, np.ndarray, np.ndarray],
+    start_s: float,
+    until_s: float,
+) -> list[WindSample]:
+    """The anemometer's samples from ``start_s`` on: the ``first`` block (speed, direction,
+    gust), extended by ``process`` until ``until_s`` [s] (the last measurement)."""
+    model = process.model
+    speed, direction, gust = first
+    n = speed.size
+    extra = math.ceil((until_s - (start_s + model.period_s * (n - 1))) / model.period_s - 1e-9)
+    if extra > 0:
+        more = process.advance(extra)
+        speed, direction, gust = (
+            np.concatenate(pair) for pair in zip((speed, direction, gust), more, strict=True)
+        )
+        n += extra
+    wind_t = start_s + model.period_s * np.arange(n)
+    return [
+        WindSample(
+            stamp_s=float(t),
+            anemometer_id=model.anemometer_id,
+            speed_mps=float(s),
+            direction_from_deg=float(d),
+            gust_mps=float(g),
+        )
+        for t, s, d, g in zip(wind_t, speed, direction, gust, strict=True)
+    ]
 
 
 def generate_stream(
@@ -615,184 +916,77 @@ def generate_stream(
     -------
     SyntheticStream
     """
-    start = in_range("start_s", start_s, "s", 0.0)
-    duration = in_range("duration_s", duration_s, "s", 0.0, MAX_DURATION_S, low_open=True)
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError("seed", seed, "-", "a non-negative integer")
-    _check_season(season)
-    bearing = finite("track_bearing_deg", track_bearing_deg, "deg")
-    if not 0.0 <= bearing < 360.0:
-        raise InputError("track_bearing_deg", track_bearing_deg, "deg", "a value in [0, 360) deg")
-    interval = in_range("release_interval_s", release_interval_s, "s", 0.0, 3600.0, low_open=True)
-    jitter = in_range("release_jitter_s", release_jitter_s, "s", 0.0)
-    if jitter >= interval / 2.0:
-        raise InputError(
-            "release_jitter_s",
-            release_jitter_s,
-            "s",
-            f"a value in [0, {interval / 2.0:g}) s (half the release interval)",
-        )
-    window = in_range("wind_window_s", wind_window_s, "s", 0.0, 3600.0, low_open=True)
+    span = _check_span(
+        start_s,
+        duration_s,
+        seed,
+        season,
+        track_bearing_deg,
+        release_interval_s,
+        release_jitter_s,
+        wind_window_s,
+    )
     profile = default_yard() if profile is None else profile
     detector_m = _resolve_detectors(profile, detectors)
     truth = default_truth() if truth is None else truth
     cuts = CutPopulation() if cuts is None else cuts
     wind = WindModel() if wind is None else wind
     noise = SensorNoise() if noise is None else noise
-
+    # independent child streams: a change of one model leaves the others' draws unchanged
     wind_rng, cut_rng, noise_rng = (
         np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(3)
     )
+
+    # the wind over the release span, and the truth of every cut released in it
     process = _WindProcess(wind, wind_rng)
-    n_wind = math.floor(duration / wind.period_s) + 1
-    speed, direction, gust = process.advance(n_wind)
-    wind_t = start + wind.period_s * np.arange(n_wind)
-
-    planned = start + interval * np.arange(1, math.ceil(duration / interval) + 1)
-    release_t = planned + cut_rng.uniform(-jitter, jitter, planned.size)
-    release_t = release_t[release_t < start + duration]
-    n = release_t.size
-
-    # cuts: reported loading, true loading, wagons, masses, resistances
-    reported = cut_rng.choice(
-        np.array([Loading.LOADED, Loading.EMPTY, Loading.UNKNOWN]),
-        size=n,
-        p=[cuts.loaded_fraction, cuts.empty_fraction, cuts.unknown_fraction],
-    )
-    p_loaded = cuts.loaded_fraction / (cuts.loaded_fraction + cuts.empty_fraction)
-    hidden = np.where(cut_rng.random(n) < p_loaded, Loading.LOADED, Loading.EMPTY)
-    true_loading = np.where(reported == Loading.UNKNOWN, hidden, reported)
-    weights = np.asarray(cuts.wagon_count_weights) / sum(cuts.wagon_count_weights)
-    wagons = 1 + cut_rng.choice(weights.size, size=n, p=weights)
-    mass = np.empty(n)
-    resistance = np.empty(n)
-    for i in range(n):
-        loaded = true_loading[i] == Loading.LOADED
-        bounds = cuts.loaded_mass_per_wagon_kg if loaded else cuts.empty_mass_per_wagon_kg
-        wagon_mass = cut_rng.uniform(*bounds, wagons[i])
-        wagon_f = truth.distribution(season, Loading(int(true_loading[i]))).sample(
-            cut_rng, int(wagons[i])
-        )
-        mass[i] = wagon_mass.sum()
-        resistance[i] = float(np.dot(wagon_mass, wagon_f) / mass[i])
-    v0 = cut_rng.uniform(*cuts.release_speed_mps, n)
-    override = cut_rng.random(n) < cuts.override_fraction
-    area = np.where(override, cut_rng.uniform(*cuts.override_area_m2, n), cuts.frontal_area_m2)
-    cd = np.where(
-        override, cut_rng.uniform(*cuts.override_drag_coefficient, n), cuts.drag_coefficient
-    )
-
-    along = along_track_mps(speed, direction, bearing)
-    wind_at_release = np.empty(n)
-    for i, t in enumerate(release_t):
-        recent = (wind_t > t - window) & (wind_t <= t)
-        if not recent.any():
-            recent = wind_t <= t
-        wind_at_release[i] = float(np.mean(along[recent]))
-
+    n_wind = math.floor(span.duration_s / wind.period_s) + 1
+    first_wind = process.advance(n_wind)
+    wind_t = span.start_s + wind.period_s * np.arange(n_wind)
+    release_t = _release_times(cut_rng, span)
+    drawn = _draw_cuts(cut_rng, release_t.size, cuts, truth, season)
+    speed, direction, _ = first_wind
+    along = np.asarray(along_track_mps(speed, direction, span.bearing_deg))
+    wind_at_release = _wind_at_releases(along, wind_t, release_t, span.window_s)
     names = list(detector_m)
-    columns = [profile.chainage_names.index(name) for name in names]
-    if n:
-        run = integrate_distance(
-            profile,
-            SampleSet(
-                release_speed_mps=v0,
-                mass_kg=mass,
-                kappa=cuts.kappa,
-                frontal_area_m2=area,
-                drag_coefficient=cd,
-                resistance_permille=resistance,
-                gradient_offset_permille=0.0,
-                wind_mps=wind_at_release,
-                air_density_kgpm3=truth.air_density_kgpm3,
-            ),
-            gravity_mps2=gravity_mps2,
-            speed_caps_mps=_retarder_caps(profile, retarder_exits_mps),
-        )
-        true_speed, true_time = run.speed_mps[:, columns], run.time_s[:, columns]
-        stop = run.stop_chainage_m
-    else:
-        true_speed = true_time = np.empty((0, len(names)))
-        stop = np.empty(0)
-
-    # sensors
-    reported_v0 = np.maximum(v0 + noise.release_speed_std_mps * noise_rng.standard_normal(n), 0.01)
-    reported_mass = mass * (1.0 + noise.mass_rel_std * noise_rng.standard_normal(n))
-    measured = true_speed + noise.detector_speed_std_mps * noise_rng.standard_normal(
-        true_speed.shape
+    true_speed, true_time, stop_m = _roll(
+        profile,
+        drawn,
+        cuts.kappa,
+        wind_at_release,
+        truth.air_density_kgpm3,
+        gravity_mps2,
+        _retarder_caps(profile, retarder_exits_mps),
+        [profile.chainage_names.index(name) for name in names],
     )
-    measured = np.maximum(measured, 0.0)
 
-    releases: list[Release] = []
-    measurements: list[Measurement] = []
-    records: list[CutTruth] = []
-    for i in range(n):
-        cut_id = f"C{i + 1:04d}"
-        releases.append(
-            Release(
-                stamp_s=float(release_t[i]),
-                cut_id=cut_id,
-                sequence=i + 1,
-                speed_mps=float(reported_v0[i]),
-                mass_kg=float(reported_mass[i]),
-                wagon_count=int(wagons[i]),
-                loading=Loading(int(reported[i])),
-                frontal_area_m2=float(area[i]) if override[i] else math.nan,
-                drag_coefficient=float(cd[i]) if override[i] else math.nan,
-            )
-        )
-        for j, name in enumerate(names):
-            if np.isfinite(true_speed[i, j]):
-                measurements.append(
-                    Measurement(
-                        stamp_s=float(release_t[i] + true_time[i, j]),
-                        cut_id=cut_id,
-                        detector_id=name,
-                        chainage_m=detector_m[name],
-                        speed_mps=float(measured[i, j]),
-                    )
-                )
-        records.append(
-            CutTruth(
-                cut_id=cut_id,
-                release_stamp_s=float(release_t[i]),
-                season=season,
-                true_loading=Loading(int(true_loading[i])),
-                reported_loading=Loading(int(reported[i])),
-                wagon_count=int(wagons[i]),
-                resistance_permille=float(resistance[i]),
-                release_speed_mps=float(v0[i]),
-                mass_kg=float(mass[i]),
-                frontal_area_m2=float(area[i]),
-                drag_coefficient=float(cd[i]),
-                kappa=float(cuts.kappa),
-                override=bool(override[i]),
-                wind_along_track_mps=float(wind_at_release[i]),
-                arrived=bool(np.isfinite(true_speed[i, -1])),
-                stop_chainage_m=float(stop[i]),
-                speed_mps={name: float(true_speed[i, j]) for j, name in enumerate(names)},
-                time_s={name: float(true_time[i, j]) for j, name in enumerate(names)},
-            )
-        )
+    # what the sensors report
+    n = release_t.size
+    reported_v0 = np.maximum(
+        drawn.release_speed_mps + noise.release_speed_std_mps * noise_rng.standard_normal(n),
+        0.01,
+    )
+    reported_mass = drawn.mass_kg * (1.0 + noise.mass_rel_std * noise_rng.standard_normal(n))
+    measured = np.maximum(
+        true_speed + noise.detector_speed_std_mps * noise_rng.standard_normal(true_speed.shape),
+        0.0,
+    )
+    releases = _releases(release_t, drawn, reported_v0, reported_mass)
+    measurements = _measurements(release_t, detector_m, true_speed, true_time, measured)
+    records = _truths(
+        release_t,
+        season,
+        drawn,
+        cuts.kappa,
+        wind_at_release,
+        names,
+        true_speed,
+        true_time,
+        stop_m,
+    )
 
-    end = max([start + (n_wind - 1) * wind.period_s] + [m.stamp_s for m in measurements])
-    extra = math.ceil((end - wind_t[-1]) / wind.period_s - 1e-9)
-    if extra > 0:
-        more = process.advance(extra)
-        speed, direction, gust = (
-            np.concatenate(pair) for pair in zip((speed, direction, gust), more, strict=True)
-        )
-        wind_t = start + wind.period_s * np.arange(n_wind + extra)
-    samples = [
-        WindSample(
-            stamp_s=float(t),
-            anemometer_id=wind.anemometer_id,
-            speed_mps=float(s),
-            direction_from_deg=float(d),
-            gust_mps=float(g),
-        )
-        for t, s, d, g in zip(wind_t, speed, direction, gust, strict=True)
-    ]
+    # the anemometer runs on until the last measurement
+    last_s = max([span.start_s + (n_wind - 1) * wind.period_s] + [m.stamp_s for m in measurements])
+    samples = _wind_samples(process, first_wind, span.start_s, last_s)
     rank = {WindSample: 0, Release: 1, Measurement: 2}
     events: list[Event] = sorted(
         [*samples, *releases, *measurements], key=lambda e: (e.stamp_s, rank[type(e)])
@@ -800,10 +994,10 @@ def generate_stream(
     return SyntheticStream(
         events=events,
         truth=records,
-        start_s=start,
-        end_s=float(wind_t[-1]),
+        start_s=span.start_s,
+        end_s=samples[-1].stamp_s,
         seed=int(seed),
         season=season,
-        track_bearing_deg=bearing,
+        track_bearing_deg=span.bearing_deg,
         detectors=detector_m,
     )

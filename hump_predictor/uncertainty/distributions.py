@@ -9,7 +9,7 @@ Unbounded families are judged by their 1e-9 and 1 - 1e-9 quantiles.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -17,23 +17,28 @@ import numpy as np
 from scipy import special, stats
 
 from hump_predictor.checks import InputError, finite, in_range
+from hump_predictor.physics.arrays import FloatArray
 
-TAIL = 1e-9
+TAIL = 1e-9  # probability [-] beyond the support quoted for an unbounded family
 
 
 class Distribution:
-    """Base class: ``sample``, ``support``, ``mean`` and ``std`` in the field's unit."""
+    """Base class: ``sample``, ``support``, ``mean`` and ``std`` in the field's unit.
 
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """Draw ``n`` values, shape (n,)."""
+    Every value, bound and moment is in the unit of the field the distribution is
+    attached to; probabilities are in [-].
+    """
+
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
+        """Draw ``n`` values from ``rng``, shape (n,), in the field's unit."""
         raise NotImplementedError
 
     def support(self) -> tuple[float, float]:
         """Smallest and largest value a draw can take (or its 1e-9 tail quantiles)."""
         raise NotImplementedError
 
-    def ppf(self, u: np.ndarray) -> np.ndarray:
-        """Quantile function: the values at probabilities ``u`` in (0, 1), same shape."""
+    def ppf(self, u: FloatArray) -> FloatArray:
+        """Quantile function: the values at probabilities ``u`` [-] in (0, 1), same shape."""
         raise InputError(
             "distribution",
             describe(self),
@@ -43,28 +48,34 @@ class Distribution:
 
     @property
     def mean(self) -> float:
-        """Expected value."""
+        """Expected value, in the field's unit."""
         raise NotImplementedError
 
     @property
     def std(self) -> float:
-        """Standard deviation."""
+        """Standard deviation, in the field's unit."""
         raise NotImplementedError
 
 
 @dataclass(frozen=True)
 class Fixed(Distribution):
-    """Always ``value``."""
+    """Always ``value``.
+
+    Parameters
+    ----------
+    value : float
+        The value, in the field's unit.
+    """
 
     value: float
 
     def __post_init__(self) -> None:
         finite("fixed.value", self.value, "field unit")
 
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         return np.full(n, float(self.value))
 
-    def ppf(self, u: np.ndarray) -> np.ndarray:
+    def ppf(self, u: FloatArray) -> FloatArray:
         return np.full(np.shape(u), float(self.value))
 
     def support(self) -> tuple[float, float]:
@@ -81,7 +92,13 @@ class Fixed(Distribution):
 
 @dataclass(frozen=True)
 class Uniform(Distribution):
-    """Uniform on [low, high]."""
+    """Uniform on [low, high].
+
+    Parameters
+    ----------
+    low, high : float
+        Bounds, in the field's unit, low < high.
+    """
 
     low: float
     high: float
@@ -90,10 +107,10 @@ class Uniform(Distribution):
         finite("uniform.low", self.low, "field unit")
         in_range("uniform.high", self.high, "field unit", self.low, None, low_open=True)
 
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         return rng.uniform(self.low, self.high, n)
 
-    def ppf(self, u: np.ndarray) -> np.ndarray:
+    def ppf(self, u: FloatArray) -> FloatArray:
         return self.low + np.asarray(u) * (self.high - self.low)
 
     def support(self) -> tuple[float, float]:
@@ -105,12 +122,18 @@ class Uniform(Distribution):
 
     @property
     def std(self) -> float:
-        return (self.high - self.low) / np.sqrt(12.0)
+        return float((self.high - self.low) / np.sqrt(12.0))
 
 
 @dataclass(frozen=True)
 class Triangular(Distribution):
-    """Triangular with lower limit ``low``, peak ``mode`` and upper limit ``high``."""
+    """Triangular with lower limit ``low``, peak ``mode`` and upper limit ``high``.
+
+    Parameters
+    ----------
+    low, mode, high : float
+        In the field's unit, low <= mode <= high and low < high.
+    """
 
     low: float
     mode: float
@@ -121,10 +144,10 @@ class Triangular(Distribution):
         in_range("triangular.mode", self.mode, "field unit", self.low, self.high)
         in_range("triangular.high", self.high, "field unit", self.low, None, low_open=True)
 
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         return rng.triangular(self.low, self.mode, self.high, n)
 
-    def ppf(self, u: np.ndarray) -> np.ndarray:
+    def ppf(self, u: FloatArray) -> FloatArray:
         a, c, b = self.low, self.mode, self.high
         u = np.asarray(u)
         split = (c - a) / (b - a)
@@ -147,7 +170,13 @@ class Triangular(Distribution):
 
 @dataclass(frozen=True)
 class _ByMoments(Distribution):
-    """A family given by its own mean ``mu`` and standard deviation ``sigma``."""
+    """A family given by its own mean ``mu`` and standard deviation ``sigma``.
+
+    Parameters
+    ----------
+    mu, sigma : float
+        Mean and standard deviation, in the field's unit (``mean`` and ``std`` in YAML).
+    """
 
     mu: float
     sigma: float
@@ -169,21 +198,29 @@ class Normal(_ByMoments):
         finite("normal.mean", self.mu, "field unit")
         in_range("normal.std", self.sigma, "field unit", 0.0)
 
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         return rng.normal(self.mu, self.sigma, n)
 
-    def ppf(self, u: np.ndarray) -> np.ndarray:
-        return self.mu + self.sigma * special.ndtri(np.asarray(u))
+    def ppf(self, u: FloatArray) -> FloatArray:
+        z: FloatArray = special.ndtri(np.asarray(u))
+        return self.mu + self.sigma * z
 
     def support(self) -> tuple[float, float]:
-        z = stats.norm.ppf(1 - TAIL)
+        z: float = stats.norm.ppf(1 - TAIL)
         return (self.mu - z * self.sigma, self.mu + z * self.sigma)
 
 
 @dataclass(frozen=True)
 class TruncatedNormal(Distribution):
-    """Normal(``mu``, ``sigma``) truncated to [low, high]; ``mu`` and ``sigma``
-    are those of the parent normal."""
+    """Normal(``mu``, ``sigma``) truncated to [low, high].
+
+    Parameters
+    ----------
+    mu, sigma : float
+        Mean and standard deviation (> 0) of the parent normal, in the field's unit.
+    low, high : float
+        Truncation bounds, in the field's unit, low < high.
+    """
 
     mu: float
     sigma: float
@@ -196,21 +233,22 @@ class TruncatedNormal(Distribution):
         finite("truncated_normal.low", self.low, "field unit")
         in_range("truncated_normal.high", self.high, "field unit", self.low, None, low_open=True)
 
-    def _frozen(self) -> stats.rv_continuous:
+    def _frozen(self) -> stats.rv_continuous:  # to mypy Any: scipy has no types
         a, b = (self.low - self.mu) / self.sigma, (self.high - self.mu) / self.sigma
         return stats.truncnorm(a, b, loc=self.mu, scale=self.sigma)
 
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         return self.ppf(rng.random(n))
 
-    def ppf(self, u: np.ndarray) -> np.ndarray:
+    def ppf(self, u: FloatArray) -> FloatArray:
         # inverse CDF on the lower half-line, mirrored for an upper tail, stays accurate
         a, b = (self.low - self.mu) / self.sigma, (self.high - self.mu) / self.sigma
         sign = -1.0 if a > 0 else 1.0
         lo, hi = (-b, -a) if sign < 0 else (a, b)
-        p_lo, p_hi = special.ndtr(lo), special.ndtr(hi)
+        p_lo: float = special.ndtr(lo)
+        p_hi: float = special.ndtr(hi)
         u = np.asarray(u)
-        z = special.ndtri(p_lo + (u if sign > 0 else 1 - u) * (p_hi - p_lo))
+        z: FloatArray = special.ndtri(p_lo + (u if sign > 0 else 1 - u) * (p_hi - p_lo))
         return np.clip(self.mu + sign * self.sigma * z, self.low, self.high)
 
     def support(self) -> tuple[float, float]:
@@ -239,17 +277,18 @@ class LogNormal(_ByMoments):
         s2 = np.log1p((self.sigma / self.mu) ** 2)
         return float(np.log(self.mu) - 0.5 * s2), float(np.sqrt(s2))
 
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         m, s = self._log_params()
         return rng.lognormal(m, s, n)
 
-    def ppf(self, u: np.ndarray) -> np.ndarray:
+    def ppf(self, u: FloatArray) -> FloatArray:
         m, s = self._log_params()
-        return np.exp(m + s * special.ndtri(np.asarray(u)))
+        z: FloatArray = special.ndtri(np.asarray(u))
+        return np.exp(m + s * z)
 
     def support(self) -> tuple[float, float]:
         m, s = self._log_params()
-        z = stats.norm.ppf(1 - TAIL)
+        z: float = stats.norm.ppf(1 - TAIL)
         return (float(np.exp(m - z * s)), float(np.exp(m + z * s)))
 
 
@@ -271,11 +310,12 @@ class Gamma(_ByMoments):
         """Scale parameter theta, in the field's unit."""
         return self.sigma**2 / self.mu
 
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         return rng.gamma(self.shape, self.scale, n)
 
-    def ppf(self, u: np.ndarray) -> np.ndarray:
-        return stats.gamma(self.shape, scale=self.scale).ppf(np.asarray(u))
+    def ppf(self, u: FloatArray) -> FloatArray:
+        values: FloatArray = stats.gamma(self.shape, scale=self.scale).ppf(np.asarray(u))
+        return values
 
     def support(self) -> tuple[float, float]:
         dist = stats.gamma(self.shape, scale=self.scale)
@@ -284,7 +324,13 @@ class Gamma(_ByMoments):
 
 @dataclass(frozen=True)
 class Empirical(Distribution):
-    """Resampling, with replacement, of observed ``values``."""
+    """Resampling, with replacement, of observed ``values``.
+
+    Parameters
+    ----------
+    values : tuple of float
+        At least two observations, in the field's unit.
+    """
 
     values: tuple[float, ...]
 
@@ -296,11 +342,11 @@ class Empirical(Distribution):
         for i, value in enumerate(self.values):
             finite(f"empirical.values[{i}]", value, "field unit")
 
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         return rng.choice(np.asarray(self.values, dtype=float), size=n, replace=True)
 
-    def ppf(self, u: np.ndarray) -> np.ndarray:
-        return np.quantile(np.asarray(self.values, dtype=float), np.asarray(u))
+    def ppf(self, u: FloatArray) -> FloatArray:
+        return np.quantile(np.asarray(self.values, dtype=np.float64), np.asarray(u))
 
     def support(self) -> tuple[float, float]:
         return (float(min(self.values)), float(max(self.values)))
@@ -316,7 +362,15 @@ class Empirical(Distribution):
 
 @dataclass(frozen=True)
 class Mixture(Distribution):
-    """A draw from component i with probability ``weights[i]`` (weights sum to 1)."""
+    """A draw from component i with probability ``weights[i]``.
+
+    Parameters
+    ----------
+    components : tuple of Distribution
+        In the field's unit.
+    weights : tuple of float
+        One probability [-] per component, summing to 1.
+    """
 
     components: tuple[Distribution, ...]
     weights: tuple[float, ...]
@@ -333,7 +387,7 @@ class Mixture(Distribution):
             in_range(f"mixture.weights[{i}]", weight, "-", 0.0, 1.0)
         in_range("sum(mixture.weights)", sum(self.weights), "-", 1.0 - 1e-9, 1.0 + 1e-9)
 
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+    def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         choice = rng.choice(
             len(self.components), size=n, p=np.asarray(self.weights) / sum(self.weights)
         )
@@ -360,7 +414,19 @@ class Mixture(Distribution):
 
 
 def check_support(field: str, dist: Distribution, unit: str, low: float, high: float) -> None:
-    """Refuse a distribution whose draws could leave the field's range [low, high]."""
+    """Refuse a distribution whose draws could leave the field's range [low, high].
+
+    Parameters
+    ----------
+    field : str
+        The field, named in the error.
+    dist : Distribution
+        Its distribution, in ``unit``.
+    unit : str
+        The field's unit.
+    low, high : float
+        The field's physical range, in ``unit``.
+    """
     lo, hi = dist.support()
     if lo < low or hi > high:
         raise InputError(
@@ -388,7 +454,7 @@ def describe(dist: Distribution) -> str:
     return f"{name}(" + ", ".join(f"{v:g}" for v in dist.__dict__.values()) + ")"
 
 
-_NAMES: dict[type, str] = {
+_NAMES: dict[type[Distribution], str] = {
     Fixed: "fixed",
     Uniform: "uniform",
     Triangular: "triangular",
@@ -399,7 +465,8 @@ _NAMES: dict[type, str] = {
     Empirical: "empirical",
     Mixture: "mixture",
 }
-_KEYS: dict[str, tuple[type, tuple[str, ...]]] = {
+# kind -> (constructor, its keys in positional order)
+_KEYS: dict[str, tuple[Callable[..., Distribution], tuple[str, ...]]] = {
     "fixed": (Fixed, ("value",)),
     "uniform": (Uniform, ("low", "high")),
     "triangular": (Triangular, ("low", "mode", "high")),
@@ -410,12 +477,24 @@ _KEYS: dict[str, tuple[type, tuple[str, ...]]] = {
 }
 
 
-def from_mapping(field: str, data: Mapping[str, object] | float) -> Distribution:
+def from_mapping(field: str, data: object) -> Distribution:
     """Build a distribution from YAML: a number (fixed), or a mapping with ``kind``.
 
     Examples: ``{kind: triangular, low: 1.8, mode: 2.5, high: 4.2}``,
     ``{kind: gamma, mean: 1.54, std: 0.59}``, ``{kind: empirical, values: [...]}``,
     ``{kind: mixture, components: [...], weights: [...]}``.
+
+    Parameters
+    ----------
+    field : str
+        The field the distribution is for, named in errors.
+    data : object
+        The YAML value, unchecked; numbers in the field's unit, weights in [-].
+
+    Returns
+    -------
+    Distribution
+        The validated distribution.
     """
     if isinstance(data, int | float) and not isinstance(data, bool):
         return Fixed(float(data))
@@ -423,12 +502,18 @@ def from_mapping(field: str, data: Mapping[str, object] | float) -> Distribution
         raise InputError(field, data, "-", "a number or a mapping with a 'kind'")
     kind = data["kind"]
     if kind == "empirical":
-        return Empirical(tuple(float(v) for v in _sequence(field, data.get("values"))))
+        values = _sequence(field, data.get("values"))
+        return Empirical(
+            tuple(finite(f"empirical.values[{i}]", v, "field unit") for i, v in enumerate(values))
+        )
     if kind == "mixture":
         parts = _sequence(field, data.get("components"))
         return Mixture(
             tuple(from_mapping(f"{field}.components[{i}]", p) for i, p in enumerate(parts)),
-            tuple(float(w) for w in _sequence(field, data.get("weights"))),
+            tuple(
+                finite(f"mixture.weights[{i}]", w, "-")
+                for i, w in enumerate(_sequence(field, data.get("weights")))
+            ),
         )
     if kind not in _KEYS:
         kinds = sorted([*_KEYS, "empirical", "mixture"])
@@ -439,7 +524,8 @@ def from_mapping(field: str, data: Mapping[str, object] | float) -> Distribution
     return cls(*(finite(f"{field}.{k}", data[k], "field unit") for k in keys))
 
 
-def _sequence(field: str, value: object) -> Sequence:
+def _sequence(field: str, value: object) -> Sequence[object]:
+    """``value`` if it is a list or a tuple; an InputError on ``field`` otherwise."""
     if not isinstance(value, list | tuple):
         raise InputError(field, value, "-", "a list")
     return value

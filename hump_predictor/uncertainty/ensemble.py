@@ -1,10 +1,11 @@
 """The Monte Carlo ensemble: sample inputs, integrate them as arrays, summarise.
 
-Non-arrival is per sample.  Summaries follow one rule, stated once here:
-speed and energy percentiles at a chainage count a sample that never reaches
-it as 0 m/s and 0 J (it is not moving there), so a low P5 is the stall
-warning; time percentiles are over the samples that arrive (NaN if none do),
-to be read together with ``arrival_probability``.
+Non-arrival is per sample.  Summaries follow one rule, stated once here: every
+percentile is over all the samples.  A sample that never reaches a chainage counts
+as 0 m/s and 0 J there (it is not moving there), so a low P5 speed is the stall
+warning, and its time there never comes: the time percentile p is the time by which
+p % of the ensemble has passed the chainage, NaN where fewer than p % get there.
+Times therefore increase along the route and agree with ``arrival_probability``.
 """
 
 from __future__ import annotations
@@ -16,12 +17,18 @@ import numpy as np
 from scipy.stats import rankdata
 
 from hump_predictor.checks import InputError, in_range
+from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import DEFAULT_STEP_M, EnsembleRun, integrate_distance
 from hump_predictor.physics.inputs import (
     GRADIENT_OFFSET_LIMIT_PERMILLE,
+    MAX_AIR_DENSITY_KGPM3,
+    MAX_DRAG_COEFFICIENT,
+    MAX_FRONTAL_AREA_M2,
+    MAX_KAPPA,
     MAX_MASS_KG,
     MAX_SPEED_MPS,
     MAX_WIND_MPS,
+    MIN_AIR_DENSITY_KGPM3,
     MIN_MASS_KG,
     RESISTANCE_LIMIT_PERMILLE,
     ModelLevel,
@@ -35,17 +42,17 @@ from hump_predictor.uncertainty.distributions import (
     from_mapping,
 )
 
-DEFAULT_CHUNK = 16_384
-IMAN_CONOVER_ROUNDS = 4  # samples integrated together; bounds memory for large ensembles
+DEFAULT_CHUNK = 16_384  # samples integrated together; bounds memory for large ensembles
+IMAN_CONOVER_ROUNDS = 4
 MAX_SAMPLES = 10_000_000
 
 # Field -> (unit, low, high) that every draw must respect.
 _RANGES = {
     "release_speed_mps": ("m/s", 1e-3, MAX_SPEED_MPS),
     "mass_kg": ("kg", MIN_MASS_KG, MAX_MASS_KG),
-    "kappa": ("-", 0.0, 0.5),
-    "frontal_area_m2": ("m^2", 0.0, 30.0),
-    "drag_coefficient": ("-", 0.0, 5.0),
+    "kappa": ("-", 0.0, MAX_KAPPA),
+    "frontal_area_m2": ("m^2", 0.0, MAX_FRONTAL_AREA_M2),
+    "drag_coefficient": ("-", 0.0, MAX_DRAG_COEFFICIENT),
     "resistance_permille": ("permille", 0.0, RESISTANCE_LIMIT_PERMILLE),
     "gradient_offset_permille": (
         "permille",
@@ -53,7 +60,7 @@ _RANGES = {
         GRADIENT_OFFSET_LIMIT_PERMILLE,
     ),
     "wind_mps": ("m/s", -MAX_WIND_MPS, MAX_WIND_MPS),
-    "air_density_kgpm3": ("kg/m^3", 0.5, 2.0),
+    "air_density_kgpm3": ("kg/m^3", MIN_AIR_DENSITY_KGPM3, MAX_AIR_DENSITY_KGPM3),
 }
 
 # Table 1 baseline values of the inputs a spec may leave out.
@@ -100,6 +107,20 @@ class EnsembleSpec:
         between inputs is close to zero, as it is for independent inputs in the
         limit.  Percentiles and rank correlations of a given n then vary much
         less from seed to seed.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            Source of the draws.
+        n : int
+            Number of samples.
+        method : str
+            ``random`` or ``lhs``.
+
+        Returns
+        -------
+        SampleSet
+            n samples, each field in its unit.
         """
         if method == "random":
             return SampleSet(
@@ -133,8 +154,9 @@ class EnsembleSummary:
     Attributes
     ----------
     chainage_name : tuple of str
+        Names of the k report chainages.
     chainage_m : ndarray, shape (k,)
-        [m from the release point].
+        Their positions [m from the release point].
     percentiles : tuple of float
         The percentiles reported [%], p of them.
     speed_mps, time_s, energy_j : ndarray, shape (p, k)
@@ -145,23 +167,25 @@ class EnsembleSummary:
     stop_chainage_m : ndarray, shape (n_stopped,)
         Where the samples that stopped came to rest [m].
     spearman : dict
-        ``spearman[output][input]``: rank correlation, shape (k,), of each
+        ``spearman[output][input]``: rank correlation [-], shape (k,), of each
         varying input with ``speed``, ``time`` and ``energy``.
     samples : int
-    seed : int
+        Ensemble size n.
+    seed : int or tuple of int
+        The entropy the samples were drawn with, as given.
     """
 
     chainage_name: tuple[str, ...]
-    chainage_m: np.ndarray
+    chainage_m: FloatArray
     percentiles: tuple[float, ...]
-    speed_mps: np.ndarray
-    time_s: np.ndarray
-    energy_j: np.ndarray
-    arrival_probability: np.ndarray
-    stop_chainage_m: np.ndarray
-    spearman: dict[str, dict[str, np.ndarray]]
+    speed_mps: FloatArray
+    time_s: FloatArray
+    energy_j: FloatArray
+    arrival_probability: FloatArray
+    stop_chainage_m: FloatArray
+    spearman: dict[str, dict[str, FloatArray]]
     samples: int
-    seed: int
+    seed: int | tuple[int, ...]
 
 
 def simulate(
@@ -174,6 +198,7 @@ def simulate(
     chunk: int = DEFAULT_CHUNK,
     speed_caps_mps: dict[int, float] | None = None,
     sampling: str = "random",
+    gravity_mps2: float = 9.81,
 ) -> tuple[SampleSet, EnsembleRun]:
     """Sample ``spec`` and integrate every sample over ``profile``, ``chunk`` at a time.
 
@@ -195,6 +220,8 @@ def simulate(
         :func:`~hump_predictor.physics.dynamics.integrate_distance`.
     sampling : str
         ``random`` or ``lhs``; see :meth:`EnsembleSpec.sample`.
+    gravity_mps2 : float
+        Gravitational acceleration g [m/s^2].
 
     Returns
     -------
@@ -213,13 +240,19 @@ def simulate(
     inputs = spec.sample(rng, n, sampling)
     if n <= size:  # one chunk: no slicing, no copies
         return inputs, integrate_distance(
-            profile, inputs, level, step_m=step_m, speed_caps_mps=speed_caps_mps
+            profile,
+            inputs,
+            level,
+            gravity_mps2=gravity_mps2,
+            step_m=step_m,
+            speed_caps_mps=speed_caps_mps,
         )
     runs = [
         integrate_distance(
             profile,
             inputs.take(slice(i, i + size)),
             level,
+            gravity_mps2=gravity_mps2,
             step_m=step_m,
             speed_caps_mps=speed_caps_mps,
         )
@@ -236,7 +269,7 @@ def simulate(
     return inputs, run
 
 
-def decorrelate(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def decorrelate(columns: dict[str, FloatArray]) -> dict[str, FloatArray]:
     """Reorder the varying columns so their sample rank correlations are near zero.
 
     After Iman and Conover (1982), with rank scores so that it is the rank
@@ -244,6 +277,16 @@ def decorrelate(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     Cholesky factor of their correlation, and each column is rearranged to the
     ranks of its whitened scores; a few rounds remove what the integer ranks
     leave.  The values of each column (its marginal sample) are unchanged.
+
+    Parameters
+    ----------
+    columns : dict of str to ndarray, shape (n,)
+        One column per input, each in its field's unit.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (n,)
+        The same keys and units, the varying columns reordered.
     """
     varying = [k for k, v in columns.items() if np.ptp(v) > 0]
     if len(varying) < 2:
@@ -325,7 +368,7 @@ def summarise(
     )
 
 
-def percentiles(values: np.ndarray, percentiles_pct: Sequence[float]) -> np.ndarray:
+def percentiles(values: FloatArray, percentiles_pct: Sequence[float]) -> FloatArray:
     """Linear-interpolation percentiles of each column over its entries that are not NaN.
 
     ``numpy.nanpercentile(values, q, axis=0)`` (method "linear"), computed on one
@@ -364,7 +407,7 @@ def percentiles(values: np.ndarray, percentiles_pct: Sequence[float]) -> np.ndar
     return out
 
 
-def rank_correlations(inputs: SampleSet, output: np.ndarray) -> dict[str, np.ndarray]:
+def rank_correlations(inputs: SampleSet, output: FloatArray) -> dict[str, FloatArray]:
     """Spearman correlation of every varying input with each column of ``output``.
 
     Parameters
@@ -372,17 +415,18 @@ def rank_correlations(inputs: SampleSet, output: np.ndarray) -> dict[str, np.nda
     inputs : SampleSet
         n samples.
     output : ndarray, shape (n, k)
+        One output per sample and column, in any unit (only ranks count).
 
     Returns
     -------
-    dict
-        Input name -> correlations, shape (k,); inputs that do not vary are left out.
+    dict of str to ndarray, shape (k,)
+        Input name -> rank correlations [-]; inputs that do not vary are left out.
         A constant output column gives NaN.
     """
     out_ranks = rankdata(output, axis=0)
     out_ranks -= out_ranks.mean(axis=0)
     out_norm = np.sqrt((out_ranks**2).sum(axis=0))
-    result = {}
+    result: dict[str, FloatArray] = {}
     for f in fields(inputs):
         values = np.asarray(getattr(inputs, f.name))
         if np.ptp(values) == 0:

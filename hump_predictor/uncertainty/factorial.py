@@ -14,8 +14,10 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from hump_predictor.checks import InputError
+from hump_predictor.physics.arrays import FloatArray
 
 
 @dataclass(frozen=True)
@@ -29,32 +31,35 @@ class FactorialResult:
     design : ndarray, shape (n_runs, k)
         Level value of each factor in each run (natural units).
     response : ndarray, shape (n_runs,)
-        The response of each run.
-    main : dict
+        The response of each run, in its own unit.
+    main : dict of str to float
         Main effect of each factor, in response units.
-    interaction : dict
+    interaction : dict of str to float
         Pairwise interaction keyed ``"a:b"``, in response units.
     """
 
     factors: tuple[str, ...]
-    design: np.ndarray
-    response: np.ndarray
+    design: FloatArray
+    response: FloatArray
     main: dict[str, float]
     interaction: dict[str, float]
 
 
-def full_factorial(levels: Mapping[str, Sequence[float]]) -> tuple[tuple[str, ...], np.ndarray]:
+def full_factorial(levels: Mapping[str, Sequence[float]]) -> tuple[tuple[str, ...], FloatArray]:
     """All combinations of the given levels.
 
     Parameters
     ----------
     levels : mapping of str to sequence of float
-        Each factor's levels, in increasing order, at least two.
+        Each factor's levels in its natural unit, in increasing order, at least two.
 
     Returns
     -------
     factors : tuple of str
+        Factor names, in the order of ``levels``.
     design : ndarray, shape (prod(n_levels), k)
+        One run per row, one factor's level per column, in the factors' units; the
+        last factor varies fastest.
     """
     for name, values in levels.items():
         if len(values) < 2 or any(b <= a for a, b in itertools.pairwise(values)):
@@ -67,31 +72,38 @@ def full_factorial(levels: Mapping[str, Sequence[float]]) -> tuple[tuple[str, ..
 
 
 def effects(
-    factors: Sequence[str], design: np.ndarray, response: np.ndarray
+    factors: Sequence[str], design: FloatArray, response: FloatArray
 ) -> tuple[dict[str, float], dict[str, float]]:
     """Main effects and pairwise interactions of a full factorial.
 
     Parameters
     ----------
     factors : sequence of str
+        Factor names, one per column of ``design``.
     design : ndarray, shape (n_runs, k)
+        Level of each factor in each run, in the factors' units.
     response : ndarray, shape (n_runs,)
+        Response of each run, in its own unit.
 
     Returns
     -------
-    main, interaction : dict
+    main : dict of str to float
+        Main effect of each factor, in response units.
+    interaction : dict of str to float
+        Pairwise interaction keyed ``"a:b"``, in response units.
     """
     low = design.min(axis=0)
     high = design.max(axis=0)
 
-    def mean_at(conditions: dict[int, np.ndarray]) -> float:
+    def mean_at(conditions: dict[int, float]) -> float:
+        """Mean response over the runs where each column is at its given level."""
         mask = np.ones(len(response), dtype=bool)
         for column, value in conditions.items():
             mask &= design[:, column] == value
         return float(response[mask].mean())
 
     main = {f: mean_at({j: high[j]}) - mean_at({j: low[j]}) for j, f in enumerate(factors)}
-    interaction = {}
+    interaction: dict[str, float] = {}
     for a, b in itertools.combinations(range(len(factors)), 2):
         at_high = mean_at({a: high[a], b: high[b]}) - mean_at({a: low[a], b: high[b]})
         at_low = mean_at({a: high[a], b: low[b]}) - mean_at({a: low[a], b: low[b]})
@@ -100,7 +112,8 @@ def effects(
 
 
 def run_factorial(
-    levels: Mapping[str, Sequence[float]], model: Callable[[dict[str, np.ndarray]], np.ndarray]
+    levels: Mapping[str, Sequence[float]],
+    model: Callable[[dict[str, FloatArray]], npt.ArrayLike],
 ) -> FactorialResult:
     """Evaluate ``model`` on every run of the full factorial of ``levels``.
 
@@ -109,14 +122,17 @@ def run_factorial(
     levels : mapping of str to sequence of float
         Factor levels in natural units.
     model : callable
-        Takes a dict of factor arrays, shape (n_runs,) each, returns the
-        responses, shape (n_runs,).  Called once, vectorised over the runs.
+        Takes a dict of factor arrays, shape (n_runs,) each, in natural units, and
+        returns the responses, shape (n_runs,).  Called once, vectorised over the runs.
 
     Returns
     -------
     FactorialResult
+        The design, the responses and their effects.
     """
     factors, design = full_factorial(levels)
-    response = np.asarray(model({f: design[:, j] for j, f in enumerate(factors)}), dtype=float)
+    response = np.asarray(
+        model({f: design[:, j] for j, f in enumerate(factors)}), dtype=np.float64
+    )
     main, interaction = effects(factors, design, response)
     return FactorialResult(factors, design, response, main, interaction)

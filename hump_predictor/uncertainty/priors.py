@@ -25,6 +25,7 @@ class WeightCategory:
     Attributes
     ----------
     label : str
+        The rules' name of the category, e.g. ``28-44 t``.
     upper_t : float
         Upper bound of the category [t per wagon] (exclusive).
     mean_permille, std_permille : float
@@ -51,9 +52,18 @@ DESIGN_RULES_1520 = (
 
 
 def design_rule_category(mass_per_wagon_kg: float) -> WeightCategory:
-    """The weight category of a wagon of the given gross mass [kg].
+    """The weight category of a wagon of the given gross mass.
 
-    Above 72 t the heaviest category is used (the rules stop there).
+    Parameters
+    ----------
+    mass_per_wagon_kg : float
+        Gross mass per wagon [kg], > 0.
+
+    Returns
+    -------
+    WeightCategory
+        The first category whose upper bound exceeds the mass; above 72 t the
+        heaviest (the rules stop there).
     """
     tonnes = (
         in_range("mass_per_wagon_kg", mass_per_wagon_kg, "kg", 0.0, None, low_open=True) / 1000.0

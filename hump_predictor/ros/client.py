@@ -1,57 +1,38 @@
 """The yard's side of hump_predictor_node, for the demo, the benchmarks and the tests.
 
-``NodeProcess`` starts ``python -m hump_predictor.ros.node`` with a parameter file
-in its own process; ``YardClient`` is an rclpy node that publishes wind,
-releases and measurements, collects envelopes and diagnostics, and calls the
-node's parameter and lifecycle services; ``ReleaseProbe`` times releases against their
-envelopes.
+``NodeProcess`` starts ``python -m hump_predictor.ros.node`` in its own process, on a
+parameter file or on the declared defaults; ``YardClient`` is an rclpy node that publishes
+wind, releases and measurements, collects envelopes and diagnostics, and calls the node's
+parameter and lifecycle services.
 """
 
 from __future__ import annotations
 
-import contextlib
+import dataclasses
 import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-import numpy as np
-import rclpy
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement, WindObservation
 from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+from rclpy.client import Client
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from hump_predictor.physics.inputs import Loading
-from hump_predictor.ros.conversions import release_to_msg
-from hump_predictor.ros.node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
-from hump_predictor.service.envelope import envelope_from_msg, guard
-from hump_predictor.service.events import Release
+from hump_predictor.interface import QOS, TOPICS
+from hump_predictor.ros.qos import PROFILES, qos_profile
 
-DEFAULT_PARAMS = Path(__file__).resolve().parents[2] / "config" / "hump_predictor.yaml"
-
-
-def write_params(path: Path, overrides: dict[str, object]) -> Path:
-    """The default parameter file with dotted ``overrides`` applied; returns ``path``."""
-    data = yaml.safe_load(DEFAULT_PARAMS.read_text())
-    params = data["hump_predictor"]["ros__parameters"]
-    for name, value in overrides.items():
-        node = params
-        *parents, leaf = name.split(".")
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = value
-    path.write_text(yaml.safe_dump(data))
-    return path
+# A client keeps more diagnostics than the node's publisher queue holds.
+DIAGNOSTICS_DEPTH = 50
 
 
 class NodeProcess:
@@ -59,19 +40,28 @@ class NodeProcess:
 
     The node's output goes to a temporary file, never to a pipe that nobody
     reads (a full pipe would block the node).
+
+    Parameters
+    ----------
+    params_file : Path, optional
+        The node's parameter file; without one the node runs on its declared defaults
+        (those that ``config/hump_predictor.yaml`` documents).
+    extra_args : tuple of str
+        More ROS arguments (after ``--ros-args``).
     """
 
-    def __init__(self, params_file: Path, extra_args: tuple[str, ...] = ()) -> None:
+    def __init__(self, params_file: Path | None = None, extra_args: tuple[str, ...] = ()) -> None:
         self._log = tempfile.TemporaryFile(mode="w+")
+        ros_args = [
+            *(() if params_file is None else ("--params-file", str(params_file))),
+            *extra_args,
+        ]
         self.proc = subprocess.Popen(
             [
                 sys.executable,
                 "-m",
                 "hump_predictor.ros.node",
-                "--ros-args",
-                "--params-file",
-                str(params_file),
-                *extra_args,
+                *(["--ros-args", *ros_args] if ros_args else []),
             ],
             stdout=self._log,
             stderr=subprocess.STDOUT,
@@ -100,20 +90,32 @@ class NodeProcess:
 class YardClient:
     """The test's side of the yard: publishers, subscribers and service clients."""
 
-    def __init__(self, name: str = "yard_client", on_envelope: Callable | None = None) -> None:
+    def __init__(
+        self, name: str = "yard_client", on_envelope: Callable[[Any], None] | None = None
+    ) -> None:
         self.node = Node(name)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.envelopes: list[SpeedEnvelope] = []
         self.diagnostics: list[DiagnosticArray] = []
         n = self.node
-        self.wind_pub = n.create_publisher(WindObservation, "wind", WIND_QOS)
-        self.release_pub = n.create_publisher(ReleaseEvent, "release", EVENT_QOS)
-        self.measure_pub = n.create_publisher(SpeedMeasurement, "measured_speed", EVENT_QOS)
-        n.create_subscription(
-            SpeedEnvelope, "envelope", on_envelope or self.envelopes.append, ENVELOPE_QOS
+        self.wind_pub = n.create_publisher(WindObservation, TOPICS["wind"], PROFILES["wind"])
+        self.release_pub = n.create_publisher(ReleaseEvent, TOPICS["release"], PROFILES["release"])
+        self.measure_pub = n.create_publisher(
+            SpeedMeasurement, TOPICS["measured_speed"], PROFILES["measured_speed"]
         )
-        n.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 50)
+        n.create_subscription(
+            SpeedEnvelope,
+            TOPICS["envelope"],
+            on_envelope or self.envelopes.append,
+            PROFILES["envelope"],
+        )
+        n.create_subscription(
+            DiagnosticArray,
+            TOPICS["diagnostics"],
+            self.diagnostics.append,
+            qos_profile(dataclasses.replace(QOS["diagnostics"], depth=DIAGNOSTICS_DEPTH)),
+        )
         self.set_params = n.create_client(SetParameters, "/hump_predictor/set_parameters")
         self.set_atomic = n.create_client(
             SetParametersAtomically, "/hump_predictor/set_parameters_atomically"
@@ -163,7 +165,7 @@ class YardClient:
             self.spin_for(0.2)
         raise TimeoutError("hump_predictor_node did not come up active")
 
-    def call(self, client: rclpy.client.Client, request: object, timeout_s: float = 10.0):
+    def call(self, client: Client, request: object, timeout_s: float = 10.0) -> Any:
         """Call a service and wait for its answer; raises TimeoutError."""
         if not client.wait_for_service(timeout_sec=timeout_s):
             raise TimeoutError(f"{client.srv_name} not available")
@@ -182,7 +184,7 @@ class YardClient:
         request.transition.label = label
         return self.call(self.change_state, request).success
 
-    def set_parameters(self, values: dict[str, object], atomic: bool = True):
+    def set_parameters(self, values: dict[str, object], atomic: bool = True) -> Any:
         """Set parameters through the node's services; returns the service result(s)."""
         params = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
         if atomic:
@@ -220,108 +222,3 @@ class YardClient:
         """Destroy the client node."""
         self.executor.shutdown()
         self.node.destroy_node()
-
-
-class ReleaseProbe:
-    """Publishes releases stamped now and records every envelope that comes back, for the
-    load benchmark and the fault tests.
-
-    Attributes
-    ----------
-    client : YardClient
-    releases : dict
-        Cut id -> the Release published.
-    sent : dict
-        Cut id -> ``time.perf_counter()`` at publishing [s].
-    got : dict
-        Cut id -> ``time.perf_counter()`` of every envelope received for it [s].
-    messages : dict
-        Cut id -> the last SpeedEnvelope received for it.
-    guard_problems : list
-        (cut id, problems) of every received envelope that fails the output guard.
-    """
-
-    def __init__(self, name: str = "release_probe") -> None:
-        self.client = YardClient(name, on_envelope=self._on_envelope)
-        self.sequence = 0
-        self.releases: dict[str, Release] = {}
-        self.sent: dict[str, float] = {}
-        self.got: dict[str, list[float]] = {}
-        self.messages: dict[str, SpeedEnvelope] = {}
-        self.guard_problems: list[tuple[str, list[str]]] = []
-
-    def _on_envelope(self, msg: SpeedEnvelope) -> None:
-        self.got.setdefault(msg.cut_id, []).append(time.perf_counter())
-        self.messages[msg.cut_id] = msg
-        problems = guard(envelope_from_msg(msg))
-        if problems:
-            self.guard_problems.append((msg.cut_id, problems))
-
-    def release(self, valid: bool = True) -> str:
-        """Publish a release stamped now; an invalid one (a negative mass) must be refused
-        and counted.  Returns its cut id."""
-        self.sequence += 1
-        cut = f"L{self.sequence:06d}"
-        r = Release(
-            time.time(), cut, self.sequence, 0.9, 60_000.0 if valid else -5.0, 1, Loading.LOADED
-        )
-        self.releases[cut] = r
-        self.sent[cut] = time.perf_counter()
-        self.client.release_pub.publish(release_to_msg(r))
-        return cut
-
-    @property
-    def duplicates(self) -> int:
-        """Envelopes received beyond the first for a cut."""
-        return sum(len(times) - 1 for times in self.got.values())
-
-    def latencies_ms(self, cuts: Sequence[str]) -> np.ndarray:
-        """Publish-to-first-envelope latency of each answered cut of ``cuts`` [ms]."""
-        return np.array([(self.got[c][0] - self.sent[c]) * 1e3 for c in cuts if c in self.got])
-
-    def spin_to(self, deadline: float) -> None:
-        """Take envelopes until ``deadline`` (``time.perf_counter()``) [s]: a reader that
-        is not read drops the oldest silently."""
-        while (left := deadline - time.perf_counter()) > 0:
-            self.client.executor.spin_once(timeout_sec=min(left, 0.05))
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
-@contextlib.contextmanager
-def ros_session(
-    name: str, ros_args: Sequence[str] = (), on_signal: Callable[[], None] | None = None
-) -> Iterator[tuple[Node, SingleThreadedExecutor]]:
-    """rclpy initialised for one command-line tool: a node and an executor.
-
-    rclpy's own signal handlers are off (one of them would invalidate the
-    context under a pending publish).  By default SIGTERM raises
-    KeyboardInterrupt, as Ctrl-C does; with ``on_signal`` both SIGINT and
-    SIGTERM call it instead, so the caller can stop at a point of its choosing.
-    Everything is torn down, and the previous handlers restored, on exit.
-    """
-    previous = {}
-    if threading.current_thread() is threading.main_thread():
-        signals = (signal.SIGINT, signal.SIGTERM) if on_signal else (signal.SIGTERM,)
-        handler = (lambda signum, frame: on_signal()) if on_signal else _interrupt
-        previous = {sig: signal.signal(sig, handler) for sig in signals}
-    node = executor = None
-    try:
-        rclpy.init(
-            args=[name, "--ros-args", *ros_args],
-            signal_handler_options=rclpy.SignalHandlerOptions.NO,
-        )
-        node = rclpy.create_node(name)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        yield node, executor
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)

@@ -1,0 +1,233 @@
+"""``hump-predictor`` commands on recorded days: calibrate, synth (write days) and replay."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+from hump_predictor.bags.records import STORAGES
+from hump_predictor.checks import InputError
+from hump_predictor.cli import live
+from hump_predictor.params.config import PredictorConfig, parameters_from_file, profile_from_file
+from hump_predictor.params.declarations import defaults
+from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.synthetic.days import DEFAULT_START_S
+from hump_predictor.synthetic.generator import SEASONS
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from hump_predictor.bags.reader import read_bag
+    from hump_predictor.calibration import coasting
+    from hump_predictor.paper.figures import calibration_figures
+    from hump_predictor.params.season import load_season_file, write_season_file
+
+    config = (
+        PredictorConfig.from_parameters(parameters_from_file(args.params))
+        if args.params
+        else PredictorConfig.from_parameters(defaults())
+    )
+    events = [
+        value
+        for path in args.bags
+        for _, _, value in read_bag(path, required=("release", "measured_speed"))
+        if isinstance(value, WindSample | Release | Measurement)  # recorded envelopes: no input
+    ]
+    runs = coasting.runs_from_events(events, config, season=args.season)
+    split = coasting.split_runs(runs, args.split, args.calibration_fraction, args.seed)
+    calib = [r for r in runs if r.key in set(split.calibration_ids)]
+    valid = [r for r in runs if r.key in set(split.validation_ids)]
+    fits, _ = coasting.fit_classes(calib, config)
+    if not fits:
+        raise InputError(
+            "bags",
+            args.bags,
+            "-",
+            f"at least {coasting.MIN_RUNS_PER_CLASS} "
+            "measured runs of a known loading state in one season",
+        )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    calibrations = coasting.calibrations_from(fits, config, args.calibration_id)
+    provenance = {
+        "bags": [str(b) for b in args.bags],
+        "split": {
+            "by": split.by,
+            "seed": split.seed,
+            "calibration_fraction": split.calibration_fraction,
+            "calibration_runs": list(split.calibration_ids),
+            "validation_runs": list(split.validation_ids),
+        },
+        "fits": [vars(f) for f in fits],
+    }
+    for season, cal in calibrations.items():
+        write_season_file(cal, out / f"season_{season}.yaml", provenance)
+    scored = coasting.validate(valid, config, calibrations, events)
+    with open(out / "validation.csv", "w", newline="") as handle:
+        if scored.rows:
+            writer = csv.DictWriter(handle, fieldnames=list(scored.rows[0]))
+            writer.writeheader()
+            writer.writerows(scored.rows)
+    calibration_figures(scored.rows, out)
+    print(
+        f"{len(runs)} runs: {len(calib)} calibrate, {len(valid)} kept blind "
+        f"(split by {split.by}, seed {split.seed}; recorded in the season files)"
+    )
+    for fit in fits:
+        print(
+            f"  {fit.season:8} {fit.loading:7} f_eq {fit.mean_permille:.3f} +/- "
+            f"{fit.std_permille:.3f} permille from {fit.runs} runs"
+        )
+    print("Blind validation (measured - predicted P50) by loading state and wind class:")
+    for (loading, wind), m in sorted(scored.by_class.items()):
+        print(
+            f"  {loading:8} {wind:9} n={m.count:4d} bias {m.bias_mps:+.3f} MAE {m.mae_mps:.3f} "
+            f"RMSE {m.rmse_mps:.3f} m/s, P5-P95 coverage {m.coverage:.0%}"
+        )
+    for warning in coasting.identifiability_warnings(coasting.profile_consistency(calib, config)):
+        print(f"WARNING: {warning}")
+    if args.champion:
+        champion = {cal.season: cal for cal in map(load_season_file, args.champion)}
+        for season in sorted(calibrations.keys() - champion.keys()):
+            print(
+                f"champion: no {season} file given; the parameters' {season} prior is the "
+                "champion there"
+            )
+        verdict = coasting.compare(coasting.validate(valid, config, champion, events), scored)
+        print(f"champion/challenger: {'SWAP' if verdict.swap else 'KEEP'} - {verdict.reason}")
+    print(f"wrote {out}/season_*.yaml, validation.csv and validation_*.png")
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from hump_predictor.bags.replay import build_parser as replay_parser
+    from hump_predictor.bags.replay import run_offline
+
+    options = replay_parser().parse_args(args.rest)
+    if options.offline:
+        return run_offline(options)  # pure: no ROS loaded
+    return live.replay(options)
+
+
+def _cmd_synth(args: argparse.Namespace) -> int:
+    from hump_predictor.synthetic.days import synth_bag
+
+    profile = profile_from_file(args.profile) if args.profile else None
+    try:
+        result = synth_bag(
+            args.out,
+            days=args.days,
+            seasons=args.seasons,
+            seed=args.seed,
+            duration_s=args.duration_s,
+            start_s=args.start_s,
+            release_interval_s=args.release_interval_s,
+            storage=args.storage,
+            profile=profile,
+            track_bearing_deg=args.track_bearing_deg,
+        )
+    except InputError as err:
+        if err.field not in vars(args):
+            raise
+        flag = "--" + err.field.replace("_", "-")  # name the flag the user typed
+        raise InputError(flag, err.value, err.unit, err.expected) from None
+    print(
+        f"wrote {result.bag} ({result.days} day(s): {result.releases} releases, "
+        f"{result.measurements} measurements, {result.wind} wind samples) and {result.truth}"
+    )
+    return 0
+
+
+def add_calibrate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register ``calibrate``."""
+    p = sub.add_parser(
+        "calibrate",
+        help="fit seasonal resistance priors from recorded bags, "
+        "and validate them on runs kept blind",
+    )
+    p.add_argument(
+        "bags", nargs="+", help="rosbag2 directories with release, measured_speed and wind"
+    )
+    p.add_argument(
+        "--split",
+        choices=["day", "run"],
+        default="day",
+        help="keep whole days blind, or single runs (default day)",
+    )
+    p.add_argument(
+        "--calibration-fraction",
+        type=float,
+        default=0.5,
+        help="share of days (or runs) used to calibrate (default 0.5)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the split (default 0)")
+    p.add_argument("--season", help="season of every run; by default from the release date")
+    p.add_argument("--params", help="node parameter file (profile, retarders, ...)")
+    p.add_argument("--calibration-id", default="calibrated", help="prefix of the new ids")
+    p.add_argument(
+        "--champion",
+        nargs="*",
+        default=[],
+        help="season files in force, compared with the new ones on the blind runs",
+    )
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(func=_cmd_calibrate)
+
+
+def add_synth(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register ``synth``."""
+    p = sub.add_parser(
+        "synth",
+        help="write synthetic recorded yard days to a rosbag2 bag, "
+        "with a truth sidecar <OUT>.truth.jsonl",
+    )
+    p.add_argument("out", help="bag directory to create (must not exist)")
+    p.add_argument("--days", type=int, default=1, help="recorded days (default 1)")
+    p.add_argument(
+        "--seasons",
+        nargs="+",
+        choices=SEASONS,
+        default=["summer"],
+        help="seasons of the days, cycled (default summer)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--duration-s",
+        type=float,
+        default=3600.0,
+        help="span of the releases per day [s] (default 3600)",
+    )
+    p.add_argument(
+        "--start-s",
+        type=float,
+        default=DEFAULT_START_S,
+        help="start of the first day [s since epoch] (default 2026-01-05 06:00 UTC)",
+    )
+    p.add_argument(
+        "--release-interval-s",
+        type=float,
+        default=20.0,
+        help="mean time between releases [s] (default 20)",
+    )
+    p.add_argument(
+        "--storage", choices=STORAGES, default="mcap", help="rosbag2 storage (default mcap)"
+    )
+    p.add_argument(
+        "--track-bearing-deg",
+        type=float,
+        default=180.0,
+        help="direction of motion, clockwise from north [deg] (default 180)",
+    )
+    p.add_argument("--profile", help="profile YAML; the embedded default yard otherwise")
+    p.set_defaults(func=_cmd_synth)
+
+
+def add_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register ``replay``; it parses its own flags
+    (:func:`hump_predictor.bags.replay.build_parser`)."""
+    p = sub.add_parser(
+        "replay",
+        help="replay a recorded bag: over DDS, or --offline through the predictor",
+        add_help=False,
+    )
+    p.set_defaults(func=_cmd_replay, forward=True)

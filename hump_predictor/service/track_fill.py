@@ -1,0 +1,166 @@
+"""Track fill: how much free length each classification track has, between occupancy reports.
+
+The yard's track circuits (or its operators) report each track's free length: from the
+clearance point to the last standing wagon.  Between two reports the service keeps its own
+estimate: when a cut is predicted to have coupled (its P50 arrival time at the coupling
+point has passed), the free length shrinks by the cut's length.  The next report replaces
+the estimate.  A speed measured at or beyond the cut's coupling chainage confirms that the
+cut has arrived: it counts as standing from the measurement on, even before its P50 time.
+
+An estimate whose last report is older than the configured age is STALE; a track that never
+had a report is UNKNOWN, and then the documented default free length is assumed.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+
+class FillStatus(enum.Enum):
+    """How much a free length can be trusted."""
+
+    OK = "ok"
+    STALE = "stale"
+    UNKNOWN = "unknown"
+
+
+@dataclass(frozen=True)
+class Occupancy:
+    """One occupancy report of a classification track.
+
+    Attributes
+    ----------
+    stamp_s : float
+        When it was valid [s since the epoch].
+    track : str
+        The classification track.
+    free_length_m : float
+        From the track's clearance point to the last standing wagon [m].
+    wagons_standing : int
+        Wagons standing on the track [-].
+    """
+
+    stamp_s: float
+    track: str
+    free_length_m: float
+    wagons_standing: int
+
+
+@dataclass(frozen=True)
+class FillEstimate:
+    """The free length the service assumes for a track now.
+
+    Attributes
+    ----------
+    free_length_m : float
+        [m], >= 0.
+    status : FillStatus
+    age_s : float
+        Age of the last report [s]; inf when there was none.
+    pending_cuts : int
+        Cuts predicted to be on their way to this track, not yet counted as standing.
+    """
+
+    free_length_m: float
+    status: FillStatus
+    age_s: float
+    pending_cuts: int
+
+
+@dataclass
+class _Arrival:
+    length_m: float
+    at_s: float  # predicted (P50) or measured coupling time [s since the epoch]
+
+
+@dataclass
+class _Track:
+    usable_length_m: float
+    report: Occupancy | None = None
+    arrivals: dict[str, _Arrival] = field(default_factory=dict)
+
+
+class TrackFill:
+    """The free length of every classification track of a yard.
+
+    Parameters
+    ----------
+    usable_length_m : mapping of str to float
+        Each track's length from its clearance point to its end [m].
+    unknown_free_share : float
+        Share of a track's usable length assumed free while no report was ever received
+        [-], in [0, 1].
+    stale_after_s : float
+        Age of a report after which the estimate is STALE [s].
+    """
+
+    def __init__(
+        self,
+        usable_length_m: dict[str, float],
+        unknown_free_share: float,
+        stale_after_s: float,
+    ) -> None:
+        self._tracks = {name: _Track(length) for name, length in usable_length_m.items()}
+        self._unknown_free_share = unknown_free_share
+        self._stale_after_s = stale_after_s
+
+    @property
+    def tracks(self) -> tuple[str, ...]:
+        """The tracks, in yard order."""
+        return tuple(self._tracks)
+
+    def usable_length_m(self, track: str) -> float:
+        """From the clearance point to the track's end [m]."""
+        return self._tracks[track].usable_length_m
+
+    def on_occupancy(self, report: Occupancy) -> None:
+        """Replace the track's estimate by a (validated) report.
+
+        Cuts predicted to couple before the report's stamp are in it already; later ones
+        are kept and will shrink the new free length when their time comes.
+        """
+        state = self._tracks[report.track]
+        if state.report is not None and report.stamp_s < state.report.stamp_s:
+            return  # an older report than the one in force tells nothing new
+        state.report = report
+        state.arrivals = {k: a for k, a in state.arrivals.items() if a.at_s > report.stamp_s}
+
+    def expect(self, track: str, cut_id: str, length_m: float, coupling_s: float) -> None:
+        """A cut is predicted to couple on ``track`` at ``coupling_s`` [s since the epoch].
+
+        ``length_m`` is its length [m].  A cut already expected elsewhere (re-routed) is
+        moved to this track.
+        """
+        self.forget(cut_id)
+        self._tracks[track].arrivals[cut_id] = _Arrival(length_m, coupling_s)
+
+    def confirm(self, cut_id: str, at_s: float) -> None:
+        """A cut was measured at its coupling point at ``at_s``: it stands from then on."""
+        for state in self._tracks.values():
+            arrival = state.arrivals.get(cut_id)
+            if arrival is not None:
+                arrival.at_s = min(arrival.at_s, at_s)
+
+    def forget(self, cut_id: str) -> None:
+        """Drop a cut's expected arrival (re-routed elsewhere)."""
+        for state in self._tracks.values():
+            state.arrivals.pop(cut_id, None)
+
+    def estimate(self, track: str, now_s: float) -> FillEstimate:
+        """The free length of ``track`` at ``now_s`` [s since the epoch]."""
+        state = self._tracks[track]
+        if state.report is None:
+            base, status, age = (
+                self._unknown_free_share * state.usable_length_m,
+                FillStatus.UNKNOWN,
+                math.inf,
+            )
+        else:
+            age = now_s - state.report.stamp_s
+            base = state.report.free_length_m
+            status = FillStatus.STALE if age > self._stale_after_s else FillStatus.OK
+        standing = [a for a in state.arrivals.values() if a.at_s <= now_s]
+        free = max(base - sum(a.length_m for a in standing), 0.0)
+        return FillEstimate(free, status, age, len(state.arrivals) - len(standing))
