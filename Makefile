@@ -1,6 +1,7 @@
 # hump_predictor - developer entry points. Two commands on a fresh machine:
 #   make demo    set up .venv (ROS 2 Jazzy from PyPI, messages, package) and run the demo
-#   make test    set up .venv and run the whole test suite
+#   make test    set up .venv and run the whole test suite (static checks included)
+# While working: make test-fast (no DDS), make lint (static checks only), make fuzz (explore).
 # Prerequisite: a C/C++ compiler. cmake and ninja come from PyPI into .venv.
 
 PYTHON ?= python3
@@ -16,7 +17,7 @@ unexport PYTHONPATH AMENT_PREFIX_PATH CMAKE_PREFIX_PATH COLCON_PREFIX_PATH LD_LI
 # DDS traffic of tests and the demo stays on this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all setup test demo lint bench fuzz clean distclean
+.PHONY: all setup test test-fast demo lint bench fuzz clean distclean
 .DEFAULT_GOAL := test
 
 all: test
@@ -27,29 +28,45 @@ all: test
 setup:
 	@PYTHON="$(PYTHON)" bash scripts/setup.sh
 
+# Hypothesis runs derandomized here (the "ci" profile, test/helpers/profiles.py): the same
+# examples on every run. The static checks run as tests (test/unit/test_lint.py).
 test: setup
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) -m pytest $(PYTEST_ARGS)
+
+# Every tier but DDS: test/unit, test/property, test/replay, on every core (pytest-xdist).
+test-fast: setup
+	$(VPY) -m pytest -n auto test/unit test/property test/replay $(PYTEST_ARGS)
 
 # The live node on the embedded default yard, fed by a synthetic yard stream.
 demo: setup
 	$(VPY) -m hump_predictor.ros.demo $(DEMO_ARGS)
 
+# Every check runs, then the target fails if any failed.
 lint: setup
-	$(VPY) -m ruff check .
+	@status=0; \
+	echo "== ruff check"; $(VENV)/bin/ruff check . || status=1; \
+	echo "== ruff format --check"; $(VENV)/bin/ruff format --check . || status=1; \
+	echo "== mypy"; $(VENV)/bin/mypy || status=1; \
+	echo "== lint-imports"; $(VENV)/bin/lint-imports --no-logo || status=1; \
+	exit $$status
 
 bench: setup
 	$(VENV)/bin/hump-predictor bench $(BENCH_ARGS)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) benchmarks/node_load.py
 	$(VPY) benchmarks/replay_speed.py
 
-# The long fuzz run of issue 7: 20,000 hostile messages per input topic (make test sends 2,000).
+# Hypothesis exploring (the "explore" profile: new random examples on every run, the property
+# tests with 20 times their make-test budget): the property tests, the stateful DDS test, and
+# the long fuzz run of issue 7 (20,000 hostile messages per input topic; make test sends 2,000).
 fuzz: setup
-	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) -m pytest -s test/dds/test_fuzz.py \
-		--fuzz-messages 20000
+	$(VPY) -m pytest --hypothesis-profile=explore test/property
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) -m pytest -s --hypothesis-profile=explore \
+		test/dds/test_stateful.py test/dds/test_fuzz.py --fuzz-messages 20000
 
 # Build folders and setup stamps; keeps .venv (the next setup re-checks each step).
 clean:
-	rm -rf build *.egg-info .pytest_cache .ruff_cache .hypothesis
+	rm -rf build *.egg-info .pytest_cache .ruff_cache .mypy_cache .import_linter_cache \
+		.hypothesis
 	rm -f $(VENV)/.hump_stamp_* $(VENV)/.hump_setup_ok
 	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
 

@@ -1,26 +1,64 @@
-"""Session-wide test settings: keep DDS traffic on this machine and on a domain of our own.
+"""Session-wide test settings.
 
-Exported to os.environ so that every subprocess a test starts inherits it.
+- DDS traffic stays on this machine and on a domain of our own (exported to os.environ, so
+  every subprocess a test starts inherits it).
+- Hypothesis profiles (test/helpers/profiles.py): ``ci`` by default, derandomized.
+- Tiers: every test gets the marker of its folder (test/unit, test/property, test/dds,
+  test/replay), and only that one, so markers and folders map one-to-one.
 """
 
+from __future__ import annotations
+
 import os
+from pathlib import Path
 
 import pytest
+
+from helpers import profiles
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 if not os.environ.get("ROS_DOMAIN_ID"):
     # 1..101, from the pid, so parallel sessions are unlikely to share a domain.
     os.environ["ROS_DOMAIN_ID"] = str(os.getpid() % 101 + 1)
 
+profiles.register()
 
-def pytest_addoption(parser) -> None:
+TEST_DIR = Path(__file__).resolve().parent
+TIERS = ("unit", "property", "dds", "replay")
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption(
         "--fuzz-messages",
         type=int,
         default=2000,
-        help="fuzzed messages per input topic in test_fuzz_dds.py (issue 7: "
+        help="fuzzed messages per input topic in test/dds/test_fuzz.py (issue 7: "
         ">= 2,000 by default; `make fuzz` sends 20,000)",
     )
+
+
+def tier_of(path: Path) -> str:
+    """The tier of a test file: the folder under test/ it lies in."""
+    parts = path.resolve().relative_to(TEST_DIR).parts
+    if len(parts) < 2 or parts[0] not in TIERS:
+        raise pytest.UsageError(f"{path}: a test lives in one of test/{{{','.join(TIERS)}}}/")
+    return parts[0]
+
+
+# First, so that `-m <tier>` (applied by pytest's own hook) sees the markers.
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if not item.path.resolve().is_relative_to(TEST_DIR):
+            continue  # collected from outside test/ on the command line: not ours to sort
+        tier = tier_of(item.path)
+        other = {m.name for m in item.iter_markers() if m.name in TIERS} - {tier}
+        if other:
+            raise pytest.UsageError(
+                f"{item.nodeid}: marked {sorted(other)} but lies in test/{tier}/ "
+                "(the folder gives the tier)"
+            )
+        item.add_marker(getattr(pytest.mark, tier))
 
 
 @pytest.fixture(scope="module")

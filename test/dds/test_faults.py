@@ -21,14 +21,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers.params import write_params
+from helpers.probe import ReleaseProbe
+from hump_predictor.interface import envelope_from_msg, to_message
 from hump_predictor.params.config import PredictorConfig, parameters_from_file
-from hump_predictor.ros.conversions import measurement_to_msg, wind_to_msg
-from hump_predictor.ros.harness import NodeProcess, ReleaseProbe, YardClient, write_params
-from hump_predictor.service.envelope import Status, envelope_from_msg
+from hump_predictor.ros.client import NodeProcess, YardClient
+from hump_predictor.ros.messages import MESSAGES
+from hump_predictor.service.envelope import Status
 from hump_predictor.service.events import Measurement, WindSample
 from hump_predictor.service.predictor import Predictor
 
-pytestmark = [pytest.mark.dds, pytest.mark.slow]
+pytestmark = pytest.mark.slow
 SAMPLES = 2000
 LEVEL = {"OK": "0", "WARN": "1", "ERROR": "2", "STALE": "3"}
 
@@ -112,7 +115,7 @@ def test_kill_9_mid_stream_then_restart(ros, params: Path) -> None:
         assert client.spin_until(lambda: all(c in stream.got for c in tail), 30.0)
         # a detector reports a cut released before the crash: the new node never saw it
         client.measure_pub.publish(
-            measurement_to_msg(Measurement(time.time(), before[0], "radar_1", 130.0, 3.0))
+            to_message(Measurement(time.time(), before[0], "radar_1", 130.0, 3.0), MESSAGES)
         )
         assert client.spin_until(
             lambda: counters(client).get("measurement_rejected.unknown_cut") == "1", 10.0
@@ -156,7 +159,9 @@ def test_sensor_dropout_and_recovery(ros, tmp_path: Path) -> None:
     def wind(seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            client.wind_pub.publish(wind_to_msg(WindSample(time.time(), "anemometer_1", 6.0, 0.0)))
+            client.wind_pub.publish(
+                to_message(WindSample(time.time(), "anemometer_1", 6.0, 0.0), MESSAGES)
+            )
             client.spin_for(0.25)
 
     def diag_level(name: str) -> str:

@@ -27,13 +27,19 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
 from helpers.fuzz import Sender, measurement_specs, release_specs, wind_specs
+from helpers.params import write_params
+from hump_predictor.interface import (
+    envelope_from_msg,
+    measurement_from_msg,
+    release_from_msg,
+    wind_from_msg,
+)
 from hump_predictor.params.config import PredictorConfig, parameters_from_file
-from hump_predictor.ros.harness import NodeProcess, YardClient, write_params
-from hump_predictor.service.envelope import Status, envelope_from_msg, guard
-from hump_predictor.service.events import measurement_from_msg, release_from_msg, wind_from_msg
+from hump_predictor.ros.client import NodeProcess, YardClient
+from hump_predictor.service.envelope import Status, guard
 from hump_predictor.service.predictor import Predictor
 
-pytestmark = [pytest.mark.dds, pytest.mark.slow]
+pytestmark = pytest.mark.slow
 SAMPLES = 300
 BATCH = {"wind": 100, "release": 250, "measurement": 250}  # messages between two settles
 # diagnostics keys of the wind and releases reports that are not counters

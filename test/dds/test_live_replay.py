@@ -11,37 +11,34 @@ from __future__ import annotations
 import math
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 import rclpy
 
-from hump_predictor.bags.bag import (
-    DEFAULT_TOPICS,
-    bag_info,
-    from_message,
-    read_bag,
-    role_qos,
-    s_to_sec_nanosec,
-    to_message,
-    typestore,
-)
+from helpers.command_line import cli_argv
+from helpers.envelopes import assert_same_envelope
+from helpers.params import write_params
+from hump_predictor.bags.reader import bag_info, read_bag
+from hump_predictor.bags.records import DEFAULT_TOPICS
 from hump_predictor.bags.replay import replay_offline
-from hump_predictor.ros.harness import NodeProcess, YardClient, write_params
-from hump_predictor.service.envelope import Envelope, envelope_from_msg
+from hump_predictor.bags.typestore import message_factory, typestore
+from hump_predictor.bags.writer import role_qos
+from hump_predictor.interface import (
+    envelope_from_msg,
+    from_message,
+    s_to_sec_nanosec,
+    stamp_message,
+    to_message,
+)
+from hump_predictor.ros.client import NodeProcess, YardClient
+from hump_predictor.service.envelope import Envelope
 
-pytestmark = pytest.mark.dds
 DATA = Path(__file__).resolve().parents[1] / "data"
 BAG = DATA / "yard_sqlite3"
 SAMPLES = 2000
-
-
-def cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hump_predictor.cli.main", *args]
 
 
 def wait_for_line(log, text: str, proc: subprocess.Popen, timeout_s: float = 30.0) -> bool:
@@ -70,7 +67,7 @@ def session(tmp_path_factory: pytest.TempPathFactory):
     try:
         client.wait_for_node()
         recorder = subprocess.Popen(
-            cli(
+            cli_argv(
                 "record",
                 str(tmp / "recorded"),
                 "--topics",
@@ -86,7 +83,7 @@ def session(tmp_path_factory: pytest.TempPathFactory):
         assert wait_for_line(record_log, "recording", recorder), "recorder did not start"
         client.spin_for(1.0)  # discovery between the recorder and the node
         replay = subprocess.Popen(
-            cli("replay", str(BAG), "--fast", "--subscribers", "2"),
+            cli_argv("replay", str(BAG), "--fast", "--subscribers", "2"),
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -123,29 +120,7 @@ def session(tmp_path_factory: pytest.TempPathFactory):
 
 def as_recorded(env: Envelope) -> Envelope:
     """The envelope as it travels in a SpeedEnvelope (stamp in sec/nanosec)."""
-    return from_message(to_message(env))
-
-
-def assert_identical(got: Envelope, want: Envelope) -> None:
-    for name in ("chainage_m", "speed_mps", "time_s", "energy_j", "arrival_probability"):
-        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
-    for name in (
-        "cut_id",
-        "stamp_s",
-        "chainage_name",
-        "season",
-        "calibration_id",
-        "samples",
-        "status",
-        "wind_along_track_mps",
-        "coupling_speed_limit_mps",
-        "coupling_overspeed_probability",
-        "retarder_energy_p50_j",
-        "retarder_energy_p95_j",
-    ):
-        assert getattr(got, name) == getattr(want, name), name
-    gaps = (got.catch_up_gap_p05_s, want.catch_up_gap_p05_s)
-    assert gaps[0] == gaps[1] or all(math.isnan(g) for g in gaps)
+    return from_message(to_message(env, message_factory()))
 
 
 def test_live_replay_gives_the_offline_envelopes(session) -> None:
@@ -158,7 +133,7 @@ def test_live_replay_gives_the_offline_envelopes(session) -> None:
     live = session["envelopes"]
     assert len(live) == len(offline.envelopes) >= 9
     for got, (_, want) in zip(live, offline.envelopes, strict=True):
-        assert_identical(got, as_recorded(want))
+        assert_same_envelope(got, as_recorded(want))
     # nothing was lost or reordered on the way: the node's own counters agree
     releases = session["diagnostics"]["hump_predictor: releases"]
     wind = session["diagnostics"]["hump_predictor: wind"]
@@ -182,7 +157,7 @@ def test_recorded_bag_holds_the_envelopes_and_the_inputs(session) -> None:
     offline = session["offline"].envelopes
     assert len(envelopes) == len(offline)
     for got, (_, want) in zip(envelopes, offline, strict=True):
-        assert_identical(got, as_recorded(want))
+        assert_same_envelope(got, as_recorded(want))
     # the raw CDR from rclpy, written as-is, reads back as the replayed messages, per topic
     source = read_bag(BAG)
     back = read_bag(recorded, topics=["wind", "release", "measured_speed"])
@@ -195,14 +170,14 @@ def test_recorded_bag_holds_the_envelopes_and_the_inputs(session) -> None:
 
 
 def test_bag_qos_is_the_nodes_and_stamps_convert_alike() -> None:
-    from hump_predictor.ros.conversions import s_to_stamp
-    from hump_predictor.ros.node import ENVELOPE_QOS, EVENT_QOS, WIND_QOS
+    from hump_predictor.ros.messages import MESSAGES
+    from hump_predictor.ros.qos import PROFILES
 
     for role, qos in (
-        ("wind", WIND_QOS),
-        ("release", EVENT_QOS),
-        ("measured_speed", EVENT_QOS),
-        ("envelope", ENVELOPE_QOS),
+        ("wind", PROFILES["wind"]),
+        ("release", PROFILES["release"]),
+        ("measured_speed", PROFILES["measured_speed"]),
+        ("envelope", PROFILES["envelope"]),
     ):
         stored = role_qos(role)
         assert stored.depth == qos.depth, role
@@ -210,5 +185,5 @@ def test_bag_qos_is_the_nodes_and_stamps_convert_alike() -> None:
         assert stored.durability.name == qos.durability.name, role
         assert stored.history.name == qos.history.name, role
     for seconds in (0.0, 1_767_592_822.300149918, 1.9999999999, 1e9 + 0.5, -1.0, math.nan):
-        stamp = s_to_stamp(seconds)
+        stamp = stamp_message(seconds, MESSAGES)
         assert s_to_sec_nanosec(seconds) == (stamp.sec, stamp.nanosec)

@@ -14,15 +14,17 @@ import numpy as np
 import pytest
 import yaml
 
+from helpers.params import write_params
+from helpers.releases import release
+from hump_predictor.interface import envelope_from_msg, to_message
 from hump_predictor.params.config import PredictorConfig, parameters_from_file
 from hump_predictor.physics.inputs import Loading
-from hump_predictor.ros.conversions import measurement_to_msg, release_to_msg, wind_to_msg
-from hump_predictor.ros.harness import NodeProcess, YardClient, write_params
-from hump_predictor.service.envelope import Status, envelope_from_msg
+from hump_predictor.ros.client import NodeProcess, YardClient
+from hump_predictor.ros.messages import MESSAGES
+from hump_predictor.service.envelope import Status
 from hump_predictor.service.events import Measurement, Release, WindSample
 from hump_predictor.service.predictor import Predictor
 
-pytestmark = pytest.mark.dds
 SAMPLES = 2000  # small ensembles keep the suite quick; the figures use 10,000
 
 
@@ -50,28 +52,13 @@ def now_s() -> float:
     return time.time()
 
 
-def release(
-    seq: int, stamp: float, loading: Loading = Loading.LOADED, mass: float = 68_000.0, **kw
-) -> Release:
-    return Release(
-        stamp_s=stamp,
-        cut_id=kw.pop("cut_id", f"C{seq:04d}"),
-        sequence=seq,
-        speed_mps=kw.pop("speed_mps", 0.8),
-        mass_kg=mass,
-        wagon_count=1,
-        loading=loading,
-        **kw,
-    )
-
-
 def publish_wind(client: YardClient, start: float, count: int = 20) -> list[WindSample]:
     samples = [
         WindSample(start + i, "anemometer_1", 4.0 + 0.1 * i, 10.0 * i, 6.0 + 0.1 * i)
         for i in range(count)
     ]
     for sample in samples:
-        client.wind_pub.publish(wind_to_msg(sample))
+        client.wind_pub.publish(to_message(sample, MESSAGES))
         client.spin_for(0.01)
     client.spin_for(0.3)
     return samples
@@ -101,11 +88,11 @@ def test_one_envelope_per_valid_release_equal_to_the_core(node, params: Path) ->
     t0 = now_s() - 30
     winds = publish_wind(client, t0)
     releases = [
-        release(i + 1, t0 + 20 + i, loading)
+        release(i + 1, t0 + 20 + i, loading=loading)
         for i, loading in enumerate([Loading.LOADED, Loading.EMPTY, Loading.UNKNOWN])
     ]
     for r in releases:
-        client.release_pub.publish(release_to_msg(r))
+        client.release_pub.publish(to_message(r, MESSAGES))
     assert client.spin_until(lambda: len(client.envelopes) >= 3)
     client.spin_for(0.5)
     assert len(client.envelopes) == 3
@@ -127,15 +114,15 @@ def test_one_envelope_per_valid_release_equal_to_the_core(node, params: Path) ->
 def test_missing_then_stale_wind_is_flagged_and_uses_the_fallback(node) -> None:
     _, client = node
     t = now_s()
-    client.release_pub.publish(release_to_msg(release(1, t)))
+    client.release_pub.publish(to_message(release(1, t), MESSAGES))
     assert client.spin_until(lambda: len(client.envelopes) == 1)
     missing = envelope_from_msg(client.envelopes[0])
     assert missing.status & Status.WIND_MISSING
     old = [WindSample(t - 200 + i, "a", 5.0, 0.0) for i in range(3)]
     for w in old:
-        client.wind_pub.publish(wind_to_msg(w))
+        client.wind_pub.publish(to_message(w, MESSAGES))
     client.spin_for(0.3)
-    client.release_pub.publish(release_to_msg(release(2, now_s())))
+    client.release_pub.publish(to_message(release(2, now_s()), MESSAGES))
     assert client.spin_until(lambda: len(client.envelopes) == 2)
     stale = envelope_from_msg(client.envelopes[1])
     assert stale.status & Status.WIND_STALE and not stale.status & Status.WIND_MISSING
@@ -146,12 +133,12 @@ def test_missing_then_stale_wind_is_flagged_and_uses_the_fallback(node) -> None:
 def test_season_switch_changes_only_the_following_releases(node) -> None:
     _, client = node
     t = now_s()
-    client.release_pub.publish(release_to_msg(release(1, t)))
+    client.release_pub.publish(to_message(release(1, t), MESSAGES))
     assert client.spin_until(lambda: len(client.envelopes) == 1)
     result = client.set_parameters({"calibration.active_season": "winter"})
     assert result.successful, result.reason
-    client.release_pub.publish(release_to_msg(release(2, t + 1)))
-    client.release_pub.publish(release_to_msg(release(3, t + 2)))
+    client.release_pub.publish(to_message(release(2, t + 1), MESSAGES))
+    client.release_pub.publish(to_message(release(3, t + 2), MESSAGES))
     assert client.spin_until(lambda: len(client.envelopes) == 3)
     seasons = [(e.season, e.calibration_id) for e in client.envelopes]
     assert seasons == [
@@ -201,7 +188,7 @@ def test_rejected_batches_leave_every_value_unchanged(node) -> None:
 
 def next_calibration_id(client: YardClient) -> str:
     """The calibration_id stamped on the envelope of a release published now."""
-    client.release_pub.publish(release_to_msg(release(1, now_s())))
+    client.release_pub.publish(to_message(release(1, now_s()), MESSAGES))
     assert client.spin_until(lambda: len(client.envelopes) == 1)
     return client.envelopes[0].calibration_id
 
@@ -264,23 +251,23 @@ def test_bad_messages_are_counted_and_do_not_crash_the_node(node) -> None:
     t = now_s()
     bad_releases = [
         release(1, t, speed_mps=math.nan),
-        release(2, t, mass=68.0),  # tonnes given as kg
+        release(2, t, mass_kg=68.0),  # tonnes given as kg
         release(3, t, cut_id=""),
         release(4, t + 3600),  # an hour in the future
         release(5, t, frontal_area_m2=-1.0),
     ]
     for r in bad_releases:
-        client.release_pub.publish(release_to_msg(r))
+        client.release_pub.publish(to_message(r, MESSAGES))
     good = release(6, t)
-    client.release_pub.publish(release_to_msg(good))
-    client.release_pub.publish(release_to_msg(good))  # duplicate
-    client.release_pub.publish(release_to_msg(release(9, t + 1)))  # sequence gap 7-8
-    client.wind_pub.publish(wind_to_msg(WindSample(t, "a", -3.0, 0.0)))
-    client.wind_pub.publish(wind_to_msg(WindSample(t, "a", math.nan, 0.0)))
+    client.release_pub.publish(to_message(good, MESSAGES))
+    client.release_pub.publish(to_message(good, MESSAGES))  # duplicate
+    client.release_pub.publish(to_message(release(9, t + 1), MESSAGES))  # sequence gap 7-8
+    client.wind_pub.publish(to_message(WindSample(t, "a", -3.0, 0.0), MESSAGES))
+    client.wind_pub.publish(to_message(WindSample(t, "a", math.nan, 0.0), MESSAGES))
     assert client.spin_until(lambda: len(client.envelopes) == 2)
     # a detector sees the cut after its release was predicted, as in the yard
-    client.measure_pub.publish(measurement_to_msg(Measurement(t, "NOPE", "d", 60.0, 4.0)))
-    client.measure_pub.publish(measurement_to_msg(Measurement(t, "C0006", "d", 60.0, 4.1)))
+    client.measure_pub.publish(to_message(Measurement(t, "NOPE", "d", 60.0, 4.0), MESSAGES))
+    client.measure_pub.publish(to_message(Measurement(t, "C6", "d", 60.0, 4.1), MESSAGES))
 
     def counted() -> bool:
         diag = client.diagnostic_values()
@@ -317,25 +304,25 @@ def test_inactive_node_publishes_nothing(node) -> None:
     assert client.state() == "inactive"
     client.spin_for(1.5)
     seen = len(client.diagnostics)
-    client.release_pub.publish(release_to_msg(release(1, now_s())))
+    client.release_pub.publish(to_message(release(1, now_s()), MESSAGES))
     client.spin_for(2.0)
     assert client.envelopes == [] and len(client.diagnostics) == seen
     assert client.transition("activate")
-    client.release_pub.publish(release_to_msg(release(2, now_s())))
+    client.release_pub.publish(to_message(release(2, now_s()), MESSAGES))
     assert client.spin_until(lambda: len(client.envelopes) == 1)
-    assert client.envelopes[0].cut_id == "C0002"  # the inactive-time release left no trace
+    assert client.envelopes[0].cut_id == "C2"  # the inactive-time release left no trace
 
 
 def test_late_joining_display_gets_the_latest_envelopes(node) -> None:
     _, client = node
     t = now_s()
     for i in range(3):
-        client.release_pub.publish(release_to_msg(release(i + 1, t + i)))
+        client.release_pub.publish(to_message(release(i + 1, t + i), MESSAGES))
     assert client.spin_until(lambda: len(client.envelopes) == 3)
     late = YardClient("late_display")
     try:
         assert late.spin_until(lambda: len(late.envelopes) == 3, 10.0)
-        assert [e.cut_id for e in late.envelopes] == ["C0001", "C0002", "C0003"]
+        assert [e.cut_id for e in late.envelopes] == ["C1", "C2", "C3"]
     finally:
         late.close()
 

@@ -32,13 +32,14 @@ from pathlib import Path
 import pytest
 import rclpy
 
+from helpers.params import DEFAULT_PARAMS, write_params
 from helpers.processes import stop
+from helpers.releases import release
 from hump_predictor.checks import InputError
+from hump_predictor.interface import to_message
 from hump_predictor.params.config import PredictorConfig, parameters_from_file
-from hump_predictor.physics.inputs import Loading
-from hump_predictor.ros.conversions import release_to_msg
-from hump_predictor.ros.harness import DEFAULT_PARAMS, NodeProcess, YardClient, write_params
-from hump_predictor.service.events import Release
+from hump_predictor.ros.client import NodeProcess, YardClient
+from hump_predictor.ros.messages import MESSAGES
 
 ROOT = Path(__file__).resolve().parents[2]
 KEYSTORE_SCRIPT = ROOT / "scripts" / "make_keystore.sh"
@@ -61,18 +62,6 @@ def clean_env(**overrides: str) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in _NETWORK_VARS}
     env.update(overrides)
     return env
-
-
-def release(cut_id: str, sequence: int) -> Release:
-    return Release(
-        stamp_s=time.time(),
-        cut_id=cut_id,
-        sequence=sequence,
-        speed_mps=0.8,
-        mass_kg=68_000.0,
-        wagon_count=1,
-        loading=Loading.LOADED,
-    )
 
 
 class Probe:
@@ -102,8 +91,14 @@ class Probe:
             *[arg for batch in batches for arg in ("--set", json.dumps(batch))],
             *[arg for label in transitions for arg in ("--transition", label)],
         ]
+        # the probe imports the test helpers, found on test/ as under pytest
+        path = os.pathsep.join(p for p in (str(ROOT / "test"), env.get("PYTHONPATH")) if p)
         self.proc = subprocess.Popen(
-            cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+            cmd,
+            env={**env, "PYTHONPATH": path},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
         )
 
     def report(self, timeout_s: float = 60.0) -> dict:
@@ -283,7 +278,6 @@ def test_the_keystore_script_writes_the_sros2_layout(keystore: Path) -> None:
     assert "<enable_discovery_protection>true" in governance
 
 
-@pytest.mark.dds
 @pytest.mark.parametrize(
     ("strategy", "enclave", "fragment"),
     [
@@ -330,7 +324,6 @@ def test_a_secured_node_cannot_start_on_these_wheels(
     assert "active" not in out.stdout + out.stderr
 
 
-@pytest.mark.dds
 def test_permissive_without_an_enclave_runs_unsecured(keystore: Path, tmp_path: Path) -> None:
     """The trap: with Permissive, a missing enclave silently means no security at all."""
     params = write_params(tmp_path / "params.yaml", {"ensemble.samples": SAMPLES})
@@ -367,7 +360,7 @@ def test_permissive_without_an_enclave_runs_unsecured(keystore: Path, tmp_path: 
 # -- without DDS-Security: what a stranger on the domain can do -----------------------------------
 def test_the_calibration_lock_refuses_changes_not_repeats() -> None:
     locked = PredictorConfig.from_parameters(parameters_from_file(DEFAULT_PARAMS))
-    assert locked["calibration.locked"] is True  # the shipped default: see docs/security.md
+    assert locked.calibration.locked is True  # the shipped default: see docs/security.md
     base = PredictorConfig.from_parameters({**locked.values, "calibration.locked": False})
     for change in (
         {"calibration.active_season": "winter"},
@@ -383,10 +376,9 @@ def test_the_calibration_lock_refuses_changes_not_repeats() -> None:
     with pytest.raises(InputError, match="read-only"):
         locked.updated({"calibration.locked": False})
     same = locked.updated({"calibration.active_season": "summer", "ensemble.samples": 600})
-    assert same.active.season == "summer" and same["ensemble.samples"] == 600
+    assert same.calibration.active.season == "summer" and same.ensemble.samples == 600
 
 
-@pytest.mark.dds
 @pytest.mark.parametrize("locked", [False, True])
 def test_a_stranger_on_the_domain_and_the_calibration_lock(
     start_node, tmp_path: Path, locked: bool
@@ -450,8 +442,12 @@ def test_a_stranger_on_the_domain_and_the_calibration_lock(
         "default-winter" if locked else "stranger-winter"
     )
     # the stranger took sequence 500: the genuine release with that number is refused
-    observer.release_pub.publish(release_to_msg(release("GENUINE500", 500)))
-    observer.release_pub.publish(release_to_msg(release("GENUINE501", 501)))
+    observer.release_pub.publish(
+        to_message(release(500, time.time(), cut_id="GENUINE500"), MESSAGES)
+    )
+    observer.release_pub.publish(
+        to_message(release(501, time.time(), cut_id="GENUINE501"), MESSAGES)
+    )
     assert observer.spin_until(lambda: seen(observer, "GENUINE501"), 10.0)
     observer.spin_for(0.5)
     assert not seen(observer, "GENUINE500")
@@ -459,7 +455,6 @@ def test_a_stranger_on_the_domain_and_the_calibration_lock(
     assert last.calibration_id == ("default-summer" if locked else "stranger-winter")
 
 
-@pytest.mark.dds
 def test_a_participant_on_another_domain_cannot_reach_the_node(start_node) -> None:
     observer = start_node({"calibration.locked": True})
     observer.wait_for_node()
@@ -475,7 +470,7 @@ def test_a_participant_on_another_domain_cannot_reach_the_node(start_node) -> No
     assert not report["matched"] and not report["service_ready"]
     assert not report["own_envelope"] and report["envelope_cut_ids"] == []
     assert "not available" in report["results"][0]["error"]
-    observer.release_pub.publish(release_to_msg(release("HOME701", 701)))
+    observer.release_pub.publish(to_message(release(701, time.time(), cut_id="HOME701"), MESSAGES))
     assert observer.spin_until(lambda: seen(observer, "HOME701"), 10.0)  # the node is up
     assert not seen(observer, "FARAWAY1")
     assert observer.parameters(["ensemble.samples"]) == {"ensemble.samples": SAMPLES}
@@ -567,7 +562,6 @@ def hosts():
         pair.close()
 
 
-@pytest.mark.dds
 @pytest.mark.parametrize("profile", [False, True], ids=["localhost_range", "loopback_profile"])
 def test_a_stranger_on_another_host(hosts: Hosts, tmp_path: Path, profile: bool) -> None:
     env = clean_env(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -660,7 +654,9 @@ def probe(argv: list[str]) -> int:
             "service_ready": client.set_atomic.service_is_ready(),
             "wait_ended": time.time(),
         }
-        client.release_pub.publish(release_to_msg(release(args.cut_id, args.sequence)))
+        client.release_pub.publish(
+            to_message(release(args.sequence, time.time(), cut_id=args.cut_id), MESSAGES)
+        )
         report["own_envelope"] = client.spin_until(
             lambda: seen(client, args.cut_id), args.wait_s if report["matched"] else 0.3
         )

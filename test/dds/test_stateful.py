@@ -32,16 +32,18 @@ from hypothesis.stateful import (
     run_state_machine_as_test,
 )
 
+from helpers.params import write_params
 from hump_predictor.checks import InputError
+from hump_predictor.interface import envelope_from_msg, to_message
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import ParameterSpec, parameter_table
 from hump_predictor.physics.inputs import Loading
-from hump_predictor.ros.conversions import measurement_to_msg, release_to_msg, wind_to_msg
-from hump_predictor.ros.harness import NodeProcess, YardClient, write_params
-from hump_predictor.service.envelope import Status, envelope_from_msg, guard
+from hump_predictor.ros.client import NodeProcess, YardClient
+from hump_predictor.ros.messages import MESSAGES
+from hump_predictor.service.envelope import Status, guard
 from hump_predictor.service.events import Measurement, Release, WindSample
 
-pytestmark = [pytest.mark.dds, pytest.mark.slow]
+pytestmark = pytest.mark.slow
 SAMPLES = 300
 TABLE = parameter_table()
 NAMES = sorted(TABLE)
@@ -168,7 +170,7 @@ class Yard:
                 now[f"calibration.{active}.calibration_id"],
                 now["ensemble.samples"],
             )
-        self.client.release_pub.publish(release_to_msg(r))
+        self.client.release_pub.publish(to_message(r, MESSAGES))
         if now is None:
             self.client.spin_for(0.4)
             assert cut not in self.received
@@ -237,6 +239,8 @@ NO_SHRINK = {
 
 
 def test_parameter_attacks_leave_a_consistent_node(yard: Yard) -> None:
+    before = dict(FIGURES)  # the figures add up over the module: count this test's own
+
     @settings(max_examples=250, **NO_SHRINK)
     @given(batches(), st.booleans())
     def attack(batch: dict[str, object], atomic: bool) -> None:
@@ -244,7 +248,8 @@ def test_parameter_attacks_leave_a_consistent_node(yard: Yard) -> None:
         yard.release()  # predicted with the values read back, season and samples included
 
     attack()
-    assert FIGURES["rejected"] > 120 and FIGURES["accepted"] > 10, FIGURES
+    own = {name: FIGURES[name] - before[name] for name in FIGURES}
+    assert own["rejected"] > 120 and own["accepted"] > 10, own
     assert yard.mismatches == []
 
 
@@ -286,7 +291,7 @@ class NodeMachine(RuleBasedStateMachine):
     @rule(speed=st.floats(0.0, 20.0), direction=st.floats(0.0, 360.0))
     def wind(self, speed: float, direction: float) -> None:
         self.yard.client.wind_pub.publish(
-            wind_to_msg(WindSample(time.time(), "anemometer_1", speed, direction))
+            to_message(WindSample(time.time(), "anemometer_1", speed, direction), MESSAGES)
         )
         self.yard.client.spin_for(0.05)
 
@@ -295,10 +300,11 @@ class NodeMachine(RuleBasedStateMachine):
     def measurement(self, speed: float, data) -> None:
         cut = data.draw(st.sampled_from(sorted(self.yard.received)[-5:]))
         self.yard.client.measure_pub.publish(
-            measurement_to_msg(
+            to_message(
                 Measurement(
                     time.time(), cut, f"radar_{data.draw(st.integers(1, 3))}", 130.0, speed
-                )
+                ),
+                MESSAGES,
             )
         )
         self.yard.client.spin_for(0.2)

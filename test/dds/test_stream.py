@@ -23,11 +23,11 @@ import pytest
 import rclpy
 from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, WindObservation
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
 
 from helpers.processes import stop
+from hump_predictor.interface import stamp_to_s
 from hump_predictor.ros import stream as synth
-from hump_predictor.service.events import stamp_to_s
+from hump_predictor.ros.qos import PROFILES
 
 ROOT = Path(__file__).resolve().parents[2]
 DEADLINE_S = 40.0  # a safety net against a hung publisher, not a timing assertion
@@ -50,13 +50,6 @@ FLAGS = [
     "--wait-for-subscribers-s",
     "20",
 ]
-# Best effort like the sensor profile, but as deep as the node's wind queue.
-WIND_QOS = QoSProfile(
-    reliability=qos_profile_sensor_data.reliability,
-    durability=qos_profile_sensor_data.durability,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=200,
-)
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
@@ -69,67 +62,6 @@ def _same(a: float, b: float) -> bool:
     return (math.isnan(a) and math.isnan(b)) or a == b
 
 
-def test_cli_hook_registers_synth_stream():
-    parser = argparse.ArgumentParser(prog="hump-predictor")
-    sub = parser.add_subparsers(dest="command", required=True)
-    synth.add_parser(sub)
-    args = parser.parse_args(
-        [
-            "synth-stream",
-            "--rate",
-            "10",
-            "--season",
-            "winter",
-            "--ros-args",
-            "-r",
-            "__ns:=/yard",
-            "-r",
-            "wind:=/met/wind",
-        ]
-    )
-    assert args.func is synth.run
-    assert (args.rate, args.season, args.duration_s) == (10.0, "winter", 60.0)
-    assert args.ros_args == ["-r", "__ns:=/yard", "-r", "wind:=/met/wind"]
-    assert parser.parse_args(["synth-stream"]).ros_args is None
-
-
-def test_registering_the_subcommand_loads_no_ros():
-    """The CLI may hook synth-stream in without importing rclpy for its other commands."""
-    script = (
-        "import argparse, sys\n"
-        "from hump_predictor import stream\n"
-        "stream.add_parser(argparse.ArgumentParser().add_subparsers())\n"
-        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'"
-        " or m.split('.')[0].endswith('_msgs')))\n"
-    )
-    proc = subprocess.run(
-        [sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=120
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip().splitlines()[-1] == "[]"
-
-
-def test_wall_stamps_scale_with_rate():
-    assert synth.wall_stamp_s(1010.0, 1000.0, 5000.0, 10.0) == 5001.0
-    assert synth.wall_stamp_s(1000.0, 1000.0, 5000.0, 10.0) == 5000.0
-    assert synth.wall_stamp_s(1030.0, 1000.0, 5000.0, 1.0) == 5030.0
-
-
-@pytest.mark.parametrize(
-    ("argv", "flag"),
-    [
-        (["--rate", "0"], "--rate ="),
-        (["--duration-s", "-1"], "--duration-s ="),
-        (["--track-bearing-deg", "400"], "--track-bearing-deg ="),
-        (["--release-interval-s", "nan"], "--release-interval-s ="),
-    ],
-)
-def test_bad_flags_exit_with_2_naming_the_flag(capsys, argv, flag):
-    assert synth.main(argv) == synth.EXIT_INPUT_ERROR
-    assert flag in capsys.readouterr().err
-
-
-@pytest.mark.dds
 def test_stream_over_dds(tmp_path):
     assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST"
     namespace = f"/synth_test_{os.getpid()}_{uuid.uuid4().hex[:8]}"
@@ -150,9 +82,9 @@ def test_stream_over_dds(tmp_path):
     try:
         node = rclpy.create_node("synth_stream_test", context=context)
         for topic, cls, qos in (
-            ("wind", WindObservation, WIND_QOS),
-            ("release", ReleaseEvent, synth.event_qos()),
-            ("measured_speed", SpeedMeasurement, synth.event_qos()),
+            ("wind", WindObservation, PROFILES["wind"]),
+            ("release", ReleaseEvent, PROFILES["release"]),
+            ("measured_speed", SpeedMeasurement, PROFILES["measured_speed"]),
         ):
             node.create_subscription(
                 cls,

@@ -18,7 +18,8 @@ from builtin_interfaces.msg import Time
 from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, WindObservation
 from hypothesis import strategies as st
 
-from hump_predictor.ros.conversions import s_to_stamp
+from hump_predictor.interface import stamp_message
+from hump_predictor.ros.messages import MESSAGES
 
 INT32 = (-(2**31), 2**31 - 1)
 UINT32_MAX = 2**32 - 1
@@ -153,7 +154,9 @@ class Sender:
     @staticmethod
     def stamp(spec: tuple) -> Time:
         kind, a, b = spec
-        return Time(sec=a, nanosec=b) if kind == "abs" else s_to_stamp(time.time() + a)
+        return (
+            Time(sec=a, nanosec=b) if kind == "abs" else stamp_message(time.time() + a, MESSAGES)
+        )
 
     def build(self, kind: str, spec: dict):
         """The ROS message of ``spec``; ``kind`` is wind, release or measurement."""

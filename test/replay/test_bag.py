@@ -16,30 +16,25 @@ import pytest
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from hump_predictor.bags.bag import (
-    DEFAULT_TOPICS,
+from hump_predictor.bags.reader import bag_info, read_bag, read_raw
+from hump_predictor.bags.records import DEFAULT_TOPICS
+from hump_predictor.bags.typestore import MSG_DIR, message_factory, typestore
+from hump_predictor.bags.writer import BagWriter, write_bag
+from hump_predictor.checks import InputError
+from hump_predictor.interface import (
     ENVELOPE_TYPE,
     MEASUREMENT_TYPE,
-    MSG_DIR,
     RELEASE_TYPE,
     ROLE_TYPES,
     WIND_TYPE,
-    BagWriter,
-    bag_info,
     from_message,
-    read_bag,
-    read_raw,
     stamp_ns,
-    synth_bag,
     to_message,
-    truth_path_for,
-    typestore,
-    write_bag,
 )
-from hump_predictor.checks import InputError
 from hump_predictor.physics.inputs import Loading
 from hump_predictor.service.envelope import Envelope, Status
 from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.synthetic.days import synth_bag, truth_path_for
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 STORAGES = ("mcap", "sqlite3")
@@ -158,21 +153,23 @@ def test_every_message_type_round_trips_field_by_field(tmp_path: Path, storage: 
         assert (
             rec.msgtype == ROLE_TYPES[next(k for k, v in DEFAULT_TOPICS.items() if v == rec.topic)]
         )
-        assert_same_message(store.deserialize_cdr(rec.data, rec.msgtype), to_message(want, store))
+        assert_same_message(
+            store.deserialize_cdr(rec.data, rec.msgtype), to_message(want, message_factory(store))
+        )
 
 
 def test_message_mapping_matches_the_msg_fields_and_readers() -> None:
     store = typestore()
     for _, _, value in sample_records():
-        msg = to_message(value, store)
+        msg = to_message(value, message_factory(store))
         assert_same_value(from_message(msg), value)
-    wind = to_message(sample_records()[0][2], store)
+    wind = to_message(sample_records()[0][2], message_factory(store))
     assert (wind.header.stamp.sec, wind.header.stamp.nanosec) == (1_767_592_800, 250_000_000)
     assert wind.header.frame_id == "anemometer_1"
-    meas = to_message(sample_records()[5][2], store)
+    meas = to_message(sample_records()[5][2], message_factory(store))
     assert meas.header.frame_id == meas.detector_id == "retarder_1_entry"
     with pytest.raises(InputError, match="WindSample, Release, Measurement or Envelope"):
-        to_message("not a value", store)
+        to_message("not a value", message_factory(store))
 
 
 @pytest.mark.parametrize("storage", STORAGES)
@@ -350,7 +347,7 @@ def test_wrong_type_on_a_topic_is_refused(tmp_path: Path) -> None:
 
 def test_type_recorded_with_another_definition_is_refused(tmp_path: Path) -> None:
     store = typestore()
-    msg = to_message(sample_records()[0][2], store)
+    msg = to_message(sample_records()[0][2], message_factory(store))
     with Writer(tmp_path / "bag", version=9) as writer:
         conn = writer.add_connection(
             "/wind", WIND_TYPE, msgdef="float64 speed", rihs01="RIHS01_" + "0" * 64

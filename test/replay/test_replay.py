@@ -9,10 +9,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from hump_predictor.bags.bag import read_bag
+from helpers.command_line import cli
+from helpers.envelopes import assert_same_envelope
+from hump_predictor.bags.reader import read_bag
 from hump_predictor.bags.replay import CSV_HEADER, load_config, replay_offline
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig, parameters_from_file
@@ -64,28 +65,6 @@ def by_hand(bag: Path, params: Path) -> tuple[list[Envelope], Predictor]:
             if updated is not None:
                 out.append(updated)
     return out, predictor
-
-
-def assert_same_envelope(got: Envelope, want: Envelope) -> None:
-    for name in ("chainage_m", "speed_mps", "time_s", "energy_j", "arrival_probability"):
-        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
-    for name in (
-        "cut_id",
-        "chainage_name",
-        "season",
-        "calibration_id",
-        "samples",
-        "status",
-        "wind_along_track_mps",
-        "coupling_speed_limit_mps",
-        "coupling_overspeed_probability",
-        "retarder_energy_p50_j",
-        "retarder_energy_p95_j",
-    ):
-        assert getattr(got, name) == getattr(want, name), name
-    gap = (got.catch_up_gap_p05_s, want.catch_up_gap_p05_s)
-    assert gap[0] == gap[1] or all(math.isnan(g) for g in gap)
-    assert got.stamp_s == pytest.approx(want.stamp_s, abs=1e-9)
 
 
 def test_one_envelope_per_release_and_equal_to_a_predictor_run_by_hand(
@@ -199,20 +178,10 @@ def test_outputs_are_checked_before_the_work(params: Path, tmp_path: Path) -> No
 
 def test_load_config_accepts_every_form(params: Path) -> None:
     config = load_config(params)
-    assert config["ensemble.samples"] == SAMPLES
+    assert config.ensemble.samples == SAMPLES
     assert load_config(config) is config
-    assert load_config(None)["ensemble.samples"] == 10_000
-    assert load_config(dict(config.values))["ensemble.samples"] == SAMPLES
-
-
-def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "hump_predictor.cli.main", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        cwd=ROOT,
-    )
+    assert load_config(None).ensemble.samples == 10_000
+    assert load_config(dict(config.values)).ensemble.samples == SAMPLES
 
 
 def test_replay_offline_command_loads_no_ros(params: Path, tmp_path: Path) -> None:

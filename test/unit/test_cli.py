@@ -4,24 +4,14 @@ from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
+from helpers.command_line import cli
 from hump_predictor.paper import published as paper
 from hump_predictor.physics.profile import default_yard
-
-
-def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "hump_predictor.cli.main", *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
 
 
 def test_reproduce_json_has_the_published_keys_and_values() -> None:
@@ -198,7 +188,7 @@ def test_calibrate_writes_a_season_file_the_node_accepts(tmp_path: Path) -> None
     assert season.calibration_id == "calibrated-summer"
     assert abs(season.loaded.mean - 1.3) < 0.2 and abs(season.empty.mean - 1.9) < 0.2
     config = PredictorConfig.from_parameters({**defaults(), "calibration.locked": False})
-    assert config.updated(season.as_parameters()).calibrations["summer"] == season
+    assert config.updated(season.as_parameters()).calibration.seasons["summer"] == season
     rows = list(csv.DictReader((result / "validation.csv").open()))
     assert rows and {"measured_mps", "predicted_p50_mps", "wind_class"} <= set(rows[0])
     for name in ("validation_measured_vs_predicted.png", "validation_residuals.png"):

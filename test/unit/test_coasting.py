@@ -82,7 +82,7 @@ def test_survey_error_is_flagged_and_a_true_profile_is_not(days) -> None:
     config, _, runs, *_ = days
     clean = coasting.identifiability_warnings(coasting.profile_consistency(runs, config))
     assert clean == []
-    gradient = list(config["profile.section_gradient_permille"])
+    gradient = [s.gradient_permille for s in config.profile.sections]
     gradient[4] += 1.0  # the survey is 1 permille off on two late sections
     gradient[5] += 1.0
     wrong = PredictorConfig.from_parameters(

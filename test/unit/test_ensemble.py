@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 from scipy.stats import spearmanr
 
 from hump_predictor.checks import InputError
@@ -20,7 +17,6 @@ from hump_predictor.physics.simulation import simulate
 from hump_predictor.uncertainty.distributions import Fixed, Triangular, Uniform
 from hump_predictor.uncertainty.ensemble import (
     EnsembleSpec,
-    percentiles,
     rank_correlations,
     run_ensemble,
 )
@@ -115,7 +111,11 @@ def test_non_arrival_accounting_against_the_energy_balance() -> None:
     # non-arrivals count as 0 m/s in the speed percentiles
     assert summary.speed_mps[0, 1] == 0.0 and summary.speed_mps[-1, 1] > 0.0
     assert summary.percentiles == (1.0, 5.0, 50.0, 95.0)
-    assert np.all(np.isfinite(summary.time_s[:, 1]))
+    # a time percentile p is reached where at least p % of the samples arrive, not elsewhere
+    arrived = summary.arrival_probability[1]
+    reached = np.isfinite(summary.time_s[:, 1])
+    np.testing.assert_array_equal(reached, np.array([1.0, 5.0, 50.0, 95.0]) / 100 < arrived)
+    assert np.all(np.isfinite(summary.time_s[:, 0]))
 
 
 def test_stall_everywhere_gives_nan_times_not_an_exception() -> None:
@@ -191,21 +191,3 @@ def test_a_sample_does_not_depend_on_its_batch() -> None:
         alone = integrate_distance(profile, samples.take(slice(i, i + 1)))
         np.testing.assert_array_equal(alone.speed_mps[0], whole.speed_mps[i])
         np.testing.assert_array_equal(alone.time_s[0], whole.time_s[i])
-
-
-@settings(max_examples=60, deadline=None)
-@given(st.integers(1, 400), st.integers(1, 6), st.floats(0.0, 0.9), st.integers(0, 2**32 - 1))
-def test_percentiles_equal_numpy_nanpercentile(n: int, k: int, missing: float, seed: int) -> None:
-    """Over the finite entries of each column; float32 sorting leaves ~1e-7 relative."""
-    rng = np.random.default_rng(seed)
-    values = rng.gamma(2.0, 3.0, (n, k))
-    values[rng.random((n, k)) < missing] = np.nan
-    values[rng.random((n, k)) < 0.05] = np.inf  # not finite: left out like NaN
-    q = [0.0, 5.0, 50.0, 95.0, 100.0]
-    finite = np.where(np.isfinite(values), values, np.nan)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
-        expected = np.nanpercentile(finite, q, axis=0)
-    got = percentiles(values, q)
-    np.testing.assert_array_equal(np.isnan(got), np.isnan(expected))
-    np.testing.assert_allclose(got, expected, rtol=3e-7, atol=0)

@@ -40,7 +40,6 @@ IMPORT_TO_ROSDEP = {
     "pytest": "python3-pytest",
     "hypothesis": "python3-hypothesis",
     "rosbags": "python3-rosbags-pip",
-    "psutil": "python3-psutil",
     "catkin_pkg": "python3-catkin-pkg",
     "setuptools": "python3-setuptools",
 }
@@ -187,7 +186,7 @@ def _check_covered(found: dict[str, set[str]], declared: set[str], what: str) ->
         if key is None:
             problems.append(
                 f"import {name!r} ({', '.join(sorted(files))}) has no rosdep key in "
-                "IMPORT_TO_ROSDEP (test/test_package_manifest.py)"
+                "IMPORT_TO_ROSDEP (test/unit/test_package_manifest.py)"
             )
         elif key not in declared:
             problems.append(

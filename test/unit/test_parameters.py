@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import pytest
@@ -10,7 +9,7 @@ from hump_predictor_msgs.msg import SpeedEnvelope
 
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig, check_value, parameters_from_file
-from hump_predictor.params.declarations import parameter_table
+from hump_predictor.params.declarations import Kind, ParameterSpec, defaults, parameter_table
 from hump_predictor.physics.profile import default_yard
 from hump_predictor.ros.node import descriptor
 from hump_predictor.service.envelope import Status
@@ -38,7 +37,7 @@ def test_yaml_documents_every_key_with_its_unit_and_default() -> None:
         )
         comment = lines[index - 1].strip()
         assert comment.startswith("#"), name
-        assert f"[{spec.unit}]" in comment, name
+        assert f"{spec.description} [{spec.unit}]." in comment, name
         assert "Default" in comment, name
         assert ("Read-only" in comment) == spec.read_only, name
 
@@ -62,15 +61,34 @@ def _path_of(lines: list[str], index: int) -> str:
 
 def test_every_parameter_has_a_unit_and_numbers_a_range() -> None:
     for name, spec in parameter_table().items():
-        assert re.search(r"\[[^\]]+\]$", spec.description), name
-        if spec.kind in ("int", "float", "float[]"):
-            assert spec.low is not None and spec.high is not None, name
+        assert spec.unit and not spec.description.endswith("]"), name
+        assert (spec.low is not None) == spec.kind.numeric, name
+        assert check_value(spec, spec.default) == spec.default, name
         desc = descriptor(spec)
-        assert desc.description == spec.description and desc.read_only == spec.read_only
-        if spec.kind == "float":
+        assert desc.description == f"{spec.description} [{spec.unit}]", name
+        assert desc.read_only == spec.read_only, name
+        if spec.kind is Kind.FLOAT:
             assert desc.floating_point_range[0].from_value == spec.low
-        if spec.kind == "int":
+        if spec.kind is Kind.INT:
             assert desc.integer_range[0].to_value == spec.high
+
+
+@pytest.mark.parametrize(
+    ("kind", "default", "low", "high"),
+    [
+        (Kind.FLOAT, 1, 0.0, 2.0),  # an int default for a double
+        (Kind.INT, 1.0, 0, 2),
+        (Kind.FLOAT_ARRAY, ["a"], 0.0, 1.0),
+        (Kind.BOOL, 1, None, None),
+        (Kind.FLOAT, 1.0, None, None),  # a number without a range
+        (Kind.STR, "x", 0.0, 1.0),  # a range for a string
+    ],
+)
+def test_a_wrong_declaration_fails_at_import(
+    kind: Kind, default: object, low: float | None, high: float | None
+) -> None:
+    with pytest.raises(TypeError, match=r"^x_y: "):
+        ParameterSpec("x_y", kind, default, "-", "Meaning", low, high)  # type: ignore[arg-type]
 
 
 def test_structural_parameters_are_read_only() -> None:
@@ -126,7 +144,7 @@ def test_updates_are_validated_as_a_whole() -> None:
     )
     with pytest.raises(InputError, match="monsoon"):
         config.updated({"ensemble.samples": 500, "calibration.active_season": "monsoon"})
-    assert config["ensemble.samples"] == 10_000  # unchanged
+    assert config.ensemble.samples == 10_000  # unchanged
     with pytest.raises(InputError, match="read-only"):
         config.updated({"profile.section_length_m": [100.0]})
     with pytest.raises(InputError, match="declared parameter"):
@@ -134,7 +152,7 @@ def test_updates_are_validated_as_a_whole() -> None:
     with pytest.raises(InputError, match="one exit speed per retarder"):
         config.updated({"decision.retarder_exit_speeds_mps": [3.0]})
     new = config.updated({"calibration.active_season": "winter", "ensemble.samples": 500})
-    assert new.active.season == "winter" and new["ensemble.samples"] == 500
+    assert new.calibration.active.season == "winter" and new.ensemble.samples == 500
 
 
 def test_the_example_season_file_loads() -> None:
@@ -143,3 +161,65 @@ def test_the_example_season_file_loads() -> None:
     season = load_season_file(CONFIG.parent / "season_example.yaml")
     assert season.season == "winter" and season.calibration_id == "example-winter"
     assert (season.empty.mean, season.loaded.std) == (2.6, 0.5)
+
+
+def _distinct_values() -> dict[str, object]:
+    """Every scalar parameter away from its default, each to a value of its own."""
+    values: dict[str, object] = {
+        "autostart": False,
+        "update.enabled": False,
+        "calibration.locked": False,
+        "calibration.active_season": "winter",
+        "calibration.file": "",
+        "decision.coupling_chainage_name": "switch_4",
+    }
+    scalars = [
+        s
+        for s in parameter_table(()).values()
+        if s.kind in (Kind.FLOAT, Kind.INT) and s.low is not None and s.high is not None
+    ]
+    for i, spec in enumerate(scalars):
+        value = spec.low + (0.3 + 0.01 * i) * (spec.high - spec.low)
+        values[spec.name] = round(value) if spec.kind is Kind.INT else value
+    return values
+
+
+def _derived(config: PredictorConfig) -> dict[str, object]:
+    """The parameters the typed configuration holds in another form, read back from it."""
+    names = config.profile.chainage_names
+    dec, wind = config.decision, config.wind
+    out: dict[str, object] = {
+        "profile.section_length_m": [s.length_m for s in config.profile.sections],
+        "profile.section_gradient_permille": [
+            s.gradient_permille for s in config.profile.sections
+        ],
+        "profile.section_extra_resistance_permille": [
+            s.extra_resistance_permille for s in config.profile.sections
+        ],
+        "profile.chainage_name": list(names),
+        "profile.chainage_m": list(config.profile.chainage_m),
+        "wind.fallback_mean_mps": wind.fallback.mu,
+        "wind.fallback_sigma_mps": wind.fallback.sigma,
+        "wind.fallback_limit_mps": wind.fallback.high,
+        "decision.coupling_chainage_name": names[dec.coupling_index],
+        "decision.retarder_chainage_names": [names[i] for i in dec.retarder_indices],
+        "decision.retarder_exit_speeds_mps": list(dec.retarder_exit_speeds_mps),
+        "decision.switch_chainage_names": [names[i] for i in dec.switch_indices],
+        "calibration.seasons": list(config.calibration.seasons),
+    }
+    for calibration in config.calibration.seasons.values():
+        out.update(calibration.as_parameters())
+    return out
+
+
+def test_the_typed_configuration_holds_every_parameter_by_attribute() -> None:
+    config = PredictorConfig.from_parameters({**defaults(), **_distinct_values()})
+    derived = _derived(config)
+    for name, value in config.values.items():
+        *group, leaf = name.split(".")
+        holder = getattr(config, group[0]) if group else config
+        if name in derived:
+            assert derived[name] == pytest.approx(value), name
+        else:
+            assert getattr(holder, leaf) == value, name  # the field is named after the key
+    assert config.calibration.active.season == "winter" and not config.update.enabled

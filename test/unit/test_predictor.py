@@ -7,13 +7,14 @@ import math
 import numpy as np
 import pytest
 
+from helpers.releases import release
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.inputs import Loading
 from hump_predictor.service import predictor as predictor_module
 from hump_predictor.service.envelope import Status, guard
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, WindSample
 from hump_predictor.service.predictor import Predictor
 from hump_predictor.service.wind import WindStatus, along_track_mps
 
@@ -23,19 +24,6 @@ T0 = 1_800_000_000.0
 def make(**changes: object) -> Predictor:
     values = {**defaults(), "ensemble.samples": 2000, **changes}
     return Predictor(PredictorConfig.from_parameters(values), T0)
-
-
-def rel(seq: int, t: float = T0 + 100, loading: Loading = Loading.LOADED, **kw) -> Release:
-    return Release(
-        stamp_s=t,
-        cut_id=kw.pop("cut_id", f"C{seq}"),
-        sequence=seq,
-        speed_mps=kw.pop("speed_mps", 0.8),
-        mass_kg=kw.pop("mass_kg", 68_000.0),
-        wagon_count=1,
-        loading=loading,
-        **kw,
-    )
 
 
 def feed_wind(
@@ -90,25 +78,25 @@ def test_wind_rejections_by_reason() -> None:
 
 def test_stale_and_missing_wind_use_the_wide_fallback_never_calm() -> None:
     p = make()
-    missing = p.on_release(rel(1), T0 + 100).envelope
+    missing = p.on_release(release(1, T0 + 100), T0 + 100).envelope
     assert missing.status & Status.WIND_MISSING
     feed_wind(p, 3.0, 0.0, start=T0)
     stale = p.wind.estimate(T0 + 100)
     assert stale.status is WindStatus.STALE and stale.sigma_mps > 5.0
     calm = make()
     feed_wind(calm, 0.0, 90.0)
-    measured = calm.on_release(rel(1), T0 + 100).envelope
+    measured = calm.on_release(release(1, T0 + 100), T0 + 100).envelope
     spread = missing.speed_mps[2, 4] - missing.speed_mps[0, 4]
     assert spread > 1.3 * (measured.speed_mps[2, 4] - measured.speed_mps[0, 4])
 
 
 def test_duplicates_gaps_and_out_of_order_are_counted() -> None:
     p = make()
-    assert p.on_release(rel(1), T0 + 100).envelope is not None
-    assert p.on_release(rel(1, cut_id="OTHER"), T0 + 100).rejected == "duplicate"
-    assert p.on_release(rel(2, cut_id="C1"), T0 + 100).rejected == "duplicate"
-    assert p.on_release(rel(5), T0 + 100).envelope is not None
-    assert p.on_release(rel(4), T0 + 100).envelope is not None
+    assert p.on_release(release(1, T0 + 100), T0 + 100).envelope is not None
+    assert p.on_release(release(1, T0 + 100, cut_id="OTHER"), T0 + 100).rejected == "duplicate"
+    assert p.on_release(release(2, T0 + 100, cut_id="C1"), T0 + 100).rejected == "duplicate"
+    assert p.on_release(release(5, T0 + 100), T0 + 100).envelope is not None
+    assert p.on_release(release(4, T0 + 100), T0 + 100).envelope is not None
     assert p.counters["release_rejected.duplicate"] == 2
     assert p.counters["sequence_gaps"] == 1 and p.counters["sequence_missing"] == 3
     assert p.counters["sequence_out_of_order"] == 1
@@ -127,16 +115,16 @@ def test_duplicates_gaps_and_out_of_order_are_counted() -> None:
         ("cut_id", "bad\nid", "bad_cut_id"),
         ("frontal_area_m2", 0.0, "bad_frontal_area"),
         ("drag_coefficient", 9.0, "bad_drag_coefficient"),
-        ("t", T0 + 1000, "future_stamp"),
-        ("t", math.nan, "non_finite"),
-        ("t", -5.0, "non_finite"),
-        ("t", T0 + 100 - 61, "old_stamp"),
+        ("stamp_s", T0 + 1000, "future_stamp"),
+        ("stamp_s", math.nan, "non_finite"),
+        ("stamp_s", -5.0, "non_finite"),
+        ("stamp_s", T0 + 100 - 61, "old_stamp"),
         ("loading", 7, "bad_loading_state"),
     ],
 )
 def test_bad_releases_are_rejected_by_reason(field: str, value: object, reason: str) -> None:
     p = make()
-    outcome = p.on_release(rel(1, **{field: value}), T0 + 100)
+    outcome = p.on_release(release(1, T0 + 100, **{field: value}), T0 + 100)
     assert outcome.envelope is None and outcome.rejected == reason
     assert p.counters[f"release_rejected.{reason}"] == 1
 
@@ -148,8 +136,8 @@ def test_bad_releases_are_rejected_by_reason(field: str, value: object, reason: 
         ("speed_mps", 45.0, ("speed = 45 m/s", "(0, 30] m/s")),
         ("speed_mps", math.nan, ("speed = nan m/s", "finite")),
         ("frontal_area_m2", 0.5, ("frontal_area = 0.5 m^2", "[1, 30] m^2")),
-        ("t", T0 + 1000, ("900.000 s ahead", "release.future_tolerance_s = 5 s")),
-        ("t", T0 + 100 - 61, ("61.000 s old", "release.max_age_s = 60 s")),
+        ("stamp_s", T0 + 1000, ("900.000 s ahead", "release.future_tolerance_s = 5 s")),
+        ("stamp_s", T0 + 100 - 61, ("61.000 s old", "release.max_age_s = 60 s")),
         ("loading", 7, ("loading_state = 7", "2 (loaded)")),
         ("cut_id", "x" * 500, ("... (500 characters)", "1-64 printable characters")),
     ],
@@ -157,7 +145,7 @@ def test_bad_releases_are_rejected_by_reason(field: str, value: object, reason: 
 def test_a_rejected_release_says_which_field_which_value_and_the_unit(
     field: str, value: object, fragments: tuple[str, ...]
 ) -> None:
-    outcome = make().on_release(rel(1, **{field: value}), T0 + 100)
+    outcome = make().on_release(release(1, T0 + 100, **{field: value}), T0 + 100)
     assert outcome.envelope is None
     for fragment in fragments:
         assert fragment in outcome.detail, outcome.detail
@@ -166,7 +154,7 @@ def test_a_rejected_release_says_which_field_which_value_and_the_unit(
 
 def test_a_rejected_measurement_says_which_field_which_value_and_the_unit() -> None:
     p = make()
-    assert p.on_release(rel(1), T0 + 100).envelope is not None
+    assert p.on_release(release(1, T0 + 100), T0 + 100).envelope is not None
     cases = [
         (Measurement(T0, "C1", "r", 9e9, 4.0), "chainage = 9e+09 m: expected (0, 400] m"),
         (Measurement(T0, "C1", "r", 130.0, -1.0), "speed = -1 m/s: expected [0, 30] m/s"),
@@ -181,7 +169,7 @@ def test_a_rejected_measurement_says_which_field_which_value_and_the_unit() -> N
 
 def test_release_age_limit_can_be_switched_off_for_recorded_days() -> None:
     p = make(**{"release.max_age_s": 0.0})
-    assert p.on_release(rel(1, t=T0 - 86_400), T0 + 100).envelope is not None
+    assert p.on_release(release(1, T0 - 86_400), T0 + 100).envelope is not None
     with pytest.raises(InputError, match="or at least 1 s"):
         make(**{"release.max_age_s": 0.001})
 
@@ -189,7 +177,7 @@ def test_release_age_limit_can_be_switched_off_for_recorded_days() -> None:
 def test_message_conversion_keeps_bad_loading_states_and_stamps_visible() -> None:
     from types import SimpleNamespace as Msg
 
-    from hump_predictor.service.events import release_from_msg, stamp_to_s
+    from hump_predictor.interface import release_from_msg, stamp_to_s
 
     assert math.isnan(stamp_to_s(Msg(sec=5, nanosec=1_000_000_000)))
     assert stamp_to_s(Msg(sec=5, nanosec=500_000_000)) == 5.5
@@ -215,7 +203,7 @@ def test_computation_failure_is_counted_and_nothing_is_published(monkeypatch) ->
         raise FloatingPointError("synthetic failure")
 
     monkeypatch.setattr(predictor_module, "simulate", broken)
-    outcome = p.on_release(rel(1), T0 + 100)
+    outcome = p.on_release(release(1, T0 + 100), T0 + 100)
     assert outcome.envelope is None and "synthetic failure" in outcome.problems[0]
     assert p.counters["computation_failures"] == 1
     report = {d.name: d for d in p.diagnostics(T0 + 101)}["releases"]
@@ -225,12 +213,12 @@ def test_computation_failure_is_counted_and_nothing_is_published(monkeypatch) ->
 def test_guard_failure_is_counted_not_published(monkeypatch) -> None:
     p = make()
     monkeypatch.setattr(predictor_module, "guard", lambda e: ["speed not finite"])
-    outcome = p.on_release(rel(1), T0 + 100)
+    outcome = p.on_release(release(1, T0 + 100), T0 + 100)
     assert outcome.envelope is None and p.counters["guard_failures"] == 1
 
 
 def test_guard_finds_each_defect() -> None:
-    good = make().on_release(rel(1), T0 + 100).envelope
+    good = make().on_release(release(1, T0 + 100), T0 + 100).envelope
     assert guard(good) == []
     from dataclasses import replace
 
@@ -255,7 +243,9 @@ def test_unknown_loading_is_wider_than_either_known_loading() -> None:
     feed_wind(p, 0.0, 90.0)
     width = {}
     for seq, loading in enumerate((Loading.EMPTY, Loading.LOADED, Loading.UNKNOWN), 1):
-        env = p.on_release(rel(seq, loading=loading, mass_kg=40_000.0), T0 + 100).envelope
+        env = p.on_release(
+            release(seq, T0 + 100, loading=loading, mass_kg=40_000.0), T0 + 100
+        ).envelope
         width[loading] = env.speed_mps[2, 4] - env.speed_mps[0, 4]
         assert bool(env.status & Status.LOADING_UNKNOWN_PRIOR) == (loading is Loading.UNKNOWN)
     assert width[Loading.UNKNOWN] > max(width[Loading.EMPTY], width[Loading.LOADED])
@@ -264,7 +254,7 @@ def test_unknown_loading_is_wider_than_either_known_loading() -> None:
 def test_retarder_energy_and_overspeed_probability() -> None:
     p = make(**{"decision.max_coupling_speed_mps": 0.5})
     feed_wind(p, 0.0, 90.0)
-    env = p.on_release(rel(1), T0 + 100).envelope
+    env = p.on_release(release(1, T0 + 100), T0 + 100).envelope
     v_entry = env.speed_mps[1, 0]
     v_exit = 3.5
     expected = 0.5 * 68_000 * 1.06 * (v_entry**2 - v_exit**2)
@@ -272,12 +262,12 @@ def test_retarder_energy_and_overspeed_probability() -> None:
     assert env.retarder_energy_p95_j >= env.retarder_energy_p50_j
     assert env.coupling_overspeed_probability > 0.9 and env.status & Status.OVERSPEED_RISK
     strict = make(**{"decision.max_coupling_speed_mps": 9.0})
-    env2 = strict.on_release(rel(1), T0 + 100).envelope
+    env2 = strict.on_release(release(1, T0 + 100), T0 + 100).envelope
     assert env2.coupling_overspeed_probability == 0.0 and not env2.status & Status.OVERSPEED_RISK
 
 
 def test_retarder_exit_speed_caps_the_downstream_prediction() -> None:
-    env = make().on_release(rel(1), T0 + 100).envelope
+    env = make().on_release(release(1, T0 + 100), T0 + 100).envelope
     # entry to retarder 2 is fast; the first point after it starts from <= 1.6 m/s
     assert env.speed_mps[0, 4] > 3.0 and env.speed_mps[2, 5] < 2.0
 
@@ -285,20 +275,22 @@ def test_retarder_exit_speed_caps_the_downstream_prediction() -> None:
 def test_catch_up_risk_for_cuts_released_too_close() -> None:
     p = make()
     feed_wind(p, 0.0, 90.0)
-    first = p.on_release(rel(1, t=T0 + 100), T0 + 100).envelope
+    first = p.on_release(release(1, T0 + 100), T0 + 100).envelope
     assert math.isnan(first.catch_up_gap_p05_s)
     close = p.on_release(
-        rel(2, t=T0 + 101, loading=Loading.EMPTY, mass_kg=24_000.0), T0 + 101
+        release(2, T0 + 101, loading=Loading.EMPTY, mass_kg=24_000.0), T0 + 101
     ).envelope
     assert close.catch_up_gap_p05_s < 6.0 and close.status & Status.CATCH_UP_RISK
-    far = p.on_release(rel(3, t=T0 + 200), T0 + 200).envelope
+    far = p.on_release(release(3, T0 + 200), T0 + 200).envelope
     assert far.catch_up_gap_p05_s > 60 and not far.status & Status.CATCH_UP_RISK
 
 
 def test_stall_flags_for_a_heavy_headwind_on_an_empty_cut() -> None:
     p = make(**{"calibration.summer.empty_resistance_mean_permille": 4.0})
     feed_wind(p, 15.0, 180.0)  # from the south: a 15 m/s headwind
-    env = p.on_release(rel(1, loading=Loading.EMPTY, mass_kg=22_000.0), T0 + 100).envelope
+    env = p.on_release(
+        release(1, T0 + 100, loading=Loading.EMPTY, mass_kg=22_000.0), T0 + 100
+    ).envelope
     assert env.arrival_probability[-1] < 0.95
     assert env.status & Status.STALL_RISK and env.status & Status.LOW_ARRIVAL_PROBABILITY
     assert not env.status & Status.OVERSPEED_RISK  # the two hazards stay separate
@@ -307,7 +299,7 @@ def test_stall_flags_for_a_heavy_headwind_on_an_empty_cut() -> None:
 
 def test_measurements_are_matched_interpolated_and_scored() -> None:
     p = make()
-    env = p.on_release(rel(1), T0 + 100).envelope
+    env = p.on_release(release(1, T0 + 100), T0 + 100).envelope
     mid = 0.5 * (env.chainage_m[2] + env.chainage_m[3])
     expected_p50 = 0.5 * (env.speed_mps[1, 2] + env.speed_mps[1, 3])
     outcome = p.on_measurement(
@@ -336,24 +328,24 @@ def test_release_diagnostics_go_stale_when_the_topic_is_silent() -> None:
     p = make(**{"release.stale_after_s": 60.0})
     assert {d.name: d.level for d in p.diagnostics(T0 + 30)}["releases"] == "OK"
     assert {d.name: d.level for d in p.diagnostics(T0 + 61)}["releases"] == "STALE"
-    p.on_release(rel(1, t=T0 + 100), T0 + 100)
+    p.on_release(release(1, T0 + 100), T0 + 100)
     assert {d.name: d.level for d in p.diagnostics(T0 + 120)}["releases"] == "OK"
 
 
 def test_reconfigure_takes_effect_from_the_next_release() -> None:
     p = make(**{"calibration.locked": False})
-    a = p.on_release(rel(1), T0 + 100).envelope
+    a = p.on_release(release(1, T0 + 100), T0 + 100).envelope
     p.reconfigure(p.config.updated({"calibration.active_season": "winter"}))
-    b = p.on_release(rel(2), T0 + 100).envelope
+    b = p.on_release(release(2, T0 + 100), T0 + 100).envelope
     assert (a.season, b.season) == ("summer", "winter")
     assert b.calibration_id == "default-winter"
 
 
 def test_same_seed_and_inputs_give_identical_envelopes() -> None:
-    a = make().on_release(rel(7), T0 + 100).envelope
-    b = make().on_release(rel(7), T0 + 100).envelope
+    a = make().on_release(release(7, T0 + 100), T0 + 100).envelope
+    b = make().on_release(release(7, T0 + 100), T0 + 100).envelope
     np.testing.assert_array_equal(a.speed_mps, b.speed_mps)
-    c = make(**{"ensemble.seed": 1}).on_release(rel(7), T0 + 100).envelope
+    c = make(**{"ensemble.seed": 1}).on_release(release(7, T0 + 100), T0 + 100).envelope
     assert not np.array_equal(a.speed_mps, c.speed_mps)
 
 

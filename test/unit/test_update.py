@@ -9,6 +9,7 @@ import pytest
 
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
+from hump_predictor.physics.inputs import Loading
 from hump_predictor.physics.profile import default_yard
 from hump_predictor.service.envelope import Status
 from hump_predictor.service.events import Measurement, Release, WindSample
@@ -110,3 +111,29 @@ def test_helpers() -> None:
     w = np.array([0.0, 0.5, 0.25, 0.25])
     picks = systematic_resample(w, np.random.default_rng(0))
     assert np.bincount(picks, minlength=4).tolist() == [0, 2, 1, 1]
+
+
+@pytest.mark.parametrize("clock_share", [0.6, 0.9, 1.0, 1.5])
+def test_an_early_or_late_detector_clock_still_gives_an_updated_envelope(
+    clock_share: float,
+) -> None:
+    """A detector stamp earlier or later than the ensemble's own arrival there (inside the
+    plausibility window) restarts the onward run from the measured time; the times behind
+    the detector follow it, so the envelope stays monotone and is published."""
+    values = {**defaults(), "ensemble.samples": 1000}
+    predictor = Predictor(PredictorConfig.from_parameters(values), START)
+    for i in range(30):
+        predictor.on_wind(WindSample(START + 70 + i, "a", 2.0, 90.0, math.nan), START + 70 + i)
+    release = Release(START + 100, "C1", 1, 1.0, 68_000.0, 1, Loading.LOADED)
+    envelope = predictor.on_release(release, START + 100).envelope
+    assert envelope is not None
+    k = list(envelope.chainage_name).index("switch_2")
+    predicted_s = envelope.time_s[1, k]
+    stamp = START + 100 + clock_share * predicted_s
+    m = Measurement(stamp, "C1", "det", envelope.chainage_m[k], envelope.speed_mps[1, k])
+    outcome = predictor.on_measurement(m, stamp)
+    assert outcome.updated is not None, predictor.counters
+    assert predictor.counters["guard_failures"] == 0
+    times = outcome.updated.time_s[1]
+    assert times[k] == pytest.approx(clock_share * predicted_s, rel=0.05)
+    assert np.all(np.diff(times[np.isfinite(times)]) > 0)

@@ -1,0 +1,304 @@
+"""Every parameter reaches what it documents: a declared parameter that nothing reads fails.
+
+For each parameter in the declaration table there is a probe: a small, seeded scenario run
+through the prediction service that returns the quantity the parameter documents (the
+release envelope, a decision flag, the wind estimate, the online update, the diagnostics,
+the admission of a release...).  The test perturbs the parameter within its range and
+asserts that the quantity changes.  A numeric parameter without a probe fails the test, so a
+parameter cannot be declared without a use.  ``physics.gravity_mps2`` once had none on the
+release envelope (g = 9.7 and 9.9 gave the same P50): this is the test that found it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+from helpers.releases import release
+from hump_predictor.checks import InputError
+from hump_predictor.params.config import PredictorConfig, check_value
+from hump_predictor.params.declarations import (
+    DEFAULT_SEASONS,
+    Kind,
+    ParameterValue,
+    defaults,
+    parameter_table,
+)
+from hump_predictor.physics.inputs import Loading
+from hump_predictor.physics.profile import default_yard
+from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.predictor import Predictor
+
+T0 = 1_800_000_000.0  # [s since the epoch]
+RELEASE_S = T0 + 100.0
+SAMPLES = 300  # small ensembles: the whole test runs in a few seconds
+BASE: dict[str, ParameterValue] = {**defaults(), "ensemble.samples": SAMPLES}
+BASE_CHAINAGE_NAMES = list(default_yard().chainage_names)
+
+# -- scenarios -----------------------------------------------------------------------------
+
+
+def _predictor(config: PredictorConfig, wind_age_s: float = 1.0) -> Predictor:
+    """A predictor that has seen 30 s of gusty, veering wind, the newest ``wind_age_s`` old."""
+    p = Predictor(config, T0)
+    newest = RELEASE_S - wind_age_s
+    for i in range(30):
+        stamp = newest - 29 + i
+        p.on_wind(WindSample(stamp, "a", 4.0 + 0.1 * i, 30.0 + 2.0 * i, 7.0), stamp)
+    return p
+
+
+def _envelope_of(config: PredictorConfig, release: Release) -> object:
+    outcome = _predictor(config).on_release(release, release.stamp_s)
+    assert outcome.envelope is not None, outcome.problems
+    return outcome.envelope
+
+
+def release_envelope(config: PredictorConfig) -> object:
+    """The envelope of a loaded cut (all of it: percentiles, probabilities, flags, ids)."""
+    return _envelope_of(config, release(1, RELEASE_S))
+
+
+def empty_cut_envelope(config: PredictorConfig) -> object:
+    """The envelope of an empty cut."""
+    return _envelope_of(config, release(1, RELEASE_S, loading=Loading.EMPTY, mass_kg=22_000.0))
+
+
+def unknown_cut_envelope(config: PredictorConfig) -> object:
+    """The envelope of a cut of unknown loading."""
+    return _envelope_of(config, release(1, RELEASE_S, loading=Loading.UNKNOWN))
+
+
+def decision_flags(config: PredictorConfig) -> object:
+    """The status bits of the loaded cut (it stalls with a small probability, and overspeeds)."""
+    return _envelope_of(config, release(1, RELEASE_S)).status  # type: ignore[attr-defined]
+
+
+def overspeed_probability(config: PredictorConfig) -> object:
+    """P(coupling speed > limit) of the loaded cut."""
+    return _envelope_of(config, release(1, RELEASE_S)).coupling_overspeed_probability  # type: ignore[attr-defined]
+
+
+def catch_up(config: PredictorConfig) -> object:
+    """Catch-up gap and flags of a cut released 30 s after the one before it."""
+    p = _predictor(config)
+    assert p.on_release(release(1, RELEASE_S), RELEASE_S).envelope is not None
+    second = release(2, RELEASE_S + 30.0)
+    envelope = p.on_release(second, second.stamp_s).envelope
+    assert envelope is not None
+    return envelope.catch_up_gap_p05_s, envelope.status
+
+
+def wind_estimate(config: PredictorConfig) -> object:
+    """The wind estimate at the release, from fresh samples (one of them 5 s ahead)."""
+    p = _predictor(config)
+    p.on_wind(WindSample(RELEASE_S + 5.0, "a", 9.0, 200.0, 12.0), RELEASE_S)
+    return p.wind.estimate(RELEASE_S)
+
+
+def aging_wind_estimate(config: PredictorConfig) -> object:
+    """The wind estimate at the release when the newest sample is 40 s old."""
+    return _predictor(config, wind_age_s=40.0).wind.estimate(RELEASE_S)
+
+
+def fallback_wind(config: PredictorConfig) -> object:
+    """The wind assumed when there is none."""
+    return Predictor(config, T0).wind.estimate(RELEASE_S)
+
+
+def admission(stamp_offset_s: float) -> Callable[[PredictorConfig], object]:
+    def admitted(config: PredictorConfig) -> object:
+        """Whether a release stamped ``stamp_offset_s`` from its receipt is refused, and why."""
+        cut = release(1, RELEASE_S + stamp_offset_s)
+        return Predictor(config, T0).on_release(cut, RELEASE_S).rejected
+
+    return admitted
+
+
+def measurement_matching(config: PredictorConfig) -> object:
+    """Whether the first of 10 cuts can still be scored after the other 9 were released."""
+    p = _predictor(config)
+    for seq in range(1, 11):
+        assert p.on_release(release(seq, RELEASE_S + seq), RELEASE_S + seq).envelope
+    reading = Measurement(RELEASE_S + 30.0, "C1", "d1", 100.0, 4.0)
+    return p.on_measurement(reading, reading.stamp_s).rejected
+
+
+def online_update(config: PredictorConfig) -> object:
+    """The envelope and posterior after a detector reads the cut at 100 m, 33 s after release."""
+    p = _predictor(config)
+    assert p.on_release(release(1, RELEASE_S), RELEASE_S).envelope is not None
+    reading = Measurement(RELEASE_S + 33.0, "C1", "d1", 100.0, 4.3)
+    outcome = p.on_measurement(reading, reading.stamp_s)
+    assert outcome.rejected is None
+    return outcome.updated, outcome.posterior
+
+
+def release_diagnostics(config: PredictorConfig) -> object:
+    """The release status 400 s after start-up, with no release yet."""
+    report = next(r for r in Predictor(config, T0).diagnostics(T0 + 400.0) if r.name == "releases")
+    return report.level, report.message
+
+
+def runtime_calibration_change(config: PredictorConfig) -> object:
+    """Whether a runtime season switch is accepted."""
+    try:
+        return config.updated({"calibration.active_season": "winter"}).calibration.active_season
+    except InputError as err:
+        return str(err)
+
+
+def calibrated_seasons(config: PredictorConfig) -> object:
+    """The seasons that have a calibration."""
+    return tuple(config.calibration.seasons)
+
+
+# -- which probe covers which parameter ----------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Reach:
+    """A parameter's probe, the value it is perturbed to, and the scenario's other settings."""
+
+    probe: Callable[[PredictorConfig], object]
+    value: ParameterValue
+    setting: Mapping[str, ParameterValue] = field(default_factory=dict)
+
+
+def _season(season: str) -> dict[str, Reach]:
+    """The calibration parameters of ``season``, probed with it active."""
+    active = {"calibration.active_season": season}
+    prefix = f"calibration.{season}"
+    return {
+        f"{prefix}.calibration_id": Reach(release_envelope, "probe-id", active),
+        f"{prefix}.empty_resistance_mean_permille": Reach(empty_cut_envelope, 3.0, active),
+        f"{prefix}.empty_resistance_std_permille": Reach(empty_cut_envelope, 1.0, active),
+        f"{prefix}.loaded_resistance_mean_permille": Reach(release_envelope, 2.5, active),
+        f"{prefix}.loaded_resistance_std_permille": Reach(release_envelope, 0.8, active),
+    }
+
+
+REACH: dict[str, Reach] = {
+    "profile.section_length_m": Reach(
+        release_envelope, [70.0, 30.0, 50.0, 10.0, 40.0, 60.0, 140.0]
+    ),
+    "profile.section_gradient_permille": Reach(
+        release_envelope, [20.0, 12.0, 8.0, 6.0, 2.0, 1.5, 1.2]
+    ),
+    "profile.section_extra_resistance_permille": Reach(
+        release_envelope, [0.0, 0.0, 2.0, 0.0, 0.0, 0.3, 0.0]
+    ),
+    "profile.chainage_name": Reach(
+        release_envelope,
+        [*BASE_CHAINAGE_NAMES[:-1], "coupling_point_2"],
+        {"decision.coupling_chainage_name": "switch_4"},
+    ),
+    "profile.chainage_m": Reach(
+        release_envelope, [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 350.0]
+    ),
+    "track_bearing_deg": Reach(wind_estimate, 90.0),
+    "physics.gravity_mps2": Reach(release_envelope, 9.7),
+    "physics.air_density_kgpm3": Reach(release_envelope, 1.4),
+    "vehicle.kappa": Reach(release_envelope, 0.2),
+    "vehicle.frontal_area_m2": Reach(release_envelope, 15.0),
+    "vehicle.drag_coefficient": Reach(release_envelope, 2.0),
+    "ensemble.samples": Reach(release_envelope, SAMPLES + 100),
+    "ensemble.seed": Reach(release_envelope, 7),
+    "ensemble.step_m": Reach(release_envelope, 2.0),
+    "ensemble.release_speed_sigma_mps": Reach(release_envelope, 0.3),
+    "ensemble.mass_sigma_pct": Reach(release_envelope, 10.0),
+    "ensemble.gradient_sigma_permille": Reach(release_envelope, 1.5),
+    "wind.window_s": Reach(wind_estimate, 10.0),
+    "wind.stale_after_s": Reach(aging_wind_estimate, 60.0),
+    "wind.future_tolerance_s": Reach(wind_estimate, 10.0),
+    "wind.sigma_floor_mps": Reach(wind_estimate, 8.0),
+    "wind.gust_factor": Reach(wind_estimate, 1.5),
+    "wind.fallback_mean_mps": Reach(fallback_wind, -3.0),
+    "wind.fallback_sigma_mps": Reach(fallback_wind, 3.0),
+    "wind.fallback_limit_mps": Reach(fallback_wind, 5.0),
+    "release.stale_after_s": Reach(release_diagnostics, 1000.0),
+    "release.future_tolerance_s": Reach(admission(+10.0), 30.0),
+    "release.max_age_s": Reach(admission(-100.0), 0.0),
+    "release.history": Reach(measurement_matching, 8),
+    "decision.coupling_chainage_name": Reach(overspeed_probability, "switch_4"),
+    "decision.max_coupling_speed_mps": Reach(overspeed_probability, 3.0),
+    "decision.max_overspeed_probability": Reach(decision_flags, 0.9),
+    "decision.max_stall_probability": Reach(decision_flags, 0.5),
+    "decision.min_arrival_probability": Reach(decision_flags, 0.99),
+    "decision.retarder_chainage_names": Reach(release_envelope, ["retarder_1_entry", "switch_3"]),
+    "decision.retarder_exit_speeds_mps": Reach(release_envelope, [3.5, 2.2]),
+    "decision.switch_chainage_names": Reach(catch_up, ["switch_1"]),
+    "decision.min_headway_s": Reach(catch_up, 600.0),
+    "update.enabled": Reach(online_update, False),
+    "update.detector_sigma_mps": Reach(online_update, 0.5),
+    "calibration.seasons": Reach(calibrated_seasons, [*DEFAULT_SEASONS, "monsoon"]),
+    "calibration.locked": Reach(runtime_calibration_change, False),
+    "calibration.active_season": Reach(release_envelope, "winter"),
+    "calibration.unknown_loaded_share": Reach(unknown_cut_envelope, 0.9),
+    **{name: reach for season in DEFAULT_SEASONS for name, reach in _season(season).items()},
+}
+
+# Read by the ROS node only, never by the service: covered by the DDS tests.
+NODE_ONLY = {
+    "autostart": "the node configures and activates itself (test/dds/test_node.py)",
+    "calibration.file": "the node expands it into calibration.<season>.* values",
+}
+
+
+# -- the test ------------------------------------------------------------------------------
+
+
+def test_every_parameter_has_a_probe() -> None:
+    table = parameter_table()
+    missing = sorted(set(table) - set(REACH) - set(NODE_ONLY))
+    assert not missing, f"declared but not probed (is anything reading them?): {missing}"
+    assert not set(REACH) & set(NODE_ONLY)
+    assert not {n for n in NODE_ONLY if table[n].kind.numeric}, "numbers need a probe"
+    assert set(REACH) | set(NODE_ONLY) == set(table)  # no probe for an undeclared name
+
+
+@pytest.mark.parametrize("name", sorted(REACH))
+def test_perturbing_a_parameter_changes_what_it_documents(name: str) -> None:
+    reach = REACH[name]
+    spec = parameter_table()[name]
+    assert check_value(spec, reach.value) != check_value(spec, BASE[name]), "not a perturbation"
+    base = PredictorConfig.from_parameters({**BASE, **reach.setting})
+    perturbed = PredictorConfig.from_parameters({**BASE, **reach.setting, name: reach.value})
+    before, after = reach.probe(base), reach.probe(perturbed)
+    assert _same(reach.probe(base), before), "the probe is not deterministic"
+    assert not _same(before, after), (
+        f"{name}: {BASE[name]!r} -> {reach.value!r} leaves {reach.probe.__name__} unchanged"
+    )
+
+
+def _same(a: object, b: object) -> bool:
+    """Equal, field by field and element by element, NaN equal to NaN."""
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        return type(a) is type(b) and all(
+            _same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a)
+        )
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        x, y = np.asarray(a), np.asarray(b)
+        if x.shape != y.shape:
+            return False
+        if x.dtype.kind == "f" and y.dtype.kind == "f":
+            return bool(np.array_equal(x, y, equal_nan=True))
+        return bool(np.array_equal(x, y))
+    if isinstance(a, tuple | list) and isinstance(b, tuple | list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
+
+
+def test_the_numeric_parameters_are_perturbed_within_their_ranges() -> None:
+    table = parameter_table()
+    for name, reach in REACH.items():
+        spec = table[name]
+        if spec.kind in (Kind.INT, Kind.FLOAT, Kind.FLOAT_ARRAY):
+            check_value(spec, reach.value)  # raises outside the declared range
