@@ -11,19 +11,11 @@
 hump_predictor:
   ros__parameters:
 
-    # The hump profile: sections from the release point, and the fixed report chainages.
-    # Structural (read-only): change them in this file and restart.
-    profile:
-      # Length of each profile section, from the release point [m]. Range [0, 5000]. Default [60.0, 30.0, 60.0, 10.0, 40.0, 60.0, 140.0]. Read-only.
-      section_length_m: [60.0, 30.0, 60.0, 10.0, 40.0, 60.0, 140.0]
-      # Gradient of each section, positive downhill, negative for a counter-slope; 18 means 18 permille, never 0.018 [permille]. Range [-80, 80]. Default [18.0, 12.0, 8.0, 6.0, 2.0, 1.5, 1.2]. Read-only.
-      section_gradient_permille: [18.0, 12.0, 8.0, 6.0, 2.0, 1.5, 1.2]
-      # Switch and curve resistance added on each section [permille]. Range [0, 20]. Default [0.0, 0.0, 0.5, 0.0, 0.0, 0.3, 0.0]. Read-only.
-      section_extra_resistance_permille: [0.0, 0.0, 0.5, 0.0, 0.0, 0.3, 0.0]
-      # Names of the fixed report chainages (retarders, switches, coupling point) [-]. Default ["retarder_1_entry", "retarder_1_exit", "switch_1", "switch_2", "retarder_2_entry", "switch_3", "switch_4", "coupling_point"]. Read-only.
-      chainage_name: ["retarder_1_entry", "retarder_1_exit", "switch_1", "switch_2", "retarder_2_entry", "switch_3", "switch_4", "coupling_point"]
-      # Report chainages from the release point, strictly increasing [m]. Range [0, 5000]. Default [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]. Read-only.
-      chainage_m: [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]
+    # The yard: the route tree from the release point to every classification track.
+    # Structural (read-only): change the file and restart.
+    yard:
+      # Path of the yard file: the route tree from the release point to every classification track (see the README's yard file section); empty = the embedded default yard. Validated as a whole at start-up [-]. Default "". Read-only.
+      file: ""
     # Direction of motion down the hump, clockwise from true north; projects the wind onto the track [deg]. Range [0, 360]. Default 180.0. Read-only.
     track_bearing_deg: 180.0
     # Configure and activate the lifecycle node at start-up, without a lifecycle manager [-]. Default true. Read-only.
@@ -92,8 +84,6 @@ hump_predictor:
 
     # Decision limits: coupling speed, arrival probability, retarders, catch-up headway.
     decision:
-      # Report chainage where cuts couple [-]. Default "coupling_point".
-      coupling_chainage_name: "coupling_point"
       # Largest acceptable coupling speed, 1.5 m/s is about 5 km/h [m/s]. Range [0.1, 10]. Default 1.5.
       max_coupling_speed_mps: 1.5
       # OVERSPEED_RISK when P(coupling speed > limit) exceeds this [-]. Range [0, 1]. Default 0.05.
@@ -102,14 +92,23 @@ hump_predictor:
       max_stall_probability: 0.01
       # LOW_ARRIVAL_PROBABILITY when P(reaching the coupling chainage) is below this [-]. Range [0, 1]. Default 0.95.
       min_arrival_probability: 0.95
-      # Report chainages of the retarders; each brings a faster cut to its exit speed, and the first one's energy demand is published [-]. Default ["retarder_1_entry", "retarder_2_entry"].
-      retarder_chainage_names: ["retarder_1_entry", "retarder_2_entry"]
-      # Target exit speed of each retarder, same order; downstream predictions assume it [m/s]. Range [0.3, 15]. Default [3.5, 1.6].
-      retarder_exit_speeds_mps: [3.5, 1.6]
-      # Switch chainages checked for catch-up between successive cuts [-]. Default ["switch_1", "switch_2", "switch_3", "switch_4"].
-      switch_chainage_names: ["switch_1", "switch_2", "switch_3", "switch_4"]
-      # CATCH_UP_RISK when the P5 time gap to the preceding cut at a switch is below this [s]. Range [0, 600]. Default 6.0.
-      min_headway_s: 6.0
+      # Exit speed of the retarders at each braking position: master, group, track; a faster cut leaves a retarder at it, and predictions downstream assume it [m/s]. Range [0.3, 15]. Default [3.5, 3.0, 2.5].
+      retarder_exit_speeds_mps: [3.5, 3.0, 2.5]
+      # Time to throw a switch between two cuts whose routes part there [s]. Range [0, 10]. Default 1.0.
+      switch_throw_time_s: 1.0
+      # CATCH_UP_RISK when the P5 time gap to the preceding cut is below this: at the parting switch, its arrival less the preceding cut's clearing and the throw time; on the same track, its arrival at the coupling point less the preceding cut's [s]. Range [0, 600]. Default 2.0.
+      min_headway_s: 2.0
+
+    # Track fill: where each cut couples, between occupancy reports.
+    track:
+      # A cut's coupling point lies this far short of the last standing wagon [m]. Range [0, 100]. Default 5.0.
+      safety_margin_m: 5.0
+      # Length of one wagon over its couplers: a coupled cut shortens its track's free length by wagon_count times this [m]. Range [5, 40]. Default 14.0.
+      wagon_length_m: 14.0
+      # A track whose last occupancy report is older than this is TRACK_FILL_STALE [s]. Range [1, 86400]. Default 900.0.
+      stale_after_s: 900.0
+      # Share of a track's length from its clearance point to its end assumed free while no occupancy report was ever received (TRACK_FILL_UNKNOWN) [-]. Range [0, 1]. Default 0.5.
+      unknown_free_share: 0.5
 
     # Online rollability update: a measured speed refines the cut's prediction ahead.
     update:

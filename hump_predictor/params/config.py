@@ -2,7 +2,7 @@
 
 :meth:`PredictorConfig.from_parameters` checks every value against the
 declaration table (type, range, per-mille plausibility) and across parameters
-(chainage names exist, the active season has a calibration), then builds one
+(the yard file is a valid route tree, the active season has a calibration), then builds one
 frozen dataclass per parameter group.  The core reads these by attribute, in
 the units their field names carry.  A batch of updates is accepted only if the
 configuration it produces is valid, so a rejected batch leaves the
@@ -24,9 +24,12 @@ from hump_predictor.params.season import (
     season_from_parameters,
 )
 from hump_predictor.physics.profile import Profile
+from hump_predictor.physics.yard import BrakingPosition, Yard
 from hump_predictor.uncertainty.distributions import TruncatedNormal
 
 MAX_STRING_LENGTH = 4096
+#: The embedded default yard, used when ``yard.file`` is empty.
+DEFAULT_YARD_FILE = Path(__file__).resolve().parents[1] / "physics" / "yards" / "default.yaml"
 
 
 @dataclass(frozen=True)
@@ -145,40 +148,51 @@ class ReleaseConfig:
 
 @dataclass(frozen=True)
 class DecisionConfig:
-    """Decision limits (``decision.*``), chainage names resolved to report indices.
+    """Decision limits (``decision.*``).
 
     Attributes
     ----------
-    coupling_index : int
-        Report chainage where cuts couple.
     max_coupling_speed_mps : float
         Largest acceptable coupling speed [m/s].
     max_overspeed_probability, max_stall_probability, min_arrival_probability : float
         Flag thresholds [-].
-    retarder_indices : tuple of int
-        Report chainages of the retarders.
-    retarder_exit_speeds_mps : tuple of float
-        Target exit speed of each retarder, same order [m/s].
-    switch_indices : tuple of int
-        Switch chainages checked for catch-up.
+    retarder_exit_speeds_mps : dict of BrakingPosition to float
+        Exit speed of the retarders at each braking position [m/s].
+    switch_throw_time_s : float
+        Time to throw a parting switch between two cuts [s].
     min_headway_s : float
         CATCH_UP_RISK below this P5 time gap [s].
     """
 
-    coupling_index: int
     max_coupling_speed_mps: float
     max_overspeed_probability: float
     max_stall_probability: float
     min_arrival_probability: float
-    retarder_indices: tuple[int, ...]
-    retarder_exit_speeds_mps: tuple[float, ...]
-    switch_indices: tuple[int, ...]
+    retarder_exit_speeds_mps: dict[BrakingPosition, float]
+    switch_throw_time_s: float
     min_headway_s: float
 
-    @property
-    def speed_caps_mps(self) -> dict[int, float]:
-        """Retarder exit speeds by report chainage index [m/s]."""
-        return dict(zip(self.retarder_indices, self.retarder_exit_speeds_mps, strict=True))
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """Track fill (``track.*``).
+
+    Attributes
+    ----------
+    safety_margin_m : float
+        A cut couples this far short of the last standing wagon [m].
+    wagon_length_m : float
+        One wagon over its couplers [m].
+    stale_after_s : float
+        Age of an occupancy report after which the track's fill is stale [s].
+    unknown_free_share : float
+        Share of a track assumed free before any report [-].
+    """
+
+    safety_margin_m: float
+    wagon_length_m: float
+    stale_after_s: float
+    unknown_free_share: float
 
 
 @dataclass(frozen=True)
@@ -233,20 +247,20 @@ class PredictorConfig:
 
     Attributes
     ----------
-    profile : Profile
-        From the ``profile.*`` parameters.
+    yard : Yard
+        The route tree of ``yard.file``.
     track_bearing_deg : float
         Direction of motion, clockwise from true north [deg].
     autostart : bool
         The node configures and activates itself at start-up.
-    physics, vehicle, ensemble, wind, release, decision, update, calibration
+    physics, vehicle, ensemble, wind, release, decision, track, update, calibration
         One typed group per parameter group.
     values : mapping of str to value
         The dotted parameter values it was built from, for the node's parameter services
         and :meth:`updated`; the core reads the typed fields.
     """
 
-    profile: Profile
+    yard: Yard
     track_bearing_deg: float
     autostart: bool
     physics: PhysicsConfig
@@ -255,17 +269,21 @@ class PredictorConfig:
     wind: WindConfig
     release: ReleaseConfig
     decision: DecisionConfig
+    track: TrackConfig
     update: UpdateConfig
     calibration: CalibrationConfig
     values: Mapping[str, ParameterValue]
 
     @classmethod
-    def from_parameters(cls, values: Mapping[str, object]) -> PredictorConfig:
+    def from_parameters(
+        cls, values: Mapping[str, object], yard: Yard | None = None
+    ) -> PredictorConfig:
         """Validate a complete set of parameter values and build the configuration.
 
         ``calibration.seasons`` must be given; any other name left out takes its
-        default.  Raises InputError naming the parameter, the value, its unit and
-        what was expected.
+        default.  ``yard``, when given, is the already validated yard of ``yard.file``
+        (the file is read otherwise).  Raises InputError naming the parameter, the value,
+        its unit and what was expected.
         """
         seasons = _seasons(values.get("calibration.seasons"))
         table = parameter_table(seasons)
@@ -274,8 +292,8 @@ class PredictorConfig:
             raise InputError("parameters", unknown, "-", "only declared parameter names")
         merged = {**{name: spec.default for name, spec in table.items()}, **values}
         v = _Checked({name: check_value(spec, merged[name]) for name, spec in table.items()})
-        profile = _profile(v)
-        names = list(profile.chainage_names)
+        if yard is None:
+            yard = load_yard(v.text("yard.file"))
         calibration = CalibrationConfig(
             seasons={s: season_from_parameters(s, v.values) for s in seasons},
             active_season=v.text("calibration.active_season"),
@@ -301,7 +319,7 @@ class PredictorConfig:
                 "release.max_age_s", release.max_age_s, "s", "0 (no age limit) or at least 1 s"
             )
         return cls(
-            profile=profile,
+            yard=yard,
             track_bearing_deg=v.number("track_bearing_deg"),
             autostart=v.flag("autostart"),
             physics=PhysicsConfig(
@@ -323,7 +341,13 @@ class PredictorConfig:
             ),
             wind=_wind(v),
             release=release,
-            decision=_decision(v, names),
+            decision=_decision(v),
+            track=TrackConfig(
+                safety_margin_m=v.number("track.safety_margin_m"),
+                wagon_length_m=v.number("track.wagon_length_m"),
+                stale_after_s=v.number("track.stale_after_s"),
+                unknown_free_share=v.number("track.unknown_free_share"),
+            ),
             update=UpdateConfig(
                 enabled=v.flag("update.enabled"),
                 detector_sigma_mps=v.number("update.detector_sigma_mps"),
@@ -365,7 +389,7 @@ class PredictorConfig:
                     "(calibration.locked: true); restart the node with a new "
                     "parameter file",
                 )
-        return PredictorConfig.from_parameters({**self.values, **changes})
+        return PredictorConfig.from_parameters({**self.values, **changes}, self.yard)
 
 
 class _Checked:
@@ -450,19 +474,16 @@ def _number(spec: ParameterSpec, field: str, value: object) -> float:
     return in_range(field, number, spec.unit, spec.low, spec.high)
 
 
-def _profile(v: _Checked) -> Profile:
+def load_yard(path: str) -> Yard:
+    """The yard of ``yard.file``: the embedded default yard when ``path`` is empty.
+
+    Raises InputError naming ``yard.file`` and the element of the file that is wrong.
+    """
     try:
-        return Profile.from_arrays(
-            section_length_m=v.numbers("profile.section_length_m"),
-            section_gradient_permille=v.numbers("profile.section_gradient_permille"),
-            chainage_name=v.texts("profile.chainage_name"),
-            chainage_m=v.numbers("profile.chainage_m"),
-            section_extra_resistance_permille=v.numbers(
-                "profile.section_extra_resistance_permille"
-            ),
-        )
+        return Yard.from_file(path or DEFAULT_YARD_FILE)
     except InputError as err:
-        raise InputError(f"profile.* ({err.field})", err.value, err.unit, err.expected) from None
+        where = "yard.file" if err.field == "yard.file" else f"yard.file {path!r}: {err.field}"
+        raise InputError(where, err.value, err.unit, err.expected) from None
 
 
 def _wind(v: _Checked) -> WindConfig:
@@ -480,41 +501,25 @@ def _wind(v: _Checked) -> WindConfig:
     )
 
 
-def _decision(v: _Checked, names: list[str]) -> DecisionConfig:
-    retarders = tuple(
-        _index("decision.retarder_chainage_names", names, n)
-        for n in v.texts("decision.retarder_chainage_names")
-    )
+def _decision(v: _Checked) -> DecisionConfig:
     exits = v.numbers("decision.retarder_exit_speeds_mps")
-    if not retarders or len(exits) != len(retarders):
+    positions = list(BrakingPosition)
+    if len(exits) != len(positions):
         raise InputError(
             "decision.retarder_exit_speeds_mps",
             list(exits),
             "m/s",
-            f"one exit speed per retarder ({len(retarders)})",
+            f"one exit speed per braking position {[p.value for p in positions]}",
         )
     return DecisionConfig(
-        coupling_index=_index(
-            "decision.coupling_chainage_name", names, v.text("decision.coupling_chainage_name")
-        ),
         max_coupling_speed_mps=v.number("decision.max_coupling_speed_mps"),
         max_overspeed_probability=v.number("decision.max_overspeed_probability"),
         max_stall_probability=v.number("decision.max_stall_probability"),
         min_arrival_probability=v.number("decision.min_arrival_probability"),
-        retarder_indices=retarders,
-        retarder_exit_speeds_mps=exits,
-        switch_indices=tuple(
-            _index("decision.switch_chainage_names", names, n)
-            for n in v.texts("decision.switch_chainage_names")
-        ),
+        retarder_exit_speeds_mps=dict(zip(positions, exits, strict=True)),
+        switch_throw_time_s=v.number("decision.switch_throw_time_s"),
         min_headway_s=v.number("decision.min_headway_s"),
     )
-
-
-def _index(name: str, names: list[str], target: str) -> int:
-    if target not in names:
-        raise InputError(name, target, "-", f"one of the report chainages {names}")
-    return names.index(target)
 
 
 def parameters_from_file(path: str | Path, node_name: str = "hump_predictor") -> dict[str, object]:
@@ -539,21 +544,10 @@ def parameters_from_file(path: str | Path, node_name: str = "hump_predictor") ->
 
 
 def profile_from_file(path: str | Path, field: str = "--profile") -> Profile:
-    """A profile YAML file (the keys of :meth:`Profile.from_mapping`), or a node parameter
-    file, whose ``profile.*`` parameters are used; errors name ``field``."""
+    """A profile YAML file (the keys of :meth:`Profile.from_mapping`); errors name ``field``."""
     data = read_yaml(field, path)
-    if isinstance(data, dict) and "section_length_m" not in data:
-        values = parameters_from_file(path)
-        data = {
-            k.removeprefix("profile."): v for k, v in values.items() if k.startswith("profile.")
-        }
     if not isinstance(data, dict):
-        raise InputError(
-            field,
-            path,
-            "file",
-            "a YAML mapping of profile keys, or a node parameter file with profile.*",
-        )
+        raise InputError(field, path, "file", "a YAML mapping of profile keys")
     return Profile.from_mapping(data)
 
 

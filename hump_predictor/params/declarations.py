@@ -21,12 +21,6 @@ from hump_predictor.physics.inputs import (
     MIN_GRAVITY_MPS2,
     RESISTANCE_LIMIT_PERMILLE,
 )
-from hump_predictor.physics.profile import (
-    EXTRA_RESISTANCE_LIMIT_PERMILLE,
-    GRADIENT_LIMIT_PERMILLE,
-    MAX_SECTION_LENGTH_M,
-    default_yard,
-)
 
 DEFAULT_SEASONS = ("winter", "spring", "summer", "autumn")
 # A season without its own defaults (a new one in calibration.seasons) starts from these.
@@ -122,8 +116,8 @@ def _of_kind(kind: Kind, value: object) -> bool:
 
 # Comments of the parameter groups in the documented YAML, by first name component.
 GROUPS = {
-    "profile": "The hump profile: sections from the release point, and the fixed report "
-    "chainages.\nStructural (read-only): change them in this file and restart.",
+    "yard": "The yard: the route tree from the release point to every classification track.\n"
+    "Structural (read-only): change the file and restart.",
     "physics": "Physical constants.",
     "vehicle": "Cut properties used unless a release overrides them.",
     "ensemble": "The Monte Carlo ensemble run for every release.",
@@ -132,6 +126,7 @@ GROUPS = {
     "release": "Release validation and the release-topic STALE timer.",
     "decision": "Decision limits: coupling speed, arrival probability, retarders, catch-up "
     "headway.",
+    "track": "Track fill: where each cut couples, between occupancy reports.",
     "update": "Online rollability update: a measured speed refines the cut's prediction ahead.",
     "calibration": "Seasonal resistance calibration. Locked by default: anyone on the DDS "
     "domain can call\nset_parameters (docs/security.md). With locked: false, update it at "
@@ -146,57 +141,16 @@ _FA, _SA = Kind.FLOAT_ARRAY, Kind.STR_ARRAY
 
 def _static() -> list[ParameterSpec]:
     p = ParameterSpec
-    yard = default_yard()
-    sections, chainages = yard.sections, yard.chainages
     return [
-        # -- the hump profile (structural) --
+        # -- the yard (structural) --
         p(
-            "profile.section_length_m",
-            _FA,
-            [s.length_m for s in sections],
-            "m",
-            "Length of each profile section, from the release point",
-            0.0,
-            MAX_SECTION_LENGTH_M,
-            read_only=True,
-        ),
-        p(
-            "profile.section_gradient_permille",
-            _FA,
-            [s.gradient_permille for s in sections],
-            "permille",
-            "Gradient of each section, positive downhill, negative for a counter-slope; 18 "
-            "means 18 permille, never 0.018",
-            -GRADIENT_LIMIT_PERMILLE,
-            GRADIENT_LIMIT_PERMILLE,
-            read_only=True,
-        ),
-        p(
-            "profile.section_extra_resistance_permille",
-            _FA,
-            [s.extra_resistance_permille for s in sections],
-            "permille",
-            "Switch and curve resistance added on each section",
-            0.0,
-            EXTRA_RESISTANCE_LIMIT_PERMILLE,
-            read_only=True,
-        ),
-        p(
-            "profile.chainage_name",
-            _SA,
-            list(yard.chainage_names),
+            "yard.file",
+            _S,
+            "",
             "-",
-            "Names of the fixed report chainages (retarders, switches, coupling point)",
-            read_only=True,
-        ),
-        p(
-            "profile.chainage_m",
-            _FA,
-            [c.chainage_m for c in chainages],
-            "m",
-            "Report chainages from the release point, strictly increasing",
-            0.0,
-            MAX_SECTION_LENGTH_M,
+            "Path of the yard file: the route tree from the release point to every "
+            "classification track (see the README's yard file section); empty = the embedded "
+            "default yard. Validated as a whole at start-up",
             read_only=True,
         ),
         p(
@@ -418,13 +372,6 @@ def _static() -> list[ParameterSpec]:
         ),
         # -- decisions --
         p(
-            "decision.coupling_chainage_name",
-            _S,
-            "coupling_point",
-            "-",
-            "Report chainage where cuts couple",
-        ),
-        p(
             "decision.max_coupling_speed_mps",
             _F,
             1.5,
@@ -461,37 +408,73 @@ def _static() -> list[ParameterSpec]:
             1.0,
         ),
         p(
-            "decision.retarder_chainage_names",
-            _SA,
-            ["retarder_1_entry", "retarder_2_entry"],
-            "-",
-            "Report chainages of the retarders; each brings a faster cut to its exit speed, and "
-            "the first one's energy demand is published",
-        ),
-        p(
             "decision.retarder_exit_speeds_mps",
             _FA,
-            [3.5, 1.6],
+            [3.5, 3.0, 2.5],
             "m/s",
-            "Target exit speed of each retarder, same order; downstream predictions assume it",
+            "Exit speed of the retarders at each braking position: master, group, track; a "
+            "faster cut leaves a retarder at it, and predictions downstream assume it",
             0.3,
             15.0,
         ),
         p(
-            "decision.switch_chainage_names",
-            _SA,
-            ["switch_1", "switch_2", "switch_3", "switch_4"],
-            "-",
-            "Switch chainages checked for catch-up between successive cuts",
+            "decision.switch_throw_time_s",
+            _F,
+            1.0,
+            "s",
+            "Time to throw a switch between two cuts whose routes part there",
+            0.0,
+            10.0,
         ),
         p(
             "decision.min_headway_s",
             _F,
-            6.0,
+            2.0,
             "s",
-            "CATCH_UP_RISK when the P5 time gap to the preceding cut at a switch is below this",
+            "CATCH_UP_RISK when the P5 time gap to the preceding cut is below this: at the "
+            "parting switch, its arrival less the preceding cut's clearing and the throw time; "
+            "on the same track, its arrival at the coupling point less the preceding cut's",
             0.0,
             600.0,
+        ),
+        # -- track fill --
+        p(
+            "track.safety_margin_m",
+            _F,
+            5.0,
+            "m",
+            "A cut's coupling point lies this far short of the last standing wagon",
+            0.0,
+            100.0,
+        ),
+        p(
+            "track.wagon_length_m",
+            _F,
+            14.0,
+            "m",
+            "Length of one wagon over its couplers: a coupled cut shortens its track's free "
+            "length by wagon_count times this",
+            5.0,
+            40.0,
+        ),
+        p(
+            "track.stale_after_s",
+            _F,
+            900.0,
+            "s",
+            "A track whose last occupancy report is older than this is TRACK_FILL_STALE",
+            1.0,
+            86_400.0,
+        ),
+        p(
+            "track.unknown_free_share",
+            _F,
+            0.5,
+            "-",
+            "Share of a track's length from its clearance point to its end assumed free while "
+            "no occupancy report was ever received (TRACK_FILL_UNKNOWN)",
+            0.0,
+            1.0,
         ),
         # -- online rollability update --
         p(

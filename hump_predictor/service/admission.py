@@ -7,10 +7,11 @@ its value and what was expected, in the field's unit) or ``None``; nothing here 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 from hump_predictor.physics.inputs import MAX_MASS_KG, MAX_SPEED_MPS, MIN_MASS_KG, Loading
-from hump_predictor.service.events import Measurement, Release
+from hump_predictor.service.events import Measurement, Occupancy, Release
 
 MAX_CUT_ID_LENGTH = 64
 MAX_WAGONS = 200
@@ -37,7 +38,11 @@ class Refusal(NamedTuple):
 
 
 def check_release(
-    r: Release, now_s: float, future_tolerance_s: float, max_age_s: float
+    r: Release,
+    now_s: float,
+    future_tolerance_s: float,
+    max_age_s: float,
+    tracks: Sequence[str],
 ) -> Refusal | None:
     """The first problem of a release, or None.
 
@@ -50,6 +55,8 @@ def check_release(
         Largest accepted stamp ahead of ``now_s`` [s].
     max_age_s : float
         Largest accepted age of the stamp at ``now_s`` [s]; 0 = no limit.
+    tracks : sequence of str
+        The yard's classification tracks, one of which ``destination_track`` must be.
     """
     if not good_id(r.cut_id):
         return Refusal("bad_cut_id", f"cut_id = {shown(r.cut_id)}: {ID_RULE}")
@@ -107,6 +114,12 @@ def check_release(
             f"drag_coefficient = {r.drag_coefficient:g}: expected [{low:g}, {high:g}], or NaN "
             "for the configured value",
         )
+    if r.destination_track not in tracks:
+        return Refusal(
+            "unknown_track",
+            f"destination_track = {shown(r.destination_track)}: expected one of the yard's "
+            f"tracks {list(tracks)}",
+        )
     return None
 
 
@@ -159,3 +172,46 @@ def good_id(text: object) -> bool:
         and len(text) <= MAX_CUT_ID_LENGTH
         and text.isprintable()
     )
+
+
+def check_occupancy(
+    o: Occupancy, now_s: float, future_tolerance_s: float, usable_length_m: dict[str, float]
+) -> Refusal | None:
+    """The first problem of an occupancy report, or None.
+
+    Parameters
+    ----------
+    o : Occupancy
+    now_s : float
+        Receive time [s since the epoch].
+    future_tolerance_s : float
+        Largest accepted stamp ahead of ``now_s`` [s].
+    usable_length_m : dict of str to float
+        Each track's length from its clearance point to its end [m].
+    """
+    if o.track not in usable_length_m:
+        return Refusal(
+            "unknown_track", f"track = {shown(o.track)}: expected one of {list(usable_length_m)}"
+        )
+    for name, value, unit in (
+        ("stamp", o.stamp_s, "s since the epoch"),
+        ("free_length", o.free_length_m, "m"),
+    ):
+        if not math.isfinite(value):
+            return Refusal("non_finite", f"{name} = {value} {unit}: expected a finite number")
+    if o.stamp_s <= 0:
+        return Refusal("non_finite", f"stamp = {o.stamp_s} s: expected a time after the epoch")
+    if o.stamp_s > now_s + future_tolerance_s:
+        return Refusal(
+            "future_stamp",
+            f"stamp {o.stamp_s - now_s:.3f} s ahead of the node's clock: expected at most "
+            f"release.future_tolerance_s = {future_tolerance_s:g} s",
+        )
+    length = usable_length_m[o.track]
+    if not 0.0 <= o.free_length_m <= length + 1.0:
+        return Refusal(
+            "bad_free_length",
+            f"free_length = {o.free_length_m:g} m: expected [0, {length:g}] m, track "
+            f"{o.track}'s length from its clearance point",
+        )
+    return None

@@ -1,13 +1,14 @@
 """Decisions on one cut's ensemble: the published percentiles, the risks and their flags.
 
-:func:`envelope_of` turns an ensemble run into the :class:`Envelope` the node publishes;
-:func:`catch_up_gap_p05_s` compares a cut with the one released before it; :func:`status_of`
-sets the status bits from the probabilities and the configured limits.
+:func:`envelope_of` turns an ensemble run over a cut's route into the :class:`Envelope` the
+node publishes; :func:`status_of` sets the status bits from the probabilities, the track
+fill and the configured limits.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,10 +18,28 @@ from hump_predictor.physics.dynamics import EnsembleRun
 from hump_predictor.physics.inputs import Loading, SampleSet
 from hump_predictor.service.envelope import Envelope, Status
 from hump_predictor.service.events import Release
+from hump_predictor.service.routing import CutPlan
+from hump_predictor.service.track_fill import FillStatus
 from hump_predictor.service.wind import WindEstimate, WindStatus
 from hump_predictor.uncertainty.ensemble import percentiles, summarise
 
 PERCENTILES = (5.0, 50.0, 95.0)
+
+
+@dataclass(frozen=True)
+class CatchUp:
+    """The catch-up check of a cut against the one released before it.
+
+    Attributes
+    ----------
+    gap_p05_s : float
+        P5 time gap [s]; see :func:`hump_predictor.service.routing.catch_up`.
+    where : str
+        The parting switch, the track (same track), or "".
+    """
+
+    gap_p05_s: float = math.nan
+    where: str = ""
 
 
 def envelope_of(
@@ -28,7 +47,9 @@ def envelope_of(
     wind: WindEstimate,
     inputs: SampleSet,
     run: EnsembleRun,
-    gap_s: float,
+    plan: CutPlan,
+    catch_up: CatchUp,
+    fill: FillStatus,
     cfg: PredictorConfig,
     extra: Status = Status.OK,
 ) -> Envelope:
@@ -42,27 +63,31 @@ def envelope_of(
     inputs : SampleSet
         The ensemble's samples (n of them).
     run : EnsembleRun
-        Their integration over the report chainages.
-    gap_s : float
-        P5 time gap to the preceding cut at the switches [s]; NaN when there is none.
+        Their integration over ``plan.profile``'s report points.
+    plan : CutPlan
+        The cut's route and coupling point.
+    catch_up : CatchUp
+    fill : FillStatus
+        How far the track's fill could be trusted when the coupling point was set.
     cfg : PredictorConfig
     extra : Status
         Bits to add (UPDATED_FROM_MEASUREMENT for an updated envelope).
     """
     dec = cfg.decision
-    summary = summarise(cfg.profile, run, None, PERCENTILES, 0)
+    profile = plan.profile
+    summary = summarise(profile, run, None, PERCENTILES, 0)
     speed = np.where(run.arrived, run.speed_mps, 0.0)
-    overspeed = float(np.mean(speed[:, dec.coupling_index] > dec.max_coupling_speed_mps))
-    entry = speed[:, dec.retarder_indices[0]]
-    excess = np.maximum(entry**2 - dec.retarder_exit_speeds_mps[0] ** 2, 0.0)
-    demand = percentiles(
-        (0.5 * inputs.mass_kg * (1.0 + inputs.kappa) * excess)[:, None], (50.0, 95.0)
+    coupling = plan.coupling_index
+    overspeed = float(np.mean(speed[:, coupling] > dec.max_coupling_speed_mps))
+    demand_p50, demand_p95 = _first_retarder_demand_j(inputs, speed, plan)
+    status = extra | status_of(
+        release, wind, summary.arrival_probability[coupling], overspeed, catch_up, fill, cfg
     )
     return Envelope(
         cut_id=release.cut_id,
         stamp_s=release.stamp_s,
-        chainage_name=cfg.profile.chainage_names,
-        chainage_m=cfg.profile.chainage_m,
+        chainage_name=profile.chainage_names,
+        chainage_m=profile.chainage_m,
         speed_mps=summary.speed_mps,
         time_s=summary.time_s,
         energy_j=summary.energy_j,
@@ -70,58 +95,40 @@ def envelope_of(
         wind_along_track_mps=wind.mean_mps,
         coupling_speed_limit_mps=dec.max_coupling_speed_mps,
         coupling_overspeed_probability=overspeed,
-        retarder_energy_p50_j=float(demand[0, 0]),
-        retarder_energy_p95_j=float(demand[1, 0]),
-        catch_up_gap_p05_s=gap_s,
+        retarder_energy_p50_j=demand_p50,
+        retarder_energy_p95_j=demand_p95,
+        catch_up_gap_p05_s=catch_up.gap_p05_s,
         season=cfg.calibration.active.season,
         calibration_id=cfg.calibration.active.calibration_id,
         samples=int(run.speed_mps.shape[0]),
-        status=extra
-        | status_of(release, wind, summary.arrival_probability, overspeed, gap_s, cfg),
+        status=status,
+        destination_track=plan.route.track,
+        coupling_chainage_m=plan.coupling_chainage_m,
+        catch_up_switch=catch_up.where,
     )
 
 
-def catch_up_gap_p05_s(
-    stamp_s: float,
-    switch_times_s: NDArray[np.float64],
-    previous: tuple[float, NDArray[np.float64]] | None,
-    seed: tuple[int, int],
-) -> float:
-    """Smallest P5 time gap to the preceding cut over the switch chainages [s].
-
-    Parameters
-    ----------
-    stamp_s : float
-        Release time of this cut [s since the epoch].
-    switch_times_s : ndarray, shape (n, k)
-        Travel time of each sample from the release to each switch [s].
-    previous : (float, ndarray of shape (m, k)) or None
-        Release time [s since the epoch] and switch times [s] of the cut released before.
-    seed : (int, int)
-        This cut's ensemble seed; the pairing of samples is drawn from it.
-
-    Returns
-    -------
-    float
-        NaN when there is no preceding cut or no switch.
-    """
-    if previous is None or switch_times_s.shape[1] == 0:
-        return math.nan
-    prev_stamp_s, prev_times_s = previous
-    # independent cuts: pair samples at random
-    order = np.random.default_rng([*seed, 1]).permutation(prev_times_s.shape[0])
-    count = min(prev_times_s.shape[0], switch_times_s.shape[0])
-    gaps = (stamp_s - prev_stamp_s) + switch_times_s[:count] - prev_times_s[order[:count]]
-    p05 = percentiles(gaps, (5.0,))[0]
-    return float(np.nanmin(p05)) if np.isfinite(p05).any() else math.nan
+def _first_retarder_demand_j(
+    inputs: SampleSet, speed_mps: NDArray[np.float64], plan: CutPlan
+) -> tuple[float, float]:
+    """P50 and P95 of the energy the route's first retarder removes [J], rotating share in."""
+    if not plan.speed_caps_mps:
+        return 0.0, 0.0
+    index = min(plan.speed_caps_mps)
+    excess = np.maximum(speed_mps[:, index] ** 2 - plan.speed_caps_mps[index] ** 2, 0.0)
+    demand = percentiles(
+        (0.5 * inputs.mass_kg * (1.0 + inputs.kappa) * excess)[:, None], (50.0, 95.0)
+    )
+    return float(demand[0, 0]), float(demand[1, 0])
 
 
 def status_of(
     release: Release,
     wind: WindEstimate,
-    arrival: NDArray[np.float64],
+    coupling_arrival: float,
     overspeed: float,
-    gap_s: float,
+    catch_up: CatchUp,
+    fill: FillStatus,
     cfg: PredictorConfig,
 ) -> Status:
     """The status bits of an envelope.
@@ -130,12 +137,12 @@ def status_of(
     ----------
     release : Release
     wind : WindEstimate
-    arrival : ndarray, shape (k,)
-        Probability of arriving at each report chainage [-].
+    coupling_arrival : float
+        Probability of reaching the coupling point [-].
     overspeed : float
         P(coupling speed above the limit) [-].
-    gap_s : float
-        P5 time gap to the preceding cut [s]; NaN when there is none.
+    catch_up : CatchUp
+    fill : FillStatus
     cfg : PredictorConfig
     """
     dec = cfg.decision
@@ -150,10 +157,14 @@ def status_of(
         status |= Status.OVERRIDE_APPLIED
     if overspeed > dec.max_overspeed_probability:
         status |= Status.OVERSPEED_RISK
-    if 1.0 - arrival[dec.coupling_index] > dec.max_stall_probability:
+    if 1.0 - coupling_arrival > dec.max_stall_probability:
         status |= Status.STALL_RISK
-    if arrival[dec.coupling_index] < dec.min_arrival_probability:
+    if coupling_arrival < dec.min_arrival_probability:
         status |= Status.LOW_ARRIVAL_PROBABILITY
-    if math.isfinite(gap_s) and gap_s < dec.min_headway_s:
+    if catch_up.gap_p05_s < dec.min_headway_s:  # NaN compares False: no preceding cut
         status |= Status.CATCH_UP_RISK
+    if fill is FillStatus.STALE:
+        status |= Status.TRACK_FILL_STALE
+    if fill is FillStatus.UNKNOWN:
+        status |= Status.TRACK_FILL_UNKNOWN
     return status

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from hump_predictor.params.season import SeasonCalibration
 from hump_predictor.service.metrics import RunningMetrics
+from hump_predictor.service.track_fill import FillEstimate, FillStatus
 from hump_predictor.service.wind import WindEstimate, WindStatus
 
 
@@ -54,8 +55,10 @@ def diagnostic_reports(
     horizon_s: float,
     metrics: Mapping[tuple[str, str], RunningMetrics],
     active: SeasonCalibration,
+    group_metrics: Mapping[str, RunningMetrics],
+    tracks: Mapping[str, FillEstimate],
 ) -> list[DiagnosticReport]:
-    """Wind, release, calibration and validation statuses at ``now_s``.
+    """Wind, release, track, calibration and validation statuses at ``now_s``.
 
     Parameters
     ----------
@@ -71,6 +74,10 @@ def diagnostic_reports(
     metrics : mapping of (loading, season) to RunningMetrics
     active : SeasonCalibration
         The calibration in force.
+    group_metrics : mapping of str to RunningMetrics
+        Scores by route group (the group retarder a route passes).
+    tracks : mapping of str to FillEstimate
+        Each track's fill now.
     """
     counts = {k: str(v) for k, v in sorted(counters.items())}
     wind_level = "OK" if wind.status is WindStatus.OK else "WARN"
@@ -93,8 +100,9 @@ def diagnostic_reports(
         level, message = "ERROR", f"no envelope for {failure[1]}"
     release_values = {k: v for k, v in counts.items() if not k.startswith("wind_")}
     scores: dict[str, str] = {}
-    for (loading, season), m in sorted(metrics.items()):
-        prefix = f"{season}.{loading}"
+    named = [(f"{season}.{loading}", m) for (loading, season), m in sorted(metrics.items())]
+    named += [(f"group.{group}", m) for group, m in sorted(group_metrics.items())]
+    for prefix, m in named:
         scores.update(
             {
                 f"{prefix}.n": str(m.count),
@@ -104,9 +112,25 @@ def diagnostic_reports(
                 f"{prefix}.coverage_p05_p95": f"{m.coverage:.3f}",
             }
         )
+    track_values: dict[str, str] = {}
+    for track, fill in tracks.items():
+        track_values.update(
+            {
+                f"{track}.free_length_m": f"{fill.free_length_m:.1f}",
+                f"{track}.status": fill.status.value,
+                f"{track}.age_s": f"{fill.age_s:.1f}",
+                f"{track}.pending_cuts": str(fill.pending_cuts),
+            }
+        )
+    track_values.update({k: v for k, v in counts.items() if k.startswith("occupancy_")})
+    doubtful = [t for t, fill in tracks.items() if fill.status is not FillStatus.OK]
+    track_level = "WARN" if doubtful else "OK"
+    track_message = f"fill stale or unknown: {', '.join(doubtful)}" if doubtful else "tracks"
+    release_values = {k: v for k, v in release_values.items() if not k.startswith("occupancy_")}
     return [
         DiagnosticReport("wind", wind_level, f"wind {wind.status.value}", wind_values),
         DiagnosticReport("releases", level, message, release_values),
+        DiagnosticReport("tracks", track_level, track_message, track_values),
         DiagnosticReport(
             "calibration",
             "OK",

@@ -6,6 +6,7 @@ Status bits equal the SpeedEnvelope.msg constants (a test checks it).
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,11 +27,13 @@ class Status(enum.IntFlag):
     LOW_ARRIVAL_PROBABILITY = 64
     LOADING_UNKNOWN_PRIOR = 128
     OVERRIDE_APPLIED = 256
+    TRACK_FILL_STALE = 512
+    TRACK_FILL_UNKNOWN = 1024
 
 
 @dataclass(frozen=True)
 class Envelope:
-    """Percentile envelope of one cut at the report chainages.
+    """Percentile envelope of one cut at the report chainages of its route.
 
     Attributes
     ----------
@@ -42,7 +45,8 @@ class Envelope:
         [m from the release point].
     speed_mps, time_s, energy_j : ndarray, shape (3, k)
         P5, P50 and P95 of speed [m/s], time after release [s] and translational
-        kinetic energy [J].  Times are over the arriving samples; NaN where none arrive.
+        kinetic energy [J].  Every percentile is over the whole ensemble: a time percentile
+        p is NaN where fewer than p % of the samples arrive.
     arrival_probability : ndarray, shape (k,)
         [-].
     wind_along_track_mps : float
@@ -53,10 +57,22 @@ class Envelope:
         Energy the retarder must remove to reach its target exit speed, rotating
         share included [J].
     catch_up_gap_p05_s : float
-        Smallest P5 time gap to the preceding cut at a switch [s]; NaN when none.
+        P5 of the time gap to the preceding cut at ``catch_up_switch`` [s]: at a parting
+        switch, this cut's arrival less the preceding cut's clearing of it and the switch
+        throw time; on the same track, this cut's arrival at its coupling point less the
+        preceding cut's.  NaN when there is no preceding cut (or this cut does not get
+        there); -inf when the preceding cut may stop before it clears the way (more than
+        5 % of the sample pairs).
     season, calibration_id : str
     samples : int
     status : Status
+    destination_track : str
+        The classification track of the route.
+    coupling_chainage_m : float
+        This cut's coupling point [m from the release point], from the track's fill.
+    catch_up_switch : str
+        The parting switch the gap was checked at, the track name when both cuts go to the
+        same track, or empty without a preceding cut.
     """
 
     cut_id: str
@@ -77,6 +93,9 @@ class Envelope:
     calibration_id: str
     samples: int
     status: Status
+    destination_track: str = ""
+    coupling_chainage_m: float = math.nan
+    catch_up_switch: str = ""
 
 
 def guard(envelope: Envelope, max_speed_mps: float = MAX_SPEED_MPS) -> list[str]:
@@ -110,8 +129,8 @@ def guard(envelope: Envelope, max_speed_mps: float = MAX_SPEED_MPS) -> list[str]
     if not (np.isfinite(p) and 0 <= p <= 1):
         problems.append("coupling_overspeed_probability outside [0, 1]")
     gap = envelope.catch_up_gap_p05_s
-    if np.isinf(gap):
-        problems.append("catch_up_gap_p05_s infinite")
+    if np.isposinf(gap):  # -inf is meaningful: the preceding cut may block the way
+        problems.append("catch_up_gap_p05_s +infinite")
     return problems
 
 

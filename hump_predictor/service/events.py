@@ -58,6 +58,9 @@ class Release:
         Override [m^2]; NaN means use the configured value.
     drag_coefficient : float
         Override [-]; NaN means use the configured value.
+    destination_track : str
+        The classification track the cut is routed to.  A later release of the same cut_id
+        with a higher sequence and another track re-routes the cut.
     """
 
     stamp_s: float
@@ -69,6 +72,7 @@ class Release:
     loading: Loading | int
     frontal_area_m2: float = math.nan
     drag_coefficient: float = math.nan
+    destination_track: str = ""
 
 
 @dataclass(frozen=True)
@@ -91,3 +95,25 @@ class Measurement:
     detector_id: str
     chainage_m: float
     speed_mps: float
+
+
+@dataclass(frozen=True)
+class Occupancy:
+    """One occupancy report of a classification track (track circuits or operators).
+
+    Attributes
+    ----------
+    stamp_s : float
+        When it was valid [s since epoch].
+    track : str
+        The classification track.
+    free_length_m : float
+        From the track's clearance point to the last standing wagon [m].
+    wagons_standing : int
+        Wagons standing on the track [-].
+    """
+
+    stamp_s: float
+    track: str
+    free_length_m: float
+    wagons_standing: int

@@ -11,24 +11,31 @@ from __future__ import annotations
 
 import math
 from collections import Counter, OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
-from numpy.typing import NDArray
 
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.physics.dynamics import EnsembleRun
 from hump_predictor.physics.inputs import MIN_MASS_KG, Loading, SampleSet
-from hump_predictor.service.admission import Refusal, check_measurement, check_release
-from hump_predictor.service.decisions import catch_up_gap_p05_s, envelope_of
+from hump_predictor.physics.yard import BrakingPosition
+from hump_predictor.service.admission import (
+    Refusal,
+    check_measurement,
+    check_occupancy,
+    check_release,
+)
+from hump_predictor.service.decisions import CatchUp, envelope_of
 from hump_predictor.service.diagnostics import (
     DiagnosticReport,
     ReleaseActivity,
     diagnostic_reports,
 )
 from hump_predictor.service.envelope import Envelope, Status, guard
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 from hump_predictor.service.metrics import RunningMetrics
+from hump_predictor.service.routing import CutPlan, Passage, catch_up, plan_cut
+from hump_predictor.service.track_fill import FillStatus, TrackFill
 from hump_predictor.service.update import Posterior, update
 from hump_predictor.service.wind import WindEstimate, WindEstimator
 from hump_predictor.uncertainty.distributions import Distribution, Fixed, TruncatedNormal
@@ -111,6 +118,10 @@ class CutEnsemble:
         The samples.
     run : EnsembleRun
         Their integration over the report chainages.
+    plan : CutPlan
+        The route and coupling point it was run for.
+    fill : FillStatus
+        How far the track's fill could be trusted then.
     """
 
     spec: EnsembleSpec
@@ -118,12 +129,18 @@ class CutEnsemble:
     wind: WindEstimate
     inputs: SampleSet
     run: EnsembleRun
+    plan: CutPlan
+    fill: FillStatus
 
 
 @dataclass
 class _CutRecord:
     release: Release
     envelope: Envelope
+    plan: CutPlan
+    # the cut released before this one, for the catch-up check of a re-routed cut
+    predecessor: Passage | None
+    catch_up: CatchUp
     measured: set[str] = field(default_factory=set)
 
 
@@ -147,7 +164,14 @@ class Predictor:
         self._ensembles: OrderedDict[str, CutEnsemble] = OrderedDict()
         self._sequences: OrderedDict[int, None] = OrderedDict()
         self._last_sequence: int | None = None
-        self._previous_switch_times: tuple[float, NDArray[np.float64]] | None = None
+        self._previous: Passage | None = None
+        self._routes = {track: config.yard.route(track) for track in config.yard.tracks}
+        self.fill = TrackFill(
+            {t: r.length_m - r.clearance_m for t, r in self._routes.items()},
+            config.track.unknown_free_share,
+            config.track.stale_after_s,
+        )
+        self.group_metrics: dict[str, RunningMetrics] = {}
         self._start_s = start_s
         self._last_release_s = -math.inf
         self._last_gap_s = -math.inf
@@ -162,6 +186,8 @@ class Predictor:
         """Use ``config`` from the next event on (the caller never interleaves events)."""
         self._config = config
         self.wind.config = config.wind
+        self.fill.unknown_free_share = config.track.unknown_free_share
+        self.fill.stale_after_s = config.track.stale_after_s
 
     # -- wind ------------------------------------------------------------------------------
     def on_wind(self, sample: WindSample, now_s: float) -> str | None:
@@ -183,27 +209,46 @@ class Predictor:
             Receive time [s since epoch].
         """
         self.counters["releases_received"] += 1
+        cfg = self._config
         refusal = check_release(
             release,
             now_s,
-            self._config.release.future_tolerance_s,
-            self._config.release.max_age_s,
+            cfg.release.future_tolerance_s,
+            cfg.release.max_age_s,
+            cfg.yard.tracks,
         )
-        if refusal is None and (
-            release.cut_id in self._recent or release.sequence in self._sequences
-        ):
+        earlier = self._recent.get(release.cut_id)
+        rerouted = (
+            refusal is None
+            and earlier is not None
+            and release.sequence > earlier.release.sequence
+            and release.sequence not in self._sequences
+            and release.destination_track != earlier.release.destination_track
+        )
+        if refusal is None and not rerouted and (earlier or release.sequence in self._sequences):
             refusal = Refusal(
                 "duplicate",
                 f"cut_id {release.cut_id!r} or sequence {release.sequence} was already predicted",
             )
+        if rerouted:
+            assert earlier is not None
+            refusal = self._too_late(earlier, release.destination_track, now_s)
         if refusal:
             self.counters[f"release_rejected.{refusal.reason}"] += 1
             return ReleaseOutcome(None, rejected=refusal.reason, detail=refusal.detail)
         self._last_release_s = now_s
         self._track_sequence(release.sequence, now_s)
-        wind = self.wind.estimate(release.stamp_s)
+        if rerouted:
+            assert earlier is not None
+            # the cut is already rolling: its release is the original one, on another track
+            cut = replace(earlier.release, destination_track=release.destination_track)
+            predecessor = earlier.predecessor
+            self.fill.forget(cut.cut_id)
+        else:
+            cut, predecessor = release, self._previous
+        wind = self.wind.estimate(cut.stamp_s)
         try:
-            envelope, switch_times = self._predict(release, wind)
+            envelope, passage, check = self._predict(cut, wind, predecessor, now_s)
         except Exception as err:  # any failure must be counted, never raised
             self.counters["computation_failures"] += 1
             self._last_failure = (now_s, f"{release.cut_id}: {type(err).__name__}: {err}")
@@ -213,9 +258,26 @@ class Predictor:
             self.counters["guard_failures"] += 1
             self._last_failure = (now_s, f"{release.cut_id}: guard: {'; '.join(problems)}")
             return ReleaseOutcome(None, problems=tuple(problems), wind=wind)
-        self._remember(release, envelope, switch_times)
+        self._remember(cut, release.sequence, envelope, passage, predecessor, check, rerouted)
         self.counters["envelopes"] += 1
+        if rerouted:
+            self.counters["reroutes"] += 1
         return ReleaseOutcome(envelope, wind=wind)
+
+    def _too_late(self, earlier: _CutRecord, track: str, now_s: float) -> Refusal | None:
+        """A re-route that reaches the service after the cut passed the parting switch."""
+        switch = self._config.yard.parting_switch(earlier.release.destination_track, track)
+        if switch is None:
+            return None
+        env = earlier.envelope
+        passed_s = env.stamp_s + float(env.time_s[1, env.chainage_name.index(switch.name)])
+        if now_s > passed_s:  # NaN (never gets there) compares False: still in time
+            return Refusal(
+                "reroute_too_late",
+                f"destination_track = {track!r}: cut {earlier.release.cut_id!r} passed the "
+                f"parting switch {switch.name} (P50) {now_s - passed_s:.1f} s ago",
+            )
+        return None
 
     def _track_sequence(self, sequence: int, now_s: float) -> None:
         last = self._last_sequence
@@ -252,43 +314,96 @@ class Predictor:
             air_density_kgpm3=Fixed(self._config.physics.air_density_kgpm3),
         )
 
-    def _predict(self, release: Release, wind: WindEstimate) -> tuple[Envelope, np.ndarray]:
+    def _plan(self, track: str, now_s: float) -> tuple[CutPlan, FillStatus]:
+        """The route and coupling point of a cut to ``track`` released at ``now_s``."""
         cfg = self._config
-        dec = cfg.decision
+        fill = self.fill.estimate(track, now_s)
+        plan = plan_cut(
+            self._routes[track],
+            fill.free_length_m - fill.pending_length_m,
+            cfg.track.safety_margin_m,
+            cfg.decision.retarder_exit_speeds_mps,
+        )
+        return plan, fill.status
+
+    def _predict(
+        self, release: Release, wind: WindEstimate, predecessor: Passage | None, now_s: float
+    ) -> tuple[Envelope, Passage, CatchUp]:
+        cfg = self._config
         spec = self.spec_for(release, wind)
         seed = (cfg.ensemble.seed, int(release.sequence))
+        plan, fill = self._plan(release.destination_track, now_s)
         inputs, run = simulate(
-            cfg.profile,
+            plan.profile,
             spec,
             cfg.ensemble.samples,
             seed,
             step_m=cfg.ensemble.step_m,
-            speed_caps_mps=dec.speed_caps_mps,
+            speed_caps_mps=plan.speed_caps_mps,
             gravity_mps2=cfg.physics.gravity_mps2,
         )
-        switch_times = run.time_s[:, list(dec.switch_indices)]
-        gap = catch_up_gap_p05_s(release.stamp_s, switch_times, self._previous_switch_times, seed)
-        envelope = envelope_of(release, wind, inputs, run, gap, cfg)
-        self._ensembles[release.cut_id] = CutEnsemble(spec, seed, wind, inputs, run)
-        return envelope, switch_times
+        length_m = release.wagon_count * cfg.track.wagon_length_m
+        passage = Passage(release.stamp_s, plan, run.time_s, run.speed_mps, length_m)
+        gap_s, where = catch_up(
+            predecessor, passage, cfg.yard, cfg.decision.switch_throw_time_s, seed
+        )
+        check = CatchUp(gap_s, where)
+        envelope = envelope_of(release, wind, inputs, run, plan, check, fill, cfg)
+        self._ensembles[release.cut_id] = CutEnsemble(spec, seed, wind, inputs, run, plan, fill)
+        return envelope, passage, check
 
-    def _remember(self, release: Release, envelope: Envelope, switch_times: np.ndarray) -> None:
+    def _remember(
+        self,
+        release: Release,
+        sequence: int,
+        envelope: Envelope,
+        passage: Passage,
+        predecessor: Passage | None,
+        check: CatchUp,
+        rerouted: bool,
+    ) -> None:
         limit = self._config.release.history
-        self._recent[release.cut_id] = _CutRecord(release, envelope)
-        self._sequences[release.sequence] = None
+        self._recent[release.cut_id] = _CutRecord(
+            release, envelope, passage.plan, predecessor, check
+        )
+        self._sequences[sequence] = None
         while len(self._recent) > limit:
             self._recent.popitem(last=False)
         while len(self._sequences) > limit:
             self._sequences.popitem(last=False)
         while len(self._ensembles) > UPDATE_HISTORY:
             self._ensembles.popitem(last=False)
-        self._previous_switch_times = (release.stamp_s, switch_times)
+        if not rerouted:
+            self._previous = passage
+        self.fill.expect(
+            release.destination_track,
+            release.cut_id,
+            passage.length_m,
+            release.stamp_s + _coupling_time_s(envelope),
+        )
+
+    # -- track occupancy -------------------------------------------------------------------
+    def on_occupancy(self, report: Occupancy, now_s: float) -> str | None:
+        """Take a track's occupancy report; return the rejection reason, if any (counted)."""
+        self.counters["occupancy_received"] += 1
+        refusal = check_occupancy(
+            report,
+            now_s,
+            self._config.release.future_tolerance_s,
+            {t: self.fill.usable_length_m(t) for t in self.fill.tracks},
+        )
+        if refusal:
+            self.counters[f"occupancy_rejected.{refusal.reason}"] += 1
+            return refusal.reason
+        self.fill.on_occupancy(report)
+        return None
 
     # -- measurements ----------------------------------------------------------------------
     def on_measurement(self, m: Measurement, now_s: float) -> MatchOutcome:
         """Score a measured speed against its cut's release-time envelope."""
         self.counters["measurements_received"] += 1
-        refusal = check_measurement(m, self._config.profile.length_m)
+        longest_m = max(r.length_m for r in self._routes.values())
+        refusal = check_measurement(m, longest_m)
         record = self._recent.get(m.cut_id) if refusal is None else None
         if refusal is None and record is None:
             refusal = Refusal("unknown_cut", f"cut_id {m.cut_id!r}: no recent release of that cut")
@@ -322,7 +437,11 @@ class Predictor:
         loading = Loading(record.release.loading).label
         key = (loading, env.season)
         self.metrics.setdefault(key, RunningMetrics()).add(error, inside)
+        group = route_group(record.plan)
+        self.group_metrics.setdefault(group, RunningMetrics()).add(error, inside)
         self.counters["measurements_scored"] += 1
+        if m.chainage_m >= record.plan.coupling_chainage_m - self._config.track.safety_margin_m:
+            self.fill.confirm(m.cut_id, m.stamp_s)  # it has reached its coupling point
         updated, posterior = self._update(record, m)
         return MatchOutcome(
             None, (p05, p50, p95), error, inside, loading, env.season, updated, posterior
@@ -339,6 +458,7 @@ class Predictor:
         try:
             post, run, posterior, reason = update(
                 cfg,
+                kept.plan,
                 record.release,
                 kept.spec,
                 kept.seed,
@@ -355,7 +475,9 @@ class Predictor:
                 kept.wind,
                 post,
                 run,
-                record.envelope.catch_up_gap_p05_s,
+                kept.plan,
+                record.catch_up,
+                kept.fill,
                 cfg,
                 Status.UPDATED_FROM_MEASUREMENT,
             )
@@ -385,7 +507,22 @@ class Predictor:
             self._config.release.stale_after_s,
             self.metrics,
             self._config.calibration.active,
+            self.group_metrics,
+            {t: self.fill.estimate(t, now_s) for t in self.fill.tracks},
         )
+
+
+def route_group(plan: CutPlan) -> str:
+    """The route group of a cut: its group retarder (the tracks behind it), or ``all``."""
+    groups = [r.name for r in plan.route.retarders if r.position is BrakingPosition.GROUP]
+    return groups[0] if groups else "all"
+
+
+def _coupling_time_s(envelope: Envelope) -> float:
+    """P50 time after release at the coupling point [s]; for a cut predicted to stop short,
+    the last P50 time it is predicted to pass (it stands on its track from then on)."""
+    times = envelope.time_s[1][np.isfinite(envelope.time_s[1])]
+    return float(times[-1]) if times.size else 0.0
 
 
 def _measured(value: float, sigma: float, lower: float) -> Distribution:

@@ -17,6 +17,8 @@ import enum
 import math
 from dataclasses import dataclass, field
 
+from hump_predictor.service.events import Occupancy
+
 
 class FillStatus(enum.Enum):
     """How much a free length can be trusted."""
@@ -24,28 +26,6 @@ class FillStatus(enum.Enum):
     OK = "ok"
     STALE = "stale"
     UNKNOWN = "unknown"
-
-
-@dataclass(frozen=True)
-class Occupancy:
-    """One occupancy report of a classification track.
-
-    Attributes
-    ----------
-    stamp_s : float
-        When it was valid [s since the epoch].
-    track : str
-        The classification track.
-    free_length_m : float
-        From the track's clearance point to the last standing wagon [m].
-    wagons_standing : int
-        Wagons standing on the track [-].
-    """
-
-    stamp_s: float
-    track: str
-    free_length_m: float
-    wagons_standing: int
 
 
 @dataclass(frozen=True)
@@ -61,12 +41,16 @@ class FillEstimate:
         Age of the last report [s]; inf when there was none.
     pending_cuts : int
         Cuts predicted to be on their way to this track, not yet counted as standing.
+    pending_length_m : float
+        Their length [m]: the free length a cut released now will find is
+        ``free_length_m - pending_length_m``.
     """
 
     free_length_m: float
     status: FillStatus
     age_s: float
     pending_cuts: int
+    pending_length_m: float
 
 
 @dataclass
@@ -94,6 +78,11 @@ class TrackFill:
         [-], in [0, 1].
     stale_after_s : float
         Age of a report after which the estimate is STALE [s].
+
+    Attributes
+    ----------
+    unknown_free_share, stale_after_s : float
+        As given; the service sets them again when its configuration changes.
     """
 
     def __init__(
@@ -103,8 +92,8 @@ class TrackFill:
         stale_after_s: float,
     ) -> None:
         self._tracks = {name: _Track(length) for name, length in usable_length_m.items()}
-        self._unknown_free_share = unknown_free_share
-        self._stale_after_s = stale_after_s
+        self.unknown_free_share = unknown_free_share
+        self.stale_after_s = stale_after_s
 
     @property
     def tracks(self) -> tuple[str, ...]:
@@ -114,6 +103,10 @@ class TrackFill:
     def usable_length_m(self, track: str) -> float:
         """From the clearance point to the track's end [m]."""
         return self._tracks[track].usable_length_m
+
+    def has_report(self, track: str) -> bool:
+        """Whether an occupancy report of ``track`` was ever received."""
+        return self._tracks[track].report is not None
 
     def on_occupancy(self, report: Occupancy) -> None:
         """Replace the track's estimate by a (validated) report.
@@ -153,14 +146,15 @@ class TrackFill:
         state = self._tracks[track]
         if state.report is None:
             base, status, age = (
-                self._unknown_free_share * state.usable_length_m,
+                self.unknown_free_share * state.usable_length_m,
                 FillStatus.UNKNOWN,
                 math.inf,
             )
         else:
             age = now_s - state.report.stamp_s
             base = state.report.free_length_m
-            status = FillStatus.STALE if age > self._stale_after_s else FillStatus.OK
+            status = FillStatus.STALE if age > self.stale_after_s else FillStatus.OK
         standing = [a for a in state.arrivals.values() if a.at_s <= now_s]
+        pending = [a for a in state.arrivals.values() if a.at_s > now_s]
         free = max(base - sum(a.length_m for a in standing), 0.0)
-        return FillEstimate(free, status, age, len(state.arrivals) - len(standing))
+        return FillEstimate(free, status, age, len(pending), sum(a.length_m for a in pending))

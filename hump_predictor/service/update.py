@@ -25,6 +25,7 @@ from hump_predictor.physics.dynamics import EnsembleRun, integrate_distance
 from hump_predictor.physics.inputs import SampleSet
 from hump_predictor.physics.profile import Chainage, Profile
 from hump_predictor.service.events import Measurement, Release
+from hump_predictor.service.routing import CutPlan
 from hump_predictor.uncertainty.ensemble import EnsembleSpec, simulate
 
 DETECTOR = "__detector__"
@@ -72,6 +73,7 @@ def systematic_resample(weights: np.ndarray, rng: np.random.Generator) -> np.nda
 
 def update(
     cfg: PredictorConfig,
+    plan: CutPlan,
     release: Release,
     spec: EnsembleSpec,
     seed: tuple[int, int],
@@ -85,6 +87,8 @@ def update(
     ----------
     cfg : PredictorConfig
         The configuration the cut was predicted with.
+    plan : CutPlan
+        The cut's route, coupling point and retarder caps.
     release : Release
     spec, seed : EnsembleSpec, tuple of int
         The release-time ensemble's inputs and seed.
@@ -101,20 +105,18 @@ def update(
     SampleSet or None
         The posterior samples (resampled inputs).
     EnsembleRun or None
-        Their states at ``cfg.profile``'s chainages.
+        Their states at ``plan.profile``'s chainages.
     Posterior or None
     str or None
         Why no update was made: ``nothing_ahead``, ``no_sample_reaches``.
     """
-    profile = cfg.profile
+    profile = plan.profile
     c = measurement.chainage_m
     if c >= profile.chainage_m[-1]:
         return None, None, None, "nothing_ahead"
     aug, det = with_detector(profile, c)
     inserted = aug is not profile
-    caps = {
-        (i + 1 if inserted and i >= det else i): v for i, v in cfg.decision.speed_caps_mps.items()
-    }
+    caps = {(i + 1 if inserted and i >= det else i): v for i, v in plan.speed_caps_mps.items()}
     n = cfg.ensemble.samples
     step = cfg.ensemble.step_m
     gravity = cfg.physics.gravity_mps2
@@ -163,7 +165,7 @@ def update(
         step_m=step,
         start_chainage_m=c,
         start_time_s=start_time,
-        speed_caps_mps=cfg.decision.speed_caps_mps,
+        speed_caps_mps=plan.speed_caps_mps,
     )
     keep = [j for j, name in enumerate(aug.chainage_names) if not (inserted and j == det)]
     behind = profile.chainage_m <= c

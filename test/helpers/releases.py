@@ -5,12 +5,13 @@ from __future__ import annotations
 from hump_predictor.physics.inputs import Loading
 from hump_predictor.service.events import Release
 
-# A loaded one-wagon cut of 68 t released at 0.8 m/s.
+# A loaded one-wagon cut of 68 t released at 0.8 m/s to track 3 of the default yard.
 DEFAULTS: dict[str, object] = {
     "speed_mps": 0.8,
     "mass_kg": 68_000.0,
     "wagon_count": 1,
     "loading": Loading.LOADED,
+    "destination_track": "3",
 }
 
 

@@ -8,9 +8,14 @@ import pytest
 from hump_predictor_msgs.msg import SpeedEnvelope
 
 from hump_predictor.checks import InputError
-from hump_predictor.params.config import PredictorConfig, check_value, parameters_from_file
+from hump_predictor.params.config import (
+    DEFAULT_YARD_FILE,
+    PredictorConfig,
+    check_value,
+    parameters_from_file,
+)
 from hump_predictor.params.declarations import Kind, ParameterSpec, defaults, parameter_table
-from hump_predictor.physics.profile import default_yard
+from hump_predictor.physics.yard import Yard
 from hump_predictor.ros.node import descriptor
 from hump_predictor.service.envelope import Status
 
@@ -94,8 +99,7 @@ def test_a_wrong_declaration_fails_at_import(
 def test_structural_parameters_are_read_only() -> None:
     table = parameter_table()
     for name in (
-        "profile.section_length_m",
-        "profile.chainage_m",
+        "yard.file",
         "track_bearing_deg",
         "physics.gravity_mps2",
         "calibration.seasons",
@@ -104,12 +108,27 @@ def test_structural_parameters_are_read_only() -> None:
     assert not table["calibration.active_season"].read_only
 
 
-def test_default_profile_is_the_embedded_default_yard() -> None:
+def test_the_default_yard_is_the_embedded_one() -> None:
     config = PredictorConfig.from_parameters(parameters_from_file(CONFIG))
-    assert config.profile == default_yard()
-    assert len(config.profile.chainages) >= 8
-    assert config.profile.sections[0].length_m == 60.0
-    assert config.profile.sections[0].gradient_permille == 18.0
+    assert config.yard == Yard.from_file(DEFAULT_YARD_FILE)
+    assert len(config.yard.tracks) >= 8
+    route = config.yard.route(config.yard.tracks[0])
+    assert route.pieces[0].length_m == 60.0 and route.pieces[0].gradient_permille == 18.0
+
+
+def test_a_bad_yard_file_names_the_file_and_the_element(tmp_path: Path) -> None:
+    bad = tmp_path / "yard.yaml"
+    bad.write_text(
+        DEFAULT_YARD_FILE.read_text().replace(
+            "gradient_permille: 18.0", "gradient_permille: 0.018"
+        )
+    )
+    with pytest.raises(InputError) as err:
+        PredictorConfig.from_parameters({**defaults(), "yard.file": str(bad)})
+    assert "yard.file" in err.value.field and "hump.gradient_permille" in err.value.field
+    assert err.value.value == 0.018 and err.value.unit == "permille"
+    with pytest.raises(InputError, match=r"yard\.file"):
+        PredictorConfig.from_parameters({**defaults(), "yard.file": str(tmp_path / "none.yaml")})
 
 
 def test_status_bits_equal_the_message_constants() -> None:
@@ -146,11 +165,11 @@ def test_updates_are_validated_as_a_whole() -> None:
         config.updated({"ensemble.samples": 500, "calibration.active_season": "monsoon"})
     assert config.ensemble.samples == 10_000  # unchanged
     with pytest.raises(InputError, match="read-only"):
-        config.updated({"profile.section_length_m": [100.0]})
+        config.updated({"yard.file": "other.yaml"})
     with pytest.raises(InputError, match="declared parameter"):
         config.updated({"no.such.parameter": 1})
-    with pytest.raises(InputError, match="one exit speed per retarder"):
-        config.updated({"decision.retarder_exit_speeds_mps": [3.0]})
+    with pytest.raises(InputError, match="one exit speed per braking position"):
+        config.updated({"decision.retarder_exit_speeds_mps": [3.0, 2.0]})
     new = config.updated({"calibration.active_season": "winter", "ensemble.samples": 500})
     assert new.calibration.active.season == "winter" and new.ensemble.samples == 500
 
@@ -171,7 +190,6 @@ def _distinct_values() -> dict[str, object]:
         "calibration.locked": False,
         "calibration.active_season": "winter",
         "calibration.file": "",
-        "decision.coupling_chainage_name": "switch_4",
     }
     scalars = [
         s
@@ -186,25 +204,13 @@ def _distinct_values() -> dict[str, object]:
 
 def _derived(config: PredictorConfig) -> dict[str, object]:
     """The parameters the typed configuration holds in another form, read back from it."""
-    names = config.profile.chainage_names
     dec, wind = config.decision, config.wind
     out: dict[str, object] = {
-        "profile.section_length_m": [s.length_m for s in config.profile.sections],
-        "profile.section_gradient_permille": [
-            s.gradient_permille for s in config.profile.sections
-        ],
-        "profile.section_extra_resistance_permille": [
-            s.extra_resistance_permille for s in config.profile.sections
-        ],
-        "profile.chainage_name": list(names),
-        "profile.chainage_m": list(config.profile.chainage_m),
+        "yard.file": "" if config.yard == Yard.from_file(DEFAULT_YARD_FILE) else "?",
         "wind.fallback_mean_mps": wind.fallback.mu,
         "wind.fallback_sigma_mps": wind.fallback.sigma,
         "wind.fallback_limit_mps": wind.fallback.high,
-        "decision.coupling_chainage_name": names[dec.coupling_index],
-        "decision.retarder_chainage_names": [names[i] for i in dec.retarder_indices],
-        "decision.retarder_exit_speeds_mps": list(dec.retarder_exit_speeds_mps),
-        "decision.switch_chainage_names": [names[i] for i in dec.switch_indices],
+        "decision.retarder_exit_speeds_mps": list(dec.retarder_exit_speeds_mps.values()),
         "calibration.seasons": list(config.calibration.seasons),
     }
     for calibration in config.calibration.seasons.values():

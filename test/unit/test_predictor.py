@@ -156,11 +156,12 @@ def test_a_rejected_measurement_says_which_field_which_value_and_the_unit() -> N
     p = make()
     assert p.on_release(release(1, T0 + 100), T0 + 100).envelope is not None
     cases = [
-        (Measurement(T0, "C1", "r", 9e9, 4.0), "chainage = 9e+09 m: expected (0, 400] m"),
+        # the longest route of the default yard: track 4 or 5, 1180 m
+        (Measurement(T0, "C1", "r", 9e9, 4.0), "chainage = 9e+09 m: expected (0, 1180] m"),
         (Measurement(T0, "C1", "r", 130.0, -1.0), "speed = -1 m/s: expected [0, 30] m/s"),
         (Measurement(T0, "C1", "", 130.0, 4.0), "detector_id = ''"),
         (Measurement(T0, "C9", "r", 130.0, 4.0), "cut_id 'C9': no recent release"),
-        (Measurement(T0, "C1", "r", 10.0, 4.0), "chainage = 10 m: expected [60, 340] m"),
+        (Measurement(T0, "C1", "r", 10.0, 4.0), "chainage = 10 m: expected [50, "),
     ]
     for m, fragment in cases:
         outcome = p.on_measurement(m, T0 + 101)
@@ -255,21 +256,30 @@ def test_retarder_energy_and_overspeed_probability() -> None:
     p = make(**{"decision.max_coupling_speed_mps": 0.5})
     feed_wind(p, 0.0, 90.0)
     env = p.on_release(release(1, T0 + 100), T0 + 100).envelope
-    v_entry = env.speed_mps[1, 0]
-    v_exit = 3.5
+    v_entry = env.speed_mps[1, env.chainage_name.index("master_retarder")]
+    v_exit = 3.5  # decision.retarder_exit_speeds_mps, master position
     expected = 0.5 * 68_000 * 1.06 * (v_entry**2 - v_exit**2)
     assert env.retarder_energy_p50_j == pytest.approx(expected, rel=0.03)
     assert env.retarder_energy_p95_j >= env.retarder_energy_p50_j
-    assert env.coupling_overspeed_probability > 0.9 and env.status & Status.OVERSPEED_RISK
+    assert env.coupling_overspeed_probability > 0.5 and env.status & Status.OVERSPEED_RISK
     strict = make(**{"decision.max_coupling_speed_mps": 9.0})
     env2 = strict.on_release(release(1, T0 + 100), T0 + 100).envelope
     assert env2.coupling_overspeed_probability == 0.0 and not env2.status & Status.OVERSPEED_RISK
 
 
 def test_retarder_exit_speed_caps_the_downstream_prediction() -> None:
-    env = make().on_release(release(1, T0 + 100), T0 + 100).envelope
-    # entry to retarder 2 is fast; the first point after it starts from <= 1.6 m/s
-    assert env.speed_mps[0, 4] > 3.0 and env.speed_mps[2, 5] < 2.0
+    capped = make().on_release(release(1, T0 + 100), T0 + 100).envelope
+    free = (
+        make(**{"decision.retarder_exit_speeds_mps": [3.5, 3.0, 15.0]})
+        .on_release(release(1, T0 + 100), T0 + 100)
+        .envelope
+    )
+    k = capped.chainage_name.index("track_retarder_3")
+    # the speed reported at a retarder is its entry speed: the same with or without braking
+    np.testing.assert_array_equal(capped.speed_mps[:, k], free.speed_mps[:, k])
+    assert capped.speed_mps[2, k] > 2.5  # the faster cuts enter above the 2.5 m/s exit speed
+    # ... and couple slower when the track retarder brakes them to it
+    assert capped.speed_mps[2, -1] < free.speed_mps[2, -1] - 0.1
 
 
 def test_catch_up_risk_for_cuts_released_too_close() -> None:
@@ -277,11 +287,15 @@ def test_catch_up_risk_for_cuts_released_too_close() -> None:
     feed_wind(p, 0.0, 90.0)
     first = p.on_release(release(1, T0 + 100), T0 + 100).envelope
     assert math.isnan(first.catch_up_gap_p05_s)
+    # to track 7: the routes part at switch_1
     close = p.on_release(
-        release(2, T0 + 101, loading=Loading.EMPTY, mass_kg=24_000.0), T0 + 101
+        release(2, T0 + 101, loading=Loading.EMPTY, mass_kg=24_000.0, destination_track="7"),
+        T0 + 101,
     ).envelope
-    assert close.catch_up_gap_p05_s < 6.0 and close.status & Status.CATCH_UP_RISK
-    far = p.on_release(release(3, T0 + 200), T0 + 200).envelope
+    assert close.catch_up_switch == "switch_1"
+    assert close.catch_up_gap_p05_s < 2.0 and close.status & Status.CATCH_UP_RISK
+    far = p.on_release(release(3, T0 + 200, destination_track="1"), T0 + 200).envelope
+    assert far.catch_up_switch == "switch_1"
     assert far.catch_up_gap_p05_s > 60 and not far.status & Status.CATCH_UP_RISK
 
 

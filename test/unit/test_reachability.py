@@ -15,6 +15,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -30,15 +31,14 @@ from hump_predictor.params.declarations import (
     parameter_table,
 )
 from hump_predictor.physics.inputs import Loading
-from hump_predictor.physics.profile import default_yard
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 from hump_predictor.service.predictor import Predictor
 
 T0 = 1_800_000_000.0  # [s since the epoch]
 RELEASE_S = T0 + 100.0
 SAMPLES = 300  # small ensembles: the whole test runs in a few seconds
 BASE: dict[str, ParameterValue] = {**defaults(), "ensemble.samples": SAMPLES}
-BASE_CHAINAGE_NAMES = list(default_yard().chainage_names)
+YARDS = resources.files("hump_predictor.physics") / "yards"
 
 # -- scenarios -----------------------------------------------------------------------------
 
@@ -84,14 +84,41 @@ def overspeed_probability(config: PredictorConfig) -> object:
     return _envelope_of(config, release(1, RELEASE_S)).coupling_overspeed_probability  # type: ignore[attr-defined]
 
 
+def first_track_envelope(config: PredictorConfig) -> object:
+    """The envelope of a loaded cut to the yard's first track."""
+    return _envelope_of(config, release(1, RELEASE_S, destination_track=config.yard.tracks[0]))
+
+
 def catch_up(config: PredictorConfig) -> object:
-    """Catch-up gap and flags of a cut released 30 s after the one before it."""
+    """Catch-up gap and flags of a cut to track 5 released 30 s after one to track 3."""
     p = _predictor(config)
     assert p.on_release(release(1, RELEASE_S), RELEASE_S).envelope is not None
-    second = release(2, RELEASE_S + 30.0)
+    second = release(2, RELEASE_S + 30.0, destination_track="5")
     envelope = p.on_release(second, second.stamp_s).envelope
     assert envelope is not None
     return envelope.catch_up_gap_p05_s, envelope.status
+
+
+def follower_coupling(config: PredictorConfig) -> object:
+    """The coupling point of a cut released while a 3-wagon cut is on its way to its track."""
+    p = _predictor(config)
+    assert p.on_release(release(1, RELEASE_S, wagon_count=3), RELEASE_S).envelope is not None
+    envelope = p.on_release(release(2, RELEASE_S + 20.0), RELEASE_S + 20.0).envelope
+    assert envelope is not None
+    return envelope.coupling_chainage_m
+
+
+def fill_flags(config: PredictorConfig) -> object:
+    """The status of a cut released 100 s after its track's occupancy report."""
+    p = _predictor(config)
+    assert p.on_occupancy(Occupancy(RELEASE_S - 100.0, "3", 400.0, 10), RELEASE_S) is None
+    return _envelope_of_predictor(p, release(1, RELEASE_S)).status  # type: ignore[attr-defined]
+
+
+def _envelope_of_predictor(p: Predictor, cut: Release) -> object:
+    outcome = p.on_release(cut, cut.stamp_s)
+    assert outcome.envelope is not None, outcome.problems
+    return outcome.envelope
 
 
 def wind_estimate(config: PredictorConfig) -> object:
@@ -184,23 +211,7 @@ def _season(season: str) -> dict[str, Reach]:
 
 
 REACH: dict[str, Reach] = {
-    "profile.section_length_m": Reach(
-        release_envelope, [70.0, 30.0, 50.0, 10.0, 40.0, 60.0, 140.0]
-    ),
-    "profile.section_gradient_permille": Reach(
-        release_envelope, [20.0, 12.0, 8.0, 6.0, 2.0, 1.5, 1.2]
-    ),
-    "profile.section_extra_resistance_permille": Reach(
-        release_envelope, [0.0, 0.0, 2.0, 0.0, 0.0, 0.3, 0.0]
-    ),
-    "profile.chainage_name": Reach(
-        release_envelope,
-        [*BASE_CHAINAGE_NAMES[:-1], "coupling_point_2"],
-        {"decision.coupling_chainage_name": "switch_4"},
-    ),
-    "profile.chainage_m": Reach(
-        release_envelope, [60.0, 90.0, 100.0, 130.0, 160.0, 210.0, 240.0, 350.0]
-    ),
+    "yard.file": Reach(first_track_envelope, str(YARDS / "single_route.yaml")),
     "track_bearing_deg": Reach(wind_estimate, 90.0),
     "physics.gravity_mps2": Reach(release_envelope, 9.7),
     "physics.air_density_kgpm3": Reach(release_envelope, 1.4),
@@ -225,15 +236,17 @@ REACH: dict[str, Reach] = {
     "release.future_tolerance_s": Reach(admission(+10.0), 30.0),
     "release.max_age_s": Reach(admission(-100.0), 0.0),
     "release.history": Reach(measurement_matching, 8),
-    "decision.coupling_chainage_name": Reach(overspeed_probability, "switch_4"),
     "decision.max_coupling_speed_mps": Reach(overspeed_probability, 3.0),
     "decision.max_overspeed_probability": Reach(decision_flags, 0.9),
     "decision.max_stall_probability": Reach(decision_flags, 0.5),
-    "decision.min_arrival_probability": Reach(decision_flags, 0.99),
-    "decision.retarder_chainage_names": Reach(release_envelope, ["retarder_1_entry", "switch_3"]),
-    "decision.retarder_exit_speeds_mps": Reach(release_envelope, [3.5, 2.2]),
-    "decision.switch_chainage_names": Reach(catch_up, ["switch_1"]),
+    "decision.min_arrival_probability": Reach(decision_flags, 0.05),
+    "decision.retarder_exit_speeds_mps": Reach(release_envelope, [4.0, 3.0, 2.0]),
+    "decision.switch_throw_time_s": Reach(catch_up, 5.0),
     "decision.min_headway_s": Reach(catch_up, 600.0),
+    "track.safety_margin_m": Reach(release_envelope, 20.0),
+    "track.wagon_length_m": Reach(follower_coupling, 20.0),
+    "track.stale_after_s": Reach(fill_flags, 50.0),
+    "track.unknown_free_share": Reach(release_envelope, 0.8),
     "update.enabled": Reach(online_update, False),
     "update.detector_sigma_mps": Reach(online_update, 0.5),
     "calibration.seasons": Reach(calibrated_seasons, [*DEFAULT_SEASONS, "monsoon"]),
@@ -244,7 +257,7 @@ REACH: dict[str, Reach] = {
 }
 
 # Read by the ROS node only, never by the service: covered by the DDS tests.
-NODE_ONLY = {
+NODE_ONLY: dict[str, str] = {
     "autostart": "the node configures and activates itself (test/dds/test_node.py)",
     "calibration.file": "the node expands it into calibration.<season>.* values",
 }

@@ -46,6 +46,7 @@ def _envelope_for(
         mass_kg=68_000.0,
         wagon_count=1,
         loading=loading,
+        destination_track="3",
     )
     return predictor.on_release(release, T0 + 100)
 

@@ -124,10 +124,12 @@ def test_an_early_or_late_detector_clock_still_gives_an_updated_envelope(
     predictor = Predictor(PredictorConfig.from_parameters(values), START)
     for i in range(30):
         predictor.on_wind(WindSample(START + 70 + i, "a", 2.0, 90.0, math.nan), START + 70 + i)
-    release = Release(START + 100, "C1", 1, 1.0, 68_000.0, 1, Loading.LOADED)
+    release = Release(
+        START + 100, "C1", 1, 1.0, 68_000.0, 1, Loading.LOADED, destination_track="3"
+    )
     envelope = predictor.on_release(release, START + 100).envelope
     assert envelope is not None
-    k = list(envelope.chainage_name).index("switch_2")
+    k = list(envelope.chainage_name).index("switch_1")
     predicted_s = envelope.time_s[1, k]
     stamp = START + 100 + clock_share * predicted_s
     m = Measurement(stamp, "C1", "det", envelope.chainage_m[k], envelope.speed_mps[1, k])

@@ -1,0 +1,214 @@
+"""Routes, track fill and the catch-up check of the prediction service (issue 12)."""
+
+from __future__ import annotations
+
+import math
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from hump_predictor.params.config import PredictorConfig
+from hump_predictor.params.declarations import defaults
+from hump_predictor.physics.inputs import Loading
+from hump_predictor.physics.profile import default_yard
+from hump_predictor.physics.yard import BrakingPosition, Yard
+from hump_predictor.service.envelope import Status
+from hump_predictor.service.events import Occupancy, Release, WindSample
+from hump_predictor.service.predictor import Predictor
+from hump_predictor.service.routing import Passage, catch_up, plan_cut
+from hump_predictor.uncertainty.ensemble import simulate
+
+T0 = 1_800_000_000.0
+YARDS = resources.files("hump_predictor.physics") / "yards"
+EXITS = {BrakingPosition.MASTER: 3.5, BrakingPosition.GROUP: 3.0, BrakingPosition.TRACK: 2.5}
+
+
+def make(samples: int = 600, **changes: object) -> Predictor:
+    values = {**defaults(), "ensemble.samples": samples, **changes}
+    predictor = Predictor(PredictorConfig.from_parameters(values), T0)
+    for i in range(30):
+        predictor.on_wind(WindSample(T0 + 70 + i, "a", 2.0, 90.0, math.nan), T0 + 70 + i)
+    return predictor
+
+
+def release(seq: int, track: str, t: float = T0 + 100, cut: str | None = None) -> Release:
+    return Release(
+        t, cut or f"C{seq}", seq, 1.2, 68_000.0, 2, Loading.LOADED, destination_track=track
+    )
+
+
+# -- the catch-up check, on hand-built pairs at constant speed --------------------------------
+def _constant_speed(
+    yard: Yard, track: str, stamp_s: float, speed_mps: float, length_m: float, n: int = 50
+) -> Passage:
+    plan = plan_cut(yard.route(track), 300.0, 5.0, EXITS)
+    chainage = plan.profile.chainage_m
+    time = np.tile(chainage / speed_mps, (n, 1))
+    return Passage(stamp_s, plan, time, np.full_like(time, speed_mps), length_m)
+
+
+@pytest.mark.parametrize(
+    ("delay_s", "v1", "v2", "length_m", "throw_s"),
+    [(20.0, 4.0, 4.0, 28.0, 1.0), (8.0, 3.0, 5.0, 42.0, 1.5), (30.0, 5.0, 2.0, 14.0, 0.0)],
+)
+def test_gap_at_the_parting_switch_in_closed_form(
+    delay_s: float, v1: float, v2: float, length_m: float, throw_s: float
+) -> None:
+    yard = Yard.from_file(str(YARDS / "default.yaml"))
+    first = _constant_speed(yard, "1", T0, v1, length_m)
+    second = _constant_speed(yard, "5", T0 + delay_s, v2, 14.0)
+    gap, where = catch_up(first, second, yard, throw_s, (0, 2))
+    x = yard.route("1").point("switch_1").chainage_m  # tracks 1 and 5 part at switch_1
+    assert where == "switch_1"
+    expected = delay_s + x / v2 - (x / v1 + length_m / v1) - throw_s
+    assert gap == pytest.approx(expected, abs=1e-5)  # percentiles sort in float32
+
+
+def test_same_track_checks_the_order_of_coupling() -> None:
+    yard = Yard.from_file(str(YARDS / "default.yaml"))
+    first = _constant_speed(yard, "4", T0, 4.0, 28.0)
+    second = _constant_speed(yard, "4", T0 + 15.0, 5.0, 28.0)
+    gap, where = catch_up(first, second, yard, 1.0, (0, 2))
+    c = first.plan.coupling_chainage_m
+    assert where == "4"
+    assert gap == pytest.approx(15.0 + c / 5.0 - c / 4.0, abs=1e-5)
+    assert catch_up(None, second, yard, 1.0, (0, 2)) == (pytest.approx(math.nan, nan_ok=True), "")
+
+
+def test_a_first_cut_stopping_on_the_switch_blocks_the_way() -> None:
+    yard = Yard.from_file(str(YARDS / "default.yaml"))
+    first = _constant_speed(yard, "2", T0, 4.0, 28.0)
+    j = first.plan.index("switch_3a1")
+    stalled = first.time_s.copy()
+    stalled[:10, j:] = np.nan  # 20 % of the samples stop before the parting switch
+    speed = np.where(np.isfinite(stalled), first.speed_mps, np.nan)
+    blocked = Passage(first.stamp_s, first.plan, stalled, speed, 28.0)
+    second = _constant_speed(yard, "1", T0 + 60.0, 4.0, 14.0)
+    gap, where = catch_up(blocked, second, yard, 1.0, (0, 2))
+    assert where == "switch_3a1" and gap == -math.inf
+
+
+# -- routes through the service ---------------------------------------------------------------
+def test_a_route_envelope_equals_the_single_route_envelope_of_its_sections() -> None:
+    path = str(YARDS / "single_route.yaml")
+    predictor = make(1000, **{"yard.file": path, "track.safety_margin_m": 0.0})
+    occupancy = Occupancy(T0 + 90, "1", 100.0, 3)  # coupling at 240 + 100 = 340 m
+    assert predictor.on_occupancy(occupancy, T0 + 95) is None
+    cut = release(1, "1")
+    envelope = predictor.on_release(cut, T0 + 100).envelope
+    assert envelope is not None
+    assert envelope.coupling_chainage_m == 340.0
+    cfg = predictor.config
+    spec = predictor.spec_for(cut, predictor.wind.estimate(cut.stamp_s))
+    # the old single route: retarder_1_entry (index 0) and retarder_2_entry (index 4)
+    _, run = simulate(
+        default_yard(),
+        spec,
+        1000,
+        (0, 1),
+        step_m=cfg.ensemble.step_m,
+        speed_caps_mps={0: 3.5, 4: 2.5},
+    )
+    speed = np.where(run.arrived, run.speed_mps, 0.0)
+    np.testing.assert_array_equal(envelope.chainage_m, default_yard().chainage_m)
+    np.testing.assert_allclose(
+        envelope.speed_mps[1], np.percentile(speed, 50, axis=0), rtol=1e-6, atol=1e-6
+    )
+
+
+def test_an_unknown_or_empty_track_is_refused() -> None:
+    predictor = make()
+    for track in ("", "99"):
+        outcome = predictor.on_release(release(1, track), T0 + 100)
+        assert outcome.rejected == "unknown_track"
+        assert "destination_track" in outcome.detail
+    assert predictor.counters["release_rejected.unknown_track"] == 2
+
+
+def test_re_routing_a_cut_before_its_parting_switch() -> None:
+    predictor = make()
+    first = predictor.on_release(release(1, "1"), T0 + 100).envelope
+    assert first is not None and first.destination_track == "1"
+    # the same cut, a higher sequence, another track: re-routed
+    again = predictor.on_release(release(2, "8", t=T0 + 101, cut="C1"), T0 + 101)
+    assert again.envelope is not None
+    assert again.envelope.destination_track == "8"
+    assert again.envelope.stamp_s == first.stamp_s  # the cut's own release
+    assert "track_retarder_8" in again.envelope.chainage_name
+    assert predictor.counters["reroutes"] == 1
+    assert predictor.fill.estimate("1", T0 + 10_000).pending_cuts == 0
+    assert predictor.fill.estimate("8", T0 + 101).pending_cuts == 1
+    # the same track again, or a sequence already seen: a duplicate
+    assert predictor.on_release(release(3, "8", cut="C1"), T0 + 102).rejected == "duplicate"
+    assert predictor.on_release(release(2, "3", cut="C1"), T0 + 102).rejected == "duplicate"
+
+
+def test_a_re_route_after_the_parting_switch_is_too_late() -> None:
+    predictor = make()
+    first = predictor.on_release(release(1, "1"), T0 + 100).envelope
+    assert first is not None
+    passed = first.time_s[1, first.chainage_name.index("switch_1")]
+    late = T0 + 100 + passed + 1.0
+    outcome = predictor.on_release(release(2, "8", t=late, cut="C1"), late)
+    assert outcome.rejected == "reroute_too_late"
+    assert "switch_1" in outcome.detail
+
+
+def test_occupancy_replaces_the_estimate_and_coupled_cuts_shrink_it() -> None:
+    predictor = make(**{"track.safety_margin_m": 5.0, "track.wagon_length_m": 14.0})
+    assert predictor.on_occupancy(Occupancy(T0 + 90, "3", 500.0, 10), T0 + 95) is None
+    route = predictor.config.yard.route("3")
+    first = predictor.on_release(release(1, "3"), T0 + 100).envelope
+    assert first is not None
+    assert first.coupling_chainage_m == pytest.approx(route.clearance_m + 500.0 - 5.0)
+    coupled_s = first.stamp_s + first.time_s[1, -1]
+    before = predictor.fill.estimate("3", coupled_s - 1.0)
+    after = predictor.fill.estimate("3", coupled_s + 1.0)
+    assert before.free_length_m == 500.0 and before.pending_cuts == 1
+    assert after.free_length_m == 500.0 - 28.0 and after.pending_cuts == 0
+    # a cut released while the first is still on its way couples behind it
+    second = predictor.on_release(release(2, "3", t=T0 + 120), T0 + 120).envelope
+    assert second is not None
+    assert second.coupling_chainage_m == pytest.approx(route.clearance_m + 500.0 - 28.0 - 5.0)
+    # the next report replaces the estimate
+    predictor.on_occupancy(Occupancy(coupled_s + 5.0, "3", 450.0, 12), coupled_s + 5.0)
+    assert predictor.fill.estimate("3", coupled_s + 6.0).free_length_m <= 450.0
+
+
+def test_unknown_and_stale_fill_are_flagged_with_the_documented_default() -> None:
+    predictor = make(**{"track.unknown_free_share": 0.5, "track.stale_after_s": 60.0})
+    route = predictor.config.yard.route("6")
+    unknown = predictor.on_release(release(1, "6"), T0 + 100).envelope
+    assert unknown is not None
+    assert unknown.status & Status.TRACK_FILL_UNKNOWN
+    usable = route.length_m - route.clearance_m
+    assert unknown.coupling_chainage_m == pytest.approx(
+        route.clearance_m + 0.5 * usable - predictor.config.track.safety_margin_m
+    )
+    predictor.on_occupancy(Occupancy(T0 + 100, "6", 300.0, 20), T0 + 100)
+    fresh = predictor.on_release(release(2, "6", t=T0 + 130), T0 + 130).envelope
+    assert fresh is not None and not fresh.status & (
+        Status.TRACK_FILL_STALE | Status.TRACK_FILL_UNKNOWN
+    )
+    stale = predictor.on_release(release(3, "6", t=T0 + 200), T0 + 200).envelope
+    assert stale is not None and stale.status & Status.TRACK_FILL_STALE
+    tracks = {d.name: d for d in predictor.diagnostics(T0 + 200)}["tracks"]
+    assert tracks.level == "WARN" and tracks.values["6.status"] == "stale"
+
+
+@pytest.mark.parametrize(
+    ("report", "reason"),
+    [
+        (Occupancy(T0 + 90, "9", 100.0, 1), "unknown_track"),
+        (Occupancy(T0 + 90, "2", -1.0, 1), "bad_free_length"),
+        (Occupancy(T0 + 90, "2", 5000.0, 1), "bad_free_length"),
+        (Occupancy(T0 + 90, "2", math.nan, 1), "non_finite"),
+        (Occupancy(T0 + 900, "2", 100.0, 1), "future_stamp"),
+    ],
+)
+def test_a_bad_occupancy_report_is_refused_and_counted(report: Occupancy, reason: str) -> None:
+    predictor = make()
+    assert predictor.on_occupancy(report, T0 + 95) == reason
+    assert predictor.counters[f"occupancy_rejected.{reason}"] == 1
+    assert not predictor.fill.has_report("2")
