@@ -5,7 +5,7 @@ rclpy's message classes (:data:`hump_predictor.ros.messages.MESSAGES`, QoS profi
 :mod:`hump_predictor.ros.qos`), the bags with rosbags' (:func:`hump_predictor.bags.typestore.
 message_factory`, QoS from :func:`hump_predictor.bags.writer.offered_qos`).
 
-- Topics: :data:`ROLES` name the four yard topics and are also their (relative, remappable)
+- Topics: :data:`ROLES` name the five yard topics and are also their (relative, remappable)
   names; :data:`TOPICS` adds ``/diagnostics``.  :data:`ROLE_TYPES` gives each its type.
 - QoS: :data:`QOS` is the profile of each role as plain data (:class:`TopicQos`).
 - Mappings: :func:`to_message` builds a message from a core value with a
@@ -29,7 +29,7 @@ from hump_predictor.checks import InputError
 from hump_predictor.physics.inputs import Loading
 from hump_predictor.service.diagnostics import DiagnosticReport
 from hump_predictor.service.envelope import Envelope, Status
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 
 # -- topics and types ----------------------------------------------------------------------
 PACKAGE = "hump_predictor_msgs"
@@ -37,27 +37,29 @@ WIND_TYPE = f"{PACKAGE}/msg/WindObservation"
 RELEASE_TYPE = f"{PACKAGE}/msg/ReleaseEvent"
 MEASUREMENT_TYPE = f"{PACKAGE}/msg/SpeedMeasurement"
 ENVELOPE_TYPE = f"{PACKAGE}/msg/SpeedEnvelope"
+OCCUPANCY_TYPE = f"{PACKAGE}/msg/TrackOccupancy"
 TIME_TYPE = "builtin_interfaces/msg/Time"
 HEADER_TYPE = "std_msgs/msg/Header"
 DIAGNOSTIC_ARRAY_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
 DIAGNOSTIC_STATUS_TYPE = "diagnostic_msgs/msg/DiagnosticStatus"
 KEY_VALUE_TYPE = "diagnostic_msgs/msg/KeyValue"
 
-ROLES = ("wind", "release", "measured_speed", "envelope")
+ROLES = ("wind", "release", "measured_speed", "track_occupancy", "envelope")
 """The yard topics' roles, also their names (relative, so a namespace or remap applies)."""
-INPUT_ROLES = ("wind", "release", "measured_speed")
+INPUT_ROLES = ("wind", "release", "measured_speed", "track_occupancy")
 """The roles the node subscribes to."""
 ROLE_TYPES = {
     "wind": WIND_TYPE,
     "release": RELEASE_TYPE,
     "measured_speed": MEASUREMENT_TYPE,
+    "track_occupancy": OCCUPANCY_TYPE,
     "envelope": ENVELOPE_TYPE,
 }
 TYPE_ROLES = {msgtype: role for role, msgtype in ROLE_TYPES.items()}
 TOPICS = {**{role: role for role in ROLES}, "diagnostics": "/diagnostics"}
 """Role -> topic name the node uses; ``/diagnostics`` is absolute, as ROS tools expect it."""
 
-Value = WindSample | Release | Measurement | Envelope
+Value = WindSample | Release | Measurement | Occupancy | Envelope
 """A core value that travels as one hump_predictor_msgs message."""
 
 
@@ -104,6 +106,10 @@ QOS: Mapping[str, TopicQos] = {
     # Deep enough that a burst of releases or measurements is never dropped silently.
     "release": _EVENTS,
     "measured_speed": _EVENTS,
+    # A track's last report stays valid until the next: a node that (re)starts late gets
+    # the last one of every track (a publisher per track keeps one; 100 leaves room for
+    # yards of many tracks).
+    "track_occupancy": TopicQos(Reliability.RELIABLE, Durability.TRANSIENT_LOCAL, 100),
     # A late-joining display gets the latest envelopes.
     "envelope": TopicQos(Reliability.RELIABLE, Durability.TRANSIENT_LOCAL, 50),
     "diagnostics": TopicQos(Reliability.RELIABLE, Durability.VOLATILE, 10),
@@ -173,7 +179,10 @@ def _header(factory: MessageFactory, stamp_s: float, frame_id: str = "") -> Any:
 
 def _not_a_value(value: object) -> InputError:
     return InputError(
-        "record value", type(value).__name__, "-", "a WindSample, Release, Measurement or Envelope"
+        "record value",
+        type(value).__name__,
+        "-",
+        "a WindSample, Release, Measurement, Occupancy or Envelope",
     )
 
 
@@ -182,7 +191,7 @@ def to_message(value: Value, factory: MessageFactory) -> Any:
 
     Parameters
     ----------
-    value : WindSample, Release, Measurement or Envelope
+    value : WindSample, Release, Measurement, Occupancy or Envelope
     factory : MessageFactory
         The message library's classes.
 
@@ -211,6 +220,7 @@ def to_message(value: Value, factory: MessageFactory) -> Any:
             loading_state=int(value.loading),
             frontal_area=float(value.frontal_area_m2),
             drag_coefficient=float(value.drag_coefficient),
+            destination_track=value.destination_track,
         )
     if isinstance(value, Measurement):
         return types[MEASUREMENT_TYPE](
@@ -219,6 +229,13 @@ def to_message(value: Value, factory: MessageFactory) -> Any:
             detector_id=value.detector_id,
             chainage=float(value.chainage_m),
             speed=float(value.speed_mps),
+        )
+    if isinstance(value, Occupancy):
+        return types[OCCUPANCY_TYPE](
+            header=_header(factory, value.stamp_s),
+            track=value.track,
+            free_length=float(value.free_length_m),
+            wagons_standing=int(value.wagons_standing),
         )
     if isinstance(value, Envelope):
         return _envelope_message(value, factory)
@@ -258,6 +275,9 @@ def _envelope_message(value: Envelope, factory: MessageFactory) -> Any:
         calibration_id=value.calibration_id,
         samples=int(value.samples),
         status=int(value.status),
+        destination_track=value.destination_track,
+        coupling_chainage=float(value.coupling_chainage_m),
+        catch_up_switch=value.catch_up_switch,
     )
 
 
@@ -267,6 +287,7 @@ def msgtype_of(value: Value) -> str:
         (WindSample, WIND_TYPE),
         (Release, RELEASE_TYPE),
         (Measurement, MEASUREMENT_TYPE),
+        (Occupancy, OCCUPANCY_TYPE),
         (Envelope, ENVELOPE_TYPE),
     ):
         if isinstance(value, cls):
@@ -340,6 +361,7 @@ def release_from_msg(msg: Any) -> Release:
         loading=loading,
         frontal_area_m2=msg.frontal_area,
         drag_coefficient=msg.drag_coefficient,
+        destination_track=msg.destination_track,
     )
 
 
@@ -351,6 +373,16 @@ def measurement_from_msg(msg: Any) -> Measurement:
         detector_id=msg.detector_id,
         chainage_m=msg.chainage,
         speed_mps=msg.speed,
+    )
+
+
+def occupancy_from_msg(msg: Any) -> Occupancy:
+    """TrackOccupancy -> Occupancy."""
+    return Occupancy(
+        stamp_s=stamp_to_s(msg.header.stamp),
+        track=msg.track,
+        free_length_m=msg.free_length,
+        wagons_standing=int(msg.wagons_standing),
     )
 
 
@@ -375,6 +407,9 @@ def envelope_from_msg(msg: Any) -> Envelope:
         calibration_id=msg.calibration_id,
         samples=int(msg.samples),
         status=Status(int(msg.status)),
+        destination_track=msg.destination_track,
+        coupling_chainage_m=msg.coupling_chainage,
+        catch_up_switch=msg.catch_up_switch,
     )
 
 
@@ -382,6 +417,7 @@ READERS: Mapping[str, Callable[[Any], Value]] = {
     WIND_TYPE: wind_from_msg,
     RELEASE_TYPE: release_from_msg,
     MEASUREMENT_TYPE: measurement_from_msg,
+    OCCUPANCY_TYPE: occupancy_from_msg,
     ENVELOPE_TYPE: envelope_from_msg,
 }
 """hump_predictor_msgs type name -> its reader."""

@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ReleaseEvent.msg"
   "msg/SpeedMeasurement.msg"
   "msg/SpeedEnvelope.msg"
+  "msg/TrackOccupancy.msg"
   DEPENDENCIES std_msgs
 )
 

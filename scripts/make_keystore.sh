@@ -50,12 +50,12 @@ read -r -d '' DEFAULT_POLICY <<'EOF' || true
 # enclave          rule       names
 /hump_predictor    node       hump_predictor
 /hump_predictor    lifecycle  hump_predictor
-/hump_predictor    subscribe  wind release measured_speed
+/hump_predictor    subscribe  wind release measured_speed track_occupancy
 /hump_predictor    publish    envelope diagnostics
 
 # the operator's client: feeds the node, reads its output, calibrates and drives it
 /yard_client       node       yard_client
-/yard_client       publish    wind release measured_speed
+/yard_client       publish    wind release measured_speed track_occupancy
 /yard_client       subscribe  envelope diagnostics
 /yard_client       call       hump_predictor/get_parameters hump_predictor/set_parameters
 /yard_client       call       hump_predictor/set_parameters_atomically
@@ -69,6 +69,8 @@ read -r -d '' DEFAULT_POLICY <<'EOF' || true
 /wind_station      publish    wind
 /speed_detectors   node       speed_detectors
 /speed_detectors   publish    measured_speed
+/track_circuits    node       track_circuits
+/track_circuits    publish    track_occupancy
 /display           node       display
 /display           subscribe  envelope diagnostics
 EOF

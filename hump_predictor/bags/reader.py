@@ -155,7 +155,7 @@ class RawRecord:
     msgtype : str
     data : bytes
         The CDR bytes as recorded.
-    value : WindSample, Release, Measurement or Envelope
+    value : WindSample, Release, Measurement, Occupancy or Envelope
     """
 
     topic: str
@@ -285,7 +285,7 @@ def read_bag(
         A rosbag2 directory (mcap or sqlite3), or a bare ``.mcap``/``.db3`` file.
     topics : sequence of str, optional
         Only these topics (``wind`` or ``/wind``); each must be of a hump_predictor_msgs
-        type.  By default every topic of one of the four types; topics of other types
+        type.  By default every topic of one of the five types; topics of other types
         (e.g. ``/diagnostics``) are skipped.
     required : sequence of str
         Topics that must hold at least one message, e.g. ``("release",)``.

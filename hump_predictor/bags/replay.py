@@ -1,9 +1,10 @@
 """Offline replay of a recorded bag through the predictor: ``hump-predictor replay BAG --offline``.
 
-The recorded ``wind``, ``release`` and ``measured_speed`` messages are fed, in receive-time
-order, through ONE :class:`~hump_predictor.service.predictor.Predictor`, exactly as the node does:
-each message is read with the node's ``*_from_msg`` reader and handed to ``on_wind``,
-``on_release`` or ``on_measurement`` with ``now_s`` = its receive time.  Every envelope the
+The recorded ``wind``, ``release``, ``measured_speed`` and ``track_occupancy`` messages are
+fed, in receive-time order, through ONE :class:`~hump_predictor.service.predictor.Predictor`,
+exactly as the node does: each message is read with the node's ``*_from_msg`` reader and
+handed to ``on_wind``, ``on_release``, ``on_measurement`` or ``on_occupancy`` with
+``now_s`` = its receive time.  Every envelope the
 node would publish is collected: one per accepted release and, where the predictor
 produces them, the envelopes updated from a measurement (``UPDATED_FROM_MEASUREMENT``).
 ``envelope`` messages already in the bag (a recording of a live node) are not inputs and
@@ -38,7 +39,7 @@ from hump_predictor.params.config import PredictorConfig, parameters_from_file
 from hump_predictor.params.declarations import defaults
 from hump_predictor.service.diagnostics import DiagnosticReport
 from hump_predictor.service.envelope import Envelope, Status
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 from hump_predictor.service.predictor import Predictor
 
 CSV_HEADER = (
@@ -59,8 +60,11 @@ CSV_HEADER = (
     "energy_p95",
     "arrival_probability",
     "status",
+    "destination_track",
+    "coupling_chainage_m",
 )
-"""Columns of the replay CSV: speeds [m/s], times [s after release], energies [J]."""
+"""Columns of the replay CSV: speeds [m/s], times [s after release], energies [J], the cut's
+coupling point [m from the release point]."""
 
 
 @dataclass(frozen=True)
@@ -77,7 +81,8 @@ class ReplayResult:
     diagnostics : list of DiagnosticReport
         The predictor's diagnostics at the last receive time.
     inputs : dict of str to int
-        Messages fed per role (``wind``, ``release``, ``measured_speed``).
+        Messages fed per role (``wind``, ``release``, ``measured_speed``,
+        ``track_occupancy``).
     start_ns, end_ns : int
         First and last receive time fed [ns since epoch] (0 when nothing was fed).
     wall_s : float
@@ -135,8 +140,8 @@ def replay_records(records: Iterable[Record], config: PredictorConfig) -> Replay
     Parameters
     ----------
     records : iterable of (topic, time_ns, value)
-        In receive order; WindSample, Release and Measurement values are fed with
-        ``now_s = time_ns * 1e-9``, Envelope values are skipped.
+        In receive order; WindSample, Release, Measurement and Occupancy values are fed
+        with ``now_s = time_ns * 1e-9``, Envelope values are skipped.
     config : PredictorConfig
 
     Returns
@@ -151,7 +156,7 @@ def replay_records(records: Iterable[Record], config: PredictorConfig) -> Replay
     rejected: Counter[str] = Counter()
     first_ns = last_ns = 0  # receive times [ns] of the first and last message fed
     for _, time_ns, value in records:
-        if not isinstance(value, WindSample | Release | Measurement):
+        if not isinstance(value, WindSample | Release | Measurement | Occupancy):
             continue
         now_s = time_ns * 1e-9  # as the node: clock nanoseconds * 1e-9
         if predictor is None:
@@ -161,6 +166,9 @@ def replay_records(records: Iterable[Record], config: PredictorConfig) -> Replay
         if isinstance(value, WindSample):
             inputs["wind"] += 1
             reason = predictor.on_wind(value, now_s)
+        elif isinstance(value, Occupancy):
+            inputs["track_occupancy"] += 1
+            reason = predictor.on_occupancy(value, now_s)
         elif isinstance(value, Release):
             inputs["release"] += 1
             outcome = predictor.on_release(value, now_s)
@@ -232,6 +240,8 @@ def write_csv(path: str | Path, envelopes: Iterable[Envelope]) -> Path:
                             *(_number(env.energy_j[i, j]) for i in range(3)),
                             _number(env.arrival_probability[j]),
                             int(env.status),
+                            env.destination_track,
+                            _number(env.coupling_chainage_m),
                         ]
                     )
         os.replace(partial, path)
@@ -266,7 +276,8 @@ def replay_offline(
     storage : str
         Storage of ``out_bag``: ``mcap`` or ``sqlite3``.
     topics : mapping of str to str, optional
-        Role (``wind``, ``release``, ``measured_speed``) -> recorded topic name;
+        Role (``wind``, ``release``, ``measured_speed``, ``track_occupancy``) -> recorded
+        topic name;
         :data:`hump_predictor.bags.records.DEFAULT_TOPICS` by default.
     envelope_topic : str
         Topic of the envelopes in ``out_bag``.
@@ -413,7 +424,8 @@ def summary_text(result: ReplayResult) -> str:
     speedup = result.span_s / result.wall_s if result.wall_s > 0 else math.inf
     lines = [
         f"fed {result.inputs.get('wind', 0)} wind, {result.inputs.get('release', 0)} release, "
-        f"{result.inputs.get('measured_speed', 0)} measured_speed messages "
+        f"{result.inputs.get('measured_speed', 0)} measured_speed, "
+        f"{result.inputs.get('track_occupancy', 0)} track_occupancy messages "
         f"({result.span_s:.0f} s recorded) in {result.wall_s:.2f} s ({speedup:.0f}x real time)",
         f"{len(result.release_envelopes)} envelopes at release, {updated} updated from "
         "measurements",

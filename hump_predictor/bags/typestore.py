@@ -1,6 +1,6 @@
 """The message types of a bag: rosbags' ROS 2 Jazzy store plus the hump_predictor_msgs types.
 
-The four types are parsed from the ``.msg`` files of hump_predictor_msgs (see
+The five types are parsed from the ``.msg`` files of hump_predictor_msgs (see
 :func:`find_msg_dir`); rosbags computes from them the message definitions (``ros2msg``,
 with dependencies) and the RIHS01 type hashes that rosidl generates for the same files, so
 ``ros2 bag info`` and ``ros2 bag play`` of a real Jazzy installation accept the bags.
@@ -48,8 +48,8 @@ def find_msg_dir(msg_dir: str | Path | None = None) -> Path:
         "msg_dir",
         str(candidates[0]) if msg_dir is not None else [str(c) for c in candidates],
         "directory",
-        "a directory holding WindObservation.msg, ReleaseEvent.msg, "
-        "SpeedMeasurement.msg and SpeedEnvelope.msg",
+        "a directory holding "
+        + ", ".join(f"{t.rsplit('/', 1)[1]}.msg" for t in ROLE_TYPES.values()),
     )
 
 
@@ -72,7 +72,7 @@ def _typestore(msg_dir: Path) -> Any:
 
 
 def typestore(msg_dir: str | Path | None = None) -> Any:
-    """rosbags' ROS 2 Jazzy typestore with the four hump_predictor_msgs types registered.
+    """rosbags' ROS 2 Jazzy typestore with the five hump_predictor_msgs types registered.
 
     Parameters
     ----------

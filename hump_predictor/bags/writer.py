@@ -69,7 +69,8 @@ def role_qos(role: str) -> Any:
     """The offered QoS stored with a topic of ``role``: :data:`hump_predictor.interface.QOS`.
 
     ``wind``: BEST_EFFORT, KEEP_LAST 200, VOLATILE; ``release`` and ``measured_speed``:
-    RELIABLE, KEEP_LAST 1000, VOLATILE; ``envelope``: RELIABLE, KEEP_LAST 50, TRANSIENT_LOCAL.
+    RELIABLE, KEEP_LAST 1000, VOLATILE; ``track_occupancy``: RELIABLE, KEEP_LAST 100,
+    TRANSIENT_LOCAL; ``envelope``: RELIABLE, KEEP_LAST 50, TRANSIENT_LOCAL.
     """
     if role not in ROLES:
         raise InputError("role", role, "-", f"one of {list(ROLES)}")
@@ -256,8 +257,8 @@ def write_bag(
         Bag directory to create; an existing path is refused.
     records : iterable of (topic, time_ns, value)
         ``topic`` any name (``wind`` is stored as ``/wind``), ``time_ns`` the receive time
-        [ns since epoch], ``value`` a WindSample, Release, Measurement or Envelope; one type
-        per topic.  Written in the given order.
+        [ns since epoch], ``value`` a WindSample, Release, Measurement, Occupancy or
+        Envelope; one type per topic.  Written in the given order.
     storage : str
         ``mcap`` or ``sqlite3``.
     store : Typestore, optional

@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from hump_predictor.checks import InputError, in_range, read_yaml
-from hump_predictor.params.config import profile_from_file
+from hump_predictor.checks import InputError, finite, in_range, read_yaml
+from hump_predictor.params.config import DEFAULT_YARD_FILE, PredictorConfig, profile_from_file
+from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.inputs import (
     MAX_MASS_KG,
     MIN_MASS_KG,
@@ -21,7 +23,12 @@ from hump_predictor.physics.inputs import (
 )
 from hump_predictor.physics.profile import Chainage, Profile, Section, paper_profile
 from hump_predictor.physics.simulation import Method, RunResult, simulate
-from hump_predictor.uncertainty.ensemble import EnsembleSpec, EnsembleSummary, run_ensemble
+from hump_predictor.physics.yard import Yard
+from hump_predictor.service.routing import CutPlan, plan_cut
+from hump_predictor.uncertainty.ensemble import EnsembleSpec, EnsembleSummary, summarise
+from hump_predictor.uncertainty.ensemble import simulate as simulate_ensemble
+
+MC_PERCENTILES = (5.0, 50.0, 95.0)  # [%] the percentiles ``mc`` reports
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
@@ -30,6 +37,92 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     data = reproduce_data()
     print(json.dumps(data, indent=2) if args.json else reproduce_text(data))
     return 0
+
+
+@dataclass(frozen=True)
+class YardRoute:
+    """A cut's route on a yard, as ``simulate`` and ``mc`` roll it (``--yard``/``--track``).
+
+    Attributes
+    ----------
+    yard : str
+        The yard's name.
+    free_length_m : float
+        Free length of the track assumed [m from its clearance point].
+    margin_m : float
+        Safety margin short of the last standing wagon [m] (``track.safety_margin_m``).
+    plan : CutPlan
+        The route, its coupling point and the retarders' exit speeds.
+    """
+
+    yard: str
+    free_length_m: float
+    margin_m: float
+    plan: CutPlan
+
+    def to_json(self) -> dict[str, object]:
+        """The ``route`` entry of ``simulate --json`` and ``mc --json``."""
+        caps = self.plan.speed_caps_mps
+        return {
+            "yard": self.yard,
+            "track": self.plan.route.track,
+            "free_length_m": self.free_length_m,
+            "safety_margin_m": self.margin_m,
+            "coupling_chainage_m": self.plan.coupling_chainage_m,
+            "retarder_exit_speeds_mps": {
+                self.plan.profile.chainage_names[i]: v for i, v in sorted(caps.items())
+            },
+        }
+
+    def describe(self) -> str:
+        """One line for the text output."""
+        caps = ", ".join(
+            f"{self.plan.profile.chainage_names[i]} {v:g}"
+            for i, v in sorted(self.plan.speed_caps_mps.items())
+        )
+        return (
+            f"yard {self.yard}, track {self.plan.route.track}: free length "
+            f"{self.free_length_m:.1f} m, coupling point at "
+            f"{self.plan.coupling_chainage_m:.1f} m (margin {self.margin_m:g} m); "
+            f"retarder exit speeds [m/s]: {caps}"
+        )
+
+
+def _yard_route(args: argparse.Namespace) -> YardRoute | None:
+    """The route of ``--yard``/``--track``/``--free-length-m``; None when none is given."""
+    if args.yard is None and args.track is None and args.free_length_m is None:
+        return None
+    if args.profile:
+        raise InputError(
+            "--profile", args.profile, "file", "either --profile or --yard/--track, not both"
+        )
+    path = args.yard or DEFAULT_YARD_FILE
+    try:
+        yard = Yard.from_file(path)
+    except InputError as err:
+        where = "--yard" if err.field == "yard.file" else f"--yard {str(path)!r}: {err.field}"
+        raise InputError(where, err.value, err.unit, err.expected) from None
+    track = yard.tracks[0] if args.track is None else args.track
+    if track not in yard.tracks:
+        raise InputError(
+            "--track", track, "-", f"a track of yard {yard.name}: {list(yard.tracks)}"
+        )
+    route = yard.route(track)
+    usable_m = route.length_m - route.clearance_m
+    node = PredictorConfig.from_parameters(defaults())  # the node's defaults
+    if args.free_length_m is None:
+        free_m = node.track.unknown_free_share * usable_m
+    else:
+        free_m = in_range(
+            "--free-length-m",
+            finite("--free-length-m", args.free_length_m, "m"),
+            "m",
+            0.0,
+            usable_m,
+        )
+    margin_m = node.track.safety_margin_m
+    plan = plan_cut(route, free_m, margin_m, node.decision.retarder_exit_speeds_mps)
+    return YardRoute(yard.name, free_m, margin_m, plan)
 
 
 def _profile_from_args(args: argparse.Namespace) -> Profile:
@@ -101,17 +194,46 @@ def write_history(result: RunResult, path: str, mass_kg: float) -> None:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     scenario = _scenario_from_args(args)
-    profile = _profile_from_args(args)
+    route = _yard_route(args)
+    if route is not None:
+        for flag, value, unit in (
+            ("--length-m", args.length_m, "m"),
+            ("--gradient-permille", args.gradient_permille, "permille"),
+        ):
+            if value is not None:
+                raise InputError(
+                    flag, value, unit, "no value with --yard/--track: the route gives its sections"
+                )
+    method = Method(args.method)
+    if route is not None and method is Method.PAPER:
+        raise InputError(
+            "--method",
+            method.value,
+            "-",
+            "accurate on a yard route: its retarders cap the speed, the paper's "
+            "time-stepping has none",
+        )
+    profile = _profile_from_args(args) if route is None else route.plan.profile
     result = simulate(
-        scenario, profile, ModelLevel(args.model), Method(args.method), dt_s=args.dt_s
+        scenario,
+        profile,
+        ModelLevel(args.model),
+        method,
+        dt_s=args.dt_s,
+        speed_caps_mps=None if route is None else route.plan.speed_caps_mps,
     )
     if args.history:
         write_history(result, args.history, scenario.cut.mass_kg)
     if args.json:
-        print(json.dumps(run_to_json(result), indent=2))
+        data = run_to_json(result)
+        if route is not None:
+            data["route"] = route.to_json()
+        print(json.dumps(data, indent=2))
         return 0
     label = scenario.environment.label
     print(f"model {args.model}, method {args.method}, wind {args.wind_mps:+g} m/s ({label})")
+    if route is not None:
+        print(route.describe())
     print(f"{'chainage':>18} {'[m]':>8} {'speed [m/s]':>12} {'time [s]':>10} {'energy [kJ]':>12}")
     for c in result.chainages:
         if c.arrived:
@@ -183,14 +305,31 @@ def _pct_keys(summary: EnsembleSummary) -> list[str]:
 
 
 def _cmd_mc(args: argparse.Namespace) -> int:
-    profile = profile_from_file(args.profile) if args.profile else paper_profile()
+    route = _yard_route(args)
     spec = load_spec(args.distributions)
-    summary = run_ensemble(profile, spec, args.samples, args.seed, sampling=args.sampling)
+    if route is None:
+        profile = profile_from_file(args.profile) if args.profile else paper_profile()
+    else:
+        profile = route.plan.profile
+    inputs, run = simulate_ensemble(
+        profile,
+        spec,
+        args.samples,
+        args.seed,
+        speed_caps_mps=None if route is None else route.plan.speed_caps_mps,
+        sampling=args.sampling,
+    )
+    summary = summarise(profile, run, inputs, MC_PERCENTILES, args.seed)
     if args.json:
-        print(json.dumps(summary_to_json(summary), indent=2))
+        data = summary_to_json(summary)
+        if route is not None:
+            data["route"] = route.to_json()
+        print(json.dumps(data, indent=2))
         return 0
     keys = _pct_keys(summary)
     print(f"{summary.samples} samples, seed {summary.seed}")
+    if route is not None:
+        print(route.describe())
     print(
         f"{'chainage':>18} {'[m]':>7} {'arrive':>7}  speed [m/s] "
         + "/".join(keys)
@@ -227,7 +366,12 @@ def add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
 
 def add_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register ``simulate``."""
-    p = sub.add_parser("simulate", help="roll one cut; defaults are the paper's Table 1 baseline")
+    p = sub.add_parser(
+        "simulate",
+        help="roll one cut, on the paper's section or a profile (free rolling) or on a route "
+        "of a yard (--yard/--track, its retarders capping); defaults are the paper's Table 1 "
+        "baseline",
+    )
     p.add_argument("--mass-t", type=float, default=68.0, help="cut mass [t] (default 68)")
     p.add_argument(
         "--gradient-permille",
@@ -258,10 +402,43 @@ def add_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     p.add_argument("--dt-s", type=float, default=0.01, help="time step of the paper method [s]")
     p.add_argument("--model", choices=[m.value for m in ModelLevel], default="wind")
     p.add_argument("--method", choices=[m.value for m in Method], default="accurate")
-    p.add_argument("--profile", help="multi-section profile YAML (see config/profile_*.yaml)")
+    p.add_argument(
+        "--profile",
+        help="a plain profile YAML: section_length_m, section_gradient_permille, "
+        "section_extra_resistance_permille (optional), chainage_name, chainage_m",
+    )
+    add_route_options(p)
     p.add_argument("--history", help="write the run's history to this CSV file")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_simulate)
+
+
+def add_route_options(p: argparse.ArgumentParser) -> None:
+    """``--yard``, ``--track`` and ``--free-length-m``: roll on a route of a yard file."""
+    node = defaults()
+    p.add_argument(
+        "--yard",
+        metavar="FILE",
+        help="roll on a route of this yard file (the README's yard file section), with its "
+        "retarders capping the speed at the node's default exit speeds; --track or "
+        "--free-length-m alone use the embedded default yard; not with --profile",
+    )
+    p.add_argument(
+        "--track",
+        metavar="NAME",
+        help="destination track of the route (default: the yard's first track, '1' on the "
+        "embedded yard)",
+    )
+    p.add_argument(
+        "--free-length-m",
+        type=float,
+        metavar="M",
+        help="free length of the track [m from its clearance point to the last standing "
+        "wagon]; the coupling point is the clearance point + M - track.safety_margin_m "
+        f"({node['track.safety_margin_m']:g} m). Default: track.unknown_free_share "
+        f"({node['track.unknown_free_share']:g}) of the track's usable length (clearance "
+        "point to track end), what the node assumes before any occupancy report",
+    )
 
 
 def add_mc(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -269,7 +446,11 @@ def add_mc(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("mc", help="Monte Carlo envelope at every chainage")
     p.add_argument("--samples", type=int, default=3500, help="ensemble size (default 3500)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--profile", help="profile YAML; the paper's 60 m section by default")
+    p.add_argument(
+        "--profile",
+        help="a plain profile YAML (keys as for simulate); the paper's 60 m section by default",
+    )
+    add_route_options(p)
     p.add_argument("--distributions", help="input distributions YAML; Table 4's by default")
     p.add_argument(
         "--sampling",
@@ -283,7 +464,11 @@ def add_mc(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def add_bench(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register ``bench``."""
-    p = sub.add_parser("bench", help="time the per-sample loop, vectorised stepping and engine")
+    p = sub.add_parser(
+        "bench",
+        help="time the per-sample loop, vectorised stepping and engine, and the release "
+        "envelope on the longest route of the default yard through the service and directly",
+    )
     p.add_argument("--quick", action="store_true", help="fewer repetitions and loop samples")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_bench)

@@ -9,9 +9,9 @@ from pathlib import Path
 from hump_predictor.bags.records import STORAGES
 from hump_predictor.checks import InputError
 from hump_predictor.cli import live
-from hump_predictor.params.config import PredictorConfig, parameters_from_file, profile_from_file
+from hump_predictor.params.config import PredictorConfig, load_yard, parameters_from_file
 from hump_predictor.params.declarations import defaults
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 from hump_predictor.synthetic.days import DEFAULT_START_S
 from hump_predictor.synthetic.generator import SEASONS
 
@@ -31,9 +31,17 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         value
         for path in args.bags
         for _, _, value in read_bag(path, required=("release", "measured_speed"))
-        if isinstance(value, WindSample | Release | Measurement)  # recorded envelopes: no input
+        if isinstance(value, WindSample | Release | Measurement | Occupancy)  # no envelopes
     ]
     runs = coasting.runs_from_events(events, config, season=args.season)
+    lost = coasting.unrouted(runs, config)
+    if lost:
+        print(
+            f"WARNING: {len(lost)} runs left out: their destination track is not a track of the "
+            f"yard {config.yard.name} {list(config.yard.tracks)} (e.g. "
+            f"{lost[0].release.destination_track!r} of {lost[0].key})"
+        )
+        runs = [r for r in runs if r not in lost]
     split = coasting.split_runs(runs, args.split, args.calibration_fraction, args.seed)
     calib = [r for r in runs if r.key in set(split.calibration_ids)]
     valid = [r for r in runs if r.key in set(split.validation_ids)]
@@ -78,13 +86,30 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
             f"  {fit.season:8} {fit.loading:7} f_eq {fit.mean_permille:.3f} +/- "
             f"{fit.std_permille:.3f} permille from {fit.runs} runs"
         )
-    print("Blind validation (measured - predicted P50) by loading state and wind class:")
-    for (loading, wind), m in sorted(scored.by_class.items()):
+    print("Blind validation (measured - predicted P50):")
+    for title, keys in (
+        ("season and loading state", ("season", "loading")),
+        ("route group (the tracks behind a group retarder)", ("route_group",)),
+        ("loading state and wind class", ("loading", "wind_class")),
+    ):
+        print(f" by {title}:")
+        for group, m in scored.metrics(*keys).items():
+            print(
+                f"  {' '.join(f'{g:9}' for g in group)} n={m.count:4d} bias {m.bias_mps:+.3f} "
+                f"MAE {m.mae_mps:.3f} RMSE {m.rmse_mps:.3f} m/s, P5-P95 coverage {m.coverage:.0%}"
+            )
+    surveys = coasting.route_surveys(calib, config)
+    print(
+        "Survey check per route (f_eq the speeds imply beyond the route's last switch minus "
+        "before it; 0 when the surveyed switch and curve resistance is right):"
+    )
+    for survey in surveys:
         print(
-            f"  {loading:8} {wind:9} n={m.count:4d} bias {m.bias_mps:+.3f} MAE {m.mae_mps:.3f} "
-            f"RMSE {m.rmse_mps:.3f} m/s, P5-P95 coverage {m.coverage:.0%}"
+            f"  track {survey.track:4} beyond {survey.split} ({survey.split_m:g} m): "
+            f"{survey.offset_permille:+.2f} +/- {survey.offset_se_permille:.2f} permille "
+            f"from {survey.runs} runs{' <- WARNING' if survey.significant else ''}"
         )
-    for warning in coasting.identifiability_warnings(coasting.profile_consistency(calib, config)):
+    for warning in coasting.survey_warnings(surveys):
         print(f"WARNING: {warning}")
     if args.champion:
         champion = {cal.season: cal for cal in map(load_season_file, args.champion)}
@@ -112,7 +137,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 def _cmd_synth(args: argparse.Namespace) -> int:
     from hump_predictor.synthetic.days import synth_bag
 
-    profile = profile_from_file(args.profile) if args.profile else None
+    config = _yard_config(args.yard) if args.yard else None
     try:
         result = synth_bag(
             args.out,
@@ -123,7 +148,7 @@ def _cmd_synth(args: argparse.Namespace) -> int:
             start_s=args.start_s,
             release_interval_s=args.release_interval_s,
             storage=args.storage,
-            profile=profile,
+            config=config,
             track_bearing_deg=args.track_bearing_deg,
         )
     except InputError as err:
@@ -133,9 +158,20 @@ def _cmd_synth(args: argparse.Namespace) -> int:
         raise InputError(flag, err.value, err.unit, err.expected) from None
     print(
         f"wrote {result.bag} ({result.days} day(s): {result.releases} releases, "
-        f"{result.measurements} measurements, {result.wind} wind samples) and {result.truth}"
+        f"{result.measurements} measurements, {result.occupancy} occupancy reports, "
+        f"{result.wind} wind samples) and {result.truth}"
     )
     return 0
+
+
+def _yard_config(path: str) -> PredictorConfig:
+    """The default parameters on the yard file ``path``; errors name ``--yard``."""
+    try:
+        yard = load_yard(path)
+    except InputError as err:  # "yard.file ..." names the flag the user typed
+        field = err.field.replace("yard.file", "--yard", 1)
+        raise InputError(field, err.value, err.unit, err.expected) from None
+    return PredictorConfig.from_parameters(defaults(), yard)
 
 
 def add_calibrate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -162,7 +198,9 @@ def add_calibrate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the split (default 0)")
     p.add_argument("--season", help="season of every run; by default from the release date")
-    p.add_argument("--params", help="node parameter file (profile, retarders, ...)")
+    p.add_argument(
+        "--params", help="node parameter file (yard.file, retarder exit speeds, priors, ...)"
+    )
     p.add_argument("--calibration-id", default="calibrated", help="prefix of the new ids")
     p.add_argument(
         "--champion",
@@ -218,7 +256,11 @@ def add_synth(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         default=180.0,
         help="direction of motion, clockwise from north [deg] (default 180)",
     )
-    p.add_argument("--profile", help="profile YAML; the embedded default yard otherwise")
+    p.add_argument(
+        "--yard",
+        help="yard file (the README's yard file section) whose tracks the cuts go to; the "
+        "embedded default yard otherwise",
+    )
     p.set_defaults(func=_cmd_synth)
 
 

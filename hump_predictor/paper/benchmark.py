@@ -9,8 +9,14 @@
 
 All three run in one process on the same samples; deviations are measured
 against the engine at a 0.25 m step, which the tests check against scipy's
-DOP853 at rtol 1e-12.  Figures are printed, never asserted: the machines are
-shared and noisy.
+DOP853 at rtol 1e-12.
+
+On the route tree, a release integrates only its own route: :func:`route_envelope` times the
+10,000-sample release envelope on the longest route of the default yard through the service
+(:meth:`~hump_predictor.service.predictor.Predictor.on_release`) and the same pieces as one
+plain :class:`~hump_predictor.physics.profile.Profile` integrated directly, side by side.
+
+Figures are printed, never asserted: the machines are shared and noisy.
 """
 
 from __future__ import annotations
@@ -25,11 +31,16 @@ from typing import TypedDict
 import numpy as np
 
 from hump_predictor.paper.studies import table4_spec
+from hump_predictor.params.config import PredictorConfig
+from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import coefficients, integrate_distance, integrate_time
-from hump_predictor.physics.inputs import ModelLevel, SampleSet
+from hump_predictor.physics.inputs import Loading, ModelLevel, SampleSet
 from hump_predictor.physics.profile import Profile, default_yard, paper_profile
-from hump_predictor.uncertainty.ensemble import EnsembleSpec, run_ensemble
+from hump_predictor.service.events import Release
+from hump_predictor.service.predictor import Predictor
+from hump_predictor.service.routing import plan_cut
+from hump_predictor.uncertainty.ensemble import EnsembleSpec, run_ensemble, simulate, summarise
 
 MOVING_MPS = 0.3  # below this a cut is crawling to a stop; its error is reported apart
 
@@ -61,11 +72,30 @@ class LatencyFigures(TypedDict):
     p90: float
 
 
+class RouteFigures(TypedDict):
+    """The release envelope on one route of the yard, by the service and directly.
+
+    Times are wall times of one envelope [ms]; ``ratio`` is service / direct [-];
+    ``max_p50_speed_difference_mps`` compares the two envelopes' P50 speeds [m/s].
+    """
+
+    track: str
+    route_length_m: float
+    coupling_chainage_m: float
+    chainages: int
+    samples: int
+    service_ms: LatencyFigures
+    direct_ms: LatencyFigures
+    ratio: float
+    max_p50_speed_difference_mps: float
+
+
 class Benchmarks(TypedDict):
     """Every figure of ``hump-predictor bench``, keyed as ``--json`` prints it."""
 
     cases: list[CaseFigures]
-    envelope_10000_default_yard_ms: LatencyFigures
+    envelope_10000_single_route_ms: LatencyFigures
+    route_envelope_10000: RouteFigures
     peak_rss_mb_100000_samples: float
 
 
@@ -196,12 +226,96 @@ def envelope_latency(
     return np.asarray(times)
 
 
+def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
+    """The release envelope on the longest route of the default yard, two ways, interleaved.
+
+    ``service``: :meth:`Predictor.on_release` of a loaded cut to that track, on the node's
+    defaults (admission, wind, the cut's plan from the track fill, its ensemble over the route
+    only, percentiles, decisions, the guard), one fresh predictor per repetition, so every
+    release finds the same free length.  ``direct``: the same pieces, report points and
+    retarder caps as one plain Profile: the release's input distributions
+    (:meth:`Predictor.spec_for`), sampled, integrated and summarised
+    (:func:`~hump_predictor.uncertainty.ensemble.simulate`, then
+    :func:`~hump_predictor.uncertainty.ensemble.summarise`) with the same seed.
+
+    Parameters
+    ----------
+    samples : int
+        Ensemble size [-].
+    repeat : int
+        Envelopes timed each way, >= 1.
+    """
+    config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": samples})
+    yard = config.yard
+    track = max(yard.tracks, key=lambda t: yard.route(t).length_m)
+    service_s, direct_s = [], []
+    difference = 0.0
+    coupling_m, chainages = float("nan"), 0
+    for i in range(repeat):
+        stamp_s = 1_000.0 + i
+        cut = Release(
+            stamp_s, f"B{i}", i + 1, 0.8, 68_000.0, 1, Loading.LOADED, destination_track=track
+        )
+        predictor = Predictor(config, start_s=0.0)
+        fill = predictor.fill.estimate(track, stamp_s)
+        plan = plan_cut(
+            yard.route(track),
+            fill.free_length_m - fill.pending_length_m,
+            config.track.safety_margin_m,
+            config.decision.retarder_exit_speeds_mps,
+        )
+        wind = predictor.wind.estimate(stamp_s)
+        seed = (config.ensemble.seed, cut.sequence)
+        start = time.perf_counter()
+        outcome = predictor.on_release(cut, stamp_s)
+        service_s.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        spec = predictor.spec_for(cut, wind)
+        _, run = simulate(
+            plan.profile,
+            spec,
+            samples,
+            seed,
+            step_m=config.ensemble.step_m,
+            speed_caps_mps=plan.speed_caps_mps,
+            gravity_mps2=config.physics.gravity_mps2,
+        )
+        summary = summarise(plan.profile, run, None, (5.0, 50.0, 95.0), seed)
+        direct_s.append(time.perf_counter() - start)
+        assert outcome.envelope is not None, outcome.problems or outcome.detail
+        difference = max(
+            difference,
+            float(np.max(np.abs(outcome.envelope.speed_mps[1] - summary.speed_mps[1]))),
+        )
+        coupling_m, chainages = plan.coupling_chainage_m, len(plan.profile.chainages)
+    service, direct = _latency(np.asarray(service_s)), _latency(np.asarray(direct_s))
+    return {
+        "track": track,
+        "route_length_m": yard.route(track).length_m,
+        "coupling_chainage_m": coupling_m,
+        "chainages": chainages,
+        "samples": samples,
+        "service_ms": service,
+        "direct_ms": direct,
+        "ratio": service["median"] / direct["median"],
+        "max_p50_speed_difference_mps": difference,
+    }
+
+
+def _latency(seconds: FloatArray) -> LatencyFigures:
+    """Median and p90 [ms] of wall times [s]."""
+    return {
+        "median": float(np.median(seconds) * 1e3),
+        "p90": float(np.percentile(seconds, 90) * 1e3),
+    }
+
+
 def run_benchmarks(quick: bool = False) -> Benchmarks:
     """Every figure of ``hump-predictor bench``; ``quick`` measures fewer loop samples."""
     spec = table4_spec()
     cases = [
         ("paper 60 m section", paper_profile(), 3500, 500 if quick else 3500),
-        ("default yard, 8 chainages", default_yard(), 10_000, 200 if quick else 1000),
+        ("single route (0.1), 8 chainages", default_yard(), 10_000, 200 if quick else 1000),
     ]
     figures: list[CaseFigures] = []
     for name, profile, n, loop_n in cases:
@@ -228,17 +342,15 @@ def run_benchmarks(quick: bool = False) -> Benchmarks:
     latency = envelope_latency(default_yard(), spec, 10_000, 7 if quick else 21)
     return {
         "cases": figures,
-        "envelope_10000_default_yard_ms": {
-            "median": float(np.median(latency) * 1e3),
-            "p90": float(np.percentile(latency, 90) * 1e3),
-        },
+        "envelope_10000_single_route_ms": _latency(latency),
+        "route_envelope_10000": route_envelope(10_000, 7 if quick else 21),
         "peak_rss_mb_100000_samples": peak_rss_mb(100_000),
     }
 
 
 def peak_rss_mb(samples: int) -> float:
     """Peak resident memory [MB] of a fresh process that runs one ``samples`` ensemble
-    with rank correlations on the default yard (imports included)."""
+    with rank correlations on the single route of 0.1 (imports included)."""
     code = (
         "import resource\n"
         "from hump_predictor.uncertainty.ensemble import run_ensemble\n"
@@ -273,11 +385,24 @@ def format_benchmarks(data: Benchmarks) -> str:
                 f"{r['max_deviation_mps']:13.2e} {r['max_deviation_moving_mps']:13.2e}"
                 f"{note}"
             )
-    env = data["envelope_10000_default_yard_ms"]
+    env = data["envelope_10000_single_route_ms"]
     lines.append(
-        f"10,000-sample envelope on the default yard: median {env['median']:.1f} ms, "
-        f"p90 {env['p90']:.1f} ms"
+        f"10,000-sample envelope on the single route of 0.1 (340 m): median "
+        f"{env['median']:.1f} ms, p90 {env['p90']:.1f} ms"
     )
+    route = data["route_envelope_10000"]
+    service, direct = route["service_ms"], route["direct_ms"]
+    lines += [
+        f"{route['samples']:,}-sample release envelope on track {route['track']} of the "
+        f"default yard (route {route['route_length_m']:.0f} m, coupling point at "
+        f"{route['coupling_chainage_m']:.1f} m, {route['chainages']} chainages):",
+        f"  {'service (Predictor.on_release)':38} median {service['median']:6.1f} ms, "
+        f"p90 {service['p90']:6.1f} ms",
+        f"  {'same pieces as one plain Profile':38} median {direct['median']:6.1f} ms, "
+        f"p90 {direct['p90']:6.1f} ms",
+        f"  service / direct: {route['ratio']:.3f} (medians); P50 speeds differ by at most "
+        f"{route['max_p50_speed_difference_mps']:.1e} m/s",
+    ]
     lines.append(
         "peak RSS of a 100,000-sample ensemble with rank correlations: "
         f"{data['peak_rss_mb_100000_samples']:.0f} MB"

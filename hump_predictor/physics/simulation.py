@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import enum
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
+from hump_predictor.checks import InputError
 from hump_predictor.physics.dynamics import (
     DEFAULT_DT_S,
     DEFAULT_STEP_M,
@@ -88,6 +90,7 @@ def simulate(
     method: Method = Method.ACCURATE,
     dt_s: float = DEFAULT_DT_S,
     step_m: float = DEFAULT_STEP_M,
+    speed_caps_mps: Mapping[int, float] | None = None,
 ) -> RunResult:
     """Roll one cut over the profile.
 
@@ -105,6 +108,9 @@ def simulate(
         Time step of the PAPER method [s].
     step_m : float
         Largest distance step of the ACCURATE method [m].
+    speed_caps_mps : mapping of int to float, optional
+        Retarder exit speeds by report chainage index [m/s] (ACCURATE only); see
+        :func:`~hump_predictor.physics.dynamics.integrate_distance`.
 
     Returns
     -------
@@ -113,11 +119,24 @@ def simulate(
     """
     samples = SampleSet.from_scenario(scenario)
     gravity = scenario.environment.gravity_mps2
+    if method is Method.PAPER and speed_caps_mps:
+        raise InputError(
+            "method",
+            method.value,
+            "-",
+            "accurate where retarders cap the speed: the paper's time-stepping has none",
+        )
     if method is Method.PAPER:
         run = integrate_time(profile, samples, level, gravity, dt_s=dt_s, keep_history=True)
     else:
         run = integrate_distance(
-            profile, samples, level, gravity, step_m=step_m, keep_history=True
+            profile,
+            samples,
+            level,
+            gravity,
+            step_m=step_m,
+            keep_history=True,
+            speed_caps_mps=speed_caps_mps,
         )
     assert run.history is not None
     energy = run.energy_j[0]

@@ -2,8 +2,8 @@
 
 ``NodeProcess`` starts ``python -m hump_predictor.ros.node`` in its own process, on a
 parameter file or on the declared defaults; ``YardClient`` is an rclpy node that publishes
-wind, releases and measurements, collects envelopes and diagnostics, and calls the node's
-parameter and lifecycle services.
+wind, releases, measurements and track occupancy, collects envelopes and diagnostics, and
+calls the node's parameter and lifecycle services.
 """
 
 from __future__ import annotations
@@ -19,7 +19,13 @@ from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement, WindObservation
+from hump_predictor_msgs.msg import (
+    ReleaseEvent,
+    SpeedEnvelope,
+    SpeedMeasurement,
+    TrackOccupancy,
+    WindObservation,
+)
 from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
@@ -104,6 +110,10 @@ class YardClient:
         self.measure_pub = n.create_publisher(
             SpeedMeasurement, TOPICS["measured_speed"], PROFILES["measured_speed"]
         )
+        # transient local, as the yard's: a node (re)started later still gets the last reports
+        self.occupancy_pub = n.create_publisher(
+            TrackOccupancy, TOPICS["track_occupancy"], PROFILES["track_occupancy"]
+        )
         n.create_subscription(
             SpeedEnvelope,
             TOPICS["envelope"],
@@ -146,6 +156,7 @@ class YardClient:
                 and self.release_pub.get_subscription_count() > 0
                 and self.wind_pub.get_subscription_count() > 0
                 and self.measure_pub.get_subscription_count() > 0
+                and self.occupancy_pub.get_subscription_count() > 0
             ),
             timeout_s,
         )

@@ -11,7 +11,13 @@ import array
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement, WindObservation
+from hump_predictor_msgs.msg import (
+    ReleaseEvent,
+    SpeedEnvelope,
+    SpeedMeasurement,
+    TrackOccupancy,
+    WindObservation,
+)
 from std_msgs.msg import Header
 
 from hump_predictor.interface import (
@@ -21,6 +27,7 @@ from hump_predictor.interface import (
     HEADER_TYPE,
     KEY_VALUE_TYPE,
     MEASUREMENT_TYPE,
+    OCCUPANCY_TYPE,
     RELEASE_TYPE,
     ROLE_TYPES,
     TIME_TYPE,
@@ -39,6 +46,7 @@ MESSAGES = MessageFactory(
         WIND_TYPE: WindObservation,
         RELEASE_TYPE: ReleaseEvent,
         MEASUREMENT_TYPE: SpeedMeasurement,
+        OCCUPANCY_TYPE: TrackOccupancy,
         ENVELOPE_TYPE: SpeedEnvelope,
         TIME_TYPE: Time,
         HEADER_TYPE: Header,
@@ -51,4 +59,5 @@ MESSAGES = MessageFactory(
 """The rclpy classes of every type the interface maps."""
 
 MESSAGE_CLASSES = {role: MESSAGES.types[msgtype] for role, msgtype in ROLE_TYPES.items()}
-"""Role (``wind``, ``release``, ``measured_speed``, ``envelope``) -> its rclpy class."""
+"""Role (``wind``, ``release``, ``measured_speed``, ``track_occupancy``, ``envelope``) -> its
+rclpy class."""

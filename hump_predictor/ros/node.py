@@ -5,7 +5,11 @@ It wraps :class:`~hump_predictor.service.predictor.Predictor`.
 Callbacks convert a message to core values, call the predictor, and convert
 the result back; nothing else happens here.  The node is a managed (lifecycle)
 node: while it is not active every callback returns at once, because rclpy
-delivers subscription callbacks to inactive lifecycle nodes.
+delivers subscription callbacks to inactive lifecycle nodes.  The one exception is
+``track_occupancy``: a report is the state of a track, not an event, and the
+transient-local topic delivers the last report of every track once, right after
+configure; so reports are taken from configure on, while inactive too (nothing is
+published from them).
 """
 
 from __future__ import annotations
@@ -17,7 +21,13 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement, WindObservation
+from hump_predictor_msgs.msg import (
+    ReleaseEvent,
+    SpeedEnvelope,
+    SpeedMeasurement,
+    TrackOccupancy,
+    WindObservation,
+)
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -34,6 +44,7 @@ from hump_predictor.interface import (
     TOPICS,
     diagnostics_to_message,
     measurement_from_msg,
+    occupancy_from_msg,
     release_from_msg,
     to_message,
     wind_from_msg,
@@ -85,7 +96,8 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
 
 
 class HumpPredictorNode(LifecycleNode):
-    """Subscribes to wind, releases and measured speeds; publishes envelopes and diagnostics."""
+    """Subscribes to wind, releases, measured speeds and track occupancy; publishes envelopes
+    and diagnostics."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -94,7 +106,8 @@ class HumpPredictorNode(LifecycleNode):
         for spec in self._table.values():
             if spec.name != "calibration.seasons":
                 self._declare(spec)
-        # raises InputError with the parameter's name: the node refuses to start
+        # raises InputError with the parameter's name (for yard.file: the file's element, its
+        # value and unit): the node refuses to start
         self._config = PredictorConfig.from_parameters(
             {name: self.get_parameter(name).value for name in self._table}
         )
@@ -210,10 +223,18 @@ class HumpPredictorNode(LifecycleNode):
                 self._guarded(self._on_measurement),
                 PROFILES["measured_speed"],
             ),
+            # transient local: after a restart the last report of every track comes again
+            self.create_subscription(
+                TrackOccupancy,
+                TOPICS["track_occupancy"],
+                self._guarded(self._on_occupancy, while_inactive=True),
+                PROFILES["track_occupancy"],
+            ),
             self.create_timer(DIAGNOSTICS_PERIOD_S, self._guarded(self._publish_diagnostics)),
         ]
+        yard = self._config.yard
         self.get_logger().info(
-            f"configured: {len(self._config.profile.chainages)} chainages, "
+            f"configured: yard {yard.name!r} with {len(yard.tracks)} tracks, "
             f"{self._config.ensemble.samples} samples, season "
             f"{self._config.calibration.active.season} "
             f"({self._config.calibration.active.calibration_id})"
@@ -254,11 +275,14 @@ class HumpPredictorNode(LifecycleNode):
         self._predictor = None
 
     # -- callbacks -------------------------------------------------------------------------
-    def _guarded(self, callback: Callable[..., None]) -> Callable[..., None]:
-        """Gate on the active state, apply accepted parameters, and never raise."""
+    def _guarded(
+        self, callback: Callable[..., None], while_inactive: bool = False
+    ) -> Callable[..., None]:
+        """Gate on the active state (or, ``while_inactive``, on being configured), apply
+        accepted parameters, and never raise."""
 
         def run(*args: object) -> None:
-            if not self._active or self._predictor is None:
+            if not (self._active or while_inactive) or self._predictor is None:
                 return
             try:
                 self._apply_pending()
@@ -308,6 +332,12 @@ class HumpPredictorNode(LifecycleNode):
                 f"measurement not scored, {outcome.rejected}: {outcome.detail}"
             )
 
+    def _on_occupancy(self, msg: TrackOccupancy) -> None:
+        report = occupancy_from_msg(msg)
+        reason = self._running().on_occupancy(report, self._now_s())
+        if reason:
+            self.get_logger().debug(f"occupancy of track {report.track!r} rejected: {reason}")
+
     def _publish_diagnostics(self) -> None:
         now = self._now_s()
         reports = self._running().diagnostics(now)
@@ -342,7 +372,7 @@ def _override_of(node: LifecycleNode, name: str) -> object:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the node until Ctrl-C or SIGTERM; exit 0, or 2 on a bad parameter file."""
+    """Run the node until Ctrl-C or SIGTERM; exit 0, or 2 on a bad parameter or yard file."""
     rclpy.init(args=list(sys.argv if argv is None else argv))
     node = None
     try:

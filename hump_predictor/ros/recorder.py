@@ -4,10 +4,12 @@ Each topic is subscribed RAW (``create_subscription(..., raw=True)`` hands over 
 serialised CDR bytes), and the bytes are written unchanged with rosbags' writer, each at its
 receive time (this node's clock, ns since epoch), as ``ros2 bag record`` does.  The type of
 a topic follows from its last name component: ``wind`` (WindObservation), ``release``
-(ReleaseEvent), ``measured_speed`` (SpeedMeasurement), ``envelope`` (SpeedEnvelope); the
-QoS is the node's (:data:`hump_predictor.interface.QOS`) and is stored as the offered QoS of
-the topic.  ``envelope`` is TRANSIENT_LOCAL: a recorder that joins
-late also gets the node's last 50 envelopes, stamped with the time they reached it.
+(ReleaseEvent), ``measured_speed`` (SpeedMeasurement), ``track_occupancy``
+(TrackOccupancy), ``envelope`` (SpeedEnvelope); all five are recorded by default.  The QoS
+is the node's (:data:`hump_predictor.interface.QOS`) and is stored as the offered QoS of the
+topic.  ``track_occupancy`` and ``envelope`` are TRANSIENT_LOCAL: a recorder that joins late
+also gets the last report of every track and the node's last 50 envelopes, stamped with the
+time they reached it.
 
 Names are relative, so ``--ros-args -r __ns:=/yard`` records ``/yard/wind`` etc.; the bag
 stores the fully qualified names.  Recording stops on Ctrl-C, SIGTERM or after

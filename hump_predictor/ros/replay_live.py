@@ -1,28 +1,33 @@
 """Live replay of a recorded bag over DDS: ``hump-predictor replay BAG [--rate R | --fast]``.
 
-The recorded ``wind``, ``release`` and ``measured_speed`` messages are republished, in
-receive order, as the CDR bytes that were recorded (nothing is re-stamped), on the relative
-topics ``wind``, ``release`` and ``measured_speed`` (the type decides the topic, so
+The recorded ``wind``, ``release``, ``measured_speed`` and ``track_occupancy`` messages are
+republished, in receive order, as the CDR bytes that were recorded (nothing is re-stamped),
+on the relative topics of those names (the type decides the topic, so
 ``--ros-args -r __ns:=/yard`` works as for the node).  Keeping the recorded stamps makes a
 live replay give the envelopes the offline replay gives (``replay --offline``): the node's
 future-stamp checks compare with its wall clock, and recorded stamps lie in the past, which
-passes once the node runs with ``release.max_age_s: 0.0`` (no age limit); wind staleness is
-judged against the release stamp, not the clock.
+passes once the node runs with ``release.max_age_s: 0.0`` (no age limit); wind staleness and
+the track fill are judged against the release stamp, not the clock.  One thing is judged
+against the clock: whether a re-route came too late (the cut passed its parting switch), so
+a live replay of an old bag refuses its re-routes (``reroute_too_late``) where the offline
+replay takes them.
 
 ``--rate R`` (default 1): each message is sent ``(t - t_first) / R`` after the start, ``t``
 its receive time; each topic with the node's QoS (:data:`hump_predictor.interface.QOS`: wind
-best effort, events reliable).  This mimics the yard's feed, and like the yard's feed it
-leaves the interleaving of messages that are close in time on different topics to the
-middleware and the node's executor.
+best effort, events reliable, occupancy reliable and transient local).  This mimics the
+yard's feed, and like the yard's feed it leaves the interleaving of messages that are close
+in time on different topics to the middleware and the node's executor.
 
 ``--fast``: as fast as the node keeps up, never dropping, with the cross-topic order kept.
-All three publishers are RELIABLE, KEEP_LAST 1000.  The node's single-threaded executor
-takes at most one message per subscription per wake-up, so two topics with messages pending
-at once could be handled out of recorded order (a wind sample after a release that preceded
-it, which changes that release's wind).  So after every message the replay waits until it
-has been handled: it waits for the reliable message to be acknowledged
-(``Publisher.wait_for_all_acked``), then calls the node's ``get_parameters`` service
-(``--sync-node``, default ``hump_predictor``) and waits for the answer.  The node serves
+All four publishers are RELIABLE, KEEP_LAST 1000; ``track_occupancy`` stays
+TRANSIENT_LOCAL, as the node asks for it (a volatile writer would not match its reader).
+The node's single-threaded executor takes at most one message per subscription per
+wake-up, so two topics with messages pending at once could be handled out of recorded order
+(a wind sample after a release that preceded it, which changes that release's wind).  So
+after every message the replay waits until it has been handled: it waits for the reliable
+message to be acknowledged (``Publisher.wait_for_all_acked``), then calls the node's
+``get_parameters`` service (``--sync-node``, default ``hump_predictor``) and waits for the
+answer.  The node serves
 that request only after the callbacks of the messages that arrived before it, since
 subscriptions are handled before services in a wake-up.  The node's wind subscription is
 best effort, so a wind sample cannot be acknowledged; it travels on the same transport just
@@ -35,6 +40,7 @@ for this; an exact guarantee would need the node to report what it has handled.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from collections import Counter
@@ -43,7 +49,7 @@ from typing import Any
 
 from hump_predictor.bags.reader import RawRecord, read_raw
 from hump_predictor.checks import InputError, in_range
-from hump_predictor.interface import INPUT_ROLES, TOPICS, TYPE_ROLES
+from hump_predictor.interface import INPUT_ROLES, QOS, TOPICS, TYPE_ROLES, Reliability
 from hump_predictor.ros.stream import wait_until
 
 NODE_NAME = "hump_predictor_replay"
@@ -135,7 +141,7 @@ def publish_records(
     executor : rclpy.executors.Executor
         Holds ``node``; spun for the sync service's answers.
     records : list of RawRecord
-        In receive order; only the three input types are published.
+        In receive order; only the four input types are published.
     fast : bool
         ``--fast`` (paced on the node) instead of the recorded timing.
     rate : float
@@ -158,11 +164,17 @@ def publish_records(
     from rclpy.duration import Duration
 
     from hump_predictor.ros.messages import MESSAGE_CLASSES
-    from hump_predictor.ros.qos import PROFILES
+    from hump_predictor.ros.qos import PROFILES, qos_profile
 
     records = [r for r in records if TYPE_ROLES.get(r.msgtype) in INPUT_ROLES]
-    # --fast: every topic with the events' profile (RELIABLE, KEEP_LAST 1000), wind too
-    qos = {role: PROFILES["release" if fast else role] for role in INPUT_ROLES}
+    # --fast: every topic reliable and as deep as the events' (KEEP_LAST 1000), wind too
+    deep = {
+        role: dataclasses.replace(
+            QOS[role], reliability=Reliability.RELIABLE, depth=QOS["release"].depth
+        )
+        for role in INPUT_ROLES
+    }
+    qos = {role: qos_profile(deep[role]) if fast else PROFILES[role] for role in INPUT_ROLES}
     used = sorted({TYPE_ROLES[r.msgtype] for r in records}, key=INPUT_ROLES.index)
     publishers = {
         role: node.create_publisher(MESSAGE_CLASSES[role], TOPICS[role], qos[role])
@@ -281,7 +293,8 @@ def _run(
         )
         print(
             f"published {counts.get('wind', 0)} wind, {counts.get('release', 0)} release, "
-            f"{counts.get('measured_speed', 0)} measured_speed messages "
+            f"{counts.get('measured_speed', 0)} measured_speed, "
+            f"{counts.get('track_occupancy', 0)} track_occupancy messages "
             f"({result.span_s:.0f} s recorded) in {result.wall_s:.2f} s ({mode})",
             flush=True,
         )

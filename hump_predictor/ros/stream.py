@@ -8,11 +8,13 @@ them):
 - ``wind``: hump_predictor_msgs/WindObservation, BEST_EFFORT, KEEP_LAST 200, VOLATILE;
 - ``release``: hump_predictor_msgs/ReleaseEvent, RELIABLE, KEEP_LAST 1000, VOLATILE;
 - ``measured_speed``: hump_predictor_msgs/SpeedMeasurement, RELIABLE, KEEP_LAST 1000,
-  VOLATILE.
+  VOLATILE;
+- ``track_occupancy``: hump_predictor_msgs/TrackOccupancy, RELIABLE, KEEP_LAST 100,
+  TRANSIENT_LOCAL (a node started after a report still gets the last one of every track).
 
 These are the node's profiles (:data:`hump_predictor.interface.QOS`).  The deep reliable
-queues mean a burst of releases or measurements is never dropped; a subscriber should use
-the same profiles (:data:`hump_predictor.ros.qos.PROFILES`).
+queues mean a burst of releases, measurements or reports is never dropped; a subscriber
+should use the same profiles (:data:`hump_predictor.ros.qos.PROFILES`).
 
 Every event is re-stamped so that stamps follow the wall clock:
 ``stamp = t0_wall + (t_event - t0_stream) / rate``, where ``t0_wall`` is the wall time
@@ -37,10 +39,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from hump_predictor.checks import EXIT_INPUT_ERROR, InputError, in_range
-from hump_predictor.interface import TOPICS, to_message
-from hump_predictor.params.config import profile_from_file
-from hump_predictor.physics.profile import Profile
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.interface import TOPICS, msgtype_of, to_message
+from hump_predictor.params.config import PredictorConfig, load_yard
+from hump_predictor.params.declarations import defaults
 from hump_predictor.synthetic.generator import (
     SEASONS,
     SyntheticStream,
@@ -86,8 +87,9 @@ class PublishResult:
 
     Attributes
     ----------
-    wind, releases, measurements : int
-        Number of messages published per topic.
+    wind, releases, measurements, occupancy : int
+        Number of messages published on ``wind``, ``release``, ``measured_speed`` and
+        ``track_occupancy``.
     t0_wall_s : float
         Wall time of the stream's start [s since epoch] (see :func:`wall_stamp_s`).
     subscriber_found : bool
@@ -99,6 +101,7 @@ class PublishResult:
     wind: int
     releases: int
     measurements: int
+    occupancy: int
     t0_wall_s: float
     subscriber_found: bool
     acknowledged: bool
@@ -128,7 +131,7 @@ def publish_stream(
     Parameters
     ----------
     node : rclpy.node.Node
-        Creates the three publishers (see the module docstring); they are destroyed again
+        Creates the four publishers (see the module docstring); they are destroyed again
         before returning.
     stream : SyntheticStream
     rate : float
@@ -148,6 +151,7 @@ def publish_stream(
     """
     from rclpy.duration import Duration
 
+    from hump_predictor.interface import TYPE_ROLES
     from hump_predictor.ros.messages import MESSAGE_CLASSES, MESSAGES
     from hump_predictor.ros.qos import PROFILES
 
@@ -155,11 +159,13 @@ def publish_stream(
     wait_s = in_range("wait_for_subscribers_s", wait_for_subscribers_s, "s", 0.0, 3600.0)
     ack_s = in_range("ack_timeout_s", ack_timeout_s, "s", 0.0, 3600.0)
     log = node.get_logger()
-    wind_pub, release_pub, measurement_pub = (
-        node.create_publisher(MESSAGE_CLASSES[role], TOPICS[role], PROFILES[role])
-        for role in ("wind", "release", "measured_speed")
-    )
-    counts = {WindSample: 0, Release: 0, Measurement: 0}
+    roles = ("wind", "release", "measured_speed", "track_occupancy")
+    publishers = {
+        role: node.create_publisher(MESSAGE_CLASSES[role], TOPICS[role], PROFILES[role])
+        for role in roles
+    }
+    release_pub = publishers["release"]
+    counts = dict.fromkeys(roles, 0)
     try:
         found = wait_until(lambda: release_pub.get_subscription_count() >= 1, wait_s, node)
         if not found:
@@ -180,27 +186,25 @@ def publish_stream(
             stamped = dataclasses.replace(
                 event, stamp_s=wall_stamp_s(event.stamp_s, stream.start_s, t0_wall, rate)
             )
-            msg = to_message(stamped, MESSAGES)
-            if isinstance(stamped, WindSample):
-                wind_pub.publish(msg)
-            elif isinstance(stamped, Release):
-                release_pub.publish(msg)
-            else:
-                measurement_pub.publish(msg)
-            counts[type(event)] += 1
+            role = TYPE_ROLES[msgtype_of(stamped)]  # an event of no input role raises
+            publishers[role].publish(to_message(stamped, MESSAGES))
+            counts[role] += 1
         timeout = Duration(nanoseconds=int(ack_s * 1e9))
-        acked = all(
-            [release_pub.wait_for_all_acked(timeout), measurement_pub.wait_for_all_acked(timeout)]
-        )
+        acked = True
+        for role in roles[1:]:  # every reliable one waits, even after a failed one
+            acked = publishers[role].wait_for_all_acked(timeout) and acked
         if not acked:
-            log.warning(f"not every release/measurement was acknowledged within {ack_s:g} s")
+            log.warning(
+                f"not every release/measurement/occupancy was acknowledged within {ack_s:g} s"
+            )
     finally:
-        for pub in (wind_pub, release_pub, measurement_pub):
+        for pub in publishers.values():
             node.destroy_publisher(pub)
     return PublishResult(
-        wind=counts[WindSample],
-        releases=counts[Release],
-        measurements=counts[Measurement],
+        wind=counts["wind"],
+        releases=counts["release"],
+        measurements=counts["measured_speed"],
+        occupancy=counts["track_occupancy"],
         t0_wall_s=t0_wall,
         subscriber_found=found,
         acknowledged=acked,
@@ -244,7 +248,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--start-s", type=float, default=None, help="stream start [s since epoch] (default: now)"
     )
-    parser.add_argument("--profile", help="profile YAML; the embedded default yard otherwise")
+    parser.add_argument("--yard", help="yard file; the embedded default yard otherwise")
     parser.add_argument("--truth-out", help="write the per-cut truth to this JSON-lines file")
     parser.add_argument(
         "--wait-for-subscribers-s",
@@ -261,15 +265,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def stream_from_args(args: argparse.Namespace, profile: Profile | None = None) -> SyntheticStream:
+def stream_from_args(
+    args: argparse.Namespace, config: PredictorConfig | None = None
+) -> SyntheticStream:
     """The stream that the ``synth-stream`` flags describe.
 
     Parameters
     ----------
     args : argparse.Namespace
         Parsed :func:`add_arguments` flags; ``start_s`` None means the current time.
-    profile : Profile, optional
-        The yard (already loaded from ``--profile``); the default yard otherwise.
+    config : PredictorConfig, optional
+        The yard (already loaded from ``--yard``) and its retarders; the defaults otherwise.
 
     Returns
     -------
@@ -286,7 +292,7 @@ def stream_from_args(args: argparse.Namespace, profile: Profile | None = None) -
             track_bearing_deg=args.track_bearing_deg,
             release_interval_s=args.release_interval_s,
             release_jitter_s=min(MAX_JITTER_S, JITTER_SHARE * args.release_interval_s),
-            profile=profile,
+            config=config,
         )
     except InputError as err:
         if err.field not in vars(args):
@@ -311,10 +317,12 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     rate = in_range("--rate", args.rate, "-", 0.0, MAX_RATE, low_open=True)
     wait_s = in_range("--wait-for-subscribers-s", args.wait_for_subscribers_s, "s", 0.0, 3600.0)
-    profile = profile_from_file(args.profile) if args.profile else None
+    config = (
+        PredictorConfig.from_parameters(defaults(), load_yard(args.yard)) if args.yard else None
+    )
     if args.truth_out:
         open(args.truth_out, "w").close()  # fail now, not after the wait for subscribers
-    stream = stream_from_args(args, profile)
+    stream = stream_from_args(args, config)
 
     def write_truth(t0_wall_s: float) -> None:
         if not args.truth_out:
@@ -342,7 +350,7 @@ def _run(args: argparse.Namespace) -> int:
         )
         print(
             f"published {result.releases} releases, {result.measurements} measurements, "
-            f"{result.wind} wind samples",
+            f"{result.occupancy} occupancy reports, {result.wind} wind samples",
             flush=True,
         )
     return 0

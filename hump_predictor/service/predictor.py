@@ -18,7 +18,7 @@ import numpy as np
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.physics.dynamics import EnsembleRun
 from hump_predictor.physics.inputs import MIN_MASS_KG, Loading, SampleSet
-from hump_predictor.physics.yard import BrakingPosition
+from hump_predictor.physics.yard import BrakingPosition, Route
 from hump_predictor.service.admission import (
     Refusal,
     check_measurement,
@@ -81,7 +81,8 @@ class MatchOutcome:
     error_mps : float
         Measured minus predicted P50 [m/s].
     inside : bool
-        P5 <= measured <= P95.
+        The reading falls inside its P5-P95 band (:func:`reading_band_mps`: the predicted
+        speed's band widened by the detector's error).
     loading, season : str
     updated : Envelope or None
         The envelope updated from this measurement (UPDATED_FROM_MEASUREMENT), if any.
@@ -248,7 +249,9 @@ class Predictor:
             cut, predecessor = release, self._previous
         wind = self.wind.estimate(cut.stamp_s)
         try:
-            envelope, passage, check = self._predict(cut, wind, predecessor, now_s)
+            # the track's fill as of the event's stamp, as the wind: a replay, live or
+            # offline, judges it as the node did (the re-route's own stamp for a re-route)
+            envelope, passage, check = self._predict(cut, wind, predecessor, release.stamp_s)
         except Exception as err:  # any failure must be counted, never raised
             self.counters["computation_failures"] += 1
             self._last_failure = (now_s, f"{release.cut_id}: {type(err).__name__}: {err}")
@@ -413,16 +416,15 @@ class Predictor:
                 f"detector {m.detector_id!r} already reported cut {m.cut_id!r}",
             )
         env = record.envelope if record else None
-        if (
-            refusal is None
-            and env is not None
-            and not env.chainage_m[0] <= m.chainage_m <= env.chainage_m[-1]
-        ):
+        # beyond the coupling point, up to the track's end: the cut coupled where the standing
+        # wagons really are, scored against the coupling point (np.interp holds the last value)
+        end_m = record.plan.route.length_m if record else math.nan
+        if refusal is None and env is not None and not env.chainage_m[0] <= m.chainage_m <= end_m:
             refusal = Refusal(
                 "outside_envelope",
                 f"chainage = {m.chainage_m:g} m: expected "
-                f"[{env.chainage_m[0]:g}, {env.chainage_m[-1]:g}] m, the report "
-                "chainages",
+                f"[{env.chainage_m[0]:g}, {end_m:g}] m, from the first report chainage to "
+                "the end of the cut's track",
             )
         if refusal:
             self.counters[f"measurement_rejected.{refusal.reason}"] += 1
@@ -433,11 +435,12 @@ class Predictor:
             float(np.interp(m.chainage_m, env.chainage_m, env.speed_mps[i])) for i in range(3)
         )
         error = m.speed_mps - p50
-        inside = p05 <= m.speed_mps <= p95
+        low_mps, high_mps = reading_band_mps(p05, p50, p95, self._config.update.detector_sigma_mps)
+        inside = low_mps <= m.speed_mps <= high_mps
         loading = Loading(record.release.loading).label
         key = (loading, env.season)
         self.metrics.setdefault(key, RunningMetrics()).add(error, inside)
-        group = route_group(record.plan)
+        group = route_group(record.plan.route)
         self.group_metrics.setdefault(group, RunningMetrics()).add(error, inside)
         self.counters["measurements_scored"] += 1
         if m.chainage_m >= record.plan.coupling_chainage_m - self._config.track.safety_margin_m:
@@ -512,9 +515,36 @@ class Predictor:
         )
 
 
-def route_group(plan: CutPlan) -> str:
-    """The route group of a cut: its group retarder (the tracks behind it), or ``all``."""
-    groups = [r.name for r in plan.route.retarders if r.position is BrakingPosition.GROUP]
+# The normal quantile of P95: a band from P5 to P95 is P50 -/+ this many standard deviations.
+Z95 = 1.6448536269514722
+
+
+def reading_band_mps(
+    p05_mps: float, p50_mps: float, p95_mps: float, detector_sigma_mps: float
+) -> tuple[float, float]:
+    """The P5-P95 band of a detector's reading: the predicted speed's band and its error.
+
+    A reading is the true speed plus the detector's error (normal, ``detector_sigma_mps``
+    [m/s]); each half of the band widens as the square root of the sum of squares, exact for a
+    normal speed and close otherwise.  Without it a band narrower than the detector's error
+    (just behind a retarder that brought every cut to its exit speed) misses readings for
+    want of sensor noise, not of calibration.
+
+    Returns
+    -------
+    (float, float)
+        The reading's P5 and P95 [m/s].
+    """
+    noise = Z95 * detector_sigma_mps
+    return (
+        p50_mps - math.hypot(p50_mps - p05_mps, noise),
+        p50_mps + math.hypot(p95_mps - p50_mps, noise),
+    )
+
+
+def route_group(route: Route) -> str:
+    """The route group of a route: its group retarder (the tracks behind it), or ``all``."""
+    groups = [r.name for r in route.retarders if r.position is BrakingPosition.GROUP]
     return groups[0] if groups else "all"
 
 

@@ -64,6 +64,12 @@ class _Track:
     usable_length_m: float
     report: Occupancy | None = None
     arrivals: dict[str, _Arrival] = field(default_factory=dict)
+    # length of the oldest standing cuts, folded so that a track without reports stays small
+    folded_m: float = 0.0
+
+
+# Expected arrivals kept per track; beyond this the oldest standing ones are folded into one sum.
+MAX_ARRIVALS = 512
 
 
 class TrackFill:
@@ -119,6 +125,7 @@ class TrackFill:
             return  # an older report than the one in force tells nothing new
         state.report = report
         state.arrivals = {k: a for k, a in state.arrivals.items() if a.at_s > report.stamp_s}
+        state.folded_m = 0.0  # folded cuts stood before the report: it counts them
 
     def expect(self, track: str, cut_id: str, length_m: float, coupling_s: float) -> None:
         """A cut is predicted to couple on ``track`` at ``coupling_s`` [s since the epoch].
@@ -127,7 +134,12 @@ class TrackFill:
         moved to this track.
         """
         self.forget(cut_id)
-        self._tracks[track].arrivals[cut_id] = _Arrival(length_m, coupling_s)
+        state = self._tracks[track]
+        state.arrivals[cut_id] = _Arrival(length_m, coupling_s)
+        if len(state.arrivals) > MAX_ARRIVALS:
+            oldest = min(state.arrivals, key=lambda k: state.arrivals[k].at_s)
+            if state.arrivals[oldest].at_s < coupling_s:
+                state.folded_m += state.arrivals.pop(oldest).length_m
 
     def confirm(self, cut_id: str, at_s: float) -> None:
         """A cut was measured at its coupling point at ``at_s``: it stands from then on."""
@@ -156,5 +168,5 @@ class TrackFill:
             status = FillStatus.STALE if age > self.stale_after_s else FillStatus.OK
         standing = [a for a in state.arrivals.values() if a.at_s <= now_s]
         pending = [a for a in state.arrivals.values() if a.at_s > now_s]
-        free = max(base - sum(a.length_m for a in standing), 0.0)
+        free = max(base - state.folded_m - sum(a.length_m for a in standing), 0.0)
         return FillEstimate(free, status, age, len(pending), sum(a.length_m for a in pending))

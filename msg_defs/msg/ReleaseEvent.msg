@@ -14,3 +14,4 @@ uint16 wagon_count        # number of wagons in the cut [-]
 uint8 loading_state       # one of the LOADING_* constants [-]
 float64 frontal_area      # optional override [m^2]; NaN = use the configured value
 float64 drag_coefficient  # optional override [-]; NaN = use the configured value
+string destination_track   # classification track the cut is routed to; a later event with the same cut_id, a higher sequence and another track re-routes it

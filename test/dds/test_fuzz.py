@@ -2,12 +2,13 @@
 
 The node runs in its own process. Hypothesis draws batches of messages (NaN, +/-inf, huge,
 zero and negative numbers; empty, blank, control-character and huge strings; zero, invalid,
-future and very old stamps; repeated, backward and extreme sequence numbers; unknown cut ids)
-and this process publishes them, one topic at a time. A twin ``Predictor`` here gets the
-same messages at the same moments, so after every batch the node's diagnostics must count
-exactly what the twin counts, reception and every rejection by kind. Every envelope the
-node publishes must pass the output guard. Probe releases, valid and interleaved with the
-fuzz, must be answered, and (once the wind is settled) answered with the core's values.
+future and very old stamps; repeated, backward and extreme sequence numbers; unknown cut ids;
+unknown, empty and padded track names) and this process publishes them, one topic at a
+time. A twin ``Predictor`` here gets the same messages at the same moments, so after every
+batch the node's diagnostics must count exactly what the twin counts, reception and every
+rejection by kind. Every envelope the node publishes must pass the output guard. Probe
+releases, valid and interleaved with the fuzz, must be answered, and (once the wind is
+settled) answered with the core's values.
 
 At least ``--fuzz-messages`` messages per topic (default 2,000; ``make fuzz`` sends 20,000).
 """
@@ -21,16 +22,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
-from hump_predictor_msgs.msg import SpeedEnvelope, WindObservation
+from hump_predictor_msgs.msg import SpeedEnvelope, TrackOccupancy, WindObservation
 from hypothesis import HealthCheck, Phase, given, settings
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
-from helpers.fuzz import Sender, measurement_specs, release_specs, wind_specs
+from helpers.fuzz import (
+    YARD,
+    Sender,
+    measurement_specs,
+    occupancy_specs,
+    release_specs,
+    wind_specs,
+)
 from helpers.params import write_params
 from hump_predictor.interface import (
     envelope_from_msg,
     measurement_from_msg,
+    occupancy_from_msg,
     release_from_msg,
     wind_from_msg,
 )
@@ -41,7 +50,9 @@ from hump_predictor.service.predictor import Predictor
 
 pytestmark = pytest.mark.slow
 SAMPLES = 300
-BATCH = {"wind": 100, "release": 250, "measurement": 250}  # messages between two settles
+# messages between two settles; occupancy stays below the depth of the node's reader (100)
+BATCH = {"wind": 100, "release": 250, "measurement": 250, "occupancy": 80}
+KINDS = tuple(BATCH)
 # diagnostics keys of the wind and releases reports that are not counters
 NOT_COUNTERS = {
     "status",
@@ -77,8 +88,8 @@ class Fuzz:
             PredictorConfig.from_parameters(parameters_from_file(params)), time.time()
         )
         self.sender = Sender()
-        self.sent = {"wind": 0, "release": 0, "measurement": 0}  # probes included
-        self.fuzzed = {"wind": 0, "release": 0, "measurement": 0}
+        self.sent = dict.fromkeys(KINDS, 0)  # probes included
+        self.fuzzed = dict.fromkeys(KINDS, 0)
         self.cut_ids: list[str] = []  # accepted by the twin, for measurements to refer to
         self.probes: dict[str, object] = {}  # probe cut id -> twin envelope or None (unchecked)
         self.envelopes: list = []
@@ -90,6 +101,17 @@ class Fuzz:
             "wind",
             QoSProfile(
                 depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+            ),
+        )
+        # occupancy: transient local as the node asks, deeper than a batch
+        self.occupancy_pub = self.client.node.create_publisher(
+            TrackOccupancy,
+            "track_occupancy",
+            QoSProfile(
+                depth=1000,
+                history=HistoryPolicy.KEEP_LAST,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL,
             ),
         )
 
@@ -110,6 +132,9 @@ class Fuzz:
             self.wind_pub.publish(msg)
             outcome = self.twin.on_wind(wind_from_msg(seen), now)
             time.sleep(0.0005)  # the node's wind reader is best effort: never flood it
+        elif kind == "occupancy":
+            self.occupancy_pub.publish(msg)
+            outcome = self.twin.on_occupancy(occupancy_from_msg(seen), now)
         elif kind == "release":
             self.client.release_pub.publish(msg)
             outcome = self.twin.on_release(release_from_msg(seen), now)
@@ -137,6 +162,7 @@ class Fuzz:
             "loading_state": 2,
             "frontal_area": math.nan,
             "drag_coefficient": math.nan,
+            "destination_track": YARD.tracks[self.probe_count % len(YARD.tracks)],
         }
         outcome = self.send("release", spec, fuzzed=False)
         assert outcome.envelope is not None, outcome
@@ -149,6 +175,10 @@ class Fuzz:
             for key, value in diag.get(report, {}).items():
                 if key not in NOT_COUNTERS:
                     out[key] = int(value)
+        # the tracks report: its counters, beside each track's fill (<track>.free_length_m ...)
+        for key, value in diag.get("hump_predictor: tracks", {}).items():
+            if key.startswith("occupancy_"):
+                out[key] = int(value)
         return out
 
     def twin_counters(self) -> dict[str, int]:
@@ -165,12 +195,16 @@ class Fuzz:
                 counts.get("wind_received", 0) == self.sent["wind"]
                 and counts.get("releases_received", 0) == self.sent["release"]
                 and counts.get("measurements_received", 0) == self.sent["measurement"]
+                and counts.get("occupancy_received", 0) == self.sent["occupancy"]
                 and len(self.envelopes) >= envelopes
             )
 
         if not self.client.spin_until(caught_up, timeout_s):
             counts = self.node_counters()
-            got = [counts.get(f"{k}_received") for k in ("wind", "releases", "measurements")]
+            got = [
+                counts.get(f"{k}_received")
+                for k in ("wind", "releases", "measurements", "occupancy")
+            ]
             pytest.fail(
                 f"node did not catch up: received {got} of {self.sent}; envelopes "
                 f"{len(self.envelopes)} of {envelopes}"
@@ -244,6 +278,9 @@ def test_fuzzed_wind(fuzz: Fuzz, request: pytest.FixtureRequest) -> None:
 
 def test_fuzzed_releases(fuzz: Fuzz, request: pytest.FixtureRequest) -> None:
     run_topic(fuzz, "release", release_specs(), request, exact_probes=True)
+    # unknown and empty tracks were drawn, and counted as the twin counts them (settle)
+    assert fuzz.twin.counters["release_rejected.unknown_track"] > 0
+    assert fuzz.twin.counters["reroutes"] > 0  # a repeated cut id sent to another track
 
 
 def test_fuzzed_measurements(fuzz: Fuzz, request: pytest.FixtureRequest) -> None:
@@ -252,6 +289,19 @@ def test_fuzzed_measurements(fuzz: Fuzz, request: pytest.FixtureRequest) -> None
         fuzz, "measurement", measurement_specs(fuzz.cut_ids[-200:]), request, exact_probes=True
     )
     assert fuzz.twin.counters["measurements_scored"] > 0  # some got through to the scoring
+
+
+def test_fuzzed_occupancy(fuzz: Fuzz, request: pytest.FixtureRequest) -> None:
+    # probes on the release topic interleave with the reports: the node may take them in
+    # another order than the twin, which moves their coupling point; so answer and guard only
+    run_topic(fuzz, "occupancy", occupancy_specs(), request, exact_probes=False)
+    counts = fuzz.twin.counters
+    assert counts["occupancy_rejected.unknown_track"] > 0
+    assert (
+        counts["occupancy_received"]
+        - sum(v for k, v in counts.items() if k.startswith("occupancy_rejected."))
+        > 0
+    )  # some reports were taken
 
 
 def test_probes_answered_with_the_cores_values(fuzz: Fuzz) -> None:
@@ -277,7 +327,9 @@ def test_probes_answered_with_the_cores_values(fuzz: Fuzz) -> None:
             int(want.status),
         )
         exact += 1
-    assert exact >= 2 * fuzz.probe_count // 3
+    # every probe sent with exact=True was compared: those of the release and measurement
+    # topics and the last three, half of all (wind and occupancy probes are not)
+    assert exact >= fuzz.probe_count // 2
     counts = fuzz.node_counters()
     print(
         f"\nfuzzed messages: {fuzz.fuzzed}; envelopes {len(fuzz.envelopes)}; "

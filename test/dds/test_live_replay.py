@@ -1,7 +1,7 @@
 """Live replay of a stored bag into hump_predictor_node over DDS, recorded on the way.
 
 One session (module fixture): the node in its own process, a recorder subprocess
-(``hump-predictor record``) on all four topics, then ``hump-predictor replay BAG --fast`` as
+(``hump-predictor record``) on all five topics, then ``hump-predictor replay BAG --fast`` as
 a third process; a YardClient collects the node's envelopes.  The tests compare what came
 out with the offline replay of the same bag and parameter file.
 """
@@ -74,6 +74,7 @@ def session(tmp_path_factory: pytest.TempPathFactory):
                 "wind",
                 "release",
                 "measured_speed",
+                "track_occupancy",
                 "envelope",
             ),
             stdout=record_log,
@@ -126,7 +127,15 @@ def as_recorded(env: Envelope) -> Envelope:
 def test_live_replay_gives_the_offline_envelopes(session) -> None:
     code, out, err = session["replay"]
     assert code == 0, err
-    assert "published 421 wind, 9 release, 35 measured_speed" in out
+    counts = dict.fromkeys(DEFAULT_TOPICS.values(), 0)
+    for topic, _, _ in read_bag(BAG):
+        counts[topic] += 1
+    assert counts["/track_occupancy"] > 0 and counts["/release"] >= 9  # a multi-track day
+    assert (
+        f"published {counts['/wind']} wind, {counts['/release']} release, "
+        f"{counts['/measured_speed']} measured_speed, "
+        f"{counts['/track_occupancy']} track_occupancy messages"
+    ) in out
     assert "paced on the node" in out
     assert session["done"]
     offline = session["offline"]
@@ -141,6 +150,10 @@ def test_live_replay_gives_the_offline_envelopes(session) -> None:
     assert not any(k.startswith("wind_rejected") for k in wind)
     for key in ("envelopes", "releases_received", "measurements_scored"):
         assert releases[key] == str(offline.counters[key]), key
+    tracks = session["diagnostics"]["hump_predictor: tracks"]
+    assert tracks["occupancy_received"] == str(offline.counters["occupancy_received"])
+    assert not any(k.startswith("occupancy_rejected") for k in tracks)
+    assert len({e.destination_track for e in live}) > 1
 
 
 def test_recorded_bag_holds_the_envelopes_and_the_inputs(session) -> None:
@@ -160,8 +173,9 @@ def test_recorded_bag_holds_the_envelopes_and_the_inputs(session) -> None:
         assert_same_envelope(got, as_recorded(want))
     # the raw CDR from rclpy, written as-is, reads back as the replayed messages, per topic
     source = read_bag(BAG)
-    back = read_bag(recorded, topics=["wind", "release", "measured_speed"])
-    for topic in ("/wind", "/release", "/measured_speed"):
+    inputs = ("/wind", "/release", "/measured_speed", "/track_occupancy")
+    back = read_bag(recorded, topics=list(inputs))
+    for topic in inputs:
         sent = [v for t, _, v in source if t == topic]
         got = [v for t, _, v in back if t == topic]
         assert len(got) == len(sent), topic
@@ -177,6 +191,7 @@ def test_bag_qos_is_the_nodes_and_stamps_convert_alike() -> None:
         ("wind", PROFILES["wind"]),
         ("release", PROFILES["release"]),
         ("measured_speed", PROFILES["measured_speed"]),
+        ("track_occupancy", PROFILES["track_occupancy"]),
         ("envelope", PROFILES["envelope"]),
     ):
         stored = role_qos(role)

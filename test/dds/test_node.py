@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +19,7 @@ import yaml
 from helpers.params import write_params
 from helpers.releases import release
 from hump_predictor.interface import envelope_from_msg, to_message
-from hump_predictor.params.config import PredictorConfig, parameters_from_file
+from hump_predictor.params.config import DEFAULT_YARD_FILE, PredictorConfig, parameters_from_file
 from hump_predictor.physics.inputs import Loading
 from hump_predictor.ros.client import NodeProcess, YardClient
 from hump_predictor.ros.messages import MESSAGES
@@ -146,8 +148,10 @@ def test_season_switch_changes_only_the_following_releases(node) -> None:
         ("winter", "default-winter"),
         ("winter", "default-winter"),
     ]
-    # winter resistance is higher: the loaded cut arrives slower at the coupling point
-    assert client.envelopes[1].speed_p50[4] < client.envelopes[0].speed_p50[4]
+    # winter resistance is higher: the loaded cut is slower on the track's last switch (the
+    # coupling points differ: the second cut couples on the first)
+    at = list(client.envelopes[0].chainage_name).index("switch_3a2")
+    assert client.envelopes[1].speed_p50[at] < client.envelopes[0].speed_p50[at]
 
 
 def test_rejected_batches_leave_every_value_unchanged(node) -> None:
@@ -158,6 +162,7 @@ def test_rejected_batches_leave_every_value_unchanged(node) -> None:
         "calibration.active_season",
         "wind.window_s",
         "track_bearing_deg",
+        "yard.file",
     ]
     before = client.parameters(names)
     bad_batches = [
@@ -169,6 +174,7 @@ def test_rejected_batches_leave_every_value_unchanged(node) -> None:
         {"calibration.file": "/nonexistent/season.yaml"},
         {"calibration.file": ["a"]},  # once crashed the node inside rclpy's service
         {"calibration.file": "/"},
+        {"yard.file": str(Path(__file__).resolve())},  # read at configure only
     ]
     reasons = []
     for batch in bad_batches:
@@ -180,6 +186,7 @@ def test_rejected_batches_leave_every_value_unchanged(node) -> None:
     assert "monsoon" in reasons[1]
     assert "read-only" in reasons[4]
     assert "/nonexistent/season.yaml" in reasons[5]
+    assert "read-only" in reasons[8]
     # an integer for a double is accepted as the same number
     ok = client.set_parameters({"wind.window_s": 45})
     assert ok.successful, ok.reason
@@ -255,6 +262,8 @@ def test_bad_messages_are_counted_and_do_not_crash_the_node(node) -> None:
         release(3, t, cut_id=""),
         release(4, t + 3600),  # an hour in the future
         release(5, t, frontal_area_m2=-1.0),
+        release(10, t, destination_track="99"),
+        release(11, t, destination_track=""),
     ]
     for r in bad_releases:
         client.release_pub.publish(to_message(r, MESSAGES))
@@ -286,6 +295,7 @@ def test_bad_messages_are_counted_and_do_not_crash_the_node(node) -> None:
         "duplicate",
     ):
         assert rel[f"release_rejected.{reason}"] == "1", reason
+    assert rel["release_rejected.unknown_track"] == "2"
     assert rel["sequence_gaps"] == "1" and rel["sequence_missing"] == "2"
     assert rel["level"] == "1"  # WARN: a gap in the release sequence
     assert rel["measurement_rejected.unknown_cut"] == "1"
@@ -348,12 +358,9 @@ def test_clean_shutdown_exits_zero(ros, params: Path, sig: int) -> None:
     [
         ({"calibration.summer.loaded_resistance_mean_permille": 0.0013}, "given as a ratio"),
         ({"track_bearing_deg": 180}, "write 180.0"),
-        (
-            {"profile.chainage_m": [60.0, 30.0, 100.0, 130.0, 160.0, 210.0, 240.0, 340.0]},
-            "strictly increasing",
-        ),
         ({"calibration.active_season": "monsoon"}, "one of the calibrated seasons"),
-        ({"decision.coupling_chainage_name": "nowhere"}, "one of the report chainages"),
+        ({"decision.retarder_exit_speeds_mps": [4.5, 3.0]}, "decision.retarder_exit_speeds_mps"),
+        ({"yard.file": "/nonexistent/yard.yaml"}, "yard.file = '/nonexistent/yard.yaml' [file]"),
     ],
 )
 def test_bad_parameter_file_refuses_to_start(
@@ -378,8 +385,69 @@ def test_bad_parameter_file_refuses_to_start(
     assert "Traceback" not in out.stderr
 
 
+def _yard_section(data: dict, name: str) -> dict:
+    return next(s for s in data["yard"]["sections"] if s["name"] == name)
+
+
+@pytest.mark.parametrize(
+    ("edit", "fragment"),
+    [
+        (
+            lambda d: _yard_section(d, "hump").update(gradient_permille=0.018),
+            "section hump.gradient_permille = 0.018 [permille] rejected: expected per mille, "
+            "not a ratio",
+        ),
+        (
+            lambda d: _yard_section(d, "fan_b2").update(length_m=-70.0),
+            "section fan_b2.length_m = -70.0 [m] rejected",
+        ),
+        (
+            lambda d: _yard_section(d, "bundle_b").update(parent="nowhere"),
+            "section bundle_b.parent = 'nowhere' [-] rejected: expected one of the sections",
+        ),
+        (
+            lambda d: _yard_section(d, "track_5").pop("track"),
+            "section track_5.track = None [-] rejected: expected a track name",
+        ),
+        (
+            lambda d: _yard_section(d, "fan_a1").update(parent="entry_1"),
+            "yard.sections = ['fan_a1', 'entry_1', 'track_1', 'entry_2', 'track_2'] [-] "
+            "rejected: expected a tree: these sections form a cycle",
+        ),
+    ],
+    ids=["ratio_gradient", "negative_length", "no_parent", "leaf_without_track", "cycle"],
+)
+def test_bad_yard_file_refuses_to_start(tmp_path: Path, edit, fragment: str) -> None:
+    """The yard is validated as a whole at start-up: exit 2, one line naming the file, the
+    element, its value and its unit."""
+    data = yaml.safe_load(DEFAULT_YARD_FILE.read_text())
+    edit(data)
+    yard = tmp_path / "yard.yaml"
+    yard.write_text(yaml.safe_dump(data))
+    params = write_params(tmp_path / "params.yaml", {"yard.file": str(yard)})
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hump_predictor.ros.node",
+            "--ros-args",
+            "--params-file",
+            str(params),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    assert lines[0].startswith(f"hump_predictor_node: refusing to start: yard.file {str(yard)!r}")
+    assert fragment in lines[0]
+
+
 def test_a_synthetic_stream_replayed_over_dds(node, tmp_path: Path) -> None:
-    """synth-stream in a third process: every release answered, every reading scored."""
+    """synth-stream in a third process: every release and re-route answered, on the truth's
+    track; every reading received and scored; every occupancy report taken."""
     _, client = node
     truth = tmp_path / "truth.jsonl"
     stream = subprocess.Popen(
@@ -398,7 +466,7 @@ def test_a_synthetic_stream_replayed_over_dds(node, tmp_path: Path) -> None:
             "--truth-out",
             str(truth),
         ],
-        stdout=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
@@ -408,7 +476,10 @@ def test_a_synthetic_stream_replayed_over_dds(node, tmp_path: Path) -> None:
     finally:
         if stream.poll() is None:
             stream.kill()
-    assert stream.wait() == 0, stream.stderr.read()
+    out, err = stream.communicate()
+    assert stream.returncode == 0, err
+    reports = int(re.search(r"(\d+) occupancy reports", out).group(1))
+    assert reports > 0
     records = [json.loads(line) for line in truth.read_text().splitlines()]
     cuts = {r["cut_id"] for r in records}
     assert len(cuts) >= 10
@@ -418,17 +489,38 @@ def test_a_synthetic_stream_replayed_over_dds(node, tmp_path: Path) -> None:
         e for e in client.envelopes if not Status(e.status) & Status.UPDATED_FROM_MEASUREMENT
     ]
     updated = [e for e in client.envelopes if Status(e.status) & Status.UPDATED_FROM_MEASUREMENT]
-    assert sorted(e.cut_id for e in at_release) == sorted(cuts)  # one per release, no duplicate
+    # one per release event, no duplicate: a re-routed cut has a second, for its new track
+    events = Counter(r["cut_id"] for r in records)
+    events.update(r["cut_id"] for r in records if r["reroute_stamp_s"] is not None)
+    assert Counter(e.cut_id for e in at_release) == events
+    assert len(events) < sum(events.values())  # the stream re-routes some cuts
+    last = {e.cut_id: e.destination_track for e in at_release}
+    assert last == {r["cut_id"]: r["destination_track"] for r in records}
+    assert len(set(last.values())) > 1
     assert updated and {e.cut_id for e in updated} <= cuts  # and the online updates
     readings = sum(
         sum(1 for v in r["speed_mps"].values() if v is not None and math.isfinite(v))
         for r in records
     )
 
+    def received() -> bool:
+        rel = client.diagnostic_values().get("hump_predictor: releases", {})
+        return int(rel.get("measurements_received", "0")) == readings
+
+    assert client.spin_until(received, 15.0)
+
     def scored() -> bool:
         rel = client.diagnostic_values().get("hump_predictor: releases", {})
         return int(rel.get("measurements_scored", "0")) == readings
 
     assert client.spin_until(scored, 15.0)
-    validation = client.diagnostic_values()["hump_predictor: validation"]
-    assert sum(int(v) for k, v in validation.items() if k.endswith(".n")) == readings
+    diagnostics = client.diagnostic_values()
+    validation = diagnostics["hump_predictor: validation"]
+    counts = {k: int(v) for k, v in validation.items() if k.endswith(".n")}
+    # scored once per season and loading, and once per route group (group retarder)
+    assert sum(v for k, v in counts.items() if not k.startswith("group.")) == readings
+    groups = {k: v for k, v in counts.items() if k.startswith("group.")}
+    assert sum(groups.values()) == readings and len(groups) > 1
+    tracks = diagnostics["hump_predictor: tracks"]
+    assert tracks["occupancy_received"] == str(reports)
+    assert not any(k.startswith("occupancy_rejected") for k in tracks)

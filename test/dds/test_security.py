@@ -264,9 +264,11 @@ def test_the_keystore_script_writes_the_sros2_layout(keystore: Path) -> None:
 
     node_sub = section(grants["hump_predictor"], "subscribe")
     assert "<topic>rt/release</topic>" in node_sub
+    assert "<topic>rt/track_occupancy</topic>" in node_sub
     assert "<topic>rq/hump_predictor/set_parametersRequest</topic>" in node_sub
     assert "<topic>rt/envelope</topic>" in section(grants["hump_predictor"], "publish")
     assert "<topic>rt/release</topic>" in section(grants["yard_client"], "publish")
+    assert "<topic>rt/track_occupancy</topic>" in section(grants["yard_client"], "publish")
     assert "<topic>rq/hump_predictor/set_parametersRequest</topic>" in section(
         grants["yard_client"], "publish"
     )

@@ -5,8 +5,9 @@
   unknown names. After each batch every parameter is read back: a rejected one changed
   nothing; an accepted one changed exactly what it named; the node's values always form a
   configuration its own validation accepts; and the next release is predicted with them.
-- A hypothesis ``RuleBasedStateMachine`` interleaves releases (valid and not), wind,
-  measurements, parameter batches and lifecycle transitions. After every step: every
+- A hypothesis ``RuleBasedStateMachine`` interleaves releases (valid and not, to every
+  track of the default yard), re-routes, wind, measurements, track occupancy reports,
+  parameter batches and lifecycle transitions. After every step: every
   envelope passes the guard, nothing is published while the node is not active, and each
   envelope carries the season, calibration_id and sample count in force at its release.
 
@@ -35,19 +36,21 @@ from hypothesis.stateful import (
 from helpers.params import write_params
 from hump_predictor.checks import InputError
 from hump_predictor.interface import envelope_from_msg, to_message
-from hump_predictor.params.config import PredictorConfig
+from hump_predictor.params.config import DEFAULT_YARD_FILE, PredictorConfig
 from hump_predictor.params.declarations import ParameterSpec, parameter_table
 from hump_predictor.physics.inputs import Loading
+from hump_predictor.physics.yard import Yard as RouteTree
 from hump_predictor.ros.client import NodeProcess, YardClient
 from hump_predictor.ros.messages import MESSAGES
 from hump_predictor.service.envelope import Status, guard
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 
 pytestmark = pytest.mark.slow
 SAMPLES = 300
 TABLE = parameter_table()
 NAMES = sorted(TABLE)
-FIGURES = {"batches": 0, "rejected": 0, "accepted": 0, "steps": 0}
+FIGURES = {"batches": 0, "rejected": 0, "accepted": 0, "steps": 0, "reroutes": 0, "reports": 0}
+TRACKS = RouteTree.from_file(DEFAULT_YARD_FILE).tracks
 
 
 def values_for(spec: ParameterSpec) -> st.SearchStrategy[object]:
@@ -79,10 +82,9 @@ def values_for(spec: ParameterSpec) -> st.SearchStrategy[object]:
                 "autumn",
                 "monsoon",
                 "",
-                "coupling_point",
-                "switch_3",
-                "nowhere",
                 "/nonexistent/season.yaml",
+                "/nonexistent/yard.yaml",
+                str(DEFAULT_YARD_FILE),
                 "yard-v7",
             ]
         )
@@ -133,6 +135,7 @@ class Yard:
         self.expect: dict[str, tuple[str, str, int]] = {}  # cut -> (season, id, samples)
         self.mismatches: list[str] = []
         self.received: dict[str, object] = {}
+        self.released_at: dict[str, float] = {}  # cut -> time.monotonic() of its release [s]
         self.active = True
 
     def on_envelope(self, msg) -> None:
@@ -155,13 +158,27 @@ class Yard:
             for k, v in self.client.parameters(NAMES).items()
         }
 
-    def release(self, valid: bool = True) -> str:
-        """Publish a release stamped now; a valid one must get its envelope."""
+    def release(self, valid: bool = True, reroute: str = "") -> str:
+        """Publish a release stamped now, to the next track; a valid one must get its
+        envelope.  ``reroute``: the same for an earlier cut, sent to another track."""
         self.sequence += 1
-        cut = f"S{self.sequence:05d}"
+        cut = reroute or f"S{self.sequence:05d}"
+        track = TRACKS[self.sequence % len(TRACKS)]
+        if reroute and self.received[cut].destination_track == track:
+            track = TRACKS[(self.sequence + 1) % len(TRACKS)]
         r = Release(
-            time.time(), cut, self.sequence, 1.0, 62_000.0 if valid else 62.0, 1, Loading.LOADED
+            time.time(),
+            cut,
+            self.sequence,
+            1.0,
+            62_000.0 if valid else 62.0,
+            1,
+            Loading.LOADED,
+            destination_track=track,
         )
+        before = self.received.pop(cut, None)
+        if not reroute:
+            self.released_at[cut] = time.monotonic()
         now = self.values() if valid and self.active else None
         if now is not None:
             active = now["calibration.active_season"]
@@ -174,6 +191,8 @@ class Yard:
         if now is None:
             self.client.spin_for(0.4)
             assert cut not in self.received
+            if before is not None:
+                self.received[cut] = before
         elif not self.client.spin_until(lambda: cut in self.received, 15.0):
             rel = self.client.diagnostic_values().get("hump_predictor: releases", {})
             pytest.fail(
@@ -294,6 +313,30 @@ class NodeMachine(RuleBasedStateMachine):
             to_message(WindSample(time.time(), "anemometer_1", speed, direction), MESSAGES)
         )
         self.yard.client.spin_for(0.05)
+
+    def rolling(self) -> list[str]:
+        """Cuts released less than 20 s ago: still ahead of every parting switch (the first,
+        140 m from the crest, is about 40 s away)."""
+        now = time.monotonic()
+        return [c for c in sorted(self.yard.received) if now - self.yard.released_at[c] < 20.0]
+
+    @precondition(lambda self: bool(self.rolling()))
+    @rule(data=st.data())
+    def reroute(self, data) -> None:
+        """A cut still on its way, sent to another track."""
+        self.yard.release(reroute=data.draw(st.sampled_from(self.rolling())))
+        FIGURES["reroutes"] += 1
+
+    @rule(
+        track=st.one_of(st.sampled_from(TRACKS), st.sampled_from(["", "99"])),
+        free=st.one_of(st.floats(0.0, 600.0), st.sampled_from([-1.0, math.nan, 1e6])),
+    )
+    def occupancy(self, track: str, free: float) -> None:
+        self.yard.client.occupancy_pub.publish(
+            to_message(Occupancy(time.time(), track, free, 10), MESSAGES)
+        )
+        self.yard.client.spin_for(0.05)
+        FIGURES["reports"] += 1
 
     @precondition(lambda self: bool(self.yard.received))
     @rule(speed=st.floats(0.0, 8.0), data=st.data())

@@ -1,4 +1,5 @@
-"""``synth-stream`` over real Fast DDS: every release and measurement arrives exactly once.
+"""``synth-stream`` over real Fast DDS: every release, measurement and occupancy report
+arrives exactly once.
 
 The publisher runs in its own process (``python -m hump_predictor.ros.stream``) under a
 per-run namespace; this process subscribes, regenerates the same stream from the same
@@ -21,13 +22,14 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, WindObservation
+from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, TrackOccupancy, WindObservation
 from rclpy.executors import SingleThreadedExecutor
 
 from helpers.processes import stop
 from hump_predictor.interface import stamp_to_s
 from hump_predictor.ros import stream as synth
 from hump_predictor.ros.qos import PROFILES
+from hump_predictor.service.events import Occupancy
 
 ROOT = Path(__file__).resolve().parents[2]
 DEADLINE_S = 40.0  # a safety net against a hung publisher, not a timing assertion
@@ -67,6 +69,8 @@ def test_stream_over_dds(tmp_path):
     namespace = f"/synth_test_{os.getpid()}_{uuid.uuid4().hex[:8]}"
     expected = synth.stream_from_args(_parse(FLAGS))
     assert len(expected.releases) >= 3 and len(expected.measurements) >= 8
+    reports = [e for e in expected.events if isinstance(e, Occupancy)]
+    assert reports and len(expected.releases) > len(expected.truth)  # reports and a re-route
     truth_out = tmp_path / "truth.jsonl"
     out, err = tmp_path / "stream.out", tmp_path / "stream.err"
 
@@ -74,7 +78,12 @@ def test_stream_over_dds(tmp_path):
         text = [p.read_text(errors="replace") if p.exists() else "<none>" for p in (out, err)]
         return f"\n--- stdout:\n{text[0]}\n--- stderr:\n{text[1]}"
 
-    received: dict[str, list] = {"wind": [], "release": [], "measured_speed": []}
+    received: dict[str, list] = {
+        "wind": [],
+        "release": [],
+        "measured_speed": [],
+        "track_occupancy": [],
+    }
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
     node = proc = None
@@ -85,6 +94,7 @@ def test_stream_over_dds(tmp_path):
             ("wind", WindObservation, PROFILES["wind"]),
             ("release", ReleaseEvent, PROFILES["release"]),
             ("measured_speed", SpeedMeasurement, PROFILES["measured_speed"]),
+            ("track_occupancy", TrackOccupancy, PROFILES["track_occupancy"]),
         ):
             node.create_subscription(
                 cls,
@@ -123,6 +133,7 @@ def test_stream_over_dds(tmp_path):
             complete = proc.poll() is not None and (
                 len(received["release"]) >= len(expected.releases)
                 and len(received["measured_speed"]) >= len(expected.measurements)
+                and len(received["track_occupancy"]) >= len(reports)
             )
         # drain what is still queued (best-effort wind), then stop spinning
         for _ in range(20):
@@ -140,7 +151,7 @@ def test_stream_over_dds(tmp_path):
     assert rc == 0, f"publisher exit code {rc}{log()}"
     assert (
         f"published {len(expected.releases)} releases, {len(expected.measurements)} "
-        f"measurements, {len(expected.wind)} wind samples"
+        f"measurements, {len(reports)} occupancy reports, {len(expected.wind)} wind samples"
     ) in out.read_text(), log()
 
     # stamps follow wall time: stamp - (t_event - start) / rate is one constant, t0_wall
@@ -162,7 +173,15 @@ def test_stream_over_dds(tmp_path):
         assert msg.loading_state == int(want.loading)
         assert _same(msg.frontal_area, want.frontal_area_m2)
         assert _same(msg.drag_coefficient, want.drag_coefficient)
+        assert msg.destination_track == want.destination_track != ""
     stamp_offsets = offsets(releases, expected.releases)
+
+    # occupancy reports: reliable, each once and in order
+    got_reports = received["track_occupancy"]
+    assert [(m.track, m.free_length, m.wagons_standing) for m in got_reports] == [
+        (r.track, r.free_length_m, r.wagons_standing) for r in reports
+    ]
+    stamp_offsets += offsets(got_reports, reports)
 
     # measurements: each (cut, detector) exactly once, fields as generated
     got = Counter((m.cut_id, m.detector_id) for m in received["measured_speed"])
@@ -199,7 +218,11 @@ def test_stream_over_dds(tmp_path):
     # the truth sidecar joins the published stamps
     records = [json.loads(line) for line in truth_out.read_text().splitlines()]
     assert [r["cut_id"] for r in records] == [t.cut_id for t in expected.truth]
-    for record, msg in zip(records, releases, strict=True):
+    first = {}  # each cut's release; a re-route of it is a later ReleaseEvent
+    for msg in releases:
+        first.setdefault(msg.cut_id, msg)
+    assert list(first) == [r["cut_id"] for r in records]
+    for record, msg in zip(records, first.values(), strict=True):
         assert record["rate"] == RATE
         assert abs(record["published_release_stamp_s"] - stamp_to_s(msg.header.stamp)) < 1e-5
         assert record["resistance_permille"] == pytest.approx(

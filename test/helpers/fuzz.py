@@ -1,4 +1,4 @@
-"""Hypothesis strategies over every field of the node's three input messages.
+"""Hypothesis strategies over every field of the node's four input messages.
 
 A strategy draws a *spec*: field values, with the stamp, the sequence number and repeated
 ids given relative to what was sent before (``("now", offset_s)``, ``"next"``, ``"repeat"``).
@@ -15,10 +15,12 @@ import math
 import time
 
 from builtin_interfaces.msg import Time
-from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, WindObservation
+from hump_predictor_msgs.msg import ReleaseEvent, SpeedMeasurement, TrackOccupancy, WindObservation
 from hypothesis import strategies as st
 
 from hump_predictor.interface import stamp_message
+from hump_predictor.params.config import DEFAULT_YARD_FILE
+from hump_predictor.physics.yard import Yard
 from hump_predictor.ros.messages import MESSAGES
 
 INT32 = (-(2**31), 2**31 - 1)
@@ -48,6 +50,12 @@ HOSTILE_STAMPS = st.one_of(
     ),
 )
 IDS = st.from_regex(r"\AF[0-9]{1,7}\Z")
+YARD = Yard.from_file(DEFAULT_YARD_FILE)
+TRACKS = st.sampled_from(YARD.tracks)
+# not one of the yard's tracks: empty, blank, padded, numbered beyond the yard, or any text
+HOSTILE_TRACKS = st.one_of(
+    st.sampled_from(["", " ", "0", "9", "99", " 3", "3 ", "track_3", "1\x00"]), HOSTILE_TEXTS
+)
 
 
 def messages(good: dict, hostile: dict) -> st.SearchStrategy[dict]:
@@ -99,6 +107,7 @@ def release_specs() -> st.SearchStrategy[dict]:
             "loading_state": st.integers(0, 2),
             "frontal_area": st.one_of(st.just(math.nan), st.floats(5.0, 12.0)),
             "drag_coefficient": st.one_of(st.just(math.nan), st.floats(0.8, 1.6)),
+            "destination_track": TRACKS,
         },
         {
             "stamp": HOSTILE_STAMPS,
@@ -112,6 +121,7 @@ def release_specs() -> st.SearchStrategy[dict]:
             "loading_state": st.integers(3, 255),
             "frontal_area": HOSTILE_FLOATS,
             "drag_coefficient": HOSTILE_FLOATS,
+            "destination_track": HOSTILE_TRACKS,
         },
     )
 
@@ -132,6 +142,24 @@ def measurement_specs(known_cut_ids: list[str]) -> st.SearchStrategy[dict]:
             "detector_id": HOSTILE_TEXTS,
             "chainage": HOSTILE_FLOATS,
             "speed": HOSTILE_FLOATS,
+        },
+    )
+
+
+def occupancy_specs() -> st.SearchStrategy[dict]:
+    usable_m = min(YARD.route(t).length_m - YARD.route(t).clearance_m for t in YARD.tracks)
+    return messages(
+        {
+            "stamp": GOOD_STAMPS,
+            "track": TRACKS,
+            "free_length": st.floats(0.0, usable_m),
+            "wagons_standing": st.integers(0, 60),
+        },
+        {
+            "stamp": HOSTILE_STAMPS,
+            "track": HOSTILE_TRACKS,
+            "free_length": st.one_of(HOSTILE_FLOATS, st.floats(usable_m + 200.0, 1e6)),
+            "wagons_standing": st.integers(0, 65_535),
         },
     )
 
@@ -159,7 +187,7 @@ class Sender:
         )
 
     def build(self, kind: str, spec: dict):
-        """The ROS message of ``spec``; ``kind`` is wind, release or measurement."""
+        """The ROS message of ``spec``; ``kind`` is wind, release, measurement or occupancy."""
         if kind == "wind":
             msg = WindObservation(
                 speed=spec["speed"], direction_from=spec["direction_from"], gust=spec["gust"]
@@ -173,6 +201,7 @@ class Sender:
                 loading_state=spec["loading_state"],
                 frontal_area=spec["frontal_area"],
                 drag_coefficient=spec["drag_coefficient"],
+                destination_track=spec["destination_track"],
             )
             msg.cut_id = self.cut_id if spec["cut_id"] == "repeat" else spec["cut_id"]
             seq = spec["sequence"]
@@ -188,6 +217,12 @@ class Sender:
             self.used.add(seq)
             self.sequence = max(self.sequence, seq) if seq != UINT32_MAX else self.sequence
             self.cut_id = msg.cut_id
+        elif kind == "occupancy":
+            msg = TrackOccupancy(
+                track=spec["track"],
+                free_length=spec["free_length"],
+                wagons_standing=spec["wagons_standing"],
+            )
         else:
             msg = SpeedMeasurement(
                 cut_id=spec["cut_id"],

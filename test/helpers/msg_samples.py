@@ -1,6 +1,6 @@
 """Sample hump_predictor_msgs messages with every field set to a distinctive, non-default value.
 
-Shared by test/helpers/publish_all.py (which publishes them) and test/test_messages_dds.py
+Shared by test/helpers/publish_all.py (which publishes them) and test/dds/test_messages.py
 (which checks what arrives). EXPECTED is the single source of the values; ``build`` turns it
 into messages, ``mismatches`` compares a received message with it field by field.
 """
@@ -16,6 +16,7 @@ TOPICS = {
     "wind": "WindObservation",
     "release": "ReleaseEvent",
     "measurement": "SpeedMeasurement",
+    "occupancy": "TrackOccupancy",
     "envelope": "SpeedEnvelope",
 }
 
@@ -41,6 +42,7 @@ EXPECTED: dict[str, dict] = {
         "loading_state": 2,  # LOADING_LOADED
         "frontal_area": NAN,  # NaN = use the configured value
         "drag_coefficient": 1.35,
+        "destination_track": "Gleis 7b",
     },
     "SpeedMeasurement": {
         "header": _header(1_700_000_303, 303_000_003, "radar-frame"),
@@ -48,6 +50,12 @@ EXPECTED: dict[str, dict] = {
         "detector_id": "radar-R2",
         "chainage": 187.25,
         "speed": 4.625,
+    },
+    "TrackOccupancy": {
+        "header": _header(1_700_000_505, 505_000_005, "track-circuits"),
+        "track": "Gleis 7b",
+        "free_length": 412.75,
+        "wagons_standing": 23,
     },
     "SpeedEnvelope": {
         "header": _header(1_700_000_404, 404_000_004, "yard"),
@@ -73,7 +81,10 @@ EXPECTED: dict[str, dict] = {
         "season": "winter",
         "calibration_id": "calib-2026-11-a",
         "samples": 100_003,
-        "status": 1 | 8 | 256,  # WIND_STALE | CATCH_UP_RISK | OVERRIDE_APPLIED
+        "status": 1 | 8 | 256 | 1024,  # WIND_STALE | CATCH_UP_RISK | OVERRIDE_APPLIED | UNKNOWN
+        "destination_track": "Gleis 7b",
+        "coupling_chainage": 742.125,
+        "catch_up_switch": "switch_3a1",
     },
 }
 

@@ -10,11 +10,16 @@ import numpy as np
 from hump_predictor_msgs.msg import SpeedEnvelope
 
 from hump_predictor.interface import envelope_from_msg, to_message
+from hump_predictor.params.config import DEFAULT_YARD_FILE
 from hump_predictor.physics.inputs import Loading
+from hump_predictor.physics.yard import Yard
 from hump_predictor.ros.client import YardClient
 from hump_predictor.ros.messages import MESSAGES
 from hump_predictor.service.envelope import guard
 from hump_predictor.service.events import Release
+
+TRACKS = Yard.from_file(DEFAULT_YARD_FILE).tracks
+"""The default yard's classification tracks: the probe's releases go to each in turn."""
 
 
 class ReleaseProbe:
@@ -53,12 +58,19 @@ class ReleaseProbe:
             self.guard_problems.append((msg.cut_id, problems))
 
     def release(self, valid: bool = True) -> str:
-        """Publish a release stamped now; an invalid one (a negative mass) must be refused
-        and counted.  Returns its cut id."""
+        """Publish a release stamped now, to the next track of the default yard; an invalid
+        one (a negative mass) must be refused and counted.  Returns its cut id."""
         self.sequence += 1
         cut = f"L{self.sequence:06d}"
         r = Release(
-            time.time(), cut, self.sequence, 0.9, 60_000.0 if valid else -5.0, 1, Loading.LOADED
+            time.time(),
+            cut,
+            self.sequence,
+            0.9,
+            60_000.0 if valid else -5.0,
+            1,
+            Loading.LOADED,
+            destination_track=TRACKS[self.sequence % len(TRACKS)],
         )
         self.releases[cut] = r
         self.sent[cut] = time.perf_counter()

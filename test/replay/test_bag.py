@@ -24,6 +24,7 @@ from hump_predictor.checks import InputError
 from hump_predictor.interface import (
     ENVELOPE_TYPE,
     MEASUREMENT_TYPE,
+    OCCUPANCY_TYPE,
     RELEASE_TYPE,
     ROLE_TYPES,
     WIND_TYPE,
@@ -31,14 +32,17 @@ from hump_predictor.interface import (
     stamp_ns,
     to_message,
 )
+from hump_predictor.params.config import DEFAULT_YARD_FILE
 from hump_predictor.physics.inputs import Loading
+from hump_predictor.physics.yard import Yard
 from hump_predictor.service.envelope import Envelope, Status
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 from hump_predictor.synthetic.days import synth_bag, truth_path_for
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 STORAGES = ("mcap", "sqlite3")
 T0 = 1_767_592_800.25
+YARD = Yard.from_file(DEFAULT_YARD_FILE)
 
 
 def envelope(cut: str, stamp_s: float, status: Status = Status.OK) -> Envelope:
@@ -62,34 +66,42 @@ def envelope(cut: str, stamp_s: float, status: Status = Status.OK) -> Envelope:
         calibration_id="yard-2026-winter-v2",
         samples=2000,
         status=status | Status.LOW_ARRIVAL_PROBABILITY,
+        destination_track="7",
+        coupling_chainage_m=742.5,
+        catch_up_switch="switch_3b1",
     )
 
 
 def sample_records() -> list:
-    """Every message type, NaN optionals, every loading, an override, a second envelope."""
+    """Every message type, NaN optionals, every loading, an override, two occupancy reports,
+    a second envelope."""
     return [
         ("wind", stamp_ns(T0), WindSample(T0, "anemometer_1", 4.5, 250.0, 6.25)),
         ("wind", stamp_ns(T0 + 1), WindSample(T0 + 1, "anemometer_1", 0.0, 359.5)),
         (
             "release",
             stamp_ns(T0 + 2),
-            Release(T0 + 2, "D01-C0001", 1, 0.9, 68_000.0, 1, Loading.LOADED),
+            Release(
+                T0 + 2, "D01-C0001", 1, 0.9, 68_000.0, 1, Loading.LOADED, destination_track="7"
+            ),
         ),
         (
             "release",
             stamp_ns(T0 + 3),
-            Release(T0 + 3, "D01-C0002", 2, 1.1, 44_500.5, 2, Loading.UNKNOWN, 10.5, 1.3),
+            Release(T0 + 3, "D01-C0002", 2, 1.1, 44_500.5, 2, Loading.UNKNOWN, 10.5, 1.3, "1"),
         ),
         (
             "release",
             stamp_ns(T0 + 4),
-            Release(T0 + 4, "D01-C0003", 3, 1.2, 24_000.0, 1, Loading.EMPTY),
+            Release(T0 + 4, "D01-C0003", 3, 1.2, 24_000.0, 1, Loading.EMPTY, destination_track=""),
         ),
         (
             "measured_speed",
             stamp_ns(T0 + 30),
             Measurement(T0 + 30, "D01-C0001", "retarder_1_entry", 60.0, 4.25),
         ),
+        ("track_occupancy", stamp_ns(T0 + 20), Occupancy(T0 + 19.5, "7", 412.75, 23)),
+        ("track_occupancy", stamp_ns(T0 + 21), Occupancy(T0 + 21, "1", 0.0, 0)),
         ("envelope", stamp_ns(T0 + 2) + 12_345, envelope("D01-C0001", T0 + 2)),
         (
             "envelope",
@@ -141,7 +153,13 @@ def hidden_leftovers(directory: Path) -> list[str]:
 def test_every_message_type_round_trips_field_by_field(tmp_path: Path, storage: str) -> None:
     records = sorted(sample_records(), key=lambda r: r[1])  # a bag reads in time order
     counts = write_bag(tmp_path / "bag", sample_records(), storage)
-    assert counts == {"/wind": 2, "/release": 3, "/measured_speed": 1, "/envelope": 2}
+    assert counts == {
+        "/wind": 2,
+        "/release": 3,
+        "/measured_speed": 1,
+        "/track_occupancy": 2,
+        "/envelope": 2,
+    }
     back = read_bag(tmp_path / "bag")
     assert [(t, n) for t, n, _ in back] == [(DEFAULT_TOPICS[t], n) for t, n, _ in records]
     for (_, _, got), (_, _, want) in zip(back, records, strict=True):
@@ -168,7 +186,18 @@ def test_message_mapping_matches_the_msg_fields_and_readers() -> None:
     assert wind.header.frame_id == "anemometer_1"
     meas = to_message(sample_records()[5][2], message_factory(store))
     assert meas.header.frame_id == meas.detector_id == "retarder_1_entry"
-    with pytest.raises(InputError, match="WindSample, Release, Measurement or Envelope"):
+    occupancy = to_message(sample_records()[6][2], message_factory(store))
+    assert (occupancy.track, occupancy.free_length, occupancy.wagons_standing) == ("7", 412.75, 23)
+    assert occupancy.__msgtype__ == OCCUPANCY_TYPE
+    release = to_message(sample_records()[2][2], message_factory(store))
+    assert release.destination_track == "7"
+    env = to_message(sample_records()[8][2], message_factory(store))
+    assert (env.destination_track, env.coupling_chainage, env.catch_up_switch) == (
+        "7",
+        742.5,
+        "switch_3b1",
+    )
+    with pytest.raises(InputError, match="WindSample, Release, Measurement, Occupancy or Env"):
         to_message("not a value", message_factory(store))
 
 
@@ -176,7 +205,7 @@ def test_message_mapping_matches_the_msg_fields_and_readers() -> None:
 def test_connections_carry_definition_and_rosidl_type_hash(tmp_path: Path, storage: str) -> None:
     write_bag(tmp_path / "bag", sample_records(), storage)
     info = bag_info(tmp_path / "bag")
-    assert info.storage == storage and info.message_count == 8
+    assert info.storage == storage and info.message_count == 10
     installed = Path(sys.prefix) / "share" / "hump_predictor_msgs" / "msg"
     for role, msgtype in ROLE_TYPES.items():
         topic = info.topics[DEFAULT_TOPICS[role]]
@@ -203,7 +232,7 @@ def test_connections_carry_definition_and_rosidl_type_hash(tmp_path: Path, stora
             assert conn.msgdef.data and conn.msgdef.format.name == "MSG"
             assert conn.digest == typestore().hash_rihs01(conn.msgtype)
     meta = (tmp_path / "bag" / "metadata.yaml").read_text()
-    assert "version: 9" in meta and meta.count("type_description_hash") == 4
+    assert "version: 9" in meta and meta.count("type_description_hash") == len(ROLE_TYPES) == 5
     if storage == "sqlite3":
         with sqlite3.connect(tmp_path / "bag" / "bag.db3") as db:
             rows = db.execute(
@@ -218,7 +247,7 @@ def test_stored_test_bags_have_the_hashes_of_this_build() -> None:
     store = typestore()
     for name in ("yard_mcap", "yard_sqlite3"):
         info = bag_info(DATA / name)
-        assert set(info.topics) == {"/wind", "/release", "/measured_speed"}
+        assert set(info.topics) == {"/wind", "/release", "/measured_speed", "/track_occupancy"}
         for topic in info.topics.values():
             assert topic.digest == store.hash_rihs01(topic.msgtype), (name, topic.name)
 
@@ -233,7 +262,7 @@ def test_a_failed_write_leaves_nothing(tmp_path: Path) -> None:
     assert not (tmp_path / "bag").exists()
     assert hidden_leftovers(tmp_path) == []
     bad = [*sample_records()[:2], ("release", 5, "not a release")]
-    with pytest.raises(InputError, match="WindSample, Release, Measurement or Envelope"):
+    with pytest.raises(InputError, match="WindSample, Release, Measurement, Occupancy or Env"):
         write_bag(tmp_path / "bag", bad, "sqlite3")
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(InputError, match="one type per topic"):
@@ -396,17 +425,28 @@ def test_synth_bag_writes_days_with_their_truth(tmp_path: Path) -> None:
     assert (
         result.bag == out and result.truth == truth_path_for(out) == tmp_path / "days.truth.jsonl"
     )
-    records = read_bag(out, required=("wind", "release", "measured_speed"))
+    records = read_bag(out, required=("wind", "release", "measured_speed", "track_occupancy"))
     releases = [v for _, _, v in records if isinstance(v, Release)]
     assert len(releases) == result.releases >= 9
     assert all(t == stamp_ns(v.stamp_s) for _, t, v in records)  # recorded at the stamp
     assert [t for _, t, _ in records] == sorted(t for _, t, _ in records)
     assert [r.sequence for r in releases] == list(range(1, len(releases) + 1))
-    assert len({r.cut_id for r in releases}) == len(releases)
+    # each cut once, and a later event re-routes a cut to another track
+    firsts: dict[str, Release] = {}
+    for r in releases:
+        earlier = firsts.setdefault(r.cut_id, r)
+        if earlier is not r:
+            assert r.destination_track != earlier.destination_track
     truth = [json.loads(line) for line in result.truth.read_text().splitlines()]
-    assert [t["cut_id"] for t in truth] == [r.cut_id for r in releases]
-    assert [t["release_time_ns"] for t in truth] == [stamp_ns(r.stamp_s) for r in releases]
-    assert [t["sequence"] for t in truth] == [r.sequence for r in releases]
+    assert [t["cut_id"] for t in truth] == list(firsts)
+    assert [t["release_time_ns"] for t in truth] == [stamp_ns(r.stamp_s) for r in firsts.values()]
+    assert [t["sequence"] for t in truth] == [r.sequence for r in firsts.values()]
+    assert sum(t["reroute_stamp_s"] is not None for t in truth) == len(releases) - len(firsts)
+    tracks = {r.destination_track for r in releases}
+    assert len(tracks) > 1 and tracks <= set(YARD.tracks)  # a multi-track day
+    reports = [v for _, _, v in records if isinstance(v, Occupancy)]
+    assert result.occupancy == len(reports) > 0
+    assert {o.track for o in reports} <= set(YARD.tracks)
     by_day = {t["day"]: t["season"] for t in truth}
     assert by_day == {0: "winter", 1: "summer", 2: "winter"}
     assert {t["wind_regime"] for t in truth} <= {"calm", "breezy", "windy"}
@@ -439,9 +479,10 @@ def test_typestore_is_jazzy_plus_our_types() -> None:
     store = typestore()
     jazzy = get_typestore(Stores.ROS2_JAZZY)
     assert "std_msgs/msg/String" in store.types and "std_msgs/msg/String" in jazzy.types
-    for msgtype in (WIND_TYPE, RELEASE_TYPE, MEASUREMENT_TYPE, ENVELOPE_TYPE):
+    for msgtype in (WIND_TYPE, RELEASE_TYPE, MEASUREMENT_TYPE, OCCUPANCY_TYPE, ENVELOPE_TYPE):
         assert msgtype in store.types and msgtype not in jazzy.types
     assert store.types[RELEASE_TYPE].LOADING_LOADED == Loading.LOADED
     assert store.types[ENVELOPE_TYPE].UPDATED_FROM_MEASUREMENT == Status.UPDATED_FROM_MEASUREMENT
-    with pytest.raises(InputError, match=r"WindObservation\.msg"):
+    assert store.types[ENVELOPE_TYPE].TRACK_FILL_UNKNOWN == Status.TRACK_FILL_UNKNOWN
+    with pytest.raises(InputError, match=r"WindObservation\.msg.*TrackOccupancy\.msg"):
         typestore(Path("/nonexistent"))

@@ -17,8 +17,8 @@ from hump_predictor.bags.reader import read_bag
 from hump_predictor.bags.replay import CSV_HEADER, load_config, replay_offline
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig, parameters_from_file
-from hump_predictor.service.envelope import Envelope
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.envelope import Envelope, Status
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 from hump_predictor.service.predictor import Predictor
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -56,6 +56,8 @@ def by_hand(bag: Path, params: Path) -> tuple[list[Envelope], Predictor]:
         now_s = time_ns * 1e-9
         if isinstance(value, WindSample):
             predictor.on_wind(value, now_s)
+        elif isinstance(value, Occupancy):
+            predictor.on_occupancy(value, now_s)
         elif isinstance(value, Release):
             outcome = predictor.on_release(value, now_s)
             if outcome.envelope is not None:
@@ -71,12 +73,25 @@ def test_one_envelope_per_release_and_equal_to_a_predictor_run_by_hand(
     replayed, params: Path
 ) -> None:
     result, _ = replayed
-    releases = [v for _, _, v in read_bag(DATA / "yard_mcap") if isinstance(v, Release)]
-    assert result.inputs["release"] == len(releases) == 30
+    recorded = [v for _, _, v in read_bag(DATA / "yard_mcap")]
+    releases = [v for v in recorded if isinstance(v, Release)]
+    reports = [v for v in recorded if isinstance(v, Occupancy)]
+    assert result.inputs["release"] == len(releases) >= 30
+    assert result.inputs["track_occupancy"] == len(reports) > 0
+    assert result.counters["wind_received"] == result.inputs["wind"]
+    assert result.inputs["wind"] == sum(isinstance(v, WindSample) for v in recorded) > 0
+    assert not any(
+        k.startswith(("wind_rejected", "release_rejected", "occupancy_rejected"))
+        for k in result.counters
+    )
+    # one envelope per cut at its release, one more per re-route of a cut to another track
+    firsts = list(dict.fromkeys(r.cut_id for r in releases))
+    reroutes = result.counters.get("reroutes", 0)
+    assert result.counters["envelopes"] == len(firsts) + reroutes == len(releases)
     assert [e.cut_id for e in result.release_envelopes] == [r.cut_id for r in releases]
-    assert result.counters["envelopes"] == len(releases)
-    assert result.counters["wind_received"] == result.inputs["wind"] == 799
-    assert not any(k.startswith(("wind_rejected", "release_rejected")) for k in result.counters)
+    last = {r.cut_id: r.destination_track for r in releases}  # the track after re-routing
+    final = {e.cut_id: e.destination_track for e in result.release_envelopes}
+    assert final == last and len(set(last.values())) > 1  # a multi-track day
     updated = len(result.envelopes) - len(result.release_envelopes)
     assert updated == result.counters.get("updates", 0)  # envelopes updated from measurements
     assert all(e.samples == SAMPLES for _, e in result.envelopes)
@@ -87,10 +102,36 @@ def test_one_envelope_per_release_and_equal_to_a_predictor_run_by_hand(
         assert_same_envelope(got, want)
     assert result.counters == dict(predictor.counters)
     names = [d.name for d in result.diagnostics]
-    assert names == ["wind", "releases", "calibration", "validation"]
+    assert names == ["wind", "releases", "tracks", "calibration", "validation"]
     assert result.span_s == pytest.approx(
         (read_bag(DATA / "yard_mcap")[-1][1] - read_bag(DATA / "yard_mcap")[0][1]) * 1e-9
     )
+
+
+def test_the_recorded_days_fill_their_tracks(replayed, params: Path) -> None:
+    """Occupancy reports in the bag set each cut's coupling point; tracks fill as cuts come."""
+    result, _ = replayed
+    config = PredictorConfig.from_parameters(parameters_from_file(params))
+    reported: set[str] = set()
+    unknown = []  # per release, in order: whether its track had no report yet
+    for _, _, value in read_bag(DATA / "yard_mcap"):
+        if isinstance(value, Occupancy):
+            reported.add(value.track)
+        elif isinstance(value, Release):
+            unknown.append(value.destination_track not in reported)
+    envelopes = result.release_envelopes
+    assert len(envelopes) == len(unknown) and any(unknown) and not all(unknown)
+    for env, no_report in zip(envelopes, unknown, strict=True):
+        assert bool(env.status & Status.TRACK_FILL_UNKNOWN) == no_report, env.cut_id
+        route = config.yard.route(env.destination_track)
+        assert route.clearance_m < env.coupling_chainage_m <= route.length_m
+        assert env.chainage_name[-1] == "coupling_point"
+        assert env.chainage_m[-1] == env.coupling_chainage_m
+    # on some track a later cut couples nearer the crest than an earlier one: it filled
+    by_track: dict[str, list[float]] = {}
+    for env in envelopes:
+        by_track.setdefault(env.destination_track, []).append(env.coupling_chainage_m)
+    assert any(later < first for first, *rest in by_track.values() for later in rest)
 
 
 def test_envelopes_are_stamped_with_the_receive_time_of_their_input(replayed) -> None:
@@ -108,13 +149,17 @@ def test_csv_has_the_header_and_one_row_per_envelope_and_chainage(replayed) -> N
     with open(out / "envelopes.csv", newline="") as handle:
         rows = list(csv.reader(handle))
     assert tuple(rows[0]) == CSV_HEADER
-    chainages = len(result.envelopes[0][1].chainage_name)
-    assert len(rows) - 1 == len(result.envelopes) * chainages
+    assert len(rows) - 1 == sum(len(env.chainage_name) for _, env in result.envelopes)
     col = {name: i for i, name in enumerate(CSV_HEADER)}
-    for k, (_, env) in enumerate(result.envelopes):
-        for j in range(chainages):
-            row = rows[1 + k * chainages + j]
+    at = 1
+    for _, env in result.envelopes:
+        for j in range(len(env.chainage_name)):
+            row = rows[at]
+            at += 1
             assert row[col["cut_id"]] == env.cut_id
+            assert row[col["destination_track"]] == env.destination_track != ""
+            assert float(row[col["coupling_chainage_m"]]) == env.coupling_chainage_m
+            assert float(row[col["chainage_m"]]) == env.chainage_m[j]
             assert row[col["chainage_name"]] == env.chainage_name[j]
             assert float(row[col["stamp_s"]]) == pytest.approx(env.stamp_s, abs=1e-6)
             assert (row[col["season"]], row[col["calibration_id"]]) == (
@@ -157,12 +202,15 @@ def test_the_sqlite3_bag_replays_too(params: Path, tmp_path: Path) -> None:
 
 def test_truth_sidecars_match_their_bags() -> None:
     for name in ("yard_mcap", "yard_sqlite3"):
-        releases = [(t, v) for _, t, v in read_bag(DATA / name) if isinstance(v, Release)]
+        firsts: dict[str, tuple[int, Release]] = {}  # each cut's release (then re-routes)
+        for _, t, v in read_bag(DATA / name):
+            if isinstance(v, Release):
+                firsts.setdefault(v.cut_id, (t, v))
         truth = [
             json.loads(line) for line in (DATA / f"{name}.truth.jsonl").read_text().splitlines()
         ]
         assert [(t["cut_id"], t["release_time_ns"], t["sequence"]) for t in truth] == [
-            (v.cut_id, t, v.sequence) for t, v in releases
+            (v.cut_id, t, v.sequence) for t, v in firsts.values()
         ]
 
 

@@ -1,4 +1,5 @@
-"""Calibration from coasting runs with a blind validation, against a known truth."""
+"""Calibration from coasting runs with a blind validation, against a known truth, on the
+default yard's route tree."""
 
 from __future__ import annotations
 
@@ -6,36 +7,67 @@ import numpy as np
 import pytest
 
 from hump_predictor.calibration import coasting
-from hump_predictor.params.config import PredictorConfig
+from hump_predictor.checks import read_yaml
+from hump_predictor.params.config import DEFAULT_YARD_FILE, PredictorConfig
 from hump_predictor.params.declarations import defaults
 from hump_predictor.params.season import SeasonCalibration
 from hump_predictor.physics.inputs import Loading
-from hump_predictor.synthetic.generator import default_truth, generate_stream
+from hump_predictor.physics.yard import Yard
+from hump_predictor.synthetic.days import synth_days
+from hump_predictor.synthetic.generator import default_truth
 from hump_predictor.uncertainty.distributions import Gamma
 
 START = 1_780_000_000.0
+PLANTED_TRACK = "3"
+PLANTED_PERMILLE = 1.0  # switch and curve resistance the survey of track 3's own part misses
+LAST_SWITCH = {
+    "1": "switch_3a1",
+    "2": "switch_3a1",
+    "3": "switch_3a2",
+    "4": "switch_3a2",
+    "5": "switch_3b1",
+    "6": "switch_3b1",
+    "7": "switch_3b2",
+    "8": "switch_3b2",
+}
+
+
+def _calibrate(config: PredictorConfig, events):
+    runs = coasting.runs_from_events(events, config, season="summer")
+    split = coasting.split_runs(runs, "day", 0.5, seed=3)
+    calib = [r for r in runs if r.key in set(split.calibration_ids)]
+    valid = [r for r in runs if r.key in set(split.validation_ids)]
+    return runs, split, calib, valid
 
 
 @pytest.fixture(scope="module")
 def days():
     config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": 2000})
-    events = []
-    for day in range(3):
-        events += generate_stream(
-            START + day * 86_400.0,
-            2 * 3600.0,
-            seed=20 + day,
-            release_interval_s=45.0,
-            season="summer",
-        ).events
-    runs = coasting.runs_from_events(events, config, season="summer")
-    split = coasting.split_runs(runs, "day", 0.5, seed=3)
-    calib = [r for r in runs if r.key in set(split.calibration_ids)]
-    valid = [r for r in runs if r.key in set(split.validation_ids)]
+    made = synth_days(
+        days=3,
+        seasons=["summer"],
+        seed=20,
+        duration_s=2 * 3600.0,
+        start_s=START,
+        release_interval_s=45.0,
+    )
+    runs, split, calib, valid = _calibrate(config, made.events)
     fits, _estimates = coasting.fit_classes(calib, config)
     calibrations = coasting.calibrations_from(fits, config, "test")
-    scored = coasting.validate(valid, config, calibrations, events)
-    return config, events, runs, split, calib, valid, fits, calibrations, scored
+    scored = coasting.validate(valid, config, calibrations, made.events)
+    return config, made, runs, split, calib, valid, fits, calibrations, scored
+
+
+def _planted_yard() -> Yard:
+    """The default yard with more switch and curve resistance on track 3's own sections
+    (after its last switch) than its survey says."""
+    data = read_yaml("yard", DEFAULT_YARD_FILE)
+    assert isinstance(data, dict)
+    for section in data["yard"]["sections"]:
+        if section["name"] in (f"entry_{PLANTED_TRACK}", f"track_{PLANTED_TRACK}"):
+            extra = section.get("extra_resistance_permille", 0.0)
+            section["extra_resistance_permille"] = extra + PLANTED_PERMILLE
+    return Yard.from_mapping(data["yard"])
 
 
 def test_split_is_by_day_seeded_disjoint_and_complete(days) -> None:
@@ -47,6 +79,20 @@ def test_split_is_by_day_seeded_disjoint_and_complete(days) -> None:
     assert again == split
     by_run = coasting.split_runs(runs, "run", 0.5, seed=3)
     assert abs(len(by_run.calibration_ids) - len(runs) / 2) <= 1
+
+
+def test_runs_follow_re_routes_to_their_destination_track(days) -> None:
+    config, made, runs, *_ = days
+    truth = {t["cut_id"]: t for t in made.truth}
+    assert len(runs) == len(truth)  # a re-route is not a run of its own
+    assert not coasting.unrouted(runs, config)
+    rerouted = [r for r in runs if truth[r.release.cut_id]["planned_track"] != r.track]
+    assert rerouted
+    for run in runs:
+        cut = truth[run.release.cut_id]
+        assert run.track == cut["destination_track"]
+        assert run.release.stamp_s == cut["release_stamp_s"]
+        assert {m.detector_id for m in run.measurements} <= set(cut["speed_mps"])
 
 
 def test_calibration_recovers_each_class_mean_within_02_permille(days) -> None:
@@ -65,6 +111,8 @@ def test_calibration_recovers_each_class_mean_within_02_permille(days) -> None:
 
 
 def test_blind_validation_coverage_is_85_to_95_percent(days) -> None:
+    """P5-P95 of each reading (the predicted speed's band widened by the detector's error,
+    0.05 m/s in the synthetic yard) against the reading, on days kept blind."""
     *_, scored = days
     inside = float(np.mean([r["inside"] for r in scored.rows]))
     errors = np.array([r["error_mps"] for r in scored.rows])
@@ -72,30 +120,76 @@ def test_blind_validation_coverage_is_85_to_95_percent(days) -> None:
         f"{len(errors)} blind readings: bias {errors.mean():+.3f} m/s, "
         f"RMSE {np.sqrt((errors**2).mean()):.3f} m/s, P5-P95 coverage {inside:.4f}"
     )
-    assert len(errors) > 100
+    for (detector,), m in scored.metrics("detector_id").items():
+        print(f"  {detector:15} n={m.count:4d} bias {m.bias_mps:+.3f} coverage {m.coverage:.0%}")
+    assert len(errors) > 500
     assert 0.85 <= inside <= 0.95
-    classes = set(scored.by_class)
+    classes = set(scored.metrics("loading", "wind_class"))
     assert {("loaded", "calm"), ("empty", "calm")} <= classes
 
 
-def test_survey_error_is_flagged_and_a_true_profile_is_not(days) -> None:
-    config, _, runs, *_ = days
-    clean = coasting.identifiability_warnings(coasting.profile_consistency(runs, config))
-    assert clean == []
-    gradient = [s.gradient_permille for s in config.profile.sections]
-    gradient[4] += 1.0  # the survey is 1 permille off on two late sections
-    gradient[5] += 1.0
-    wrong = PredictorConfig.from_parameters(
-        {**config.values, "profile.section_gradient_permille": gradient}
+def test_validation_metrics_per_route_group_and_per_loading_and_season(days) -> None:
+    config, *_, scored = days
+    by_group = scored.metrics("route_group")
+    assert set(by_group) == {("group_retarder_a",), ("group_retarder_b",)}
+    for row in scored.rows:
+        behind_a = row["track"] in ("1", "2", "3", "4")
+        assert row["route_group"] == ("group_retarder_a" if behind_a else "group_retarder_b")
+    by_class = scored.metrics("season", "loading")
+    assert {key[0] for key in by_class} == {"summer"}
+    for table in (by_group, by_class):
+        assert sum(m.count for m in table.values()) == len(scored.rows)
+    group_a = [r for r in scored.rows if r["route_group"] == "group_retarder_a"]
+    m = by_group[("group_retarder_a",)]
+    assert m.count == len(group_a)
+    assert m.bias_mps == pytest.approx(np.mean([r["error_mps"] for r in group_a]))
+    assert m.coverage == pytest.approx(np.mean([r["inside"] for r in group_a]))
+    assert config.yard.tracks  # the metrics' groups are those of the yard's routes
+
+
+def test_a_true_survey_gives_no_route_warning(days) -> None:
+    config, _, _, _, calib, *_ = days
+    surveys = coasting.route_surveys(calib, config)
+    assert [s.track for s in surveys] == list(config.yard.tracks)
+    for s in surveys:
+        print(f"track {s.track}: {s.offset_permille:+.3f} +/- {s.offset_se_permille:.3f} permille")
+        assert s.split == LAST_SWITCH[s.track]
+        assert abs(s.offset_permille) < 0.25
+    assert coasting.survey_warnings(surveys) == []
+
+
+def test_a_survey_error_on_one_route_is_reported_with_its_size() -> None:
+    """The truth has 1 permille more extra resistance on track 3's own sections than the
+    node's yard file: calibrate names that route, and roughly that size."""
+    surveyed = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": 500})
+    true = PredictorConfig.from_parameters(defaults(), _planted_yard())
+    made = synth_days(
+        days=2,
+        seasons=["summer"],
+        seed=31,
+        duration_s=3 * 3600.0,
+        start_s=START,
+        release_interval_s=30.0,
+        config=true,
     )
-    warnings = coasting.identifiability_warnings(coasting.profile_consistency(runs, wrong))
-    assert warnings and all("gradient (survey) error" in w for w in warnings)
+    runs = coasting.runs_from_events(made.events, surveyed, season="summer")
+    surveys = {s.track: s for s in coasting.route_surveys(runs, surveyed)}
+    for s in surveys.values():
+        print(f"track {s.track}: {s.offset_permille:+.3f} +/- {s.offset_se_permille:.3f} permille")
+    planted = surveys[PLANTED_TRACK]
+    assert planted.significant
+    assert abs(planted.offset_permille - PLANTED_PERMILLE) < 0.3
+    flagged = [s.track for s in surveys.values() if s.significant]
+    assert flagged == [PLANTED_TRACK]
+    (warning,) = coasting.survey_warnings(list(surveys.values()))
+    assert warning.startswith(f"track {PLANTED_TRACK}: beyond {planted.split}")
+    assert f"{planted.offset_permille:+.2f} permille" in warning
 
 
 def test_champion_challenger(days) -> None:
-    config, events, _, _, _, valid, _, _calibrations, scored = days
+    config, made, _, _, _, valid, _, _calibrations, scored = days
     bad = {"summer": SeasonCalibration("summer", "bad", Gamma(3.2, 0.6), Gamma(2.4, 0.4))}
-    champion = coasting.validate(valid, config, bad, events)
+    champion = coasting.validate(valid, config, bad, made.events)
     verdict = coasting.compare(champion, scored)
     assert verdict.swap and verdict.challenger_rmse_mps < verdict.champion_rmse_mps
     assert not coasting.compare(scored, champion).swap

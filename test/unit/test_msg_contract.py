@@ -1,5 +1,5 @@
 """hump_predictor_msgs: the interface contract (every field name, type and constant of the
-four message types, in the order of the .msg files) and serialization; the round trip over
+five message types, in the order of the .msg files) and serialization; the round trip over
 real Fast DDS is test/dds/test_messages.py."""
 
 from __future__ import annotations
@@ -7,7 +7,13 @@ from __future__ import annotations
 import math
 
 import pytest
-from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement, WindObservation
+from hump_predictor_msgs.msg import (
+    ReleaseEvent,
+    SpeedEnvelope,
+    SpeedMeasurement,
+    TrackOccupancy,
+    WindObservation,
+)
 from rclpy.serialization import deserialize_message, serialize_message
 
 from helpers import msg_samples
@@ -33,6 +39,7 @@ FIELDS = {
         "loading_state": "uint8",
         "frontal_area": D,
         "drag_coefficient": D,
+        "destination_track": S,
     },
     SpeedMeasurement: {
         "header": "std_msgs/Header",
@@ -40,6 +47,12 @@ FIELDS = {
         "detector_id": S,
         "chainage": D,
         "speed": D,
+    },
+    TrackOccupancy: {
+        "header": "std_msgs/Header",
+        "track": S,
+        "free_length": D,
+        "wagons_standing": "uint16",
     },
     SpeedEnvelope: {
         "header": "std_msgs/Header",
@@ -71,6 +84,9 @@ FIELDS = {
         "calibration_id": S,
         "samples": "uint32",
         "status": "uint16",
+        "destination_track": S,
+        "coupling_chainage": D,
+        "catch_up_switch": S,
     },
 }
 
@@ -88,6 +104,8 @@ CONSTANTS = {
         "LOW_ARRIVAL_PROBABILITY": 64,
         "LOADING_UNKNOWN_PRIOR": 128,
         "OVERRIDE_APPLIED": 256,
+        "TRACK_FILL_STALE": 512,
+        "TRACK_FILL_UNKNOWN": 1024,
     },
 }
 
@@ -128,3 +146,57 @@ def test_nan_survives_serialization():
         assert msg_samples.mismatches(type_name, back) == []
     back = deserialize_message(serialize_message(msg_samples.build("ReleaseEvent")), ReleaseEvent)
     assert math.isnan(back.frontal_area)
+
+
+def test_core_values_round_trip_through_the_rclpy_messages():
+    """interface.to_message with rclpy's classes, CDR and back: every route-tree field."""
+    import dataclasses
+
+    import numpy as np
+
+    from hump_predictor.interface import READERS, msgtype_of, to_message
+    from hump_predictor.physics.inputs import Loading
+    from hump_predictor.ros.messages import MESSAGES
+    from hump_predictor.service.envelope import Envelope, Status
+    from hump_predictor.service.events import Occupancy, Release
+
+    release = Release(
+        1_767_592_802.5, "C7", 7, 0.9, 68_000.0, 2, Loading.EMPTY, math.nan, 1.2, "5"
+    )
+    occupancy = Occupancy(1_767_592_803.25, "5", 512.5, 31)
+    envelope = Envelope(
+        cut_id="C7",
+        stamp_s=1_767_592_802.5,
+        chainage_name=("master_retarder", "coupling_point"),
+        chainage_m=np.array([60.0, 812.5]),
+        speed_mps=np.array([[4.0, 0.5], [4.5, 0.9], [5.0, 1.2]]),
+        time_s=np.array([[10.0, 150.0], [11.0, 170.0], [12.0, math.nan]]),
+        energy_j=np.array([[1e5, 1e4], [2e5, 2e4], [3e5, 3e4]]),
+        arrival_probability=np.array([1.0, 0.93]),
+        wind_along_track_mps=0.5,
+        coupling_speed_limit_mps=1.5,
+        coupling_overspeed_probability=0.0,
+        retarder_energy_p50_j=1e5,
+        retarder_energy_p95_j=2e5,
+        catch_up_gap_p05_s=-math.inf,
+        season="summer",
+        calibration_id="c",
+        samples=2000,
+        status=Status.CATCH_UP_RISK | Status.TRACK_FILL_STALE,
+        destination_track="5",
+        coupling_chainage_m=812.5,
+        catch_up_switch="switch_2b",
+    )
+    classes = {Release: ReleaseEvent, Occupancy: TrackOccupancy, Envelope: SpeedEnvelope}
+    for value in (release, occupancy, envelope):
+        msg = to_message(value, MESSAGES)
+        assert type(msg) is classes[type(value)]
+        got = READERS[msgtype_of(value)](deserialize_message(serialize_message(msg), type(msg)))
+        for field in dataclasses.fields(value):
+            a, b = getattr(got, field.name), getattr(value, field.name)
+            if isinstance(b, np.ndarray):
+                np.testing.assert_array_equal(a, b, err_msg=field.name)
+            elif isinstance(b, float) and math.isnan(b):
+                assert math.isnan(a), field.name
+            else:
+                assert a == b, field.name

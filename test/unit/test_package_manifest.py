@@ -140,7 +140,7 @@ def test_cmake_lists_generates_every_msg():
     listed = set(re.findall(r'"(msg/\w+\.msg)"', cmake))
     on_disk = {f"msg/{p.name}" for p in (MSG_PKG / "msg").glob("*.msg")}
     assert listed == on_disk
-    assert len(on_disk) == 4
+    assert len(on_disk) == 5  # the four of issue 1 and TrackOccupancy (issue 12)
 
 
 def test_setup_py_installs_ament_files():

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from helpers.single_section import end_speed
+from hump_predictor.checks import InputError
 from hump_predictor.physics.dynamics import acceleration, integrate_distance
 from hump_predictor.physics.inputs import (
     Cut,
@@ -91,3 +92,13 @@ def test_model_levels_order_in_calm_air() -> None:
         level: simulate(Scenario(), paper_profile(), level).end.speed_mps for level in ModelLevel
     }
     assert ends[ModelLevel.IDEAL] > ends[ModelLevel.CONSTANT] > ends[ModelLevel.WIND]
+
+
+def test_a_retarder_caps_one_cut_and_the_paper_method_refuses_caps() -> None:
+    profile = Profile.from_arrays([30.0, 30.0], [18.0, 18.0], ["retarder", "end"], [30.0, 60.0])
+    free = simulate(Scenario(), profile).chainages
+    capped = simulate(Scenario(), profile, speed_caps_mps={0: 2.0}).chainages
+    assert capped[0].speed_mps == free[0].speed_mps > 2.0  # the entry speed is reported
+    assert capped[1].speed_mps < free[1].speed_mps
+    with pytest.raises(InputError, match="method"):
+        simulate(Scenario(), profile, method=Method.PAPER, speed_caps_mps={0: 2.0})

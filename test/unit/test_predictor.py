@@ -192,6 +192,7 @@ def test_message_conversion_keeps_bad_loading_states_and_stamps_visible() -> Non
         loading_state=9,
         frontal_area=math.nan,
         drag_coefficient=math.nan,
+        destination_track="3",
     )
     assert release_from_msg(msg).loading == 9
     assert release_from_msg(Msg(**{**vars(msg), "loading_state": 1})).loading is Loading.EMPTY

@@ -212,3 +212,17 @@ def test_a_bad_occupancy_report_is_refused_and_counted(report: Occupancy, reason
     assert predictor.on_occupancy(report, T0 + 95) == reason
     assert predictor.counters[f"occupancy_rejected.{reason}"] == 1
     assert not predictor.fill.has_report("2")
+
+
+def test_a_track_without_reports_keeps_a_bounded_estimate() -> None:
+    from hump_predictor.service.track_fill import MAX_ARRIVALS, TrackFill
+
+    fill = TrackFill({"1": 800.0}, 0.5, 900.0)
+    for i in range(MAX_ARRIVALS + 100):
+        fill.expect("1", f"C{i}", 1.0, T0 + i)
+    estimate = fill.estimate("1", T0 + 10_000)
+    # every cut stands by then, folded or not: 400 m assumed free less 612 m of cuts
+    assert estimate.free_length_m == 0.0 and estimate.pending_cuts == 0
+    assert fill.estimate("1", T0 + MAX_ARRIVALS + 50.5).free_length_m == 0.0
+    early = fill.estimate("1", T0 + 100.5)
+    assert early.free_length_m == pytest.approx(400.0 - 101.0)

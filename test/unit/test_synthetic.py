@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from collections import Counter
@@ -10,26 +11,35 @@ import numpy as np
 import pytest
 
 from hump_predictor.checks import InputError
+from hump_predictor.params.config import PredictorConfig
+from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.dynamics import integrate_distance
 from hump_predictor.physics.inputs import Loading, SampleSet
-from hump_predictor.physics.profile import Profile, default_yard
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.physics.yard import COUPLING_POINT, Yard
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
+from hump_predictor.service.predictor import Predictor
+from hump_predictor.service.routing import plan_cut
 from hump_predictor.synthetic.generator import (
-    DEFAULT_DETECTORS,
     DEFAULT_RESISTANCE_PERMILLE,
     SEASONS,
     CutPopulation,
+    OccupancyReports,
     SensorNoise,
+    SortingPlan,
+    TrackFillModel,
     TruthModel,
     WindModel,
     along_track_mps,
+    default_config,
     default_truth,
     generate_stream,
+    yard_detectors,
 )
 from hump_predictor.uncertainty.distributions import Gamma
 
 START_S = 1_700_000_000.0
 EXACT = SensorNoise(release_speed_std_mps=0.0, mass_rel_std=0.0, detector_speed_std_mps=0.0)
+YARD = default_config().yard
 
 
 @pytest.fixture(scope="module")
@@ -49,14 +59,50 @@ def long_streams():
     }
 
 
-def _counter_slope() -> Profile:
-    """A crest, then a 100 m counter-slope on which slow or high-resistance cuts stall."""
-    return Profile.from_arrays(
-        [60.0, 100.0, 100.0],
-        [18.0, -6.0, 2.0],
-        ["crest_exit", "hump_back", "track_end"],
-        [50.0, 150.0, 250.0],
+def _first_releases(stream) -> list[Release]:
+    """Each cut's first release event, in release order."""
+    first: dict[str, Release] = {}
+    for r in stream.releases:
+        first.setdefault(r.cut_id, r)
+    return list(first.values())
+
+
+def _counter_slope() -> PredictorConfig:
+    """A one-track yard: a crest, then a 100 m counter-slope on which slow or high-resistance
+    cuts stall, then the track (clearance point at 160 m, 300 m long)."""
+    yard = Yard.from_mapping(
+        {
+            "name": "counter_slope",
+            "sections": [
+                {
+                    "name": "crest",
+                    "parent": None,
+                    "length_m": 60.0,
+                    "gradient_permille": 18.0,
+                    "points": [{"name": "crest_exit", "kind": "detector", "at_m": 50.0}],
+                },
+                {
+                    "name": "back",
+                    "parent": "crest",
+                    "length_m": 100.0,
+                    "gradient_permille": -6.0,
+                    "points": [{"name": "hump_back", "kind": "detector", "at_m": 90.0}],
+                },
+                {
+                    "name": "track",
+                    "parent": "back",
+                    "length_m": 300.0,
+                    "gradient_permille": 2.0,
+                    "track": "1",
+                    "points": [
+                        {"name": "clearance", "kind": "clearance", "at_m": 0.0},
+                        {"name": "track_mid", "kind": "detector", "at_m": 40.0},
+                    ],
+                },
+            ],
+        }
     )
+    return PredictorConfig.from_parameters(defaults(), yard)
 
 
 def test_same_seed_same_stream_other_seed_other_stream():
@@ -67,6 +113,7 @@ def test_same_seed_same_stream_other_seed_other_stream():
     # repr: NaN overrides compare equal as text, and float repr is exact
     assert repr(a.events) == repr(b.events)
     assert repr(a.truth) == repr(b.truth)
+    assert repr(a.tracks) == repr(b.tracks)
     assert repr(a.events) != repr(c.events)
     assert [r.speed_mps for r in a.releases] != [r.speed_mps for r in c.releases]
 
@@ -76,15 +123,16 @@ def test_events_sorted_and_inside_the_stream(hour):
     assert stamps == sorted(stamps)
     assert stamps[0] == START_S
     assert stamps[-1] <= hour.end_s
-    releases = hour.releases
-    assert all(START_S <= r.stamp_s < START_S + 3600.0 for r in releases)
+    first = _first_releases(hour)
+    assert all(START_S <= r.stamp_s < START_S + 3600.0 for r in first)
     assert hour.end_s >= max(m.stamp_s for m in hour.measurements)
-    assert {type(e) for e in hour.events} == {WindSample, Release, Measurement}
+    assert all(START_S <= o.stamp_s <= hour.end_s for o in hour.occupancy)
+    assert {type(e) for e in hour.events} == {WindSample, Occupancy, Release, Measurement}
 
 
 def test_releases_every_interval_with_jitter(hour):
-    gaps = np.diff([r.stamp_s for r in hour.releases])
-    assert len(hour.releases) in range(178, 181)
+    gaps = np.diff([r.stamp_s for r in _first_releases(hour)])
+    assert len(hour.truth) in range(178, 181)
     assert np.all(gaps > 20.0 - 2 * 4.0)
     assert np.all(gaps < 20.0 + 2 * 4.0)
     assert abs(float(np.mean(gaps)) - 20.0) < 0.5
@@ -94,8 +142,9 @@ def test_releases_every_interval_with_jitter(hour):
 def test_sequences_and_cut_ids(hour):
     releases = hour.releases
     assert [r.sequence for r in releases] == list(range(1, len(releases) + 1))
-    assert [r.cut_id for r in releases] == [f"C{i:04d}" for i in range(1, len(releases) + 1)]
-    assert [t.cut_id for t in hour.truth] == [r.cut_id for r in releases]
+    first = _first_releases(hour)
+    assert [r.cut_id for r in first] == [f"C{i:04d}" for i in range(1, len(first) + 1)]
+    assert [t.cut_id for t in hour.truth] == [r.cut_id for r in first]
 
 
 def test_wind_series(hour):
@@ -142,13 +191,14 @@ def test_cut_mix(hour):
         low, high = (55.0, 88.0) if t.true_loading is Loading.LOADED else (20.0, 27.0)
         assert low <= per_wagon_t <= high
         assert 0.4 <= t.release_speed_mps <= 1.6
+        assert 12.0 * t.wagon_count <= t.length_m <= 16.0 * t.wagon_count
     counts = Counter(t.wagon_count for t in truth)
     assert set(counts) == {1, 2, 3}
     assert counts[1] > counts[2] > counts[3]
 
 
 def test_overrides_only_where_reported(hour):
-    for release, t in zip(hour.releases, hour.truth, strict=True):
+    for release, t in zip(_first_releases(hour), hour.truth, strict=True):
         if t.override:
             assert release.frontal_area_m2 == t.frontal_area_m2
             assert release.drag_coefficient == t.drag_coefficient
@@ -161,7 +211,7 @@ def test_overrides_only_where_reported(hour):
 
 def test_reported_release_and_mass_carry_sensor_noise(long_streams):
     stream = long_streams["summer"]
-    pairs = list(zip(stream.releases, stream.truth, strict=True))
+    pairs = list(zip(_first_releases(stream), stream.truth, strict=True))
     dv = np.array([r.speed_mps - t.release_speed_mps for r, t in pairs])
     dm = np.array([r.mass_kg / t.mass_kg - 1.0 for r, t in pairs])
     assert abs(float(np.mean(dv))) < 0.005
@@ -172,13 +222,14 @@ def test_reported_release_and_mass_carry_sensor_noise(long_streams):
 
 def test_no_noise_reports_the_truth():
     stream = generate_stream(START_S, 300.0, seed=8, noise=EXACT)
-    for release, t in zip(stream.releases, stream.truth, strict=True):
+    for release, t in zip(_first_releases(stream), stream.truth, strict=True):
         assert release.speed_mps == t.release_speed_mps
         assert release.mass_kg == t.mass_kg
     assert stream.measurements
     for m in stream.measurements:
         truth = next(t for t in stream.truth if t.cut_id == m.cut_id)
         assert m.speed_mps == truth.speed_mps[m.detector_id]
+        assert m.chainage_m == truth.chainage_m[m.detector_id]
 
 
 def test_truth_model_is_used(long_streams):
@@ -197,12 +248,17 @@ def test_truth_model_is_used(long_streams):
 
 
 def test_truth_model_drives_the_speeds(long_streams):
-    """The same cuts in winter (higher f_eq) arrive slower than in summer."""
-    speed = {
-        season: np.nanmean([t.speed_mps["coupling_point"] for t in stream.truth])
-        for season, stream in long_streams.items()
-    }
+    """The same cuts in winter (higher f_eq) arrive slower than in summer, and more of them
+    stop short of their coupling point."""
+    speed, arrived = {}, {}
+    for season, stream in long_streams.items():
+        speed[season] = np.nanmean(
+            [v for t in stream.truth for n, v in t.speed_mps.items() if n.startswith("track_")]
+        )
+        arrived[season] = np.mean([t.arrived for t in stream.truth])
+    print(f"mean speed at the track radars {speed}, share coupled {arrived}")
     assert speed["winter"] < speed["summer"] - 0.2
+    assert arrived["winter"] < arrived["summer"]
 
 
 def test_custom_truth_model():
@@ -217,22 +273,29 @@ def test_custom_truth_model():
     assert abs(float(np.mean(values)) - 4.0) < 0.1
 
 
-def test_retarders_act_on_the_truth_as_on_the_yards_cuts():
-    free = generate_stream(START_S, 600.0, seed=3, retarder_exits_mps={})
+def test_retarders_act_on_the_truth_at_the_configured_exit_speeds():
+    """The same cuts with the retarders at 15 m/s (free rolling) and at the defaults: the
+    master retarder (60 m) brings the faster ones to 3.5 m/s; the radar before it sees the
+    same speed."""
+    free_config = PredictorConfig.from_parameters(
+        {**defaults(), "decision.retarder_exit_speeds_mps": [15.0, 15.0, 15.0]}
+    )
+    free = generate_stream(START_S, 600.0, seed=3, config=free_config)
     braked = generate_stream(START_S, 600.0, seed=3)
     assert len(free.truth) == len(braked.truth) > 10
+    slowed = 0
     for a, b in zip(free.truth, braked.truth, strict=True):
-        # the retarder entry itself is unchanged; past it the braked cut is slower
-        assert b.speed_mps["retarder_1_entry"] == pytest.approx(a.speed_mps["retarder_1_entry"])
-        if np.isfinite(b.speed_mps["switch_2"]):
-            assert b.speed_mps["switch_2"] < a.speed_mps["switch_2"]
-        if np.isfinite(b.speed_mps["coupling_point"]):
-            assert b.speed_mps["coupling_point"] < 3.0 < a.speed_mps["coupling_point"]
+        assert b.speed_mps["master_radar"] == pytest.approx(a.speed_mps["master_radar"])
+        after = b.speed_mps["rollability_1"]
+        assert after <= a.speed_mps["rollability_1"] + 1e-9
+        slowed += after < a.speed_mps["rollability_1"] - 0.1
+    assert slowed > len(braked.truth) / 2
 
 
 def test_measurements_match_an_independent_roll(hour):
-    """Re-integrate cuts with integrate_distance: detectors report truth + N(0, 0.05)."""
-    profile = default_yard()
+    """Re-integrate every cut on its route to its coupling point: the detectors report the
+    truth + N(0, 0.05) at the route's chainages, at the release stamp + the travel time."""
+    exits = default_config().decision.retarder_exit_speeds_mps
     wind = hour.wind
     wind_t = np.array([w.stamp_s for w in wind])
     along = np.array([along_track_mps(w.speed_mps, w.direction_from_deg, 75.0) for w in wind])
@@ -246,8 +309,11 @@ def test_measurements_match_an_independent_roll(hour):
         assert recent.sum() == min(30, int(np.sum(wind_t <= t.release_stamp_s)))
         wind_mps = float(np.mean(along[recent]))
         assert wind_mps == pytest.approx(t.wind_along_track_mps, abs=1e-12)
+        route = YARD.route(t.destination_track)
+        plan = plan_cut(route, t.free_length_m, 0.0, exits)
+        assert plan.coupling_chainage_m == t.coupling_chainage_m
         run = integrate_distance(
-            profile,
+            plan.profile,
             SampleSet(
                 release_speed_mps=t.release_speed_mps,
                 mass_kg=t.mass_kg,
@@ -260,38 +326,231 @@ def test_measurements_match_an_independent_roll(hour):
                 air_density_kgpm3=1.225,
             ),
             speed_caps_mps={
-                profile.chainage_names.index("retarder_1_entry"): 3.5,
-                profile.chainage_names.index("retarder_2_entry"): 1.6,
+                plan.index(r.name): exits[r.position] for r in route.retarders if r.position
             },
         )
-        for name in DEFAULT_DETECTORS:
-            j = profile.chainage_names.index(name)
+        on_route = [
+            n for n in hour.detectors if n == COUPLING_POINT or n in plan.profile.chainage_names
+        ]
+        assert sorted(t.speed_mps) == sorted(on_route)
+        for name in on_route:
+            j = plan.coupling_index if name == COUPLING_POINT else plan.index(name)
             v, dt = run.speed_mps[0, j], run.time_s[0, j]
+            assert t.chainage_m[name] == plan.profile.chainage_m[j]
             if not np.isfinite(v):
                 assert name not in by_cut.get(t.cut_id, {})
+                assert math.isnan(t.speed_mps[name])
                 continue
             assert t.speed_mps[name] == pytest.approx(v, abs=1e-9)
             m = by_cut[t.cut_id][name]
-            assert m.chainage_m == profile.chainage_m[j]
+            assert m.chainage_m == t.chainage_m[name]
             assert m.stamp_s == pytest.approx(t.release_stamp_s + dt, abs=1e-6)
             assert abs(m.speed_mps - v) < 5 * 0.05
             residuals.append(m.speed_mps - v)
+        assert t.arrived == bool(np.isfinite(run.speed_mps[0, -1]))
     assert len(residuals) > 500
     assert abs(float(np.mean(residuals))) < 0.01
     assert 0.04 < float(np.std(residuals)) < 0.06
 
 
-def test_default_detectors(hour):
-    assert list(hour.detectors) == list(DEFAULT_DETECTORS)
-    assert {m.detector_id for m in hour.measurements} == set(DEFAULT_DETECTORS)
-    only = generate_stream(START_S, 200.0, seed=1, detectors=["switch_3"])
-    assert {m.detector_id for m in only.measurements} == {"switch_3"}
-    assert {m.chainage_m for m in only.measurements} == {210.0}
+def test_default_detectors_sit_on_every_route(hour):
+    radars = tuple(f"track_radar_{k}" for k in range(1, 9))
+    assert hour.detectors == yard_detectors(YARD)
+    assert hour.detectors == (
+        "master_radar",
+        "rollability_1",
+        "rollability_2",
+        "group_radar_a",
+        "group_radar_b",
+        *radars,
+        COUPLING_POINT,
+    )
+    assert {m.detector_id for m in hour.measurements} == set(hour.detectors)
+    for t in hour.truth:
+        route = YARD.route(t.destination_track)
+        fixed = {n: c for n, c in t.chainage_m.items() if n != COUPLING_POINT}
+        assert fixed == {p.name: p.chainage_m for p in route.points if p.name in hour.detectors}
+        assert len(fixed) == 5  # master, two rollability, its group's and its track's radar
+        assert t.chainage_m[COUPLING_POINT] == t.coupling_chainage_m
+    only = generate_stream(START_S, 200.0, seed=1, detectors=["switch_1"])
+    assert {m.detector_id for m in only.measurements} == {"switch_1"}
+    assert {m.chainage_m for m in only.measurements} == {140.0}
+
+
+def test_cuts_spread_over_the_tracks_by_the_sorting_plan(long_streams):
+    truth = long_streams["summer"].truth
+    counts = Counter(t.destination_track for t in truth)
+    assert set(counts) == set(YARD.tracks)
+    assert min(counts.values()) > 0.5 * len(truth) / len(YARD.tracks)
+    same = np.mean(
+        [a.destination_track == b.destination_track for a, b in itertools.pairwise(truth)]
+    )
+    assert 0.03 < same < 0.2  # plan.same_track_share 0.1, less where that track is closed
+    only = generate_stream(
+        START_S, 1800.0, seed=4, plan=SortingPlan(track_weights={"2": 1.0, "7": 3.0})
+    )
+    shares = Counter(t.destination_track for t in only.truth)
+    assert set(shares) <= {"2", "7"} and shares["7"] > shares["2"] > 0
+
+
+def test_rerouted_cuts_follow_the_new_track():
+    stream = generate_stream(START_S, 1800.0, seed=6, plan=SortingPlan(reroute_share=0.3))
+    rerouted = [t for t in stream.truth if t.planned_track != t.destination_track]
+    assert 15 < len(rerouted) < 45
+    by_cut: dict[str, list[Release]] = {}
+    for r in stream.releases:
+        by_cut.setdefault(r.cut_id, []).append(r)
+    for t in stream.truth:
+        events = by_cut[t.cut_id]
+        assert events[0].destination_track == t.planned_track
+        assert events[0].stamp_s == t.release_stamp_s
+        if t.planned_track == t.destination_track:
+            assert len(events) == 1 and math.isnan(t.reroute_stamp_s)
+            continue
+        first, again = events
+        assert again.destination_track == t.destination_track
+        assert again.sequence > first.sequence
+        assert again.stamp_s == t.reroute_stamp_s > first.stamp_s
+        assert (again.speed_mps, again.mass_kg, again.wagon_count) == (
+            first.speed_mps,
+            first.mass_kg,
+            first.wagon_count,
+        )
+        # sent before the cut reaches the switch where its two routes part
+        switch = YARD.parting_switch(t.planned_track, t.destination_track)
+        route = YARD.route(t.destination_track)
+        passed = [n for n, c in t.chainage_m.items() if c > switch.chainage_m]
+        assert passed and all(
+            again.stamp_s < t.release_stamp_s + t.time_s[n] for n in passed if t.time_s[n] > 0
+        )
+        # the truth rolled on the new track's route
+        assert f"track_radar_{t.destination_track}" in t.speed_mps
+        assert t.coupling_chainage_m <= route.length_m
+    # the node takes every one of them for a re-route
+    config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": 200})
+    predictor = Predictor(config, START_S)
+    for event in stream.events:
+        if isinstance(event, Release):
+            predictor.on_release(event, event.stamp_s)
+    assert predictor.counters["reroutes"] == len(rerouted)
+    assert predictor.counters["envelopes"] == len(stream.releases)
+
+
+def test_track_fill_in_the_truth(long_streams):
+    """Each cut couples at its track's clearance point plus the free length it found; the
+    free length then falls by the cut's length, so the coupling point moves towards the
+    clearance point as the track fills; trims and pull-outs give the length back."""
+    stream = long_streams["summer"]
+    truth = {t.cut_id: t for t in stream.truth}
+    falls = moves = 0
+    for track, states in stream.tracks.items():
+        route = YARD.route(track)
+        usable = route.length_m - route.clearance_m
+        assert states[0].stamp_s == stream.start_s
+        assert 0.3 * usable <= states[0].free_length_m <= 0.9 * usable
+        stamps = [s.stamp_s for s in states]
+        assert stamps == sorted(stamps)
+        previous = None
+        for before, after in itertools.pairwise(states):
+            assert 0.0 <= after.free_length_m <= usable
+            if not after.cut_id:  # a trim or a pull-out: free length given back
+                assert after.free_length_m >= before.free_length_m
+                if after.wagons_standing == 0:
+                    assert after.free_length_m == usable
+                moves += 1
+                previous = None
+                continue
+            cut = truth[after.cut_id]
+            assert cut.destination_track == track
+            assert cut.free_length_m == before.free_length_m
+            assert after.wagons_standing == before.wagons_standing + cut.wagon_count
+            assert after.stamp_s == cut.stand_stamp_s
+            if cut.arrived:
+                if cut.free_length_m > 25.0:  # beyond the track retarder: not clamped
+                    assert cut.coupling_chainage_m == pytest.approx(
+                        route.clearance_m + cut.free_length_m
+                    )
+                    assert after.free_length_m == pytest.approx(
+                        max(cut.free_length_m - cut.length_m, 0.0)
+                    )
+                    falls += 1
+                if previous is not None:
+                    assert cut.coupling_chainage_m <= previous.coupling_chainage_m
+                previous = cut
+            else:  # it stands where it stopped, its length behind it
+                assert cut.stop_chainage_m < cut.coupling_chainage_m
+                assert after.free_length_m == pytest.approx(
+                    max(cut.stop_chainage_m - cut.length_m - route.clearance_m, 0.0)
+                )
+    print(f"{falls} couplings shortened their track, {moves} trims and pull-outs")
+    assert falls > 200 and moves > 20
+    states = stream.tracks["3"]
+    for state in states:
+        assert (
+            stream.fill_at("3", state.stamp_s)
+            == [s for s in states if s.stamp_s <= state.stamp_s][-1]
+        )
+    assert stream.fill_at("3", stream.start_s - 100.0) == states[0]
+
+
+def test_occupancy_reports_follow_the_truth_within_their_stated_error(long_streams):
+    """A report gives the free length of some instant 2-8 s before its stamp, rounded down to
+    the circuits' 4 m, and the wagons standing then; each track reports every 120-300 s,
+    except the reports lost."""
+    stream = long_streams["summer"]
+    reports = stream.occupancy
+    by_track: dict[str, list[Occupancy]] = {}
+    for o in reports:
+        by_track.setdefault(o.track, []).append(o)
+        states = stream.tracks[o.track]
+        seen = [stream.fill_at(o.track, o.stamp_s - 8.0)] + [
+            s for s in states if o.stamp_s - 8.0 < s.stamp_s <= o.stamp_s - 2.0
+        ]
+        assert o.free_length_m % 4.0 == 0.0
+        assert any(
+            o.free_length_m == 4.0 * math.floor(s.free_length_m / 4.0)
+            and o.wagons_standing == s.wagons_standing
+            for s in seen
+        ), o
+    assert set(by_track) == set(YARD.tracks)
+    lost = 0
+    for track_reports in by_track.values():
+        gaps = np.diff([o.stamp_s for o in track_reports])
+        period = float(gaps.min())
+        assert 120.0 - 1e-6 <= period <= 300.0 + 1e-6
+        steps = gaps / period
+        np.testing.assert_allclose(steps, np.round(steps), atol=1e-6)
+        lost += int(np.sum(np.round(steps) - 1))
+    expected = sum(len(r) for r in by_track.values())
+    print(f"{len(reports)} occupancy reports, {lost} lost")
+    assert 0.02 * expected < lost < 0.5 * expected
+    assert any(np.diff([o.stamp_s for o in r]).max() > 900.0 for r in by_track.values())
+
+
+def test_reports_exact_and_complete_when_asked():
+    reports = OccupancyReports(
+        lag_s=(0.0, 0.0), step_m=0.0, missed_share=0.0, outage_rate_per_h=0.0
+    )
+    stream = generate_stream(START_S, 1800.0, seed=9, reports=reports)
+    for o in stream.occupancy:
+        state = stream.fill_at(o.track, o.stamp_s)
+        assert (o.free_length_m, o.wagons_standing) == (
+            state.free_length_m,
+            state.wagons_standing,
+        )
 
 
 def test_no_measurement_after_a_stall():
-    stream = generate_stream(START_S, 3600.0, seed=5, season="winter", profile=_counter_slope())
-    assert list(stream.detectors) == ["crest_exit", "hump_back", "track_end"]
+    config = _counter_slope()
+    stream = generate_stream(
+        START_S,
+        3600.0,
+        seed=5,
+        season="winter",
+        config=config,
+        fill=TrackFillModel(initial_free_share=(0.9, 0.9)),
+    )
+    assert stream.detectors == ("crest_exit", "hump_back", "track_mid", COUPLING_POINT)
     stalled = [t for t in stream.truth if not t.arrived]
     assert 5 < len(stalled) < len(stream.truth) - 5
     assert any(t.stop_chainage_m < 150.0 for t in stalled)
@@ -302,18 +561,18 @@ def test_no_measurement_after_a_stall():
     for t in stream.truth:
         reached = {
             name
-            for name, pos in stream.detectors.items()
+            for name, pos in t.chainage_m.items()
             if math.isnan(t.stop_chainage_m) or pos < t.stop_chainage_m
         }
         assert seen.get(t.cut_id, set()) == reached, t.cut_id
         assert {n for n, v in t.speed_mps.items() if math.isfinite(v)} == reached
         if not t.arrived:
-            assert "track_end" not in seen.get(t.cut_id, set())
-            assert math.isnan(t.speed_mps["track_end"])
+            assert COUPLING_POINT not in seen.get(t.cut_id, set())
+            assert math.isnan(t.speed_mps[COUPLING_POINT])
 
 
 def test_truth_sidecar(tmp_path):
-    stream = generate_stream(START_S, 1200.0, seed=5, season="winter", profile=_counter_slope())
+    stream = generate_stream(START_S, 1200.0, seed=5, season="winter")
     path = tmp_path / "truth.jsonl"
     stream.to_jsonl(path)
     lines = path.read_text(encoding="utf-8").splitlines()
@@ -330,12 +589,16 @@ def test_truth_sidecar(tmp_path):
         "release_speed_mps",
         "mass_kg",
         "wind_along_track_mps",
+        "destination_track",
+        "coupling_chainage_m",
         "arrived",
         "speed_mps",
+        "chainage_m",
     }
     assert first["season"] == "winter"
     assert first["true_loading"] in ("empty", "loaded")
-    assert any(r["speed_mps"]["track_end"] is None and r["arrived"] is False for r in records)
+    assert {r["destination_track"] for r in records} <= set(YARD.tracks)
+    assert any(r["speed_mps"][COUPLING_POINT] is None and r["arrived"] is False for r in records)
     assert all(r["stop_chainage_m"] is None for r in records if r["arrived"])
 
 
@@ -386,6 +649,9 @@ def test_default_truth_numbers():
         ({"seed": 1.5}, "seed"),
         ({"detectors": ["nowhere"]}, "detectors"),
         ({"detectors": []}, "detectors"),
+        ({"detectors": ["master_radar", "master_radar"]}, "detectors"),
+        ({"plan": SortingPlan(track_weights={"9": 1.0})}, "plan.track_weights"),
+        ({"plan": SortingPlan(track_weights={"1": 0.0})}, "plan.track_weights"),
         ({"wind_window_s": 0.0}, "wind_window_s"),
     ],
 )
@@ -409,11 +675,20 @@ def test_bad_arguments_name_the_field(kwargs, field):
             lambda: CutPopulation(loaded_mass_per_wagon_kg=(55.0, 88.0)),
             "cuts.loaded_mass_per_wagon_kg[0]",
         ),
+        (lambda: CutPopulation(wagon_length_m=(0.014, 0.016)), "cuts.wagon_length_m[0]"),
         (lambda: WindModel(period_s=0.0), "wind.period_s"),
         (lambda: WindModel(mean_speed_mps=-1.0), "wind.mean_speed_mps"),
         (lambda: SensorNoise(mass_rel_std=0.5), "noise.mass_rel_std"),
         (lambda: SensorNoise(detector_speed_std_mps=math.inf), "noise.detector_speed_std_mps"),
         (lambda: TruthModel({}), "truth.resistance_permille[winter, empty]"),
+        (lambda: SortingPlan(same_track_share=1.5), "plan.same_track_share"),
+        (lambda: SortingPlan(reroute_at=(0.5, 1.0)), "plan.reroute_at[1]"),
+        (lambda: SortingPlan(track_weights={"1": -1.0}), "plan.track_weights[1]"),
+        (lambda: TrackFillModel(initial_free_share=(0.9, 0.3)), "fill.initial_free_share[1]"),
+        (lambda: TrackFillModel(pull_after_s=0.0), "fill.pull_after_s"),
+        (lambda: OccupancyReports(missed_share=1.0), "reports.missed_share"),
+        (lambda: OccupancyReports(period_s=(300.0, 120.0)), "reports.period_s[1]"),
+        (lambda: OccupancyReports(step_m=-4.0), "reports.step_m"),
     ],
 )
 def test_bad_models_name_the_field(build, field):
@@ -426,3 +701,4 @@ def test_a_short_stream_without_releases():
     stream = generate_stream(START_S, 5.0, seed=0)
     assert stream.releases == [] and stream.truth == [] and stream.measurements == []
     assert [w.stamp_s for w in stream.wind] == [START_S + k for k in range(6)]
+    assert all(len(states) == 1 for states in stream.tracks.values())

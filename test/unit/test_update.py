@@ -10,9 +10,8 @@ import pytest
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.inputs import Loading
-from hump_predictor.physics.profile import default_yard
 from hump_predictor.service.envelope import Status
-from hump_predictor.service.events import Measurement, Release, WindSample
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 from hump_predictor.service.predictor import Predictor
 from hump_predictor.service.update import systematic_resample, with_detector
 from hump_predictor.synthetic.generator import generate_stream
@@ -24,12 +23,15 @@ def replay(samples: int = 2000, seed: int = 11, duration_s: float = 1800.0):
     stream = generate_stream(START, duration_s, seed=seed, release_interval_s=40.0)
     values = {**defaults(), "ensemble.samples": samples}
     predictor = Predictor(PredictorConfig.from_parameters(values), START)
-    first, latest, posteriors = {}, {}, []
+    first, latest, posteriors = {}, {}, []  # first: the release-time envelope (re-routed)
     for event in stream.events:
         if isinstance(event, WindSample):
             predictor.on_wind(event, event.stamp_s)
+        elif isinstance(event, Occupancy):
+            predictor.on_occupancy(event, event.stamp_s)
         elif isinstance(event, Release):
             outcome = predictor.on_release(event, event.stamp_s)
+            assert outcome.envelope is not None, outcome
             first[event.cut_id] = outcome.envelope
         elif isinstance(event, Measurement):
             outcome = predictor.on_measurement(event, event.stamp_s)
@@ -65,12 +67,20 @@ def test_update_lowers_the_error_at_the_last_chainage(yard_day) -> None:
 def test_posterior_narrows_and_moves_towards_the_true_resistance(yard_day) -> None:
     stream, _, _, _, posteriors = yard_day
     truth = {t.cut_id: t.resistance_permille for t in stream.truth}
-    prior_err, post_err = [], []
+    prior_err, post_err, narrowing = [], [], []
     for cut, post in posteriors:
-        assert post.resistance_std_permille < post.prior_std_permille
         assert post.effective_samples > 1
+        narrowing.append(post.resistance_std_permille / post.prior_std_permille)
         prior_err.append(abs(post.prior_mean_permille - truth[cut]))
         post_err.append(abs(post.resistance_mean_permille - truth[cut]))
+    # a speed just behind a retarder (its exit speed) says little of f_eq: a few updates
+    # leave the spread as it was, give or take the resampling
+    print(
+        f"posterior/prior spread of f_eq: mean {np.mean(narrowing):.2f}, "
+        f"narrower in {np.mean(np.array(narrowing) < 1):.0%} of {len(narrowing)} updates"
+    )
+    assert np.mean(narrowing) < 0.8
+    assert np.mean(np.array(narrowing) < 1.0) > 0.9
     assert np.mean(post_err) < 0.7 * np.mean(prior_err)
 
 
@@ -104,10 +114,12 @@ def test_update_is_reproducible_and_can_be_disabled() -> None:
 
 
 def test_helpers() -> None:
-    profile, index = with_detector(default_yard(), 75.0)
-    assert index == 1 and profile.chainage_m[1] == 75.0 and len(profile.chainages) == 9
-    same, at = with_detector(default_yard(), 130.0)
-    assert same == default_yard() and at == 3
+    route = PredictorConfig.from_parameters(defaults()).yard.route("1").profile(600.0)
+    profile, index = with_detector(route, 75.0)  # between master_retarder and rollability_1
+    assert index == 2 and profile.chainage_m[2] == 75.0
+    assert len(profile.chainages) == len(route.chainages) + 1
+    same, at = with_detector(route, 135.0)  # rollability_2
+    assert same == route and at == 3
     w = np.array([0.0, 0.5, 0.25, 0.25])
     picks = systematic_resample(w, np.random.default_rng(0))
     assert np.bincount(picks, minlength=4).tolist() == [0, 2, 1, 1]

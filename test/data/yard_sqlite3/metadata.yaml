@@ -3,15 +3,15 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 420000000000
+    nanoseconds: 517000000000
   files:
   - duration:
-      nanoseconds: 420000000000
-    message_count: 465
+      nanoseconds: 517000000000
+    message_count: 597
     path: yard_sqlite3.db3
     starting_time:
       nanoseconds_since_epoch: 1767592800000000000
-  message_count: 465
+  message_count: 597
   relative_file_paths:
   - yard_sqlite3.db3
   ros_distro: rosbags
@@ -19,7 +19,7 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 1767592800000000000
   storage_identifier: sqlite3
   topics_with_message_count:
-  - message_count: 421
+  - message_count: 518
     topic_metadata:
       name: /wind
       offered_qos_profiles:
@@ -64,8 +64,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: hump_predictor_msgs/msg/ReleaseEvent
       type_description_hash: 
-        RIHS01_03dd1e37005b9f86b8b628aada664afd65fc1c0d310f4fb02502863c25750080
-  - message_count: 35
+        RIHS01_5f16b2fc9fdc4eabe0097aeeefbea384eca6f7ac9ff8b4ead3cbea604a3c8bcc
+  - message_count: 50
     topic_metadata:
       name: /measured_speed
       offered_qos_profiles:
@@ -88,4 +88,27 @@ rosbag2_bagfile_information:
       type: hump_predictor_msgs/msg/SpeedMeasurement
       type_description_hash: 
         RIHS01_d0d2acc6b1af97be212da85bd4e3856997a8b8f498096d97f18140eb76d378ef
+  - message_count: 20
+    topic_metadata:
+      name: /track_occupancy
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 100
+        durability: transient_local
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: reliable
+      serialization_format: cdr
+      type: hump_predictor_msgs/msg/TrackOccupancy
+      type_description_hash: 
+        RIHS01_354bd4d1a3bd5a6fcf31bfa40876db0b8dc62c48cc00f15108a9b683bb5db3d1
   version: 9

@@ -1,0 +1,8 @@
+# How full one classification track is: from the yard's track circuits or its operators.
+# The node takes it as the track's fill from its stamp on (topic track_occupancy, RELIABLE,
+# TRANSIENT_LOCAL: a restarted node gets the last report of every track again).
+
+std_msgs/Header header    # stamp = time the occupancy was valid
+string track              # the classification track, as named in the yard file
+float64 free_length       # [m from the track's clearance point to the last standing wagon], >= 0
+uint16 wagons_standing    # wagons standing on the track [-]
