@@ -358,14 +358,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--duration-s",
         type=float,
-        default=120.0,
-        help="wall time of the demo [s] (default 120: the first cuts couple after about a minute)",
+        default=180.0,
+        help="wall time of the demo [s] (default 180: the first cuts couple after 1-2 minutes)",
     )
     parser.add_argument(
         "--rate",
         type=float,
-        default=4.0,
-        help="yard time runs this many times faster than the wall (default 4)",
+        default=1.0,
+        help="yard time runs this many times faster than the wall (default 1). The stamps "
+        "are compressed with it, so above 1 the node sees cuts released closer together "
+        "than the yard releases them: its catch-up checks then flag cuts that would not meet",
     )
     parser.add_argument(
         "--release-interval-s",
