@@ -358,8 +358,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--duration-s",
         type=float,
-        default=180.0,
-        help="wall time of the demo [s] (default 180: the first cuts couple after 1-2 minutes)",
+        default=360.0,
+        help="wall time of the demo [s] (default 360: a cut couples 3-5 minutes after its "
+        "release, so the first ones couple and the tracks fill before the end)",
     )
     parser.add_argument(
         "--rate",
