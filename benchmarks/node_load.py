@@ -1,7 +1,8 @@
 """Latency and load of hump_predictor_node over DDS on loopback; prints figures.
 
-Starts the node in its own process on the default yard (10,000 samples, 8
-chainages), then measures, from a second process:
+Starts the node in its own process on the default yard (10,000 samples; the releases go to
+each of its 8 tracks in turn, routes of 13 report chainages and 980-1,180 m), then measures,
+from a second process:
 
 - latency: release published -> its envelope received, one release at a time;
 - sustained load: releases at a fixed rate, every one answered, latency over time;
@@ -57,7 +58,7 @@ def run(quick: bool) -> dict:
     node = NodeProcess()  # the declared defaults (config/hump_predictor.yaml)
     probe = ReleaseProbe("load_probe")
     client = probe.client
-    out: dict = {"samples": 10_000, "chainages": 8}
+    out: dict = {"samples": 10_000, "routes": "the default yard's 8 tracks in turn"}
     try:
         client.wait_for_node()
         start = time.time() - 30
@@ -147,7 +148,7 @@ def main() -> None:
         print(json.dumps(data, indent=2))
         return
     lat, sus, bur = data["latency"], data["sustained"], data["burst"]
-    print(f"node: {data['samples']} samples, {data['chainages']} chainages, DDS on loopback")
+    print(f"node: {data['samples']} samples, {data['routes']}, DDS on loopback")
     print(
         f"latency release->envelope: p50 {lat['p50_ms']:.1f} ms, p99 {lat['p99_ms']:.1f} ms "
         f"(n={lat['n']})"

@@ -123,6 +123,10 @@ class CutEnsemble:
         The route and coupling point it was run for.
     fill : FillStatus
         How far the track's fill could be trusted then.
+    predecessor : Passage or None
+        The cut released before this one, for the catch-up check of a re-route.  Kept here,
+        with the ensembles of the last cuts only, because a passage holds two arrays of the
+        ensemble's size; a re-route of an older cut is checked against no predecessor.
     """
 
     spec: EnsembleSpec
@@ -132,6 +136,7 @@ class CutEnsemble:
     run: EnsembleRun
     plan: CutPlan
     fill: FillStatus
+    predecessor: Passage | None
 
 
 @dataclass
@@ -139,8 +144,6 @@ class _CutRecord:
     release: Release
     envelope: Envelope
     plan: CutPlan
-    # the cut released before this one, for the catch-up check of a re-routed cut
-    predecessor: Passage | None
     catch_up: CatchUp
     measured: set[str] = field(default_factory=set)
 
@@ -243,7 +246,8 @@ class Predictor:
             assert earlier is not None
             # the cut is already rolling: its release is the original one, on another track
             cut = replace(earlier.release, destination_track=release.destination_track)
-            predecessor = earlier.predecessor
+            kept = self._ensembles.get(cut.cut_id)
+            predecessor = kept.predecessor if kept is not None else None
             self.fill.forget(cut.cut_id)
         else:
             cut, predecessor = release, self._previous
@@ -261,7 +265,7 @@ class Predictor:
             self.counters["guard_failures"] += 1
             self._last_failure = (now_s, f"{release.cut_id}: guard: {'; '.join(problems)}")
             return ReleaseOutcome(None, problems=tuple(problems), wind=wind)
-        self._remember(cut, release.sequence, envelope, passage, predecessor, check, rerouted)
+        self._remember(cut, release.sequence, envelope, passage, check, rerouted)
         self.counters["envelopes"] += 1
         if rerouted:
             self.counters["reroutes"] += 1
@@ -352,7 +356,9 @@ class Predictor:
         )
         check = CatchUp(gap_s, where)
         envelope = envelope_of(release, wind, inputs, run, plan, check, fill, cfg)
-        self._ensembles[release.cut_id] = CutEnsemble(spec, seed, wind, inputs, run, plan, fill)
+        self._ensembles[release.cut_id] = CutEnsemble(
+            spec, seed, wind, inputs, run, plan, fill, predecessor
+        )
         return envelope, passage, check
 
     def _remember(
@@ -361,14 +367,11 @@ class Predictor:
         sequence: int,
         envelope: Envelope,
         passage: Passage,
-        predecessor: Passage | None,
         check: CatchUp,
         rerouted: bool,
     ) -> None:
         limit = self._config.release.history
-        self._recent[release.cut_id] = _CutRecord(
-            release, envelope, passage.plan, predecessor, check
-        )
+        self._recent[release.cut_id] = _CutRecord(release, envelope, passage.plan, check)
         self._sequences[sequence] = None
         while len(self._recent) > limit:
             self._recent.popitem(last=False)
