@@ -60,21 +60,10 @@ def check_release(
     """
     if not good_id(r.cut_id):
         return Refusal("bad_cut_id", f"cut_id = {shown(r.cut_id)}: {ID_RULE}")
-    for name, value, unit in (
-        ("stamp", r.stamp_s, "s since the epoch"),
-        ("speed", r.speed_mps, "m/s"),
-        ("mass", r.mass_kg, "kg"),
-    ):
-        if not math.isfinite(value):
-            return Refusal("non_finite", f"{name} = {value} {unit}: expected a finite number")
-    if r.stamp_s <= 0:
-        return Refusal("non_finite", f"stamp = {r.stamp_s} s: expected a time after the epoch")
-    if r.stamp_s > now_s + future_tolerance_s:
-        return Refusal(
-            "future_stamp",
-            f"stamp {r.stamp_s - now_s:.3f} s ahead of the node's clock: expected at most "
-            f"release.future_tolerance_s = {future_tolerance_s:g} s",
-        )
+    refusal = _numbers(("speed", r.speed_mps, "m/s"), ("mass", r.mass_kg, "kg"))
+    refusal = refusal or _stamp(r.stamp_s, now_s, future_tolerance_s)
+    if refusal:
+        return refusal
     if max_age_s > 0 and r.stamp_s < now_s - max_age_s:
         return Refusal(
             "old_stamp",
@@ -136,13 +125,13 @@ def check_measurement(m: Measurement, route_length_m: float) -> Refusal | None:
         return Refusal("bad_cut_id", f"cut_id = {shown(m.cut_id)}: {ID_RULE}")
     if not good_id(m.detector_id):
         return Refusal("bad_detector_id", f"detector_id = {shown(m.detector_id)}: {ID_RULE}")
-    for name, value, unit in (
+    refusal = _numbers(
         ("stamp", m.stamp_s, "s since the epoch"),
         ("chainage", m.chainage_m, "m"),
         ("speed", m.speed_mps, "m/s"),
-    ):
-        if not math.isfinite(value):
-            return Refusal("non_finite", f"{name} = {value} {unit}: expected a finite number")
+    )
+    if refusal:
+        return refusal
     if not 0 <= m.speed_mps <= MAX_SPEED_MPS:
         return Refusal(
             "bad_speed", f"speed = {m.speed_mps:g} m/s: expected [0, {MAX_SPEED_MPS:g}] m/s"
@@ -152,6 +141,30 @@ def check_measurement(m: Measurement, route_length_m: float) -> Refusal | None:
             "bad_chainage",
             f"chainage = {m.chainage_m:g} m: expected (0, {route_length_m:g}] m from the release "
             "point",
+        )
+    return None
+
+
+def _numbers(*fields: tuple[str, float, str]) -> Refusal | None:
+    """``non_finite`` for the first (name, value, unit) whose value is not a finite number."""
+    for name, value, unit in fields:
+        if not math.isfinite(value):
+            return Refusal("non_finite", f"{name} = {value} {unit}: expected a finite number")
+    return None
+
+
+def _stamp(stamp_s: float, now_s: float, future_tolerance_s: float) -> Refusal | None:
+    """A stamp [s since the epoch] that is not finite, not after the epoch, or too far ahead
+    of ``now_s`` (more than ``future_tolerance_s`` [s], release.future_tolerance_s)."""
+    if not math.isfinite(stamp_s) or stamp_s <= 0:
+        expected = "a time after the epoch" if math.isfinite(stamp_s) else "a finite number"
+        unit = "s" if math.isfinite(stamp_s) else "s since the epoch"
+        return Refusal("non_finite", f"stamp = {stamp_s} {unit}: expected {expected}")
+    if stamp_s > now_s + future_tolerance_s:
+        return Refusal(
+            "future_stamp",
+            f"stamp {stamp_s - now_s:.3f} s ahead of the node's clock: expected at most "
+            f"release.future_tolerance_s = {future_tolerance_s:g} s",
         )
     return None
 
@@ -193,20 +206,10 @@ def check_occupancy(
         return Refusal(
             "unknown_track", f"track = {shown(o.track)}: expected one of {list(usable_length_m)}"
         )
-    for name, value, unit in (
-        ("stamp", o.stamp_s, "s since the epoch"),
-        ("free_length", o.free_length_m, "m"),
-    ):
-        if not math.isfinite(value):
-            return Refusal("non_finite", f"{name} = {value} {unit}: expected a finite number")
-    if o.stamp_s <= 0:
-        return Refusal("non_finite", f"stamp = {o.stamp_s} s: expected a time after the epoch")
-    if o.stamp_s > now_s + future_tolerance_s:
-        return Refusal(
-            "future_stamp",
-            f"stamp {o.stamp_s - now_s:.3f} s ahead of the node's clock: expected at most "
-            f"release.future_tolerance_s = {future_tolerance_s:g} s",
-        )
+    refusal = _numbers(("free_length", o.free_length_m, "m"))
+    refusal = refusal or _stamp(o.stamp_s, now_s, future_tolerance_s)
+    if refusal:
+        return refusal
     length = usable_length_m[o.track]
     if not 0.0 <= o.free_length_m <= length + 1.0:
         return Refusal(

@@ -17,6 +17,7 @@ import pytest
 import yaml
 
 from helpers.params import write_params
+from helpers.processes import node_argv
 from helpers.releases import release
 from hump_predictor.interface import envelope_from_msg, to_message
 from hump_predictor.params.config import DEFAULT_YARD_FILE, PredictorConfig, parameters_from_file
@@ -368,14 +369,7 @@ def test_bad_parameter_file_refuses_to_start(
 ) -> None:
     params = write_params(tmp_path / "bad.yaml", override)
     out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "hump_predictor.ros.node",
-            "--ros-args",
-            "--params-file",
-            str(params),
-        ],
+        node_argv(params),
         capture_output=True,
         text=True,
         timeout=60,
@@ -426,14 +420,7 @@ def test_bad_yard_file_refuses_to_start(tmp_path: Path, edit, fragment: str) -> 
     yard.write_text(yaml.safe_dump(data))
     params = write_params(tmp_path / "params.yaml", {"yard.file": str(yard)})
     out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "hump_predictor.ros.node",
-            "--ros-args",
-            "--params-file",
-            str(params),
-        ],
+        node_argv(params),
         capture_output=True,
         text=True,
         timeout=60,

@@ -33,7 +33,7 @@ import pytest
 import rclpy
 
 from helpers.params import DEFAULT_PARAMS, write_params
-from helpers.processes import stop
+from helpers.processes import node_argv, stop
 from helpers.releases import release
 from hump_predictor.checks import InputError
 from hump_predictor.interface import to_message
@@ -306,16 +306,7 @@ def test_a_secured_node_cannot_start_on_these_wheels(
         ROS_SECURITY_KEYSTORE=str(keystore),
     )
     out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "hump_predictor.ros.node",
-            "--ros-args",
-            "--params-file",
-            str(params),
-            "--enclave",
-            enclave,
-        ],
+        node_argv(params, "--enclave", enclave),
         env=env,
         capture_output=True,
         text=True,
@@ -337,16 +328,7 @@ def test_permissive_without_an_enclave_runs_unsecured(keystore: Path, tmp_path: 
     log = tmp_path / "node.log"
     with log.open("w") as sink:
         proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "hump_predictor.ros.node",
-                "--ros-args",
-                "--params-file",
-                str(params),
-                "--enclave",
-                "/nobody",
-            ],
+            node_argv(params, "--enclave", "/nobody"),
             env=env,
             stdout=sink,
             stderr=subprocess.STDOUT,
@@ -575,15 +557,7 @@ def test_a_stranger_on_another_host(hosts: Hosts, tmp_path: Path, profile: bool)
     log = tmp_path / "node.log"
     with log.open("w") as sink:
         node = subprocess.Popen(
-            [
-                *hosts.on_yard(),
-                sys.executable,
-                "-m",
-                "hump_predictor.ros.node",
-                "--ros-args",
-                "--params-file",
-                str(params),
-            ],
+            [*hosts.on_yard(), *node_argv(params)],
             env=env,
             stdout=sink,
             stderr=subprocess.STDOUT,
