@@ -212,7 +212,7 @@ def publish_stream(
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The flags of ``synth-stream`` (shared by :func:`add_parser` and :func:`main`)."""
+    """The flags of ``synth-stream``, read by :func:`main` (the CLI forwards to it)."""
     parser.add_argument(
         "--duration-s",
         type=float,
@@ -354,18 +354,6 @@ def _run(args: argparse.Namespace) -> int:
             flush=True,
         )
     return 0
-
-
-def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``synth-stream`` on the ``hump-predictor`` subparsers; ``func`` is :func:`run`."""
-    parser = subparsers.add_parser(
-        "synth-stream",
-        help="publish a synthetic yard stream (wind, releases, measurements)",
-        description=__doc__.splitlines()[0],
-    )
-    add_arguments(parser)
-    parser.set_defaults(func=run)
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -110,10 +110,6 @@ class TrackFill:
         """From the clearance point to the track's end [m]."""
         return self._tracks[track].usable_length_m
 
-    def has_report(self, track: str) -> bool:
-        """Whether an occupancy report of ``track`` was ever received."""
-        return self._tracks[track].report is not None
-
     def on_occupancy(self, report: Occupancy) -> None:
         """Replace the track's estimate by a (validated) report.
 

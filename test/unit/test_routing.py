@@ -17,6 +17,7 @@ from hump_predictor.service.envelope import Status
 from hump_predictor.service.events import Occupancy, Release, WindSample
 from hump_predictor.service.predictor import Predictor
 from hump_predictor.service.routing import Passage, catch_up, plan_cut
+from hump_predictor.service.track_fill import FillStatus
 from hump_predictor.uncertainty.ensemble import simulate
 
 T0 = 1_800_000_000.0
@@ -211,7 +212,7 @@ def test_a_bad_occupancy_report_is_refused_and_counted(report: Occupancy, reason
     predictor = make()
     assert predictor.on_occupancy(report, T0 + 95) == reason
     assert predictor.counters[f"occupancy_rejected.{reason}"] == 1
-    assert not predictor.fill.has_report("2")
+    assert predictor.fill.estimate("2", T0 + 95).status is FillStatus.UNKNOWN
 
 
 def test_a_track_without_reports_keeps_a_bounded_estimate() -> None:
