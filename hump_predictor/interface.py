@@ -28,7 +28,7 @@ import numpy as np
 from hump_predictor.checks import InputError
 from hump_predictor.physics.inputs import Loading
 from hump_predictor.service.diagnostics import DiagnosticReport
-from hump_predictor.service.envelope import Envelope, Status
+from hump_predictor.service.envelope import Envelope, RetarderAdvice, Status
 from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 
 # -- topics and types ----------------------------------------------------------------------
@@ -246,6 +246,7 @@ def _envelope_message(value: Envelope, factory: MessageFactory) -> Any:
     def floats(values: object) -> Any:
         return factory.float_array(np.ascontiguousarray(values, dtype=np.float64))
 
+    advice = value.advice
     speed, time, energy = (  # rows P5, P50, P95
         [floats(row) for row in np.asarray(a, dtype=np.float64)]
         for a in (value.speed_mps, value.time_s, value.energy_j)
@@ -278,6 +279,13 @@ def _envelope_message(value: Envelope, factory: MessageFactory) -> Any:
         destination_track=value.destination_track,
         coupling_chainage=float(value.coupling_chainage_m),
         catch_up_switch=value.catch_up_switch,
+        retarder_name=list(advice.name),
+        retarder_chainage=floats(advice.chainage_m),
+        exit_speed_advice=floats(advice.advice_mps),
+        exit_speed_low=floats(advice.low_mps),
+        exit_speed_high=floats(advice.high_mps),
+        retarder_energy_removed_p50=floats(advice.energy_p50_j),
+        retarder_energy_removed_p95=floats(advice.energy_p95_j),
     )
 
 
@@ -410,6 +418,15 @@ def envelope_from_msg(msg: Any) -> Envelope:
         destination_track=msg.destination_track,
         coupling_chainage_m=msg.coupling_chainage,
         catch_up_switch=msg.catch_up_switch,
+        advice=RetarderAdvice(
+            name=tuple(msg.retarder_name),
+            chainage_m=np.asarray(msg.retarder_chainage, dtype=float),
+            advice_mps=np.asarray(msg.exit_speed_advice, dtype=float),
+            low_mps=np.asarray(msg.exit_speed_low, dtype=float),
+            high_mps=np.asarray(msg.exit_speed_high, dtype=float),
+            energy_p50_j=np.asarray(msg.retarder_energy_removed_p50, dtype=float),
+            energy_p95_j=np.asarray(msg.retarder_energy_removed_p95, dtype=float),
+        ),
     )
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -29,6 +29,39 @@ class Status(enum.IntFlag):
     OVERRIDE_APPLIED = 256
     TRACK_FILL_STALE = 512
     TRACK_FILL_UNKNOWN = 1024
+    NO_FEASIBLE_EXIT_SPEED = 2048
+    RETARDER_CANNOT_REACH = 4096
+
+
+def _no_retarders() -> np.ndarray:
+    return np.zeros(0)
+
+
+@dataclass(frozen=True)
+class RetarderAdvice:
+    """The exit-speed advice of the retarders on a cut's route, one entry each, in route order.
+
+    Attributes
+    ----------
+    name : tuple of str
+        Retarder names.
+    chainage_m : ndarray, shape (r,)
+        Retarder exit chainages [m].
+    advice_mps : ndarray, shape (r,)
+        Advised exit speed [m/s].
+    low_mps, high_mps : ndarray, shape (r,)
+        The feasible exit-speed window [m/s]; NaN at both ends where it is empty.
+    energy_p50_j, energy_p95_j : ndarray, shape (r,)
+        Energy the retarder removes at its advice, P50 and P95 [J].
+    """
+
+    name: tuple[str, ...] = ()
+    chainage_m: np.ndarray = field(default_factory=_no_retarders)
+    advice_mps: np.ndarray = field(default_factory=_no_retarders)
+    low_mps: np.ndarray = field(default_factory=_no_retarders)
+    high_mps: np.ndarray = field(default_factory=_no_retarders)
+    energy_p50_j: np.ndarray = field(default_factory=_no_retarders)
+    energy_p95_j: np.ndarray = field(default_factory=_no_retarders)
 
 
 @dataclass(frozen=True)
@@ -73,6 +106,8 @@ class Envelope:
     catch_up_switch : str
         The parting switch the gap was checked at, the track name when both cuts go to the
         same track, or empty without a preceding cut.
+    advice : RetarderAdvice
+        The exit-speed advice of the route's retarders (empty when none is computed).
     """
 
     cut_id: str
@@ -96,6 +131,7 @@ class Envelope:
     destination_track: str = ""
     coupling_chainage_m: float = math.nan
     catch_up_switch: str = ""
+    advice: RetarderAdvice = field(default_factory=RetarderAdvice)
 
 
 def guard(envelope: Envelope, max_speed_mps: float = MAX_SPEED_MPS) -> list[str]:

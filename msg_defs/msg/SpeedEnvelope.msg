@@ -16,6 +16,8 @@ uint16 LOADING_UNKNOWN_PRIOR=128    # loading_state was LOADING_UNKNOWN; the pri
 uint16 OVERRIDE_APPLIED=256         # release carried a frontal_area/drag_coefficient override
 uint16 TRACK_FILL_STALE=512         # the track's last occupancy report is older than the configured age
 uint16 TRACK_FILL_UNKNOWN=1024      # no occupancy report of the track yet; the configured default free length was used
+uint16 NO_FEASIBLE_EXIT_SPEED=2048  # at some retarder no exit speed meets both the overspeed and the stall bound; the configured policy chose the advice
+uint16 RETARDER_CANNOT_REACH=4096   # at some retarder the cut may enter slower than its advice (or beyond its energy capacity), so it cannot bring the cut to it
 
 std_msgs/Header header              # stamp = the cut's release time
 string cut_id                       # identifier of the cut
@@ -49,3 +51,13 @@ uint16 status                       # bitwise OR of the STATUS_* flags above [-]
 string destination_track            # classification track of the route
 float64 coupling_chainage           # this cut's coupling point, from the track's fill [m from the release point]
 string catch_up_switch              # parting switch of catch_up_gap_p05; the track's name when both cuts go to it; empty without a preceding cut
+# Exit-speed advice: one entry per retarder on the route, in route order.  The speed, time and
+# energy arrays above assume that each retarder brings the cut to its advice (with its control
+# error), so downstream of a retarder they are the prediction under the advice.
+string[] retarder_name              # retarder names, in route order
+float64[] retarder_chainage         # retarder exit chainages [m from the release point]
+float64[] exit_speed_advice         # advised exit speed [m/s]
+float64[] exit_speed_low            # feasible exit-speed window, lower end [m/s]; NaN where the window is empty
+float64[] exit_speed_high           # feasible exit-speed window, upper end [m/s]; NaN where the window is empty
+float64[] retarder_energy_removed_p50  # energy the retarder removes at its advice, median [J]
+float64[] retarder_energy_removed_p95  # same, 95th percentile [J]

@@ -7,14 +7,16 @@ import math
 
 import numpy as np
 
-from hump_predictor.service.envelope import Envelope
+from hump_predictor.service.envelope import Envelope, RetarderAdvice
 
 
-def assert_same_envelope(got: Envelope, want: Envelope) -> None:
+def assert_same_envelope(got: Envelope | RetarderAdvice, want: Envelope | RetarderAdvice) -> None:
     """``got`` equals ``want`` in every field, exactly; NaN equals NaN."""
-    for field in dataclasses.fields(Envelope):
+    for field in dataclasses.fields(want):
         a, b = getattr(got, field.name), getattr(want, field.name)
-        if isinstance(b, np.ndarray):
+        if isinstance(b, RetarderAdvice):
+            assert_same_envelope(a, b)
+        elif isinstance(b, np.ndarray):
             np.testing.assert_array_equal(a, b, err_msg=field.name)
         elif isinstance(b, float) and math.isnan(b):
             assert isinstance(a, float) and math.isnan(a), field.name

@@ -85,6 +85,13 @@ EXPECTED: dict[str, dict] = {
         "destination_track": "Gleis 7b",
         "coupling_chainage": 742.125,
         "catch_up_switch": "switch_3a1",
+        "retarder_name": ["master_retarder", "Gleisbremse 7b"],
+        "retarder_chainage": [60.0, 345.5],
+        "exit_speed_advice": [4.25, 1.375],
+        "exit_speed_low": [3.5, NAN],  # NaN = empty window
+        "exit_speed_high": [5.125, NAN],
+        "retarder_energy_removed_p50": [150_000.25, 20_000.5],
+        "retarder_energy_removed_p95": [250_000.75, 40_000.125],
     },
 }
 

@@ -116,7 +116,9 @@ def assert_same_value(got: object, want: object) -> None:
     assert type(got) is type(want)
     for f in dataclasses.fields(want):
         a, b = getattr(got, f.name), getattr(want, f.name)
-        if isinstance(b, np.ndarray):
+        if dataclasses.is_dataclass(b):
+            assert_same_value(a, b)
+        elif isinstance(b, np.ndarray):
             assert isinstance(a, np.ndarray) and a.dtype == np.float64, f.name
             np.testing.assert_array_equal(a, b, err_msg=f.name)
         elif isinstance(b, float) and math.isnan(b):

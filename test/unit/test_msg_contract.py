@@ -87,6 +87,13 @@ FIELDS = {
         "destination_track": S,
         "coupling_chainage": D,
         "catch_up_switch": S,
+        "retarder_name": "sequence<string>",
+        "retarder_chainage": "sequence<double>",
+        "exit_speed_advice": "sequence<double>",
+        "exit_speed_low": "sequence<double>",
+        "exit_speed_high": "sequence<double>",
+        "retarder_energy_removed_p50": "sequence<double>",
+        "retarder_energy_removed_p95": "sequence<double>",
     },
 }
 
@@ -157,7 +164,7 @@ def test_core_values_round_trip_through_the_rclpy_messages():
     from hump_predictor.interface import READERS, msgtype_of, to_message
     from hump_predictor.physics.inputs import Loading
     from hump_predictor.ros.messages import MESSAGES
-    from hump_predictor.service.envelope import Envelope, Status
+    from hump_predictor.service.envelope import Envelope, RetarderAdvice, Status
     from hump_predictor.service.events import Occupancy, Release
 
     release = Release(
@@ -186,6 +193,15 @@ def test_core_values_round_trip_through_the_rclpy_messages():
         destination_track="5",
         coupling_chainage_m=812.5,
         catch_up_switch="switch_2b",
+        advice=RetarderAdvice(
+            name=("master_retarder", "track_retarder_5"),
+            chainage_m=np.array([60.0, 345.0]),
+            advice_mps=np.array([4.2, 1.4]),
+            low_mps=np.array([3.0, math.nan]),
+            high_mps=np.array([5.0, math.nan]),
+            energy_p50_j=np.array([1e5, 2e4]),
+            energy_p95_j=np.array([2e5, 3e4]),
+        ),
     )
     classes = {Release: ReleaseEvent, Occupancy: TrackOccupancy, Envelope: SpeedEnvelope}
     for value in (release, occupancy, envelope):
@@ -194,7 +210,12 @@ def test_core_values_round_trip_through_the_rclpy_messages():
         got = READERS[msgtype_of(value)](deserialize_message(serialize_message(msg), type(msg)))
         for field in dataclasses.fields(value):
             a, b = getattr(got, field.name), getattr(value, field.name)
-            if isinstance(b, np.ndarray):
+            if isinstance(b, RetarderAdvice):
+                for part in dataclasses.fields(b):
+                    np.testing.assert_array_equal(
+                        getattr(a, part.name), getattr(b, part.name), err_msg=part.name
+                    )
+            elif isinstance(b, np.ndarray):
                 np.testing.assert_array_equal(a, b, err_msg=field.name)
             elif isinstance(b, float) and math.isnan(b):
                 assert math.isnan(a), field.name
