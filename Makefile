@@ -17,7 +17,8 @@ unexport PYTHONPATH AMENT_PREFIX_PATH CMAKE_PREFIX_PATH COLCON_PREFIX_PATH LD_LI
 # DDS traffic of tests and the demo stays on this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all setup test test-fast demo lint bench fuzz clean distclean
+.PHONY: all setup test test-fast test-browser demo lint bench fuzz screenshots colcon-check \
+	clean distclean
 .DEFAULT_GOAL := test
 
 all: test
@@ -36,6 +37,10 @@ test: setup
 # Every tier but DDS: test/unit, test/property, test/replay, on every core (pytest-xdist).
 test-fast: setup
 	$(VPY) -m pytest -n auto test/unit test/property test/replay $(PYTEST_ARGS)
+
+# The browser tier alone: the dashboard in Debian's Chromium (about 2.5 min on 2 cores).
+test-browser: setup
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) -m pytest test/browser $(PYTEST_ARGS)
 
 # The live node on the embedded default yard, fed by a synthetic yard stream.
 demo: setup
@@ -62,6 +67,15 @@ fuzz: setup
 	$(VPY) -m pytest --hypothesis-profile=explore test/property
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) -m pytest -s --hypothesis-profile=explore \
 		test/dds/test_stateful.py test/dds/test_fuzz.py --fuzz-messages 20000
+
+# The dashboard's screenshots under docs/dashboard/ (the browser tests' pages in Debian's
+# Chromium, with HUMP_DASHBOARD_SCREENSHOTS set; each PNG is checked).
+screenshots: setup
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(VPY) scripts/screenshots.py
+
+# The README's colcon path, for real (test/dds/test_colcon.py runs it in make test).
+colcon-check: setup
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST bash scripts/colcon_check.sh
 
 # Build folders and setup stamps; keeps .venv (the next setup re-checks each step).
 clean:

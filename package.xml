@@ -22,6 +22,12 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-cryptography</exec_depend>
+  <exec_depend>python3-uvicorn</exec_depend>
+  <exec_depend>python3-websockets</exec_depend>
+  <!-- No rosdep key exists for starlette (dashboard), dask and distributed (fleet calibration)
+       or playwright (browser tests): pip install them (setup.py extras_require, pinned in
+       requirements/dev.txt). -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

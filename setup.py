@@ -11,7 +11,7 @@ setup(
     version="0.1.0",
     packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
     # the embedded yards (the default yard and the single route as a one-track yard)
-    package_data={PACKAGE: ["physics/yards/*.yaml"]},
+    package_data={PACKAGE: ["physics/yards/*.yaml", "dashboard/static/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
@@ -19,6 +19,12 @@ setup(
         ("share/" + PACKAGE + "/config", sorted(glob.glob("config/*.yaml"))),
     ],
     install_requires=["setuptools"],
+    # The libraries rosdep has no key for (package.xml says so); requirements/dev.txt pins them.
+    extras_require={
+        "dashboard": ["starlette", "uvicorn", "websockets"],
+        "fleet": ["dask", "distributed"],
+        "test": ["playwright"],
+    },
     zip_safe=True,
     maintainer="hump_predictor maintainers",
     maintainer_email="maintainers@hump-predictor.invalid",

@@ -19,6 +19,7 @@ import argparse
 import json
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -28,10 +29,13 @@ import rclpy
 from hump_predictor.interface import to_message
 from hump_predictor.ros.client import NodeProcess
 from hump_predictor.ros.messages import MESSAGES
+from hump_predictor.security.endpoints import SIGNING_KEY_ENV, TRUSTED_KEYS_ENV
 from hump_predictor.service.events import WindSample
 
 # The release probe is a test helper; the benchmarks run from the source checkout.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+from helpers.keys import session_keyring
+from helpers.params import write_params
 from helpers.probe import ReleaseProbe
 
 
@@ -54,8 +58,14 @@ def summary(values: np.ndarray) -> dict:
 
 
 def run(quick: bool) -> dict:
+    # the declared defaults (config/hump_predictor.yaml) with the key files of a test session:
+    # the node requires authenticated releases, and the probe signs as the yard
+    keyring = session_keyring()
+    os.environ[SIGNING_KEY_ENV] = str(keyring.yard_key)
+    os.environ[TRUSTED_KEYS_ENV] = str(keyring.trusted)
+    params = write_params(Path(tempfile.mkdtemp(prefix="node_load_")) / "params.yaml", {})
     rclpy.init()
-    node = NodeProcess()  # the declared defaults (config/hump_predictor.yaml)
+    node = NodeProcess(params)
     probe = ReleaseProbe("load_probe")
     client = probe.client
     out: dict = {"samples": 10_000, "routes": "the default yard's 8 tracks in turn"}

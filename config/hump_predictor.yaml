@@ -21,6 +21,11 @@ hump_predictor:
     # Configure and activate the lifecycle node at start-up, without a lifecycle manager [-]. Default true. Read-only.
     autostart: true
 
+    # Who may drive the lifecycle node's transitions.
+    lifecycle:
+      # Accept lifecycle transitions asked for through the node's change_state service (anyone on the DDS domain can call it); false: every external transition is refused and counted (lifecycle_refused in the security diagnostics), and only autostart and SIGINT/SIGTERM drive the node, so it needs autostart: true [-]. Default true. Read-only.
+      external_control: true
+
     # Physical constants.
     physics:
       # Gravitational acceleration g [m/s^2]. Range [9.7, 9.9]. Default 9.81. Read-only.
@@ -64,6 +69,10 @@ hump_predictor:
       sigma_floor_mps: 0.5
       # Share of the mean gust excess (gust - mean) added as wind spread [-]. Range [0, 2]. Default 0.5.
       gust_factor: 0.5
+      # Anemometer samples whose along-track variance and autocorrelation set the wind's fluctuation during the roll (an Ornstein-Uhlenbeck process per sample); 0 = a constant wind per sample [s]. Range [0, 3600]. Default 300.0.
+      process_window_s: 300.0
+      # Longest correlation time the wind's fluctuation is given (a longer one is the constant part's) [s]. Range [1, 3600]. Default 120.0.
+      process_max_time_s: 120.0
       # Mean track wind assumed when wind is stale or missing, positive = tailwind [m/s]. Range [-30, 30]. Default 0.0.
       fallback_mean_mps: 0.0
       # Standard deviation of the fallback track wind, wide on purpose [m/s]. Range [0.5, 30]. Default 6.0.
@@ -98,6 +107,20 @@ hump_predictor:
       switch_throw_time_s: 1.0
       # CATCH_UP_RISK when the P5 time gap to the preceding cut is below this: at the parting switch, its arrival less the preceding cut's clearing and the throw time; on the same track, its arrival at the coupling point less the preceding cut's [s]. Range [0, 600]. Default 2.0.
       min_headway_s: 2.0
+      # Lowest exit speed each braking position (master, group, track) can hold a cut to without stopping it: the advised exit-speed window starts there at the lowest [m/s]. Range [0, 15]. Default [1.0, 1.0, 0.5].
+      retarder_min_exit_speed_mps: [1.0, 1.0, 0.5]
+      # Highest exit speed each braking position (master, group, track) is advised: the window ends there at the highest (a retarder never accelerates a cut) [m/s]. Range [0.3, 15]. Default [6.0, 5.0, 4.0].
+      retarder_max_exit_speed_mps: [6.0, 5.0, 4.0]
+      # Energy a retarder of each braking position (master, group, track) can remove from one cut, rotating share included; a cut it cannot bring down to the advice leaves faster, and the retarder before it is advised so that this rarely happens [J]. Range [0, 100000000]. Default [1500000.0, 1200000.0, 800000.0].
+      retarder_energy_capacity_j: [1500000.0, 1200000.0, 800000.0]
+      # Standard deviation of each braking position's (master, group, track) exit speed about the advised one: the windows and the downstream predictions include it [m/s]. Range [0, 2]. Default [0.2, 0.15, 0.1].
+      retarder_control_sigma_mps: [0.2, 0.15, 0.1]
+      # RETARDER_CANNOT_REACH when P(entry speed < advised exit speed) exceeds this at a retarder; also the share of cuts an earlier retarder may leave unable to reach the later retarder's window, or faster than it can brake to its window [-]. Range [0, 1]. Default 0.1.
+      max_cannot_reach_probability: 0.1
+      # Advised exit speed inside a feasible window: highest (throughput: the highest speed meeting the overspeed bound that the cut reaches), middle, lowest, or fixed (decision.retarder_exit_speeds_mps, the baseline without advice) [-]. Default "highest".
+      advice_policy: "highest"
+      # Advised exit speed where no speed meets both bounds (NO_FEASIBLE_EXIT_SPEED): protect_coupling (the window's upper end, the overspeed bound) or avoid_stall (its lower end, the stall bound) [-]. Default "protect_coupling".
+      empty_window_policy: "protect_coupling"
 
     # Track fill: where each cut couples, between occupancy reports.
     track:
@@ -109,6 +132,12 @@ hump_predictor:
       stale_after_s: 900.0
       # Share of a track's length from its clearance point to its end assumed free while no occupancy report was ever received (TRACK_FILL_UNKNOWN) [-]. Range [0, 1]. Default 0.5.
       unknown_free_share: 0.5
+      # Prior standard deviation of where a cut couples about its predicted coupling point (the track fill estimate's error): each sample couples at its own offset, so the coupling-point speeds, times and arrival carry it; the coupling readings (detector coupling_point, at the chainage where the cut coupled) refine it [m]. Range [0, 500]. Default 10.0.
+      coupling_sigma_m: 10.0
+      # Weight of track.coupling_sigma_m, in coupling readings: the offsets' mean and spread move from the prior to the readings' as readings come [-]. Range [0, 100000]. Default 10.
+      coupling_prior_readings: 10
+      # Latest coupling readings whose error (the coupling chainage read less the predicted one) sets the offsets' mean and spread [-]. Range [1, 100000]. Default 200.
+      coupling_error_window: 200
 
     # Online rollability update: a measured speed refines the cut's prediction ahead.
     update:
@@ -116,6 +145,25 @@ hump_predictor:
       enabled: true
       # Standard deviation of a detector's speed error, the likelihood of the update [m/s]. Range [0.005, 2]. Default 0.05.
       detector_sigma_mps: 0.05
+      # Standard deviation of the model's own error at a detector, which no sample represents: added in quadrature to the detector's error in the likelihood, and kept in the speed the posterior rolls on from [m/s]. Range [0, 2]. Default 0.05.
+      model_sigma_mps: 0.05
+      # Kernel share of the posterior f_eq spread by which each resampled f_eq is jittered (mean and variance kept), so duplicated samples part [-]. Range [0, 0.9]. Default 0.2.
+      resistance_jitter: 0.2
+
+    # Authenticated messages (EN 50159; README "Security"): key files, the time window,
+    # and the explicit mode that accepts unauthenticated messages. All read-only: the parameter
+    # services are open to anyone on the DDS domain.
+    security:
+      # Refuse every input message without an authentication code; false is the explicit mode that accepts them (the node says so with a WARN diagnostic) [-]. Default true. Read-only.
+      require_authentication: true
+      # Path of the trusted-keys file: the public keys of the sources whose messages the node accepts (hump-predictor keys); must not be writable by group or others; empty = none (only with require_authentication false) [-]. Default "". Read-only.
+      trusted_keys_file: ""
+      # Path of the node's own signing key file, which signs every envelope (hump-predictor keys); must be readable by its owner only (mode 600); empty = envelopes unauthenticated (only with require_authentication false) [-]. Default "". Read-only.
+      signing_key_file: ""
+      # An authenticated release or speed measurement stamped longer than this before it is received is refused (stale); occupancy is a state, and old wind is flagged WIND_STALE; 0 = no limit, for replaying recorded days to a live node [s]. Range [0, 86400]. Default 120.0. Read-only.
+      max_age_s: 120.0
+      # An authenticated message stamped further than this in the future is refused (future) [s]. Range [0, 600]. Default 5.0. Read-only.
+      future_tolerance_s: 5.0
 
     # Seasonal resistance calibration. Locked by default: anyone on the DDS domain can call
     # set_parameters (docs/security.md). With locked: false, update it at runtime with
@@ -129,7 +177,7 @@ hump_predictor:
       locked: true
       # Season whose calibration is used for the next release [-]. Default "summer".
       active_season: "summer"
-      # Path of a season calibration YAML to load now (see config/season_example.yaml); empty = none [-]. Default "".
+      # Path of a season calibration YAML (see config/season_example.yaml), put in force for its season at start-up (a bad file: exit 2) and, on an unlocked node, when set at run time; empty = none [-]. Default "".
       file: ""
       # LOADING_UNKNOWN cuts draw f_eq from a mixture of the loaded and empty priors with this loaded share, widened to 10 % above the wider prior [-]. Range [0, 1]. Default 0.5.
       unknown_loaded_share: 0.5

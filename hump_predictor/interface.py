@@ -161,10 +161,41 @@ class MessageFactory:
     float_array : callable
         A 1-D float64 array -> the value of a ``float64[]`` field (rosbags takes a numpy
         array, rclpy an ``array.array('d')``).
+    byte_array : callable
+        Bytes -> the value of a ``uint8[]`` field (rosbags: a numpy uint8 array, rclpy an
+        ``array.array('B')``).
     """
 
     types: Mapping[str, Callable[..., Any]]
     float_array: Callable[[np.ndarray], Any]
+    byte_array: Callable[[bytes], Any]
+
+
+@dataclass(frozen=True)
+class Authentication:
+    """The authentication fields every hump_predictor_msgs message ends with (EN 50159).
+
+    Attributes
+    ----------
+    source_id : str
+        The sending source, as named in the receiver's key file; empty = unauthenticated.
+    key_id : str
+        The source's key that made ``code``.
+    sequence : int
+        Per-source sequence number [-]; :func:`to_message` leaves a release its own
+        ``sequence`` (ReleaseEvent has one field for both).
+    code : bytes
+        The authentication code (an Ed25519 signature); empty = unauthenticated.
+    """
+
+    source_id: str = ""
+    key_id: str = ""
+    sequence: int = 0
+    code: bytes = b""
+
+
+UNAUTHENTICATED = Authentication()
+"""Empty authentication fields: what a message carries before it is signed."""
 
 
 def stamp_message(seconds: float, factory: MessageFactory) -> Any:
@@ -186,7 +217,18 @@ def _not_a_value(value: object) -> InputError:
     )
 
 
-def to_message(value: Value, factory: MessageFactory) -> Any:
+def _auth_fields(auth: Authentication, factory: MessageFactory, sequence: bool) -> dict:
+    fields = {
+        "source_id": auth.source_id,
+        "key_id": auth.key_id,
+        "auth_code": factory.byte_array(auth.code),
+    }
+    return {**fields, "sequence": int(auth.sequence)} if sequence else fields
+
+
+def to_message(
+    value: Value, factory: MessageFactory, auth: Authentication = UNAUTHENTICATED
+) -> Any:
     """A core value as a hump_predictor_msgs message: the inverse of the ``*_from_msg`` readers.
 
     Parameters
@@ -194,6 +236,9 @@ def to_message(value: Value, factory: MessageFactory) -> Any:
     value : WindSample, Release, Measurement, Occupancy or Envelope
     factory : MessageFactory
         The message library's classes.
+    auth : Authentication
+        Its authentication fields (:mod:`hump_predictor.security` signs messages); by
+        default empty: unauthenticated.  A release keeps its own sequence.
 
     Returns
     -------
@@ -208,6 +253,7 @@ def to_message(value: Value, factory: MessageFactory) -> Any:
             speed=float(value.speed_mps),
             direction_from=float(value.direction_from_deg),
             gust=float(value.gust_mps),
+            **_auth_fields(auth, factory, sequence=True),
         )
     if isinstance(value, Release):
         return types[RELEASE_TYPE](
@@ -221,6 +267,7 @@ def to_message(value: Value, factory: MessageFactory) -> Any:
             frontal_area=float(value.frontal_area_m2),
             drag_coefficient=float(value.drag_coefficient),
             destination_track=value.destination_track,
+            **_auth_fields(auth, factory, sequence=False),
         )
     if isinstance(value, Measurement):
         return types[MEASUREMENT_TYPE](
@@ -229,6 +276,7 @@ def to_message(value: Value, factory: MessageFactory) -> Any:
             detector_id=value.detector_id,
             chainage=float(value.chainage_m),
             speed=float(value.speed_mps),
+            **_auth_fields(auth, factory, sequence=True),
         )
     if isinstance(value, Occupancy):
         return types[OCCUPANCY_TYPE](
@@ -236,13 +284,14 @@ def to_message(value: Value, factory: MessageFactory) -> Any:
             track=value.track,
             free_length=float(value.free_length_m),
             wagons_standing=int(value.wagons_standing),
+            **_auth_fields(auth, factory, sequence=True),
         )
     if isinstance(value, Envelope):
-        return _envelope_message(value, factory)
+        return _envelope_message(value, factory, auth)
     raise _not_a_value(value)
 
 
-def _envelope_message(value: Envelope, factory: MessageFactory) -> Any:
+def _envelope_message(value: Envelope, factory: MessageFactory, auth: Authentication) -> Any:
     def floats(values: object) -> Any:
         return factory.float_array(np.ascontiguousarray(values, dtype=np.float64))
 
@@ -286,6 +335,7 @@ def _envelope_message(value: Envelope, factory: MessageFactory) -> Any:
         exit_speed_high=floats(advice.high_mps),
         retarder_energy_removed_p50=floats(advice.energy_p50_j),
         retarder_energy_removed_p95=floats(advice.energy_p95_j),
+        **_auth_fields(auth, factory, sequence=True),
     )
 
 
@@ -427,6 +477,16 @@ def envelope_from_msg(msg: Any) -> Envelope:
             energy_p50_j=np.asarray(msg.retarder_energy_removed_p50, dtype=float),
             energy_p95_j=np.asarray(msg.retarder_energy_removed_p95, dtype=float),
         ),
+    )
+
+
+def auth_from_msg(msg: Any) -> Authentication:
+    """The authentication fields of any hump_predictor_msgs message (rclpy's or rosbags')."""
+    return Authentication(
+        source_id=msg.source_id,
+        key_id=msg.key_id,
+        sequence=int(msg.sequence),
+        code=bytes(msg.auth_code),
     )
 
 

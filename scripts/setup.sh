@@ -8,6 +8,7 @@
 #   5. install the Python dependencies      (requirements/dev.txt)
 #   6. build msg_defs/ (hump_predictor_msgs) with cmake + ninja and install it into .venv
 #   7. install hump_predictor itself, editable (console scripts land in .venv/bin)
+#   8. Debian's chromium for the browser tests (test/browser), with apt-get when run as root
 #
 # Every step writes its stamp (.venv/.hump_stamp_<step>, holding a hash of the step's inputs)
 # only after it succeeded, and is skipped while that hash is unchanged, so a no-op run
@@ -199,6 +200,23 @@ if ! stamp_is editable "$h_pkg"; then
     (cd "$ROOT" && PYTHONWARNINGS=ignore pip_install --no-deps --no-build-isolation -e .)
     stamp_write editable "$h_pkg"
     changed=1
+fi
+
+# ---------------------------------------------------------------- 8. chromium (browser tests)
+# The dashboard's tests drive Debian's Chromium with Playwright (a downloaded browser build
+# cannot be fetched here). Only the browser tests need it: without root, say so and go on;
+# those tests then fail naming the missing executable.
+STEP="install Debian's chromium"
+CHROMIUM="${HUMP_CHROMIUM:-/usr/bin/chromium}"
+if [[ ! -x "$CHROMIUM" ]]; then
+    if [[ "$(id -u)" == 0 ]] && command -v apt-get >/dev/null; then
+        say "installing Debian's chromium for the browser tests (apt-get)"
+        DEBIAN_FRONTEND=noninteractive apt-get update -qq >/dev/null
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+    else
+        say "WARNING: $CHROMIUM is missing and this is not root: the browser tests need it"
+        say "         (sudo apt-get install chromium, or HUMP_CHROMIUM=/path/to/chromium)"
+    fi
 fi
 
 # ---------------------------------------------------------------- check

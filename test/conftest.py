@@ -2,6 +2,7 @@
 
 - DDS traffic stays on this machine and on a domain of our own (exported to os.environ, so
   every subprocess a test starts inherits it).
+- Keys (test/helpers/keys.py): made once per session, exported to os.environ like the domain.
 - Hypothesis profiles (test/helpers/profiles.py): ``ci`` by default, derandomized.
 - Tiers: every test gets the marker of its folder (test/unit, test/property, test/dds,
   test/replay), and only that one, so markers and folders map one-to-one.
@@ -14,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from helpers import profiles
+from helpers import keys, profiles
+from hump_predictor.security.endpoints import SIGNING_KEY_ENV, TRUSTED_KEYS_ENV
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 if not os.environ.get("ROS_DOMAIN_ID"):
@@ -23,8 +25,16 @@ if not os.environ.get("ROS_DOMAIN_ID"):
 
 profiles.register()
 
+# Every YardClient and tool of the session signs as the test yard source and verifies the
+# node's envelopes; every node under test gets its key files from helpers/params.py.  A test
+# of the unauthenticated mode says so explicitly (signing_key="" and
+# security.require_authentication false).
+_KEYRING = keys.session_keyring()
+os.environ[SIGNING_KEY_ENV] = str(_KEYRING.yard_key)
+os.environ[TRUSTED_KEYS_ENV] = str(_KEYRING.trusted)
+
 TEST_DIR = Path(__file__).resolve().parent
-TIERS = ("unit", "property", "dds", "replay")
+TIERS = ("unit", "property", "dds", "replay", "browser")
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

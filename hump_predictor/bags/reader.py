@@ -18,6 +18,8 @@ from hump_predictor.bags.records import Record, canonical_topic
 from hump_predictor.bags.typestore import typestore
 from hump_predictor.checks import InputError
 from hump_predictor.interface import READERS, ROLE_TYPES, Value, from_message
+from hump_predictor.security.checks import Policy, Verifier
+from hump_predictor.security.keys import load_trusted_keys
 
 ROLES_EXPECTED = dict(ROLE_TYPES)
 """Default ``expected`` of :func:`read_bag`: topic ``wind`` must be a WindObservation, etc."""
@@ -156,6 +158,9 @@ class RawRecord:
     data : bytes
         The CDR bytes as recorded.
     value : WindSample, Release, Measurement, Occupancy or Envelope
+    message : object
+        The deserialised (rosbags) message, with its authentication fields, for
+        :class:`hump_predictor.security.checks.Verifier`.
     """
 
     topic: str
@@ -163,6 +168,7 @@ class RawRecord:
     msgtype: str
     data: bytes
     value: Value
+    message: Any
 
 
 def _select(
@@ -240,7 +246,9 @@ def iter_raw(
                 raw = bytes(data)
                 msg = store.deserialize_cdr(raw, conn.msgtype)
                 counts[conn.id] += 1
-                yield RawRecord(conn.topic, int(time_ns), conn.msgtype, raw, from_message(msg))
+                yield RawRecord(
+                    conn.topic, int(time_ns), conn.msgtype, raw, from_message(msg), msg
+                )
         except InputError:
             raise
         except Exception as err:
@@ -310,3 +318,66 @@ def read_bag(
     return [
         (r.topic, r.time_ns, r.value) for r in iter_raw(path, topics, required, expected, store)
     ]
+
+
+@dataclass(frozen=True)
+class BagVerification:
+    """The authentication of every message of a bag (:func:`verify_bag`).
+
+    Attributes
+    ----------
+    by_topic : dict of str to dict of str to int
+        Topic -> the verifier's counters for its messages (``auth_accepted``,
+        ``auth_refused.<reason>``, ``auth_sequence_gaps``, ...), zeros left out.
+    messages : int
+        Messages verified [-].
+    refused : int
+        Messages that did not verify [-]: 0 for a day recorded from authenticated sources.
+    """
+
+    by_topic: dict[str, dict[str, int]]
+    messages: int
+    refused: int
+
+    @property
+    def verified(self) -> bool:
+        """Every message verified."""
+        return self.messages > 0 and self.refused == 0
+
+
+def verify_bag(
+    path: str | Path, trusted_keys_file: str | Path, topics: Sequence[str] | None = None
+) -> BagVerification:
+    """Check every recorded message's authentication fields against a trusted-keys file.
+
+    A recorded day stays verifiable: the recorder keeps each message's CDR bytes, and so its
+    source id, key id, sequence and code.  The checks are the node's (source, key,
+    signature, repetition and order per source and type), without its time window: a
+    recorded message may be of any age.
+
+    Parameters
+    ----------
+    path : str or Path
+        The bag directory.
+    trusted_keys_file : str or Path
+        The trusted-keys file (``hump-predictor keys``) of the sources and the node.
+    topics : sequence of str, optional
+        Topics to verify; default every hump_predictor_msgs topic.
+
+    Raises
+    ------
+    InputError
+        For a bag that cannot be read, or a bad trusted-keys file.
+    """
+    trusted = load_trusted_keys(trusted_keys_file)
+    verifiers: dict[str, Verifier] = {}
+    messages = 0
+    for record in iter_raw(path, topics=topics):
+        verifier = verifiers.setdefault(record.topic, Verifier(trusted, Policy()))
+        verifier.check(record.message, record.msgtype, record.time_ns * 1e-9)
+        messages += 1
+    by_topic = {topic: dict(v.summary()) for topic, v in sorted(verifiers.items())}
+    refused = sum(
+        n for counts in by_topic.values() for k, n in counts.items() if k.startswith("auth_ref")
+    )
+    return BagVerification(by_topic, messages, refused)

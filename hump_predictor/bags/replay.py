@@ -10,6 +10,12 @@ produces them, the envelopes updated from a measurement (``UPDATED_FROM_MEASUREM
 ``envelope`` messages already in the bag (a recording of a live node) are not inputs and
 are skipped.
 
+Verification: when the parameters name a ``security.trusted_keys_file``, every input message
+goes through the node's checks first (:func:`hump_predictor.security.endpoints.node_policy`,
+with ``now_s`` its receive time), so a recording beside the node, which holds what strangers
+sent too, replays to what the node used; the refusals are counted in
+:attr:`ReplayResult.security`.  Without one nothing is verified, and the summary says so.
+
 The outputs are a new bag with the envelopes on ``/envelope`` (each at the receive time of
 the message that produced it) and a CSV with one row per envelope and chainage.  No ROS is
 loaded: this module and the rest of :mod:`hump_predictor.bags` are pure Python.
@@ -30,13 +36,20 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hump_predictor.bags.reader import read_bag
+from hump_predictor.bags.reader import iter_raw
 from hump_predictor.bags.records import DEFAULT_TOPICS, STORAGES, Record
 from hump_predictor.bags.writer import check_new_path, write_bag
 from hump_predictor.checks import InputError
 from hump_predictor.interface import INPUT_ROLES, ROLE_TYPES
-from hump_predictor.params.config import PredictorConfig, parameters_from_file
+from hump_predictor.params.config import (
+    PredictorConfig,
+    parameters_from_file,
+    with_calibration_file,
+)
 from hump_predictor.params.declarations import defaults
+from hump_predictor.security.checks import Verifier
+from hump_predictor.security.endpoints import node_policy
+from hump_predictor.security.keys import load_trusted_keys
 from hump_predictor.service.diagnostics import DiagnosticReport
 from hump_predictor.service.envelope import Envelope, Status
 from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
@@ -89,6 +102,11 @@ class ReplayResult:
         Wall time the replay took [s], output files excluded.
     out_bag, csv : Path or None
         The files written.
+    rejected : dict of str to int
+        The predictor's refusals by reason.
+    security : dict of str to int or None
+        The verifier's counters (``auth_accepted``, ``auth_refused.<reason>``, ...); None:
+        not verified (no ``security.trusted_keys_file``).
     """
 
     envelopes: list[tuple[int, Envelope]]
@@ -101,6 +119,7 @@ class ReplayResult:
     out_bag: Path | None = None
     csv: Path | None = None
     rejected: dict[str, int] = field(default_factory=dict)
+    security: dict[str, int] | None = None
 
     @property
     def span_s(self) -> float:
@@ -123,15 +142,17 @@ def load_config(
     params : PredictorConfig, mapping, str, Path or None
         A configuration; dotted parameter values; a ROS 2 parameter file (the
         ``hump_predictor:`` section, as the node reads it); or None for the defaults
-        (those of ``config/hump_predictor.yaml``, 10,000 samples).
+        (those of ``config/hump_predictor.yaml``, 10,000 samples).  Values and files are
+        read as the node reads them at start-up: a ``calibration.file`` is loaded and put
+        in force (:func:`~hump_predictor.params.config.with_calibration_file`).
     """
     if isinstance(params, PredictorConfig):
         return params
     if params is None:
         return PredictorConfig.from_parameters(defaults())
     if isinstance(params, Mapping):
-        return PredictorConfig.from_parameters(params)
-    return PredictorConfig.from_parameters(parameters_from_file(params))
+        return PredictorConfig.from_parameters(with_calibration_file(params))
+    return PredictorConfig.from_parameters(with_calibration_file(parameters_from_file(params)))
 
 
 def replay_records(records: Iterable[Record], config: PredictorConfig) -> ReplayResult:
@@ -296,9 +317,15 @@ def replay_offline(
     if out_bag is not None:
         check_new_path(out_bag, "--out")  # fail before the work, not after
     config = load_config(params)
+    verifier = replay_verifier(config)
     expected = {names[role]: ROLE_TYPES[role] for role in INPUT_ROLES}
-    records = read_bag(
+    raw = iter_raw(
         bag, topics=list(names.values()), required=(names["release"],), expected=expected
+    )
+    records: Iterable[Record] = (
+        (r.topic, r.time_ns, r.value)
+        for r in raw
+        if verifier is None or verifier.check(r.message, r.msgtype, r.time_ns * 1e-9).accepted
     )
     result = replay_records(records, config)
     written_bag = written_csv = None
@@ -318,13 +345,23 @@ def replay_offline(
         written_bag,
         written_csv,
         result.rejected,
+        None if verifier is None else dict(verifier.summary()),
     )
+
+
+def replay_verifier(config: PredictorConfig) -> Verifier | None:
+    """The node's checks for a replay of ``config``; None without a trusted-keys file."""
+    path = config.security.trusted_keys_file
+    return Verifier(load_trusted_keys(path), node_policy(config.security)) if path else None
 
 
 # -- command line -------------------------------------------------------------------------
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``hump-predictor replay`` (offline and live)."""
     parser.add_argument("bag", help="the recorded bag (directory, or .mcap/.db3 file)")
+    parser.add_argument(
+        "bags", nargs="*", help="with --offline: more bags, each replayed on its own"
+    )
     parser.add_argument(
         "--offline",
         action="store_true",
@@ -339,6 +376,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     offline.add_argument("--csv", help="write the envelopes to this CSV file")
     offline.add_argument(
         "--storage", choices=STORAGES, default="mcap", help="storage of --out (default mcap)"
+    )
+    cluster = offline.add_mutually_exclusive_group()
+    cluster.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="replay each bag as a task on this Dask scheduler (--csv: a directory)",
+    )
+    cluster.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="replay each bag as a task on a local Dask cluster of N worker processes",
     )
     live = parser.add_argument_group("live replay over DDS (default)")
     pace = live.add_mutually_exclusive_group()
@@ -433,6 +482,12 @@ def summary_text(result: ReplayResult) -> str:
     if result.rejected:
         lines.append(
             "rejected: " + ", ".join(f"{k} {v}" for k, v in sorted(result.rejected.items()))
+        )
+    if result.security is None:
+        lines.append("not verified: the parameters name no security.trusted_keys_file")
+    else:
+        lines.append(
+            "verified: " + ", ".join(f"{k} {v}" for k, v in sorted(result.security.items()))
         )
     for path in (result.out_bag, result.csv):
         if path is not None:

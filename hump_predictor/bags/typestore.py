@@ -92,8 +92,13 @@ def _float_array(values: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=np.float64)
 
 
+def _byte_array(code: bytes) -> np.ndarray:
+    # rosbags serialises a uint8[] field from a numpy uint8 array
+    return np.frombuffer(code, dtype=np.uint8).copy()
+
+
 def message_factory(store: Any | None = None) -> MessageFactory:
     """The classes of ``store`` (:func:`typestore` by default) for the interface's mappings:
     ``to_message(value, message_factory(store))`` is a rosbags message."""
     store = typestore() if store is None else store
-    return MessageFactory(types=store.types, float_array=_float_array)
+    return MessageFactory(types=store.types, float_array=_float_array, byte_array=_byte_array)

@@ -8,17 +8,25 @@ The protocol of the paper's Section 4.4, on the yard's route tree:
    identified from its measured speeds, on the cut's own route: the route to
    its destination track (after any re-route), with the surveyed switch and
    curve resistance of each of its sections, its retarders at their braking
-   positions' exit speeds, and report points at the detectors' chainages
-   (the coupling reading at its own chainage).  Geometry (the surveyed yard),
-   mass (weighed) and release speed (radar) stay as observed, and the wind is
-   the recorded one; f_eq is the only unknown.  The per-cut values give a
+   positions' fixed exit speeds (``decision.retarder_exit_speeds_mps``), and report
+   points at the detectors' chainages (the coupling reading at its own chainage).
+   Geometry (the surveyed yard), mass (weighed) and release speed (radar) stay as
+   observed, and the wind is the recorded one; f_eq is the only unknown.  The per-cut values give a
    gamma prior per season and loading state (the mechanical resistance
    classes).
 3. The priors are applied, unchanged, to the blind validation subset through
    the same predictor the node runs (wind, occupancy reports and releases
    replayed as the node saw them), and the release-time predictions are
    scored against the measured speeds: per loading state and season, per
-   route group (the tracks behind one group retarder) and per wind class.
+   route group (the tracks behind one group retarder) and per wind class, with the
+   coverage per detector, the PIT and the CRPS of every reading
+   (:mod:`hump_predictor.calibration.scorecard`).
+
+Calibration scores rollability against days whose retarders ran at the configured fixed
+exit speeds: identification, blind scoring and champion/challenger all run with
+``decision.advice_policy`` = ``fixed`` (:data:`CALIBRATION_ADVICE_POLICY`), whatever the
+parameter file says.  A day whose retarders followed the node's advice is not a coasting
+run at known exit speeds.
 
 Speed data alone cannot separate a gradient error from a resistance error:
 a fitted f_eq absorbs a consistent profile bias.  Where a route's extra
@@ -31,12 +39,15 @@ routes where it exceeds chance.
 from __future__ import annotations
 
 import math
+import zlib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from hump_predictor.calibration.hierarchy import class_spread
+from hump_predictor.calibration.identification import Cut, fit_cuts
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.season import SeasonCalibration
@@ -45,14 +56,19 @@ from hump_predictor.physics.inputs import Loading, SampleSet
 from hump_predictor.physics.profile import Chainage, Profile
 from hump_predictor.physics.yard import PointKind, Route, RoutePoint
 from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
-from hump_predictor.service.metrics import RunningMetrics
-from hump_predictor.service.predictor import Predictor, route_group
+from hump_predictor.service.metrics import RunningMetrics, reading_scores
+from hump_predictor.service.predictor import CutEnsemble, MatchOutcome, Predictor, route_group
+from hump_predictor.service.wind import WindEstimate
 from hump_predictor.uncertainty.distributions import Gamma
 
 Event = WindSample | Release | Measurement | Occupancy  # a recorded input, in the core's types
-F_GRID_PERMILLE = np.linspace(0.1, 10.0, 397)  # candidate f_eq values of the search
 WIND_CLASS_MPS = 2.0  # |u_w| below this is "calm"
 MIN_RUNS_PER_CLASS = 3
+#: Calibration scores rollability against days whose retarders ran at the configured fixed
+#: exit speeds (``decision.retarder_exit_speeds_mps``): identification, blind scoring and
+#: champion/challenger run the predictor with this ``decision.advice_policy``, whatever the
+#: parameters say (``replay --offline`` keeps the parameters' policy).
+CALIBRATION_ADVICE_POLICY = "fixed"
 MATERIAL_OFFSET_PERMILLE = 0.1  # a route's resistance offset worth a warning
 #: A release of a known cut with a higher sequence and another track this soon after the
 #: cut's release re-routes it [s]; later it is another cut that happens to reuse the id.
@@ -90,6 +106,9 @@ class CoastingRun:
     day : str
         Calendar day of the release (UTC, ``YYYY-MM-DD``), for the split by day.
     season : str
+    wind_sigma_mps : float
+        Standard deviation of that estimate [m/s] (the node's), the wind's share of the
+        identification error; NaN when not known.
     """
 
     release: Release
@@ -97,6 +116,7 @@ class CoastingRun:
     measurements: tuple[Measurement, ...]
     day: str
     season: str
+    wind_sigma_mps: float = math.nan
 
     @property
     def key(self) -> str:
@@ -141,7 +161,7 @@ def runs_from_events(
     import datetime
 
     predictor = Predictor(config, 0.0)
-    found: list[tuple[Release, float, list[Measurement]]] = []
+    found: list[tuple[Release, WindEstimate, list[Measurement]]] = []
     latest: dict[str, int] = {}  # a measurement belongs to the latest release of its cut id
     for event in sorted(events, key=lambda e: e.stamp_s):
         if isinstance(event, WindSample):
@@ -157,7 +177,7 @@ def runs_from_events(
                 )
                 continue
             latest[event.cut_id] = len(found)
-            found.append((event, predictor.wind.estimate(event.stamp_s).mean_mps, []))
+            found.append((event, predictor.wind.estimate(event.stamp_s), []))
         elif isinstance(event, Measurement) and event.cut_id in latest:
             found[latest[event.cut_id]][2].append(event)
     runs = []
@@ -166,10 +186,11 @@ def runs_from_events(
         runs.append(
             CoastingRun(
                 release,
-                wind,
+                wind.mean_mps,
                 tuple(measured),
                 day.isoformat(),
                 season or season_of(release.stamp_s),
+                wind.sigma_mps,
             )
         )
     return runs
@@ -223,16 +244,50 @@ def split_runs(runs: Sequence[CoastingRun], by: str, fraction: float, seed: int)
 def identify(run: CoastingRun, config: PredictorConfig) -> tuple[float, float]:
     """The f_eq [permille] that best explains one run's measured speeds on its route, and
     its RMS residual [m/s]; NaN when the run has no usable measurement, no known route, or
-    its best f_eq lies at the edge of ``F_GRID_PERMILLE``.
+    its best f_eq lies at the edge of the search grid
+    (:data:`~hump_predictor.calibration.identification.F_GRID_PERMILLE`).
 
-    All other inputs are fixed at their observed values; the search runs every
-    candidate of ``F_GRID_PERMILLE`` as one vectorised ensemble, then refines the
-    least-squares minimum by a parabola through its neighbours.
+    All other inputs are fixed at their observed values; the least-squares minimum over
+    the candidates of ``F_GRID_PERMILLE`` is refined by a parabola through its neighbours
+    (:func:`~hump_predictor.calibration.identification.fit_cuts`).
     """
-    route = _route(run, config)
-    if route is None:
-        return math.nan, math.nan
-    return _fit(route, run, _usable(route, run.measurements), config)
+    return identify_runs([run], config)[0]
+
+
+def identify_runs(
+    runs: Sequence[CoastingRun], config: PredictorConfig
+) -> list[tuple[float, float]]:
+    """:func:`identify` of every run, the runs of each route solved together as one ensemble
+    (:func:`~hump_predictor.calibration.identification.fit_cuts`)."""
+    routes = [_route(run, config) for run in runs]
+    cuts = {
+        i: _cut(route, run, _usable(route, run.measurements))
+        for i, (run, route) in enumerate(zip(runs, routes, strict=True))
+        if route is not None
+    }
+    f_hat, rms = fit_cuts(list(cuts.values()), config)
+    found = {i: (float(f), float(r)) for i, f, r in zip(cuts, f_hat, rms, strict=True)}
+    return [found.get(i, (math.nan, math.nan)) for i in range(len(runs))]
+
+
+def _cut(
+    route: Route,
+    run: CoastingRun,
+    measures: Sequence[Measurement],
+    start: tuple[float, float] | None = None,
+) -> Cut:
+    """The identification problem of ``measures`` of ``run`` on ``route``, rolled from the
+    release or from ``start`` = (chainage [m], speed [m/s])."""
+    start_m, start_speed = start if start is not None else (0.0, math.nan)
+    return Cut(
+        route,
+        run.release,
+        run.wind_mps,
+        tuple(m.chainage_m for m in measures),
+        tuple(m.speed_mps for m in measures),
+        start_m,
+        start_speed,
+    )
 
 
 def _route(run: CoastingRun, config: PredictorConfig) -> Route | None:
@@ -254,23 +309,8 @@ def _fit(
 ) -> tuple[float, float]:
     """The least-squares f_eq [permille] of ``measures`` and the RMS residual [m/s]; NaN
     without a measurement.  ``start`` = (chainage [m], speed [m/s]) rolls from there."""
-    if not measures:
-        return math.nan, math.nan
-    profile, columns = _with_points(route.profile(), [m.chainage_m for m in measures])
-    caps = _caps_for(profile, route, config)
-    speeds = _roll(profile, run, F_GRID_PERMILLE, config, caps, start)[:, columns]
-    target = np.array([m.speed_mps for m in measures])
-    sse = np.where(np.isfinite(speeds), (speeds - target) ** 2, 1e6).sum(axis=1)
-    best = int(np.argmin(sse))
-    if best in (0, F_GRID_PERMILLE.size - 1):  # at the edge of the search: not identified
-        return math.nan, math.nan
-    y0, y1, y2 = sse[best - 1 : best + 2]
-    f_hat = F_GRID_PERMILLE[best]
-    curvature = y0 - 2 * y1 + y2
-    if curvature > 0:
-        step = F_GRID_PERMILLE[1] - F_GRID_PERMILLE[0]
-        f_hat += 0.5 * step * (y0 - y2) / curvature
-    return float(f_hat), float(np.sqrt(sse[best] / len(measures)))
+    (f_hat,), (rms,) = fit_cuts([_cut(route, run, measures, start)], config)
+    return float(f_hat), float(rms)
 
 
 def _roll(
@@ -280,24 +320,25 @@ def _roll(
     config: PredictorConfig,
     caps: Mapping[int, float],
     start: tuple[float, float] | None = None,
+    shifts_mps: tuple[np.ndarray, np.ndarray] = (np.zeros(1), np.zeros(1)),
 ) -> np.ndarray:
     """Speeds [m/s] at ``profile``'s chainages of one run, one row per f_eq value, from the
     release (or from ``start`` = (chainage [m], speed [m/s])); ``caps``: the retarders' exit
-    speeds [m/s] by report index."""
+    speeds [m/s] by report index; ``shifts_mps``: (release speed, wind) added per row [m/s]."""
     r = run.release
     vehicle = config.vehicle
     area = vehicle.frontal_area_m2 if math.isnan(r.frontal_area_m2) else r.frontal_area_m2
     cd = vehicle.drag_coefficient if math.isnan(r.drag_coefficient) else r.drag_coefficient
     chainage_m, speed_mps = start if start is not None else (0.0, r.speed_mps)
     samples = SampleSet(
-        release_speed_mps=speed_mps,
+        release_speed_mps=speed_mps + shifts_mps[0],
         mass_kg=r.mass_kg,
         kappa=vehicle.kappa,
         frontal_area_m2=area,
         drag_coefficient=cd,
         resistance_permille=f_permille,
         gradient_offset_permille=0.0,
-        wind_mps=run.wind_mps,
+        wind_mps=run.wind_mps + shifts_mps[1],
         air_density_kgpm3=config.physics.air_density_kgpm3,
     )
     out = integrate_distance(
@@ -331,58 +372,140 @@ def _caps_for(profile: Profile, route: Route, config: PredictorConfig) -> dict[i
     return {names.index(name): exits[position] for name, position in positions.items()}
 
 
+def identification_noise(
+    run: CoastingRun, f_hat_permille: float, config: PredictorConfig, reading_sigma_mps: float
+) -> float:
+    """The standard error [permille] of a run's identified f_eq, linearised at the fit.
+
+    The least-squares f_eq moves by ``J.dy / J.J`` when the readings move by ``dy``, with
+    ``J`` the readings' sensitivity to f_eq [m/s per permille].  Three errors move them:
+    each reading's own (independent, ``reading_sigma_mps`` [m/s]), the track wind's
+    (one for the roll, the run's ``wind_sigma_mps``) and the radar's release speed (one for
+    the roll, ``ensemble.release_speed_sigma_mps``); the sensitivities to both come from the
+    same roll, four samples in one ensemble.  NaN when the run has no route or no reading
+    that depends on f_eq.
+    """
+    route = _route(run, config)
+    measures = _usable(route, run.measurements) if route is not None else []
+    if route is None or not measures or not math.isfinite(f_hat_permille):
+        return math.nan
+    profile, columns = _with_points(route.profile(), [m.chainage_m for m in measures])
+    caps = _caps_for(profile, route, config)
+    step_f, step_v, step_w = 0.05, 0.05, 0.2  # [permille], [m/s], [m/s]: linear ranges
+    f = np.array([f_hat_permille, f_hat_permille + step_f, f_hat_permille, f_hat_permille])
+    shifts = (np.array([0.0, 0.0, step_v, 0.0]), np.array([0.0, 0.0, 0.0, step_w]))
+    speeds = _roll(profile, run, f, config, caps, shifts_mps=shifts)[:, columns]
+    speeds = np.nan_to_num(speeds, nan=0.0)  # a sample that stops reads 0 m/s
+    j_f, j_v, j_w = (speeds[1:] - speeds[0]) / np.array([[step_f], [step_v], [step_w]])
+    info = float(j_f @ j_f)
+    if info <= 0:
+        return math.nan
+    wind_sigma = 0.0 if math.isnan(run.wind_sigma_mps) else run.wind_sigma_mps
+    radar_sigma = config.ensemble.release_speed_sigma_mps
+    variance = (
+        reading_sigma_mps**2 / info
+        + (float(j_f @ j_w) / info * wind_sigma) ** 2
+        + (float(j_f @ j_v) / info * radar_sigma) ** 2
+    )
+    return math.sqrt(variance)
+
+
 @dataclass(frozen=True)
 class ClassFit:
-    """The fitted prior of one (season, loading) class."""
+    """The fitted prior of one (season, loading) class [permille].
+
+    ``std_permille`` is the class's true spread, the per-cut identification noise removed
+    (:func:`hump_predictor.calibration.hierarchy.class_spread`); ``raw_std_permille`` the
+    plain spread of the estimates.  A new cut of the class is predicted with
+    ``predictive_std_permille``: the spread and the class mean's standard error together.
+    """
 
     season: str
     loading: str
     runs: int
     mean_permille: float
     std_permille: float
+    mean_se_permille: float = 0.0
+    std_se_permille: float = math.nan
+    raw_std_permille: float = math.nan
+    noise_rms_permille: float = math.nan
+
+    @property
+    def predictive_std_permille(self) -> float:
+        return math.hypot(self.std_permille, self.mean_se_permille)
 
 
 def fit_classes(
     runs: Sequence[CoastingRun],
     config: PredictorConfig,
+    identified: Sequence[tuple[float, float]] | None = None,
 ) -> tuple[list[ClassFit], dict[str, float]]:
-    """Identify every run and fit a gamma prior (mean, std) per season and loading.
+    """Identify every run and fit each season and loading's class: mean and true spread
+    with their standard errors, the identification noise of each run removed.
 
-    Runs of unknown loading are not used: a prior per loading state needs the state.
-    Returns the fits and the per-run f_eq estimates [permille], by run key.
+    Runs of unknown loading are not used: a prior per loading state needs the state.  The
+    readings' error is the class's pooled residual RMS, at least ``update.detector_sigma_mps``
+    (it holds the model's misfit along the roll as well as the detector's noise).
+    ``identified``: each run's (f_eq [permille], RMS [m/s]) of :func:`identify_runs` where
+    it is already known (a fleet's tasks, :mod:`~hump_predictor.calibration.fleet`), in the
+    order of ``runs``.  Returns the fits and the per-run f_eq estimates [permille], by run key.
     """
     estimates: dict[str, float] = {}
-    groups: dict[tuple[str, str], list[float]] = {}
-    for run in runs:
-        if run.release.loading is Loading.UNKNOWN:
-            continue
-        f_hat, _ = identify(run, config)
+    groups: dict[tuple[str, str], list[tuple[CoastingRun, float, float, int]]] = {}
+    known = [i for i, run in enumerate(runs) if run.release.loading is not Loading.UNKNOWN]
+    found = (
+        identify_runs([runs[i] for i in known], config)
+        if identified is None
+        else [identified[i] for i in known]
+    )
+    for run, (f_hat, rms) in zip([runs[i] for i in known], found, strict=True):
         if math.isfinite(f_hat):
             estimates[run.key] = f_hat
-            groups.setdefault((run.season, Loading(run.release.loading).label), []).append(f_hat)
-    fits = [
-        ClassFit(
-            season,
-            loading,
-            len(values),
-            float(np.mean(values)),
-            float(np.std(values, ddof=1)) if len(values) > 1 else math.nan,
+            route = _route(run, config)
+            readings = len(_usable(route, run.measurements)) if route is not None else 0
+            key = (run.season, Loading(run.release.loading).label)
+            groups.setdefault(key, []).append((run, f_hat, rms, readings))
+    fits = []
+    for (season, loading), members in sorted(groups.items()):
+        if len(members) < MIN_RUNS_PER_CLASS:
+            continue
+        sse = sum(rms**2 * n for _, _, rms, n in members)
+        dof = sum(n - 1 for _, _, _, n in members)
+        pooled = math.sqrt(sse / dof) if dof > 0 else 0.0
+        sigma = max(config.update.detector_sigma_mps, pooled)
+        noise = np.array([identification_noise(r, f, config, sigma) for r, f, _, _ in members])
+        values = np.array([f for _, f, _, _ in members])
+        known = np.isfinite(noise)
+        fit = class_spread(values[known], noise[known])
+        fits.append(
+            ClassFit(
+                season,
+                loading,
+                fit.runs,
+                fit.mean_permille,
+                fit.spread_permille,
+                fit.mean_se_permille,
+                fit.spread_se_permille,
+                fit.raw_std_permille,
+                fit.noise_rms_permille,
+            )
         )
-        for (season, loading), values in sorted(groups.items())
-        if len(values) >= MIN_RUNS_PER_CLASS
-    ]
     return fits, estimates
 
 
 def calibrations_from(
     fits: Sequence[ClassFit], config: PredictorConfig, calibration_id: str
 ) -> dict[str, SeasonCalibration]:
-    """Season calibrations from class fits; a class without a fit keeps the current prior."""
+    """Season calibrations from class fits; a class without a fit keeps the current prior.
+
+    Each prior's standard deviation is the class's predictive one (true spread and the
+    mean's standard error), so that a class of few runs is predicted wider.
+    """
     out = {}
     for season in sorted({f.season for f in fits}):
         current = config.calibration.seasons.get(season, config.calibration.active)
         by_loading = {
-            f.loading: Gamma(f.mean_permille, max(f.std_permille, 0.05))
+            f.loading: Gamma(f.mean_permille, max(f.predictive_std_permille, 0.05))
             for f in fits
             if f.season == season
         }
@@ -404,7 +527,8 @@ class Scored:
     rows : list of dict
         One scored measurement each: the run, ``season``, ``loading``, ``wind_class``,
         ``track``, ``route_group``, the detector and its chainage, the measured and
-        predicted speeds and the error [m/s], and whether it fell inside P5-P95.
+        predicted speeds and the error [m/s], whether it fell inside P5-P95, its PIT
+        (``pit`` [-]) and CRPS (``crps_mps`` [m/s]) against the cut's ensemble.
     """
 
     rows: list[dict[str, Any]] = field(default_factory=list)
@@ -415,7 +539,13 @@ class Scored:
         out: dict[tuple[str, ...], RunningMetrics] = {}
         for row in sorted(self.rows, key=lambda r: tuple(str(r[k]) for k in keys)):
             group = tuple(str(row[k]) for k in keys)
-            out.setdefault(group, RunningMetrics()).add(row["error_mps"], row["inside"])
+            out.setdefault(group, RunningMetrics()).add(
+                row["error_mps"],
+                row["inside"],
+                row.get("pit", math.nan),
+                row.get("crps_mps", math.nan),
+                str(row["detector_id"]),
+            )
         return out
 
 
@@ -449,7 +579,9 @@ def validate(
         if season in config.calibration.seasons:
             values["calibration.active_season"] = season
         values["update.enabled"] = False
-        predictor = Predictor(PredictorConfig.from_parameters(values, config.yard), 0.0)
+        values["decision.advice_policy"] = CALIBRATION_ADVICE_POLICY
+        scoring = PredictorConfig.from_parameters(values, config.yard)
+        predictor = Predictor(scoring, 0.0)
         days = {r.day for r in runs if r.season == season}
         first: dict[str, Release] = {}  # each cut id's latest first release
         current: dict[str, CoastingRun] = {}  # the validation runs, by cut id
@@ -474,9 +606,11 @@ def validate(
                     current[event.cut_id] = run
             elif isinstance(event, Measurement) and event.cut_id in current:
                 run = current[event.cut_id]
+                kept = predictor._ensembles.get(event.cut_id)  # before the reading changes it
                 outcome = predictor.on_measurement(event, event.stamp_s)
                 if outcome.rejected:
                     continue
+                pit_value, crps_value = _scores(outcome, kept, event, scoring)
                 scored.rows.append(
                     {
                         "run": run.key,
@@ -496,9 +630,38 @@ def validate(
                         "predicted_p95_mps": outcome.predicted_mps[2],
                         "error_mps": outcome.error_mps,
                         "inside": outcome.inside,
+                        "pit": pit_value,
+                        "crps_mps": crps_value,
                     }
                 )
     return scored
+
+
+def reading_seed(config: PredictorConfig, m: Measurement) -> int:
+    """The seed of one reading's PIT and CRPS (its detector errors and ties): the same
+    reading of the same cut always scores the same, wherever it is scored."""
+    return zlib.crc32(f"{config.ensemble.seed}/{m.cut_id}/{m.detector_id}".encode())
+
+
+def _scores(
+    outcome: MatchOutcome, kept: CutEnsemble | None, m: Measurement, config: PredictorConfig
+) -> tuple[float, float]:
+    """The PIT [-] and CRPS [m/s] of a scored reading against its cut's release-time
+    ensemble: the predictor's, when it gives them, else from the ensemble it kept
+    (:func:`~hump_predictor.service.metrics.reading_scores`); NaN without one."""
+    given = (getattr(outcome, "pit", math.nan), getattr(outcome, "crps_mps", math.nan))
+    if all(math.isfinite(v) for v in given) or kept is None:
+        return float(given[0]), float(given[1])
+    run = kept.run
+    return reading_scores(
+        run.speed_mps,
+        run.arrived,
+        run.chainage_m,
+        m.chainage_m,
+        m.speed_mps,
+        config.update.detector_sigma_mps,
+        reading_seed(config, m),
+    )
 
 
 def _day_of(stamp_s: float) -> str:
@@ -625,7 +788,8 @@ def survey_warnings(surveys: Sequence[RouteSurvey]) -> list[str]:
 
 @dataclass(frozen=True)
 class Comparison:
-    """Champion (the calibration in force) against challenger on the same blind runs."""
+    """Champion (the calibration in force) against challenger on the same blind runs: RMSE,
+    bias and MAE of (measured - P50) [m/s], P5-P95 coverage [-] and mean CRPS [m/s]."""
 
     champion_rmse_mps: float
     challenger_rmse_mps: float
@@ -633,31 +797,50 @@ class Comparison:
     challenger_coverage: float
     swap: bool
     reason: str
+    champion_crps_mps: float = math.nan
+    challenger_crps_mps: float = math.nan
+    champion_bias_mps: float = math.nan
+    challenger_bias_mps: float = math.nan
+    champion_mae_mps: float = math.nan
+    challenger_mae_mps: float = math.nan
 
 
 def compare(champion: Scored, challenger: Scored, target_coverage: float = 0.90) -> Comparison:
-    """Recommend the challenger only if it predicts better: a lower RMSE, and a P5-P95
+    """Recommend the challenger only if it predicts better: a lower mean CRPS (the proper
+    score of the whole distribution; the RMSE of P50 where a side has no CRPS), and a P5-P95
     coverage no further from ``target_coverage`` [-] than the champion's (+0.02)."""
 
-    def totals(scored: Scored) -> tuple[float, float]:
+    def totals(scored: Scored) -> tuple[float, float, float, float, float]:
         errors = np.array([r["error_mps"] for r in scored.rows])
         inside = np.array([r["inside"] for r in scored.rows])
+        crps = np.array([r.get("crps_mps", math.nan) for r in scored.rows], dtype=float)
+        crps = crps[np.isfinite(crps)]
         if errors.size == 0:
-            return math.nan, math.nan
-        return float(np.sqrt(np.mean(errors**2))), float(inside.mean())
+            return math.nan, math.nan, math.nan, math.nan, math.nan
+        return (
+            float(np.sqrt(np.mean(errors**2))),
+            float(inside.mean()),
+            float(crps.mean()) if crps.size else math.nan,
+            float(errors.mean()),
+            float(np.abs(errors).mean()),
+        )
 
-    rmse_a, cov_a = totals(champion)
-    rmse_b, cov_b = totals(challenger)
-    better = rmse_b < rmse_a
+    rmse_a, cov_a, crps_a, bias_a, mae_a = totals(champion)
+    rmse_b, cov_b, crps_b, bias_b, mae_b = totals(challenger)
+    by_crps = math.isfinite(crps_a) and math.isfinite(crps_b)
+    score, score_a, score_b = ("CRPS", crps_a, crps_b) if by_crps else ("RMSE", rmse_a, rmse_b)
+    better = score_b < score_a
     calibrated = abs(cov_b - target_coverage) <= abs(cov_a - target_coverage) + 0.02
     swap = bool(better and calibrated)
     if swap:
-        reason = f"challenger RMSE {rmse_b:.4f} < {rmse_a:.4f} m/s, coverage {cov_b:.0%}"
+        reason = f"challenger {score} {score_b:.4f} < {score_a:.4f} m/s, coverage {cov_b:.0%}"
     elif not better:
-        reason = f"challenger RMSE {rmse_b:.4f} m/s is not below the champion's {rmse_a:.4f}"
+        reason = f"challenger {score} {score_b:.4f} m/s is not below the champion's {score_a:.4f}"
     else:
         reason = (
             f"challenger coverage {cov_b:.0%} is further from {target_coverage:.0%} "
             f"than the champion's {cov_a:.0%}"
         )
-    return Comparison(rmse_a, rmse_b, cov_a, cov_b, swap, reason)
+    return Comparison(
+        rmse_a, rmse_b, cov_a, cov_b, swap, reason, crps_a, crps_b, bias_a, bias_b, mae_a, mae_b
+    )

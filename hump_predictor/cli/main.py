@@ -16,7 +16,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from hump_predictor.checks import EXIT_INPUT_ERROR, InputError
-from hump_predictor.cli import live, paper, recorded
+from hump_predictor.cli import closed_loop, dashboard, keys, live, paper, recorded
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,6 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
         live.add_record,
         recorded.add_replay,
         paper.add_figures,
+        closed_loop.add_closed_loop,
+        dashboard.add_dashboard,
+        keys.add_keys,
     ):
         add(sub)
     return parser

@@ -4,36 +4,43 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 from pathlib import Path
 
 from hump_predictor.bags.records import STORAGES
 from hump_predictor.checks import InputError
 from hump_predictor.cli import live
-from hump_predictor.params.config import PredictorConfig, load_yard, parameters_from_file
+from hump_predictor.params.config import (
+    PredictorConfig,
+    load_yard,
+    parameters_from_file,
+    with_calibration_file,
+)
 from hump_predictor.params.declarations import defaults
-from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 from hump_predictor.synthetic.days import DEFAULT_START_S
 from hump_predictor.synthetic.generator import SEASONS
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from hump_predictor.bags.reader import read_bag
-    from hump_predictor.calibration import coasting
+    from hump_predictor.calibration import coasting, fleet
+    from hump_predictor.calibration.scorecard import scorecard, scorecard_figure, scorecard_lines
     from hump_predictor.paper.figures import calibration_figures
     from hump_predictor.params.season import load_season_file, write_season_file
 
     config = (
-        PredictorConfig.from_parameters(parameters_from_file(args.params))
+        PredictorConfig.from_parameters(with_calibration_file(parameters_from_file(args.params)))
         if args.params
         else PredictorConfig.from_parameters(defaults())
     )
-    events = [
-        value
-        for path in args.bags
-        for _, _, value in read_bag(path, required=("release", "measured_speed"))
-        if isinstance(value, WindSample | Release | Measurement | Occupancy)  # no envelopes
-    ]
-    runs = coasting.runs_from_events(events, config, season=args.season)
+    # Each bag's runs and their identification: one task per bag (calibration.fleet).
+    task = functools.partial(fleet.identify_bag, config=config, season=args.season)
+    with fleet.cluster(args.scheduler, args.workers) as client:
+        per_bag = fleet.map_bags(task, list(args.bags), client)
+    runs = [run for bag_runs, _ in per_bag for run in bag_runs]
+    identified = {
+        id(run): fit for bag_runs, fits in per_bag for run, fit in zip(bag_runs, fits, strict=True)
+    }
+    events = [event for path in args.bags for event in fleet.bag_events(path)]
     lost = coasting.unrouted(runs, config)
     if lost:
         print(
@@ -45,7 +52,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     split = coasting.split_runs(runs, args.split, args.calibration_fraction, args.seed)
     calib = [r for r in runs if r.key in set(split.calibration_ids)]
     valid = [r for r in runs if r.key in set(split.validation_ids)]
-    fits, _ = coasting.fit_classes(calib, config)
+    fits, _ = coasting.fit_classes(calib, config, [identified[id(run)] for run in calib])
     if not fits:
         raise InputError(
             "bags",
@@ -81,10 +88,14 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         f"{len(runs)} runs: {len(calib)} calibrate, {len(valid)} kept blind "
         f"(split by {split.by}, seed {split.seed}; recorded in the season files)"
     )
+    print(" class f_eq: mean +/- its SE, true spread +/- its SE (identification noise removed)")
     for fit in fits:
         print(
             f"  {fit.season:8} {fit.loading:7} f_eq {fit.mean_permille:.3f} +/- "
-            f"{fit.std_permille:.3f} permille from {fit.runs} runs"
+            f"{fit.mean_se_permille:.3f}, spread {fit.std_permille:.3f} +/- "
+            f"{fit.std_se_permille:.3f} permille from {fit.runs} runs (raw spread "
+            f"{fit.raw_std_permille:.3f}, noise RMS {fit.noise_rms_permille:.3f}; predicted "
+            f"with {fit.predictive_std_permille:.3f})"
         )
     print("Blind validation (measured - predicted P50):")
     for title, keys in (
@@ -98,6 +109,10 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
                 f"  {' '.join(f'{g:9}' for g in group)} n={m.count:4d} bias {m.bias_mps:+.3f} "
                 f"MAE {m.mae_mps:.3f} RMSE {m.rmse_mps:.3f} m/s, P5-P95 coverage {m.coverage:.0%}"
             )
+    card = scorecard(scored.rows)
+    print("Blind calibration of the P5-P95 band and of the whole ensemble:")
+    print("\n".join(scorecard_lines(card)))
+    scorecard_figure(card, out)
     surveys = coasting.route_surveys(calib, config)
     print(
         "Survey check per route (f_eq the speeds imply beyond the route's last switch minus "
@@ -119,6 +134,14 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
                 "champion there"
             )
         verdict = coasting.compare(coasting.validate(valid, config, champion, events), scored)
+        for side in ("champion", "challenger"):
+            print(
+                f"  {side:10} CRPS {getattr(verdict, f'{side}_crps_mps'):.4f} "
+                f"bias {getattr(verdict, f'{side}_bias_mps'):+.4f} "
+                f"MAE {getattr(verdict, f'{side}_mae_mps'):.4f} "
+                f"RMSE {getattr(verdict, f'{side}_rmse_mps'):.4f} m/s, "
+                f"coverage {getattr(verdict, f'{side}_coverage'):.1%}"
+            )
         print(f"champion/challenger: {'SWAP' if verdict.swap else 'KEEP'} - {verdict.reason}")
     print(f"wrote {out}/season_*.yaml, validation.csv and validation_*.png")
     return 0
@@ -129,9 +152,33 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from hump_predictor.bags.replay import run_offline
 
     options = replay_parser().parse_args(args.rest)
+    fleet_flags = options.bags or options.workers is not None or options.scheduler is not None
+    if options.offline and fleet_flags:
+        return _replay_fleet(options)
+    if fleet_flags:
+        raise InputError(
+            "--offline", False, "-", "--offline with several bags, --workers or --scheduler"
+        )
     if options.offline:
         return run_offline(options)  # pure: no ROS loaded
     return live.replay(options)
+
+
+def _replay_fleet(options: argparse.Namespace) -> int:
+    """``replay --offline`` of one or more bags, each as its own Dask task."""
+    from hump_predictor.bags.replay import summary_text
+    from hump_predictor.calibration import fleet
+
+    if options.out is not None:
+        raise InputError("--out", options.out, "-", "no --out with several bags or a cluster")
+    if options.csv is not None and not Path(options.csv).is_dir():
+        raise InputError("--csv", options.csv, "-", "an existing directory (one CSV per bag)")
+    bags = [options.bag, *options.bags]
+    with fleet.cluster(options.scheduler, options.workers) as client:
+        results = fleet.replay_bags(bags, options.params, client, options.csv)
+    for bag, result in zip(bags, results, strict=True):
+        print(f"{bag}:\n{summary_text(result)}")
+    return 0
 
 
 def _cmd_synth(args: argparse.Namespace) -> int:
@@ -209,7 +256,24 @@ def add_calibrate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
         help="season files in force, compared with the new ones on the blind runs",
     )
     p.add_argument("--out", required=True, help="output directory")
+    add_cluster_options(p)
     p.set_defaults(func=_cmd_calibrate)
+
+
+def add_cluster_options(p: argparse.ArgumentParser) -> None:
+    """``--scheduler`` and ``--workers``: run the per-bag work as Dask tasks."""
+    group = p.add_mutually_exclusive_group()
+    group.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run each bag's work as a task on this Dask scheduler (e.g. tcp://10.0.0.5:8786)",
+    )
+    group.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="run each bag's work as a task on a local Dask cluster of N worker processes",
+    )
 
 
 def add_synth(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

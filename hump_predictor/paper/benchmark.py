@@ -13,8 +13,9 @@ DOP853 at rtol 1e-12.
 
 On the route tree, a release integrates only its own route: :func:`route_envelope` times the
 10,000-sample release envelope on the longest route of the default yard through the service
-(:meth:`~hump_predictor.service.predictor.Predictor.on_release`) and the same pieces as one
-plain :class:`~hump_predictor.physics.profile.Profile` integrated directly, side by side.
+(:meth:`~hump_predictor.service.predictor.Predictor.on_release`, with its exit-speed advice),
+the same pieces as one plain :class:`~hump_predictor.physics.profile.Profile` integrated
+directly with the same advisor, and the envelope alone at the fixed exit speeds, side by side.
 
 Figures are printed, never asserted: the machines are shared and noisy.
 """
@@ -34,12 +35,17 @@ from hump_predictor.paper.studies import table4_spec
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.arrays import FloatArray
-from hump_predictor.physics.dynamics import coefficients, integrate_distance, integrate_time
+from hump_predictor.physics.dynamics import (
+    SpeedCap,
+    coefficients,
+    integrate_distance,
+    integrate_time,
+)
 from hump_predictor.physics.inputs import Loading, ModelLevel, SampleSet
 from hump_predictor.physics.profile import Profile, default_yard, paper_profile
 from hump_predictor.service.events import Release
 from hump_predictor.service.predictor import Predictor
-from hump_predictor.service.routing import plan_cut
+from hump_predictor.service.routing import CutPlan, plan_cut
 from hump_predictor.uncertainty.ensemble import EnsembleSpec, run_ensemble, simulate, summarise
 
 MOVING_MPS = 0.3  # below this a cut is crawling to a stop; its error is reported apart
@@ -76,7 +82,10 @@ class RouteFigures(TypedDict):
     """The release envelope on one route of the yard, by the service and directly.
 
     Times are wall times of one envelope [ms]; ``ratio`` is service / direct [-];
-    ``max_p50_speed_difference_mps`` compares the two envelopes' P50 speeds [m/s].
+    ``max_p50_speed_difference_mps`` compares the two envelopes' P50 speeds [m/s] (both at
+    the same exit rules of the advisor); ``envelope_alone_ms`` is the same ensemble at the
+    fixed exit speeds without an advisor, and ``advice_ratio`` service / envelope alone
+    (medians) [-]: what the advice costs.
     """
 
     track: str
@@ -88,6 +97,8 @@ class RouteFigures(TypedDict):
     direct_ms: LatencyFigures
     ratio: float
     max_p50_speed_difference_mps: float
+    envelope_alone_ms: LatencyFigures
+    advice_ratio: float
 
 
 class Benchmarks(TypedDict):
@@ -227,16 +238,22 @@ def envelope_latency(
 
 
 def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
-    """The release envelope on the longest route of the default yard, two ways, interleaved.
+    """The release envelope on the longest route of the default yard, three ways, interleaved.
 
-    ``service``: :meth:`Predictor.on_release` of a loaded cut to that track, on the node's
-    defaults (admission, wind, the cut's plan from the track fill, its ensemble over the route
-    only, percentiles, decisions, the guard), one fresh predictor per repetition, so every
-    release finds the same free length.  ``direct``: the same pieces, report points and
-    retarder caps as one plain Profile: the release's input distributions
-    (:meth:`Predictor.spec_for`), sampled, integrated and summarised
-    (:func:`~hump_predictor.uncertainty.ensemble.simulate`, then
-    :func:`~hump_predictor.uncertainty.ensemble.summarise`) with the same seed.
+    ``service``: :meth:`Predictor.on_release` of a loaded cut to that track on the node's
+    defaults, which advise every retarder's exit speed (``decision.advice_policy`` =
+    ``highest``): admission, wind, the cut's plan from the track fill, its ensemble over the
+    route only with the advisor's exit rules, percentiles, advice, decisions, the guard; one
+    fresh predictor per repetition, so every release finds the same free length.
+    ``direct``: the same pieces as one plain Profile: the release's input distributions
+    (:meth:`Predictor.spec_for`), sampled and integrated with the same
+    :class:`~hump_predictor.service.advice.Advisor`'s exit rules
+    (:func:`~hump_predictor.uncertainty.ensemble.simulate`), then summarised
+    (:func:`~hump_predictor.uncertainty.ensemble.summarise`) with the same seed: like with
+    like, so ``max_p50_speed_difference_mps`` is the service's own error.
+    ``envelope_alone``: the same ensemble with the fixed exit speeds
+    (``decision.retarder_exit_speeds_mps`` as plain caps) and no advisor: the cost of the
+    advice is ``advice_ratio`` = service / envelope alone.
 
     Parameters
     ----------
@@ -245,10 +262,12 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
     repeat : int
         Envelopes timed each way, >= 1.
     """
+    from hump_predictor.service.advice import Advisor
+
     config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": samples})
     yard = config.yard
     track = max(yard.tracks, key=lambda t: yard.route(t).length_m)
-    service_s, direct_s = [], []
+    service_s, direct_s, alone_s = [], [], []
     difference = 0.0
     coupling_m, chainages = float("nan"), 0
     for i in range(repeat):
@@ -269,6 +288,20 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
         start = time.perf_counter()
         outcome = predictor.on_release(cut, stamp_s)
         service_s.append(time.perf_counter() - start)
+
+        def advised(
+            inputs: SampleSet, plan: CutPlan = plan, seed: tuple[int, int] = seed
+        ) -> dict[int, SpeedCap]:
+            advisor = Advisor(
+                plan,
+                inputs,
+                config.decision,
+                seed,
+                config.physics.gravity_mps2,
+                config.ensemble.step_m,
+            )
+            return advisor.caps()
+
         start = time.perf_counter()
         spec = predictor.spec_for(cut, wind)
         _, run = simulate(
@@ -277,11 +310,25 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
             samples,
             seed,
             step_m=config.ensemble.step_m,
-            speed_caps_mps=plan.speed_caps_mps,
+            speed_caps_mps=advised,
             gravity_mps2=config.physics.gravity_mps2,
+            wind_process=wind.process,
         )
         summary = summarise(plan.profile, run, None, (5.0, 50.0, 95.0), seed)
         direct_s.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        _, alone = simulate(
+            plan.profile,
+            spec,
+            samples,
+            seed,
+            step_m=config.ensemble.step_m,
+            speed_caps_mps=plan.speed_caps_mps,
+            gravity_mps2=config.physics.gravity_mps2,
+            wind_process=wind.process,
+        )
+        summarise(plan.profile, alone, None, (5.0, 50.0, 95.0), seed)
+        alone_s.append(time.perf_counter() - start)
         assert outcome.envelope is not None, outcome.problems or outcome.detail
         difference = max(
             difference,
@@ -289,6 +336,7 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
         )
         coupling_m, chainages = plan.coupling_chainage_m, len(plan.profile.chainages)
     service, direct = _latency(np.asarray(service_s)), _latency(np.asarray(direct_s))
+    envelope_alone = _latency(np.asarray(alone_s))
     return {
         "track": track,
         "route_length_m": yard.route(track).length_m,
@@ -299,6 +347,8 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
         "direct_ms": direct,
         "ratio": service["median"] / direct["median"],
         "max_p50_speed_difference_mps": difference,
+        "envelope_alone_ms": envelope_alone,
+        "advice_ratio": service["median"] / envelope_alone["median"],
     }
 
 
@@ -396,12 +446,16 @@ def format_benchmarks(data: Benchmarks) -> str:
         f"{route['samples']:,}-sample release envelope on track {route['track']} of the "
         f"default yard (route {route['route_length_m']:.0f} m, coupling point at "
         f"{route['coupling_chainage_m']:.1f} m, {route['chainages']} chainages):",
-        f"  {'service (Predictor.on_release)':38} median {service['median']:6.1f} ms, "
+        f"  {'service with advice (on_release)':38} median {service['median']:6.1f} ms, "
         f"p90 {service['p90']:6.1f} ms",
-        f"  {'same pieces as one plain Profile':38} median {direct['median']:6.1f} ms, "
+        f"  {'same pieces, same advisor, one Profile':38} median {direct['median']:6.1f} ms, "
         f"p90 {direct['p90']:6.1f} ms",
+        f"  {'envelope alone (fixed exit speeds)':38} median "
+        f"{route['envelope_alone_ms']['median']:6.1f} ms, p90 "
+        f"{route['envelope_alone_ms']['p90']:6.1f} ms",
         f"  service / direct: {route['ratio']:.3f} (medians); P50 speeds differ by at most "
-        f"{route['max_p50_speed_difference_mps']:.1e} m/s",
+        f"{route['max_p50_speed_difference_mps']:.1e} m/s; with advice / envelope alone: "
+        f"{route['advice_ratio']:.2f}",
     ]
     lines.append(
         "peak RSS of a 100,000-sample ensemble with rank correlations: "

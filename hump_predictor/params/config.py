@@ -17,10 +17,17 @@ from pathlib import Path
 from types import MappingProxyType
 
 from hump_predictor.checks import InputError, finite, in_range, permille, read_yaml
-from hump_predictor.params.declarations import Kind, ParameterSpec, ParameterValue, parameter_table
+from hump_predictor.params.declarations import (
+    DEFAULT_SEASONS,
+    Kind,
+    ParameterSpec,
+    ParameterValue,
+    parameter_table,
+)
 from hump_predictor.params.season import (
     SeasonCalibration,
     check_season_name,
+    load_season_file,
     season_from_parameters,
 )
 from hump_predictor.physics.profile import Profile
@@ -111,6 +118,10 @@ class WindConfig:
         Smallest standard deviation of the sampled track wind [m/s].
     gust_factor : float
         Share of the mean gust excess added as wind spread [-].
+    process_window_s : float
+        Samples that set the wind's fluctuation during the roll [s]; 0 = constant wind.
+    process_max_time_s : float
+        Longest correlation time of that fluctuation [s].
     fallback : TruncatedNormal
         Track wind [m/s] assumed when wind is stale or missing: ``wind.fallback_mean_mps``,
         ``wind.fallback_sigma_mps``, truncated to +/- ``wind.fallback_limit_mps``.
@@ -121,6 +132,8 @@ class WindConfig:
     future_tolerance_s: float
     sigma_floor_mps: float
     gust_factor: float
+    process_window_s: float
+    process_max_time_s: float
     fallback: TruncatedNormal
 
 
@@ -162,6 +175,18 @@ class DecisionConfig:
         Time to throw a parting switch between two cuts [s].
     min_headway_s : float
         CATCH_UP_RISK below this P5 time gap [s].
+    retarder_min_exit_speed_mps, retarder_max_exit_speed_mps : dict of BrakingPosition to float
+        The range of exit speeds each braking position is advised [m/s].
+    retarder_energy_capacity_j : dict of BrakingPosition to float
+        Energy a retarder can remove from one cut [J].
+    retarder_control_sigma_mps : dict of BrakingPosition to float
+        Standard deviation of the exit speed about the advice [m/s].
+    max_cannot_reach_probability : float
+        RETARDER_CANNOT_REACH threshold [-].
+    advice_policy : str
+        ``highest``, ``middle``, ``lowest`` or ``fixed``.
+    empty_window_policy : str
+        ``protect_coupling`` or ``avoid_stall``.
     """
 
     max_coupling_speed_mps: float
@@ -171,6 +196,13 @@ class DecisionConfig:
     retarder_exit_speeds_mps: dict[BrakingPosition, float]
     switch_throw_time_s: float
     min_headway_s: float
+    retarder_min_exit_speed_mps: dict[BrakingPosition, float]
+    retarder_max_exit_speed_mps: dict[BrakingPosition, float]
+    retarder_energy_capacity_j: dict[BrakingPosition, float]
+    retarder_control_sigma_mps: dict[BrakingPosition, float]
+    max_cannot_reach_probability: float
+    advice_policy: str
+    empty_window_policy: str
 
 
 @dataclass(frozen=True)
@@ -187,12 +219,21 @@ class TrackConfig:
         Age of an occupancy report after which the track's fill is stale [s].
     unknown_free_share : float
         Share of a track assumed free before any report [-].
+    coupling_sigma_m : float
+        Prior standard deviation of the coupling chainage about the predicted one [m].
+    coupling_prior_readings : int
+        Weight of that prior, in coupling readings [-].
+    coupling_error_window : int
+        Coupling readings whose errors are kept [-].
     """
 
     safety_margin_m: float
     wagon_length_m: float
     stale_after_s: float
     unknown_free_share: float
+    coupling_sigma_m: float
+    coupling_prior_readings: int
+    coupling_error_window: int
 
 
 @dataclass(frozen=True)
@@ -205,10 +246,16 @@ class UpdateConfig:
         Publish an updated envelope after each measured speed.
     detector_sigma_mps : float
         Standard deviation of a detector's speed error [m/s].
+    model_sigma_mps : float
+        Standard deviation of the model's own error at a detector [m/s].
+    resistance_jitter : float
+        Kernel share of the posterior f_eq spread that jitters each resampled f_eq [-].
     """
 
     enabled: bool
     detector_sigma_mps: float
+    model_sigma_mps: float
+    resistance_jitter: float
 
 
 @dataclass(frozen=True)
@@ -242,6 +289,45 @@ class CalibrationConfig:
 
 
 @dataclass(frozen=True)
+class SecurityConfig:
+    """Authenticated messages (``security.*``).
+
+    Attributes
+    ----------
+    require_authentication : bool
+        Refuse input messages without an authentication code.
+    trusted_keys_file : str
+        Path of the trusted-keys file; empty = none.
+    signing_key_file : str
+        Path of the node's signing key file; empty = envelopes unauthenticated.
+    max_age_s : float
+        Refuse event messages stamped longer ago than this [s]; 0 = no limit.
+    future_tolerance_s : float
+        Refuse messages stamped further ahead than this [s].
+    """
+
+    require_authentication: bool
+    trusted_keys_file: str
+    signing_key_file: str
+    max_age_s: float
+    future_tolerance_s: float
+
+
+@dataclass(frozen=True)
+class LifecycleConfig:
+    """Who drives the lifecycle node (``lifecycle.*``).
+
+    Attributes
+    ----------
+    external_control : bool
+        Accept transitions asked for through the change_state service; False: only
+        autostart and SIGINT/SIGTERM drive the node (it then needs ``autostart``).
+    """
+
+    external_control: bool
+
+
+@dataclass(frozen=True)
 class PredictorConfig:
     """Everything the predictor needs, validated.
 
@@ -253,7 +339,8 @@ class PredictorConfig:
         Direction of motion, clockwise from true north [deg].
     autostart : bool
         The node configures and activates itself at start-up.
-    physics, vehicle, ensemble, wind, release, decision, track, update, calibration
+    physics, vehicle, ensemble, wind, release, decision, track, update, calibration, security,
+    lifecycle
         One typed group per parameter group.
     values : mapping of str to value
         The dotted parameter values it was built from, for the node's parameter services
@@ -272,6 +359,8 @@ class PredictorConfig:
     track: TrackConfig
     update: UpdateConfig
     calibration: CalibrationConfig
+    security: SecurityConfig
+    lifecycle: LifecycleConfig
     values: Mapping[str, ParameterValue]
 
     @classmethod
@@ -318,6 +407,14 @@ class PredictorConfig:
             raise InputError(
                 "release.max_age_s", release.max_age_s, "s", "0 (no age limit) or at least 1 s"
             )
+        if not v.flag("lifecycle.external_control") and not v.flag("autostart"):
+            # nothing could ever configure the node
+            raise InputError(
+                "lifecycle.external_control",
+                False,
+                "-",
+                "true, or autostart true (without external control only autostart starts it)",
+            )
         return cls(
             yard=yard,
             track_bearing_deg=v.number("track_bearing_deg"),
@@ -347,12 +444,19 @@ class PredictorConfig:
                 wagon_length_m=v.number("track.wagon_length_m"),
                 stale_after_s=v.number("track.stale_after_s"),
                 unknown_free_share=v.number("track.unknown_free_share"),
+                coupling_sigma_m=v.number("track.coupling_sigma_m"),
+                coupling_prior_readings=v.integer("track.coupling_prior_readings"),
+                coupling_error_window=v.integer("track.coupling_error_window"),
             ),
             update=UpdateConfig(
                 enabled=v.flag("update.enabled"),
                 detector_sigma_mps=v.number("update.detector_sigma_mps"),
+                model_sigma_mps=v.number("update.model_sigma_mps"),
+                resistance_jitter=v.number("update.resistance_jitter"),
             ),
             calibration=calibration,
+            security=_security(v),
+            lifecycle=LifecycleConfig(external_control=v.flag("lifecycle.external_control")),
             values=MappingProxyType(v.values),
         )
 
@@ -474,6 +578,43 @@ def _number(spec: ParameterSpec, field: str, value: object) -> float:
     return in_range(field, number, spec.unit, spec.low, spec.high)
 
 
+def with_calibration_file(values: Mapping[str, object]) -> dict[str, object]:
+    """Start-up parameter values with the season file named by ``calibration.file`` in force.
+
+    The file (as ``hump-predictor calibrate`` writes it) is read and validated; its season
+    must be one of ``calibration.seasons``, and its values replace that season's
+    ``calibration.<season>.*`` values (the active season stays the one configured).  An
+    empty ``calibration.file`` changes nothing.  The node and ``replay --offline --params``
+    call this once, at start-up; at run time an unlocked node loads a file through
+    ``set_parameters``.  Raises InputError naming ``calibration.file`` (and the file's
+    field that is wrong).
+    """
+    out = dict(values)
+    path = out.get("calibration.file", "")
+    if path == "":
+        return out
+    if not isinstance(path, str):
+        raise InputError("calibration.file", path, "-", "the path of a season calibration YAML")
+    try:
+        calibration = load_season_file(path)
+    except InputError as err:
+        if err.field == "calibration.file":
+            raise
+        where = f"calibration.file {path!r}: {err.field}"
+        raise InputError(where, err.value, err.unit, err.expected) from None
+    seasons = _seasons(out.get("calibration.seasons", list(DEFAULT_SEASONS)))
+    if calibration.season not in seasons:
+        raise InputError(
+            "calibration.file",
+            path,
+            "file",
+            f"a season file of one of the calibrated seasons {seasons} "
+            f"(the file is for {calibration.season!r})",
+        )
+    out.update(calibration.as_parameters())
+    return out
+
+
 def load_yard(path: str) -> Yard:
     """The yard of ``yard.file``: the embedded default yard when ``path`` is empty.
 
@@ -497,28 +638,79 @@ def _wind(v: _Checked) -> WindConfig:
         future_tolerance_s=v.number("wind.future_tolerance_s"),
         sigma_floor_mps=v.number("wind.sigma_floor_mps"),
         gust_factor=v.number("wind.gust_factor"),
+        process_window_s=v.number("wind.process_window_s"),
+        process_max_time_s=v.number("wind.process_max_time_s"),
         fallback=fallback,
     )
 
 
+def _security(v: _Checked) -> SecurityConfig:
+    # the key files are read (and their modes checked) where they are used: the node at
+    # start-up (hump_predictor.ros.node), the tools from their options
+    return SecurityConfig(
+        require_authentication=v.flag("security.require_authentication"),
+        trusted_keys_file=v.text("security.trusted_keys_file"),
+        signing_key_file=v.text("security.signing_key_file"),
+        max_age_s=v.number("security.max_age_s"),
+        future_tolerance_s=v.number("security.future_tolerance_s"),
+    )
+
+
+ADVICE_POLICIES = ("highest", "middle", "lowest", "fixed")
+EMPTY_WINDOW_POLICIES = ("protect_coupling", "avoid_stall")
+
+
 def _decision(v: _Checked) -> DecisionConfig:
-    exits = v.numbers("decision.retarder_exit_speeds_mps")
     positions = list(BrakingPosition)
-    if len(exits) != len(positions):
-        raise InputError(
-            "decision.retarder_exit_speeds_mps",
-            list(exits),
-            "m/s",
-            f"one exit speed per braking position {[p.value for p in positions]}",
-        )
+
+    def per_position(name: str, unit: str, what: str) -> dict[BrakingPosition, float]:
+        values = v.numbers(name)
+        if len(values) != len(positions):
+            raise InputError(
+                name,
+                list(values),
+                unit,
+                f"one {what} per braking position {[p.value for p in positions]}",
+            )
+        return dict(zip(positions, values, strict=True))
+
+    low = per_position("decision.retarder_min_exit_speed_mps", "m/s", "exit speed")
+    high = per_position("decision.retarder_max_exit_speed_mps", "m/s", "exit speed")
+    for position in positions:
+        if low[position] > high[position]:
+            raise InputError(
+                "decision.retarder_min_exit_speed_mps",
+                list(low.values()),
+                "m/s",
+                f"at most decision.retarder_max_exit_speed_mps {list(high.values())}",
+            )
+    for name, allowed in (
+        ("decision.advice_policy", ADVICE_POLICIES),
+        ("decision.empty_window_policy", EMPTY_WINDOW_POLICIES),
+    ):
+        if v.text(name) not in allowed:
+            raise InputError(name, v.text(name), "-", f"one of {list(allowed)}")
     return DecisionConfig(
         max_coupling_speed_mps=v.number("decision.max_coupling_speed_mps"),
         max_overspeed_probability=v.number("decision.max_overspeed_probability"),
         max_stall_probability=v.number("decision.max_stall_probability"),
         min_arrival_probability=v.number("decision.min_arrival_probability"),
-        retarder_exit_speeds_mps=dict(zip(positions, exits, strict=True)),
+        retarder_exit_speeds_mps=per_position(
+            "decision.retarder_exit_speeds_mps", "m/s", "exit speed"
+        ),
         switch_throw_time_s=v.number("decision.switch_throw_time_s"),
         min_headway_s=v.number("decision.min_headway_s"),
+        retarder_min_exit_speed_mps=low,
+        retarder_max_exit_speed_mps=high,
+        retarder_energy_capacity_j=per_position(
+            "decision.retarder_energy_capacity_j", "J", "energy capacity"
+        ),
+        retarder_control_sigma_mps=per_position(
+            "decision.retarder_control_sigma_mps", "m/s", "control error"
+        ),
+        max_cannot_reach_probability=v.number("decision.max_cannot_reach_probability"),
+        advice_policy=v.text("decision.advice_policy"),
+        empty_window_policy=v.text("decision.empty_window_policy"),
     )
 
 

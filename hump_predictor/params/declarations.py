@@ -128,6 +128,10 @@ GROUPS = {
     "headway.",
     "track": "Track fill: where each cut couples, between occupancy reports.",
     "update": "Online rollability update: a measured speed refines the cut's prediction ahead.",
+    "lifecycle": "Who may drive the lifecycle node's transitions.",
+    "security": 'Authenticated messages (EN 50159; README "Security"): key files, the time '
+    "window,\nand the explicit mode that accepts unauthenticated messages. All read-only: the "
+    "parameter\nservices are open to anyone on the DDS domain.",
     "calibration": "Seasonal resistance calibration. Locked by default: anyone on the DDS "
     "domain can call\nset_parameters (docs/security.md). With locked: false, update it at "
     "runtime with\nset_parameters: switch calibration.active_season, replace one season's "
@@ -170,6 +174,17 @@ def _static() -> list[ParameterSpec]:
             True,
             "-",
             "Configure and activate the lifecycle node at start-up, without a lifecycle manager",
+            read_only=True,
+        ),
+        p(
+            "lifecycle.external_control",
+            _B,
+            True,
+            "-",
+            "Accept lifecycle transitions asked for through the node's change_state service "
+            "(anyone on the DDS domain can call it); false: every external transition is "
+            "refused and counted (lifecycle_refused in the security diagnostics), and only "
+            "autostart and SIGINT/SIGTERM drive the node, so it needs autostart: true",
             read_only=True,
         ),
         # -- physical constants --
@@ -305,6 +320,27 @@ def _static() -> list[ParameterSpec]:
             2.0,
         ),
         p(
+            "wind.process_window_s",
+            _F,
+            300.0,
+            "s",
+            "Anemometer samples whose along-track variance and autocorrelation set the wind's "
+            "fluctuation during the roll (an Ornstein-Uhlenbeck process per sample); 0 = a "
+            "constant wind per sample",
+            0.0,
+            3600.0,
+        ),
+        p(
+            "wind.process_max_time_s",
+            _F,
+            120.0,
+            "s",
+            "Longest correlation time the wind's fluctuation is given (a longer one is the "
+            "constant part's)",
+            1.0,
+            3600.0,
+        ),
+        p(
             "wind.fallback_mean_mps",
             _F,
             0.0,
@@ -437,6 +473,76 @@ def _static() -> list[ParameterSpec]:
             0.0,
             600.0,
         ),
+        p(
+            "decision.retarder_min_exit_speed_mps",
+            _FA,
+            [1.0, 1.0, 0.5],
+            "m/s",
+            "Lowest exit speed each braking position (master, group, track) can hold a cut "
+            "to without stopping it: the advised exit-speed window starts there at the lowest",
+            0.0,
+            15.0,
+        ),
+        p(
+            "decision.retarder_max_exit_speed_mps",
+            _FA,
+            [6.0, 5.0, 4.0],
+            "m/s",
+            "Highest exit speed each braking position (master, group, track) is advised: the "
+            "window ends there at the highest (a retarder never accelerates a cut)",
+            0.3,
+            15.0,
+        ),
+        p(
+            "decision.retarder_energy_capacity_j",
+            _FA,
+            [1.5e6, 1.2e6, 0.8e6],
+            "J",
+            "Energy a retarder of each braking position (master, group, track) can remove "
+            "from one cut, rotating share included; a cut it cannot bring down to the advice "
+            "leaves faster, and the retarder before it is advised so that this rarely happens",
+            0.0,
+            1e8,
+        ),
+        p(
+            "decision.retarder_control_sigma_mps",
+            _FA,
+            [0.2, 0.15, 0.1],
+            "m/s",
+            "Standard deviation of each braking position's (master, group, track) exit speed "
+            "about the advised one: the windows and the downstream predictions include it",
+            0.0,
+            2.0,
+        ),
+        p(
+            "decision.max_cannot_reach_probability",
+            _F,
+            0.1,
+            "-",
+            "RETARDER_CANNOT_REACH when P(entry speed < advised exit speed) exceeds this at a "
+            "retarder; also the share of cuts an earlier retarder may leave unable to reach "
+            "the later retarder's window, or faster than it can brake to its window",
+            0.0,
+            1.0,
+        ),
+        p(
+            "decision.advice_policy",
+            _S,
+            "highest",
+            "-",
+            "Advised exit speed inside a feasible window: highest (throughput: the highest "
+            "speed meeting the overspeed bound that the cut reaches), middle, lowest, or fixed "
+            "(decision.retarder_exit_speeds_mps, the baseline without advice)",
+        ),
+        p(
+            "decision.empty_window_policy",
+            _S,
+            "protect_coupling",
+            "-",
+            "Advised exit speed where no speed meets both bounds (NO_FEASIBLE_EXIT_SPEED): "
+            "protect_coupling (the window's upper end, the overspeed bound) or avoid_stall "
+            "(its lower end, the stall bound)",
+        ),
         # -- track fill --
         p(
             "track.safety_margin_m",
@@ -476,6 +582,38 @@ def _static() -> list[ParameterSpec]:
             0.0,
             1.0,
         ),
+        p(
+            "track.coupling_sigma_m",
+            _F,
+            10.0,
+            "m",
+            "Prior standard deviation of where a cut couples about its predicted coupling "
+            "point (the track fill estimate's error): each sample couples at its own offset, "
+            "so the coupling-point speeds, times and arrival carry it; the coupling readings "
+            "(detector coupling_point, at the chainage where the cut coupled) refine it",
+            0.0,
+            500.0,
+        ),
+        p(
+            "track.coupling_prior_readings",
+            _I,
+            10,
+            "-",
+            "Weight of track.coupling_sigma_m, in coupling readings: the offsets' mean and "
+            "spread move from the prior to the readings' as readings come",
+            0,
+            100_000,
+        ),
+        p(
+            "track.coupling_error_window",
+            _I,
+            200,
+            "-",
+            "Latest coupling readings whose error (the coupling chainage read less the "
+            "predicted one) sets the offsets' mean and spread",
+            1,
+            100_000,
+        ),
         # -- online rollability update --
         p(
             "update.enabled",
@@ -493,6 +631,79 @@ def _static() -> list[ParameterSpec]:
             "Standard deviation of a detector's speed error, the likelihood of the update",
             0.005,
             2.0,
+        ),
+        p(
+            "update.model_sigma_mps",
+            _F,
+            0.05,
+            "m/s",
+            "Standard deviation of the model's own error at a detector, which no sample "
+            "represents: added in quadrature to the detector's error in the likelihood, and "
+            "kept in the speed the posterior rolls on from",
+            0.0,
+            2.0,
+        ),
+        p(
+            "update.resistance_jitter",
+            _F,
+            0.2,
+            "-",
+            "Kernel share of the posterior f_eq spread by which each resampled f_eq is "
+            "jittered (mean and variance kept), so duplicated samples part",
+            0.0,
+            0.9,
+        ),
+        # -- security --
+        p(
+            "security.require_authentication",
+            _B,
+            True,
+            "-",
+            "Refuse every input message without an authentication code; false is the explicit "
+            "mode that accepts them (the node says so with a WARN diagnostic)",
+            read_only=True,
+        ),
+        p(
+            "security.trusted_keys_file",
+            _S,
+            "",
+            "-",
+            "Path of the trusted-keys file: the public keys of the sources whose messages the "
+            "node accepts (hump-predictor keys); must not be writable by group or others; "
+            "empty = none (only with require_authentication false)",
+            read_only=True,
+        ),
+        p(
+            "security.signing_key_file",
+            _S,
+            "",
+            "-",
+            "Path of the node's own signing key file, which signs every envelope (hump-predictor "
+            "keys); must be readable by its owner only (mode 600); empty = envelopes "
+            "unauthenticated (only with require_authentication false)",
+            read_only=True,
+        ),
+        p(
+            "security.max_age_s",
+            _F,
+            120.0,
+            "s",
+            "An authenticated release or speed measurement stamped longer than this before it "
+            "is received is refused (stale); occupancy is a state, and old wind is flagged "
+            "WIND_STALE; 0 = no limit, for replaying recorded days to a live node",
+            0.0,
+            86_400.0,
+            read_only=True,
+        ),
+        p(
+            "security.future_tolerance_s",
+            _F,
+            5.0,
+            "s",
+            "An authenticated message stamped further than this in the future is refused (future)",
+            0.0,
+            600.0,
+            read_only=True,
         ),
         # -- calibration --
         p(
@@ -525,8 +736,9 @@ def _static() -> list[ParameterSpec]:
             _S,
             "",
             "-",
-            "Path of a season calibration YAML to load now (see config/season_example.yaml); "
-            "empty = none",
+            "Path of a season calibration YAML (see config/season_example.yaml), put in force "
+            "for its season at start-up (a bad file: exit 2) and, on an unlocked node, when "
+            "set at run time; empty = none",
         ),
         p(
             "calibration.unknown_loaded_share",

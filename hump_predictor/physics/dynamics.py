@@ -29,8 +29,9 @@ Methods
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -58,6 +59,12 @@ DEFAULT_MAX_TIME_S = 3600.0
 # The first steps after release are graded, h_max / 2**k, so the drag term,
 # which is not smooth in w at v -> 0, is resolved while v is small.
 _START_GRADING = (16, 8, 4, 2)
+
+# A retarder's exit: one speed [m/s] for every sample, or a rule that gives each sample's
+# exit speed [m/s] from its entry speed [m/s] and time since release [s] (shape (n,), NaN
+# for a sample that has stopped), never above the entry speed: the advice (service.advice)
+# chooses it from the entry speeds.
+SpeedCap = float | Callable[[FloatArray, FloatArray], FloatArray]
 
 
 @dataclass(frozen=True)
@@ -152,6 +159,27 @@ def acceleration(
     return a_static - drag * relative * np.abs(relative)
 
 
+class WindPath(Protocol):
+    """A track wind that changes during the roll, sample by sample.
+
+    The accurate method holds the wind constant over each grid step; after a step it asks
+    for the wind of the next one, given the time each sample took.
+    """
+
+    def initial(self) -> FloatArray:
+        """The wind over the first step [m/s], positive = tailwind, shape (n,)."""
+        ...
+
+    def advance(self, wind_mps: FloatArray, time_s: FloatArray, dt_s: FloatArray) -> FloatArray:
+        """The wind over the next step [m/s], shape (n,).
+
+        ``wind_mps`` is the wind over the step just taken [m/s], ``time_s`` the time since
+        release reached [s] and ``dt_s`` the step's time [s] (0 for a stopped sample), all
+        shape (n,).
+        """
+        ...
+
+
 @dataclass(frozen=True)
 class History:
     """States along the run, one column per grid node or time step.
@@ -163,12 +191,16 @@ class History:
         that has stopped keeps its last state.  Speed and acceleration are in the
         integrated state's precision (float32 from the accurate method by default),
         time and position in float64.
+    wind_mps : ndarray, shape (n, n_nodes), or None
+        Track wind over the step that starts at each node [m/s] (the last node: the wind
+        there), when the run had a :class:`WindPath`.
     """
 
     time_s: FloatArray
     chainage_m: FloatArray
     speed_mps: StateArray
     acceleration_mps2: StateArray
+    wind_mps: StateArray | None = None
 
 
 @dataclass(frozen=True)
@@ -191,6 +223,10 @@ class EnsembleRun:
         Sample masses [kg], for the energies.
     history : History or None
         Full states, when requested.
+    wind_mps : ndarray, shape (n, k), or None
+        Track wind each sample met at each chainage [m/s] (the wind of the step that
+        follows it, NaN where it did not arrive), when the run had a :class:`WindPath`: the
+        state an onward run from that chainage continues from.
     """
 
     chainage_m: FloatArray
@@ -200,6 +236,7 @@ class EnsembleRun:
     stop_chainage_m: FloatArray
     mass_kg: FloatArray
     history: History | None = None
+    wind_mps: FloatArray | None = None
 
     @property
     def energy_j(self) -> FloatArray:
@@ -265,8 +302,9 @@ def integrate_distance(
     keep_history: bool = False,
     start_chainage_m: float = 0.0,
     start_time_s: float | FloatArray = 0.0,
-    speed_caps_mps: Mapping[int, float] | None = None,
+    speed_caps_mps: Mapping[int, SpeedCap] | None = None,
     state_dtype: type[np.floating] = STATE_DTYPE,
+    wind_path: WindPath | None = None,
 ) -> EnsembleRun:
     """Integrate all samples at once over the profile (the accurate method).
 
@@ -291,14 +329,21 @@ def integrate_distance(
         Must lie before the last report chainage.
     start_time_s : float or ndarray, shape (n,)
         Time since release at the start [s].
-    speed_caps_mps : mapping of int to float, optional
+    speed_caps_mps : mapping of int to SpeedCap, optional
         Retarders modelled as bringing a faster cut to a target speed: report
-        chainage index -> exit speed [m/s].  The speed reported at that
+        chainage index -> exit speed [m/s], or a rule giving each sample's exit
+        speed from its entry speed (:data:`SpeedCap`).  The speed reported at that
         chainage is the entry speed; the cut leaves it at min(v, cap).  A start
         at a retarder's chainage starts from its exit.
     state_dtype : numpy.float32 or numpy.float64
         Precision of the integrated state; see STATE_DTYPE.  float64 for
         references at fine steps.
+    wind_path : WindPath, optional
+        A wind that changes during the roll: constant over each grid step, the next step's
+        from :meth:`WindPath.advance` with each sample's time.  It replaces
+        ``samples.wind_mps``; without it each sample's wind is that constant (the result
+        is then exactly what it was before wind paths existed).  The run then records the
+        wind met at each chainage (``wind_mps``) and, with ``keep_history``, at each node.
 
     Returns
     -------
@@ -320,6 +365,9 @@ def integrate_distance(
     moving = np.ones(n, dtype=bool)
     drag = coef.drag.astype(state_dtype)
     wind = coef.wind_mps.astype(state_dtype)
+    if wind_path is not None:
+        wind = np.asarray(wind_path.initial(), dtype=state_dtype)
+    wind_out = np.full((n, k), np.nan) if wind_path is not None else None
     a_static = np.ascontiguousarray(coef.a_static.T, dtype=state_dtype)  # a row per section
 
     def accel(w: StateArray, a_static: StateArray) -> tuple[StateArray, StateArray]:
@@ -329,17 +377,22 @@ def integrate_distance(
     w = (samples.release_speed_mps**2).astype(state_dtype)
     t = np.broadcast_to(np.asarray(start_time_s, dtype=float), (n,)).copy()
     skipped_cols = int((~ahead).sum())
-    caps: dict[int, float] = {}  # output column -> exit speed [m/s]
+    caps: dict[int, SpeedCap] = {}  # output column -> exit speed [m/s] or its rule
     for index, cap in (speed_caps_mps or {}).items():
-        limit = in_range(f"speed_caps_mps[{index}]", cap, "m/s", 0.0, MAX_SPEED_MPS)
+        limit = (
+            cap
+            if callable(cap)
+            else in_range(f"speed_caps_mps[{index}]", cap, "m/s", 0.0, MAX_SPEED_MPS)
+        )
         if index >= skipped_cols:
             caps[index - skipped_cols] = limit
         elif profile.chainage_m[index] == nodes[0]:  # starting at a retarder: leave it
-            w = np.minimum(w, limit**2)
+            w = np.minimum(w, _exit_w(limit, w, t))
     v, a1 = accel(w, a_static[section[0]])
     hist: list[tuple[FloatArray, StateArray, StateArray]] = (
         [(t.copy(), v, a1)] if keep_history else []
     )
+    winds = [wind] if keep_history and wind_path is not None else []
     current = section[0]
     a_sec = a_static[current]
     out_col = 0
@@ -385,11 +438,19 @@ def integrate_distance(
             w, v, a1 = w_new, v_new, a_end
             if keep_history:
                 hist.append((t.copy(), v, a_end))
+            if wind_path is not None:  # the next step's wind, after this step's time
+                taken = np.asarray(dt if all_moving else np.where(moving, dt, 0.0), dtype=float)
+                wind = np.asarray(wind_path.advance(wind, t, taken), dtype=state_dtype)
+                v, a1 = accel(w, a_sec)
+                if keep_history:
+                    winds.append(wind)
             while out_col < k and report[out_col] == j + 1:
                 speed_out[:, out_col] = np.where(moving, v, np.nan)
                 time_out[:, out_col] = np.where(moving, t, np.nan)
+                if wind_out is not None:
+                    wind_out[:, out_col] = np.where(moving, wind, np.nan)
                 if out_col in caps:
-                    w = np.minimum(w, caps[out_col] ** 2)
+                    w = np.minimum(w, _exit_w(caps[out_col], np.where(moving, w, np.nan), t))
                     v, a1 = accel(w, a_sec)
                 out_col += 1
     history = None
@@ -400,10 +461,13 @@ def integrate_distance(
             chainage_m=np.broadcast_to(nodes, times.shape).copy(),
             speed_mps=speeds,
             acceleration_mps2=accs,
+            wind_mps=np.stack(winds, axis=1) if winds else None,
         )
     skipped = np.full((n, skipped_cols), np.nan)
     speed_out = np.hstack((skipped, speed_out))
     time_out = np.hstack((skipped, time_out))
+    if wind_out is not None:
+        wind_out = np.hstack((skipped, wind_out))
     return EnsembleRun(
         chainage_m=profile.chainage_m,
         speed_mps=speed_out,
@@ -412,7 +476,18 @@ def integrate_distance(
         stop_chainage_m=stop,
         mass_kg=np.asarray(samples.mass_kg, dtype=float),
         history=history,
+        wind_mps=wind_out,
     )
+
+
+def _exit_w(cap: SpeedCap, w: StateArray, time_s: FloatArray) -> StateArray:
+    """w = v^2 [m^2/s^2] at a retarder's exit from ``w`` at its entry, shape (n,) (NaN for
+    stopped samples, which stay at 0), reached at ``time_s`` [s] after release; the cap is a
+    speed [m/s] or a rule (SpeedCap)."""
+    if not callable(cap):
+        return np.full_like(w, cap**2)
+    exit_mps = np.asarray(cap(np.sqrt(w.astype(np.float64)), time_s), dtype=np.float64)
+    return np.nan_to_num(np.square(exit_mps), nan=0.0).astype(w.dtype)
 
 
 def _rk4(

@@ -34,8 +34,19 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from hump_predictor.interface import QOS, TOPICS
+from hump_predictor.interface import (
+    ENVELOPE_TYPE,
+    MEASUREMENT_TYPE,
+    OCCUPANCY_TYPE,
+    QOS,
+    RELEASE_TYPE,
+    TOPICS,
+    WIND_TYPE,
+)
+from hump_predictor.ros.messages import MESSAGES
 from hump_predictor.ros.qos import PROFILES, qos_profile
+from hump_predictor.security.checks import Signer, Verdict
+from hump_predictor.security.endpoints import tool_signer, tool_verifier
 
 # A client keeps more diagnostics than the node's publisher queue holds.
 DIAGNOSTICS_DEPTH = 50
@@ -93,33 +104,78 @@ class NodeProcess:
         return self.proc.poll() is None
 
 
+class SigningPublisher:
+    """An rclpy publisher that signs every message it publishes (when it has a signer)."""
+
+    def __init__(self, publisher: Any, msgtype: str, signer: Signer | None) -> None:
+        self.publisher, self.msgtype, self.signer = publisher, msgtype, signer
+
+    def publish(self, msg: Any) -> None:
+        """Sign ``msg`` in place (its authentication fields and code), then publish it."""
+        if self.signer is not None:
+            self.signer.sign(msg, self.msgtype, MESSAGES)
+        self.publisher.publish(msg)
+
+    def __getattr__(self, name: str) -> Any:  # get_subscription_count, topic_name, ...
+        return getattr(self.publisher, name)
+
+
 class YardClient:
-    """The test's side of the yard: publishers, subscribers and service clients."""
+    """The yard's side: signing publishers, verified envelopes, service clients.
+
+    Parameters
+    ----------
+    name : str
+        The client's node name.
+    on_envelope : callable, optional
+        Takes every envelope that passes verification (default: append to ``envelopes``).
+    signing_key, trusted_keys : str, optional
+        Key files (:mod:`hump_predictor.security.endpoints`): the client signs what it
+        publishes with ``signing_key`` and verifies envelopes with ``trusted_keys``; None:
+        ``$HUMP_PREDICTOR_SIGNING_KEY`` and ``$HUMP_PREDICTOR_TRUSTED_KEYS``; empty: none
+        (unsigned messages; envelopes taken unverified).
+    """
 
     def __init__(
-        self, name: str = "yard_client", on_envelope: Callable[[Any], None] | None = None
+        self,
+        name: str = "yard_client",
+        on_envelope: Callable[[Any], None] | None = None,
+        signing_key: str | None = None,
+        trusted_keys: str | None = None,
     ) -> None:
         self.node = Node(name)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.envelopes: list[SpeedEnvelope] = []
         self.diagnostics: list[DiagnosticArray] = []
+        self.refused_envelopes: list[tuple[SpeedEnvelope, Verdict]] = []
+        self.signer = tool_signer(signing_key)
+        self.verifier = tool_verifier(trusted_keys)
         n = self.node
-        self.wind_pub = n.create_publisher(WindObservation, TOPICS["wind"], PROFILES["wind"])
-        self.release_pub = n.create_publisher(ReleaseEvent, TOPICS["release"], PROFILES["release"])
-        self.measure_pub = n.create_publisher(
-            SpeedMeasurement, TOPICS["measured_speed"], PROFILES["measured_speed"]
-        )
+
+        def publisher(cls: Any, role: str, msgtype: str) -> SigningPublisher:
+            pub = n.create_publisher(cls, TOPICS[role], PROFILES[role])
+            return SigningPublisher(pub, msgtype, self.signer)
+
+        self.wind_pub = publisher(WindObservation, "wind", WIND_TYPE)
+        self.release_pub = publisher(ReleaseEvent, "release", RELEASE_TYPE)
+        self.measure_pub = publisher(SpeedMeasurement, "measured_speed", MEASUREMENT_TYPE)
         # transient local, as the yard's: a node (re)started later still gets the last reports
-        self.occupancy_pub = n.create_publisher(
-            TrackOccupancy, TOPICS["track_occupancy"], PROFILES["track_occupancy"]
-        )
-        n.create_subscription(
-            SpeedEnvelope,
-            TOPICS["envelope"],
-            on_envelope or self.envelopes.append,
-            PROFILES["envelope"],
-        )
+        self.occupancy_pub = publisher(TrackOccupancy, "track_occupancy", OCCUPANCY_TYPE)
+        take = on_envelope or self.envelopes.append
+
+        def envelope(msg: SpeedEnvelope) -> None:
+            verdict = (
+                None
+                if self.verifier is None
+                else self.verifier.check(msg, ENVELOPE_TYPE, time.time())
+            )
+            if verdict is None or verdict.accepted:
+                take(msg)
+            else:
+                self.refused_envelopes.append((msg, verdict))
+
+        n.create_subscription(SpeedEnvelope, TOPICS["envelope"], envelope, PROFILES["envelope"])
         n.create_subscription(
             DiagnosticArray,
             TOPICS["diagnostics"],

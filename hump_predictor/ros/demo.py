@@ -1,29 +1,37 @@
 """``make demo``: the live node on the embedded default yard, fed by a synthetic yard.
 
 Starts hump_predictor_node on its default parameters (config/hump_predictor.yaml
-documents them) and a synthetic yard stream (``hump-predictor synth-stream``), each in
-its own process.  It shows every cut as it is released to its destination track and
-predicted (its coupling point, the entry speeds at its retarders, the catch-up check at the
-parting switch or on the same track, the flags in words), every detector reading against
-its prediction, every occupancy report, and a track fill line from the node's ``tracks``
-diagnostics whenever a track's free length, status or cuts on their way change.  Ends after
-``--duration-s`` of wall time (or Ctrl-C) with the node's validation summary and the last
-track fill, and exits 0.
+documents them) in its own process, and runs a synthetic yard in closed loop with it
+(:class:`hump_predictor.synthetic.closed_loop.AdvisedYard`): wind, occupancy reports and
+releases from a synthetic day, and detector readings from a truth whose retarders obey the
+node's latest advice, as it arrives over DDS.  It shows every cut as it is released to its
+destination track and predicted (its coupling point, the entry speeds at its retarders, the
+exit-speed advice with its windows, the catch-up check at the parting switch or on the same
+track, the flags in words), the final advice each cut's last retarder obeys (after the last
+reading ahead of it: a cut is AT RISK only if that advice still is), every detector reading
+against its prediction, a running tally of the outcomes at the coupling points, every
+occupancy report, and a track fill line from the node's ``tracks`` diagnostics whenever a
+track's free length, status or cuts on their way change.  Ends after ``--duration-s`` of
+wall time (or Ctrl-C) with the node's validation summary, the tally and the last track
+fill, and exits 0.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import signal
-import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import rclpy
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement, TrackOccupancy
 
@@ -33,14 +41,22 @@ from hump_predictor.interface import (
     measurement_from_msg,
     occupancy_from_msg,
     release_from_msg,
+    to_message,
 )
-from hump_predictor.params.config import load_yard
+from hump_predictor.params.config import PredictorConfig, load_yard
+from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.inputs import Loading
-from hump_predictor.physics.yard import COUPLING_POINT, Yard
+from hump_predictor.physics.yard import COUPLING_POINT, PointKind, Route, Yard
 from hump_predictor.ros.client import NodeProcess, YardClient
+from hump_predictor.ros.messages import MESSAGES
+from hump_predictor.ros.node import NODE_NAME
 from hump_predictor.ros.qos import PROFILES
+from hump_predictor.ros.stream import wall_stamp_s
+from hump_predictor.security.keys import write_keyring
 from hump_predictor.service.envelope import Envelope, Status
-from hump_predictor.service.events import Release
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
+from hump_predictor.synthetic.closed_loop import WIND_REGIMES, AdvisedYard, DayPlan, day_stream
+from hump_predictor.synthetic.generator import SEASONS
 
 TRACKS_STATUS = "hump_predictor: tracks"  # the node's track fill diagnostics
 FILL_LEGEND = (
@@ -63,13 +79,42 @@ FLAG_WORDS = {
     Status.OVERRIDE_APPLIED: "area or drag overridden",
     Status.TRACK_FILL_STALE: "track fill report stale",
     Status.TRACK_FILL_UNKNOWN: "no track fill report: default free length",
+    Status.NO_FEASIBLE_EXIT_SPEED: "no exit speed keeps it within both bounds",
+    Status.RETARDER_CANNOT_REACH: "may enter a retarder slower than advised",
 }
+# The bits that put a cut at risk; the others say how the prediction was made.
+RISK = (
+    Status.CATCH_UP_RISK
+    | Status.OVERSPEED_RISK
+    | Status.STALL_RISK
+    | Status.LOW_ARRIVAL_PROBABILITY
+    | Status.NO_FEASIBLE_EXIT_SPEED
+    | Status.RETARDER_CANNOT_REACH
+)
+
+
+DEMO_YARD_SOURCE = "demo_yard"
+"""Source id the demo's synthetic yard signs as."""
 
 
 def flags(status: Status) -> str:
     """The set status bits in words (by name for a bit without words), or OK."""
     words = [FLAG_WORDS.get(flag, str(flag.name)) for flag in Status if flag and status & flag]
     return ", ".join(words) if words else "OK"
+
+
+def format_advice(env: Envelope) -> str:
+    """The exit-speed advice of the cut's retarders in one line: advice (window) [m/s]."""
+    advice = env.advice
+    parts = [
+        f"{name} {a:.2f} ({lo:.2f}-{hi:.2f})"
+        if math.isfinite(lo)
+        else f"{name} {a:.2f} (no window)"
+        for name, a, lo, hi in zip(
+            advice.name, advice.advice_mps, advice.low_mps, advice.high_mps, strict=True
+        )
+    ]
+    return "  advice [m/s]: " + (", ".join(parts) if parts else "none")
 
 
 def format_release(release: Release) -> str:
@@ -118,8 +163,16 @@ def format_envelope(env: Envelope, retarders: Sequence[str]) -> list[str]:
         )
         value = "the cut ahead may block the way" if math.isinf(gap) else f"P5 gap {gap:+.1f} s"
         lines.append(f"  catch-up {where}: {value}")
-    lines.append(f"  flags: {flags(env.status)}")
+    lines.append(format_advice(env))
+    lines.append(format_flags(env.status, "before the readings"))
     return lines
+
+
+def format_flags(status: Status, when: str) -> str:
+    """The risk bits in words (``when`` says on what knowledge), then the other bits."""
+    risk, notes = status & RISK, status & ~RISK
+    line = f"  AT RISK {when}: {flags(risk)}" if risk else f"  no risk {when}"
+    return line + (f"; notes: {flags(notes)}" if notes else "")
 
 
 def format_fill(values: dict[str, str]) -> str:
@@ -201,6 +254,46 @@ def format_readings(env: Envelope, readings: list[_Reading], updated: str) -> li
     return lines
 
 
+def final_detector(route: Route) -> str:
+    """The last detector ahead of the route's last retarder: the advice updated from its
+    reading is the one that last retarder obeys ("" if the route has none)."""
+    if not route.retarders:
+        return ""
+    last = route.retarders[-1].chainage_m
+    ahead = [p for p in route.points if p.kind is PointKind.DETECTOR and p.chainage_m < last]
+    return ahead[-1].name if ahead else ""
+
+
+STOP_GRACE_S = 120.0  # no coupling reading this long after its latest predicted time: stopped
+
+
+@dataclass
+class Tally:
+    """The running outcome of the cuts, from the coupling-point readings, against whether the
+    final advice flagged them.
+
+    ``flagged`` holds, per cut, whether its final advice was at risk; ``outcome`` per cut
+    ``ok``, ``overspeed`` (coupled above the limit) or ``stopped`` (no coupling reading by
+    its latest predicted time plus :data:`STOP_GRACE_S`).
+    """
+
+    flagged: dict[str, bool]
+    outcome: dict[str, str]
+
+    def line(self, limit_mps: float) -> str:
+        """The tally in one line."""
+        counts = {k: sum(v == k for v in self.outcome.values()) for k in ("ok", "overspeed")}
+        stopped = sum(v == "stopped" for v in self.outcome.values())
+        wrong = [c for c, v in self.outcome.items() if v != "ok"]
+        flagged_wrong = sum(self.flagged.get(c, False) for c in wrong)
+        return (
+            f"TALLY {len(self.outcome)} cuts done: {counts['ok'] + counts['overspeed']} "
+            f"coupled, {counts['overspeed']} above {limit_mps:.1f} m/s, {stopped} stopped "
+            f"short; flagged at their final advice: {sum(self.flagged.values())} cuts, "
+            f"{flagged_wrong} of the {len(wrong)} that went wrong"
+        )
+
+
 class Display:
     """Prints releases, envelopes, detector readings, occupancy reports and the track fill."""
 
@@ -215,6 +308,10 @@ class Display:
         self._updated: dict[str, str] = {}  # cut -> its latest updated coupling prediction
         self._fill_shown: tuple[tuple[str, str], ...] = ()
         self._reported: dict[str, tuple[float, int]] = {}  # track -> its last report shown
+        self.final_detector = {t: final_detector(yard.route(t)) for t in yard.tracks}
+        self._last_reading: dict[str, str] = {}  # cut -> its latest detector
+        self.tally = Tally({}, {})
+        self._now_s = -math.inf  # the newest stamp seen [s since epoch]
         node = client.node
         node.create_subscription(
             ReleaseEvent, TOPICS["release"], self._on_release, PROFILES["release"]
@@ -255,6 +352,16 @@ class Display:
         j = len(env.chainage_name) - 1
         if env.status & Status.UPDATED_FROM_MEASUREMENT:
             self.updates += 1
+            detector = self._last_reading.get(env.cut_id, "")
+            final = self.final_detector.get(env.destination_track)
+            if detector and detector == final and env.cut_id not in self.tally.flagged:
+                self.tally.flagged[env.cut_id] = bool(env.status & RISK)
+                print(
+                    f"ADVICE {env.cut_id} to track {env.destination_track}, final (after "
+                    f"{detector}):\n{format_advice(env)}\n"
+                    + format_flags(env.status, "after the readings"),
+                    flush=True,
+                )
             if env.chainage_name[j] == COUPLING_POINT:
                 self._updated[env.cut_id] = (
                     f"{env.speed_mps[1, j]:.2f} [{env.speed_mps[0, j]:.2f}, "
@@ -269,6 +376,8 @@ class Display:
 
     def _on_measurement(self, msg: SpeedMeasurement) -> None:
         m = measurement_from_msg(msg)
+        self._last_reading[m.cut_id] = m.detector_id
+        self._now_s = max(self._now_s, m.stamp_s)
         env = self.envelopes.get(m.cut_id)
         if env is None or not env.chainage_m[0] <= m.chainage_m <= env.chainage_m[-1]:
             return
@@ -280,6 +389,18 @@ class Display:
         self._readings.setdefault(m.cut_id, []).append(reading)
         if m.detector_id == COUPLING_POINT:
             self.show_readings(m.cut_id)
+            limit = env.coupling_speed_limit_mps
+            self.tally.outcome[m.cut_id] = "overspeed" if m.speed_mps > limit else "ok"
+            self.stopped_short()
+            print(self.tally.line(limit), flush=True)
+
+    def stopped_short(self) -> None:
+        """Count the cuts whose coupling reading is overdue as stopped short."""
+        for cut_id, env in self.envelopes.items():
+            times = env.time_s[np.isfinite(env.time_s)]
+            due = env.stamp_s + (float(times.max()) if times.size else 0.0) + STOP_GRACE_S
+            if cut_id not in self.tally.outcome and due < self._now_s:
+                self.tally.outcome[cut_id] = "stopped"
 
     def show_readings(self, cut_id: str) -> None:
         """Print a cut's readings so far and forget them."""
@@ -317,6 +438,42 @@ class Display:
                 print(format_fill(values), flush=True)
 
 
+class LiveYard:
+    """The closed-loop synthetic yard, live: each event published when its time comes, the
+    node's envelopes handed back to the yard as they arrive.
+
+    Stamps follow the wall clock as in ``synth-stream``
+    (:func:`~hump_predictor.ros.stream.wall_stamp_s`); an envelope counts for the yard from
+    its arrival, in yard time.
+    """
+
+    def __init__(self, client: YardClient, yard: AdvisedYard, rate: float) -> None:
+        self.yard, self.rate = yard, rate
+        self.t0_s, self.t0_wall_s = yard.stream.start_s, time.time()
+        self.publishers = {
+            WindSample: client.wind_pub,
+            Release: client.release_pub,
+            Measurement: client.measure_pub,
+            Occupancy: client.occupancy_pub,
+        }
+
+    def now_s(self) -> float:
+        """Yard time [s since epoch]."""
+        return self.t0_s + (time.time() - self.t0_wall_s) * self.rate
+
+    def publish_due(self) -> None:
+        """Publish every event whose yard time has come."""
+        now = self.now_s()
+        while (event := self.yard.pop(now)) is not None:
+            stamp = wall_stamp_s(event.stamp_s, self.t0_s, self.t0_wall_s, self.rate)
+            msg = to_message(dataclasses.replace(event, stamp_s=stamp), MESSAGES)
+            self.publishers[type(event)].publish(msg)
+
+    def on_envelope(self, msg: SpeedEnvelope) -> None:
+        """Hand an envelope to the yard: its retarders obey the latest advice."""
+        self.yard.on_envelope(self.now_s(), envelope_from_msg(msg))
+
+
 def summary(display: Display, client: YardClient) -> str:
     """The validation summary printed at the end."""
     display.show_all_readings()
@@ -340,6 +497,10 @@ def summary(display: Display, client: YardClient) -> str:
             f"MAE {diag[cls + '.mae_mps']} RMSE {diag[cls + '.rmse_mps']} "
             f"coverage {diag[cls + '.coverage_p05_p95']}"
         )
+    if display.envelopes:
+        display.stopped_short()
+        limit = next(iter(display.envelopes.values())).coupling_speed_limit_mps
+        lines.append("  " + display.tally.line(limit))
     lines.append(
         f"  {display.updates} envelopes updated from detectors; "
         f"{len({r.destination_track for r in display.releases.values()})} tracks used"
@@ -347,6 +508,13 @@ def summary(display: Display, client: YardClient) -> str:
     tracks = client.diagnostic_values().get(TRACKS_STATUS, {})
     if tracks:
         lines.append("  " + format_fill(tracks))
+    security = client.diagnostic_values().get("hump_predictor: security", {})
+    counts = {k: v for k, v in security.items() if k.startswith(("auth_", "unauth"))}
+    shown = client.verifier.summary() if client.verifier is not None else {}
+    lines.append(
+        f"  authentication: node {', '.join(f'{k} {v}' for k, v in counts.items()) or '-'}; "
+        f"display {', '.join(f'{k} {v}' for k, v in shown.items()) or '-'}"
+    )
     return "\n".join(lines)
 
 
@@ -377,13 +545,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="mean time between releases [s of yard time] (default 15)",
     )
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--season", default="summer")
+    parser.add_argument("--season", choices=list(SEASONS), default="summer")
+    parser.add_argument(
+        "--wind", choices=list(WIND_REGIMES), default="crosswind", help="the day's wind"
+    )
     args = parser.parse_args(argv)
     if not (args.duration_s > 0 and args.rate > 0):
         parser.error("--duration-s and --rate must be > 0")
     rclpy.init()
-    node = NodeProcess()  # the declared defaults: config/hump_predictor.yaml
-    stream = None
+    # keys made for this run: the yard signs its messages, the node its envelopes, and the
+    # display verifies them (README "Security"); they go when the demo ends
+    keyring = tempfile.TemporaryDirectory(prefix="hump_demo_keys_")
+    key_files, trusted = write_keyring(keyring.name, (DEMO_YARD_SOURCE, NODE_NAME), "demo")
+    params = Path(keyring.name) / "params.yaml"
+    security = {
+        "trusted_keys_file": str(trusted),
+        "signing_key_file": str(key_files[NODE_NAME]),
+    }
+    # the node runs the day's season, as the operators set it (the calibration is locked at
+    # run time, not at start-up)
+    calibration = {"active_season": args.season}
+    node_params = {"security": security, "calibration": calibration}
+    params.write_text(yaml.safe_dump({NODE_NAME: {"ros__parameters": node_params}}))
+    node = NodeProcess(params)  # the declared defaults (config/hump_predictor.yaml) + keys
     display = None
     client = None
     interrupted = False
@@ -396,38 +580,39 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, stop)
     try:
         box: list[Display] = []
-        client = YardClient("demo_display", on_envelope=lambda m: box[0].on_envelope(m))
+        yards: list[LiveYard] = []
+
+        def on_envelope(msg: SpeedEnvelope) -> None:
+            box[0].on_envelope(msg)
+            for live in yards:
+                live.on_envelope(msg)
+
+        client = YardClient(
+            "demo_display",
+            on_envelope=on_envelope,
+            signing_key=str(key_files[DEMO_YARD_SOURCE]),
+            trusted_keys=str(trusted),
+        )
         display = Display(client, load_yard(""))  # the node's yard.file default
         box.append(display)
         print("starting hump_predictor_node on config/hump_predictor.yaml ...", flush=True)
         print(FILL_LEGEND, flush=True)
         client.wait_for_node()
         # releases stop at 60 % of the run, so that the cuts of its first part couple in it
-        yard_s = args.duration_s * args.rate * 0.6
-        stream = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "hump_predictor.ros.stream",
-                "--duration-s",
-                f"{yard_s}",
-                "--rate",
-                f"{args.rate}",
-                "--seed",
-                str(args.seed),
-                "--season",
-                args.season,
-                "--release-interval-s",
-                f"{args.release_interval_s}",
-            ]
+        cuts = max(int(args.duration_s * args.rate * 0.6 / args.release_interval_s), 1)
+        config = PredictorConfig.from_parameters(  # the node's, and its yard
+            {**defaults(), "calibration.active_season": args.season}
+        )
+        day = DayPlan(0, args.season, args.wind, cuts, args.seed)
+        stream = day_stream(config, day, time.time(), args.release_interval_s)
+        yards.append(
+            LiveYard(client, AdvisedYard(config, day, stream, cuts, args.seed), args.rate)
         )
         deadline = time.monotonic() + args.duration_s
         while time.monotonic() < deadline and not interrupted:
-            client.executor.spin_once(timeout_sec=0.1)
+            yards[0].publish_due()
+            client.executor.spin_once(timeout_sec=0.02)
     finally:
-        if stream is not None and stream.poll() is None:
-            stream.send_signal(signal.SIGINT)
-            stream.wait(timeout=10)
         if display is not None and client is not None:
             client.spin_for(1.5)  # the newest diagnostics, with the node's metrics
             print(summary(display, client), flush=True)
@@ -436,6 +621,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         code, _ = node.stop()
         rclpy.try_shutdown()
         print(f"hump_predictor_node stopped (exit {code}).", flush=True)
+        keyring.cleanup()
     return 0
 
 

@@ -55,6 +55,7 @@ MESSAGES = MessageFactory(
         KEY_VALUE_TYPE: KeyValue,
     },
     float_array=_float_array,
+    byte_array=lambda code: array.array("B", code),
 )
 """The rclpy classes of every type the interface maps."""
 

@@ -41,7 +41,12 @@ from rclpy.parameter import Parameter
 
 from hump_predictor.checks import InputError
 from hump_predictor.interface import (
+    ENVELOPE_TYPE,
+    MEASUREMENT_TYPE,
+    OCCUPANCY_TYPE,
+    RELEASE_TYPE,
     TOPICS,
+    WIND_TYPE,
     diagnostics_to_message,
     measurement_from_msg,
     occupancy_from_msg,
@@ -49,7 +54,7 @@ from hump_predictor.interface import (
     to_message,
     wind_from_msg,
 )
-from hump_predictor.params.config import PredictorConfig, check_value
+from hump_predictor.params.config import PredictorConfig, check_value, with_calibration_file
 from hump_predictor.params.declarations import (
     DEFAULT_SEASONS,
     Kind,
@@ -59,6 +64,9 @@ from hump_predictor.params.declarations import (
 from hump_predictor.params.season import load_season_file
 from hump_predictor.ros.messages import MESSAGES
 from hump_predictor.ros.qos import PROFILES
+from hump_predictor.security.checks import diagnostic_counts
+from hump_predictor.security.endpoints import node_keys
+from hump_predictor.service.diagnostics import security_report
 from hump_predictor.service.predictor import Predictor
 
 NODE_NAME = "hump_predictor"
@@ -106,11 +114,23 @@ class HumpPredictorNode(LifecycleNode):
         for spec in self._table.values():
             if spec.name != "calibration.seasons":
                 self._declare(spec)
-        # raises InputError with the parameter's name (for yard.file: the file's element, its
-        # value and unit): the node refuses to start
-        self._config = PredictorConfig.from_parameters(
-            {name: self.get_parameter(name).value for name in self._table}
+        # raises InputError with the parameter's name (for yard.file and calibration.file: the
+        # file's element, its value and unit): the node refuses to start
+        declared = {name: self.get_parameter(name).value for name in self._table}
+        values = with_calibration_file(declared)
+        self._config = PredictorConfig.from_parameters(values)
+        # the season file's values are in force: the parameters say so (before the callbacks,
+        # which would refuse them on a locked node)
+        self.set_parameters(
+            [Parameter(k, value=v) for k, v in values.items() if v != declared.get(k)]
         )
+        # raises InputError naming the key file and its mode, or the empty parameter
+        self._verifier, self._signer = node_keys(self._config.security)
+        self._lifecycle_refused = 0
+        if not self._config.lifecycle.external_control:
+            # the change_state service stays (get_state too), but refuses every request;
+            # autostart and shutdown call the state machine directly, not the service
+            self._service_change_state.callback = self._refuse_transition
         self._pending: PredictorConfig | None = None
         self._predictor: Predictor | None = None
         self._active = False
@@ -119,6 +139,18 @@ class HumpPredictorNode(LifecycleNode):
         self._diagnostics_pub: Any = None
         self.add_pre_set_parameters_callback(self._pre_set_parameters)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    # -- lifecycle.external_control ---------------------------------------------------------
+    def _refuse_transition(self, request: Any, response: Any) -> Any:
+        """The change_state service with ``lifecycle.external_control: false``: refuses and
+        counts every request (``lifecycle_refused`` in the security diagnostics)."""
+        self._lifecycle_refused += 1
+        transition = request.transition.label or str(request.transition.id)
+        self.get_logger().warning(
+            f"lifecycle transition {transition!r} refused: lifecycle.external_control is false"
+        )
+        response.success = False
+        return response
 
     # -- parameters ------------------------------------------------------------------------
     def _declare_seasons(self) -> list[str]:
@@ -209,25 +241,30 @@ class HumpPredictorNode(LifecycleNode):
         )
         self._entities = [
             self.create_subscription(
-                WindObservation, TOPICS["wind"], self._guarded(self._on_wind), PROFILES["wind"]
+                WindObservation,
+                TOPICS["wind"],
+                self._guarded(self._verified(WIND_TYPE, self._on_wind)),
+                PROFILES["wind"],
             ),
             self.create_subscription(
                 ReleaseEvent,
                 TOPICS["release"],
-                self._guarded(self._on_release),
+                self._guarded(self._verified(RELEASE_TYPE, self._on_release)),
                 PROFILES["release"],
             ),
             self.create_subscription(
                 SpeedMeasurement,
                 TOPICS["measured_speed"],
-                self._guarded(self._on_measurement),
+                self._guarded(self._verified(MEASUREMENT_TYPE, self._on_measurement)),
                 PROFILES["measured_speed"],
             ),
             # transient local: after a restart the last report of every track comes again
             self.create_subscription(
                 TrackOccupancy,
                 TOPICS["track_occupancy"],
-                self._guarded(self._on_occupancy, while_inactive=True),
+                self._guarded(
+                    self._verified(OCCUPANCY_TYPE, self._on_occupancy), while_inactive=True
+                ),
                 PROFILES["track_occupancy"],
             ),
             self.create_timer(DIAGNOSTICS_PERIOD_S, self._guarded(self._publish_diagnostics)),
@@ -293,6 +330,24 @@ class HumpPredictorNode(LifecycleNode):
 
         return run
 
+    def _verified(self, msgtype: str, callback: Callable[[Any], None]) -> Callable[[Any], None]:
+        """Use a message only if it passes the security checks (each decision is counted)."""
+
+        def run(msg: Any) -> None:
+            verdict = self._verifier.check(msg, msgtype, self._now_s())
+            if verdict.accepted:
+                callback(msg)
+            else:
+                self.get_logger().debug(
+                    f"{msgtype} from {verdict.auth.source_id!r} refused: {verdict.refusal}"
+                )
+
+        return run
+
+    def _sealed(self, msg: SpeedEnvelope) -> SpeedEnvelope:
+        """The envelope signed with the node's key (unsigned without one)."""
+        return msg if self._signer is None else self._signer.sign(msg, ENVELOPE_TYPE, MESSAGES)
+
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
@@ -311,7 +366,7 @@ class HumpPredictorNode(LifecycleNode):
         release = release_from_msg(msg)
         outcome = self._running().on_release(release, self._now_s())
         if outcome.envelope is not None:
-            self._envelope_pub.publish(to_message(outcome.envelope, MESSAGES))
+            self._envelope_pub.publish(self._sealed(to_message(outcome.envelope, MESSAGES)))
         elif outcome.rejected:
             self.get_logger().warning(
                 f"release (sequence {release.sequence}) rejected, {outcome.rejected}: "
@@ -326,7 +381,7 @@ class HumpPredictorNode(LifecycleNode):
     def _on_measurement(self, msg: SpeedMeasurement) -> None:
         outcome = self._running().on_measurement(measurement_from_msg(msg), self._now_s())
         if outcome.updated is not None:
-            self._envelope_pub.publish(to_message(outcome.updated, MESSAGES))
+            self._envelope_pub.publish(self._sealed(to_message(outcome.updated, MESSAGES)))
         if outcome.rejected:
             self.get_logger().debug(
                 f"measurement not scored, {outcome.rejected}: {outcome.detail}"
@@ -340,7 +395,17 @@ class HumpPredictorNode(LifecycleNode):
 
     def _publish_diagnostics(self) -> None:
         now = self._now_s()
-        reports = self._running().diagnostics(now)
+        reports = [
+            *self._running().diagnostics(now),
+            security_report(
+                {
+                    **diagnostic_counts(self._verifier),
+                    "lifecycle_refused": self._lifecycle_refused,
+                },
+                self._config.security.require_authentication,
+                self._signer is not None,
+            ),
+        ]
         self._diagnostics_pub.publish(
             diagnostics_to_message(
                 reports, now, NODE_NAME, self.get_fully_qualified_name(), MESSAGES

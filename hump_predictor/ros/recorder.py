@@ -11,6 +11,12 @@ topic.  ``track_occupancy`` and ``envelope`` are TRANSIENT_LOCAL: a recorder tha
 also gets the last report of every track and the node's last 50 envelopes, stamped with the
 time they reached it.
 
+Verification: the bytes are recorded as received, authentication fields included, so a
+recorded day stays verifiable (``hump-predictor keys verify BAG --trusted FILE``).  With a
+trusted-keys file (``--trusted-keys``, default ``$HUMP_PREDICTOR_TRUSTED_KEYS``) the recorder
+also checks every envelope as it arrives, as a display does, and reports the counts by
+reason when it stops; a refused envelope is still recorded (the bag is the evidence).
+
 Names are relative, so ``--ros-args -r __ns:=/yard`` records ``/yard/wind`` etc.; the bag
 stores the fully qualified names.  Recording stops on Ctrl-C, SIGTERM or after
 ``--duration-s``, with exit status 0 and a closed bag; the bag appears at OUT only then
@@ -29,7 +35,9 @@ from typing import Any
 from hump_predictor.bags.records import STORAGES
 from hump_predictor.bags.writer import BagWriter, check_new_path, role_qos
 from hump_predictor.checks import EXIT_INPUT_ERROR, InputError, in_range
-from hump_predictor.interface import ROLE_TYPES, ROLES
+from hump_predictor.interface import ENVELOPE_TYPE, ROLE_TYPES, ROLES
+from hump_predictor.security.checks import Verifier
+from hump_predictor.security.endpoints import TRUSTED_KEYS_ENV, tool_verifier
 
 NODE_NAME = "hump_predictor_recorder"
 _SPIN_S = 0.1
@@ -54,14 +62,24 @@ class Recorder:
     writer : BagWriter
         Open; every topic is registered with its type, definition, hash and QoS.
     topics : sequence of str
+    verifier : Verifier, optional
+        Checks every envelope as it is recorded (counts in ``verifier.counters``); None:
+        envelopes are recorded unchecked.
     """
 
-    def __init__(self, node: Any, writer: BagWriter, topics: Sequence[str]) -> None:
+    def __init__(
+        self,
+        node: Any,
+        writer: BagWriter,
+        topics: Sequence[str],
+        verifier: Verifier | None = None,
+    ) -> None:
         from hump_predictor.ros.messages import MESSAGE_CLASSES
         from hump_predictor.ros.qos import PROFILES
 
         self.node = node
         self.writer = writer
+        self.verifier = verifier
         self.counts: dict[str, int] = {}
         self.subscriptions: list[Any] = []
         for topic in topics:
@@ -74,16 +92,27 @@ class Recorder:
             self.counts[name] = 0
             self.subscriptions.append(
                 node.create_subscription(
-                    MESSAGE_CLASSES[role], topic, self._callback(name), PROFILES[role], raw=True
+                    MESSAGE_CLASSES[role],
+                    topic,
+                    self._callback(name, MESSAGE_CLASSES[role] if role == "envelope" else None),
+                    PROFILES[role],
+                    raw=True,
                 )
             )
 
-    def _callback(self, topic_name: str) -> Callable[[bytes], None]:
+    def _callback(self, topic_name: str, envelope_class: Any = None) -> Callable[[bytes], None]:
+        from rclpy.serialization import deserialize_message
+
         clock = self.node.get_clock()
+        verifier = self.verifier if envelope_class is not None else None
 
         def write(data: bytes) -> None:
-            self.writer.write_raw(topic_name, clock.now().nanoseconds, data)
+            now_ns = clock.now().nanoseconds
+            self.writer.write_raw(topic_name, now_ns, data)
             self.counts[topic_name] += 1
+            if verifier is not None:
+                msg = deserialize_message(data, envelope_class)
+                verifier.check(msg, ENVELOPE_TYPE, now_ns * 1e-9)
 
         return write
 
@@ -112,6 +141,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="stop after this many seconds (default: until Ctrl-C/SIGTERM)",
     )
     parser.add_argument(
+        "--trusted-keys",
+        default=None,
+        help=f"trusted-keys file to check every envelope with as it is recorded (default "
+        f"${TRUSTED_KEYS_ENV}; empty: envelopes recorded unchecked)",
+    )
+    parser.add_argument(
         "--ros-args",
         dest="ros_args",
         nargs=argparse.REMAINDER,
@@ -133,9 +168,10 @@ def run(args: argparse.Namespace) -> int:
     from hump_predictor.ros.session import ros_session
 
     stop = threading.Event()  # a flag, not an exception: a write is never cut in half
+    verifier = tool_verifier(args.trusted_keys)  # a bad key file fails before recording
     with ros_session(NODE_NAME, args.ros_args or [], on_signal=stop.set) as (node, executor):
         with BagWriter(args.out, args.storage) as writer:
-            recorder = Recorder(node, writer, args.topics)
+            recorder = Recorder(node, writer, args.topics, verifier)
             print(f"recording {' '.join(recorder.topic_names)} to {args.out}", flush=True)
             deadline = None if duration is None else time.monotonic() + duration
             while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
@@ -147,6 +183,11 @@ def run(args: argparse.Namespace) -> int:
             f"recorded {sum(recorder.counts.values())} messages ({counts}) to {args.out}",
             flush=True,
         )
+        if verifier is None:
+            print("envelopes not checked (no trusted-keys file)", flush=True)
+        else:
+            checked = ", ".join(f"{k} {v}" for k, v in verifier.summary().items()) or "none"
+            print(f"envelopes checked: {checked}", flush=True)
     return 0
 
 

@@ -42,6 +42,8 @@ from hump_predictor.checks import EXIT_INPUT_ERROR, InputError, in_range
 from hump_predictor.interface import TOPICS, msgtype_of, to_message
 from hump_predictor.params.config import PredictorConfig, load_yard
 from hump_predictor.params.declarations import defaults
+from hump_predictor.security.checks import Signer
+from hump_predictor.security.endpoints import SIGNING_KEY_ENV, tool_signer
 from hump_predictor.synthetic.generator import (
     SEASONS,
     SyntheticStream,
@@ -125,6 +127,7 @@ def publish_stream(
     wait_for_subscribers_s: float = 5.0,
     ack_timeout_s: float = 5.0,
     on_start: Callable[[float], None] | None = None,
+    signer: Signer | None = None,
 ) -> PublishResult:
     """Publish ``stream`` on ``node`` with its relative timing scaled by ``rate``.
 
@@ -144,6 +147,8 @@ def publish_stream(
         Longest wait at the end for the reliable messages to be acknowledged [s], >= 0.
     on_start : callable, optional
         Called with ``t0_wall_s`` [s since epoch] just before the first event is published.
+    signer : Signer, optional
+        Signs every message (:mod:`hump_predictor.security`); None: unauthenticated.
 
     Returns
     -------
@@ -186,8 +191,12 @@ def publish_stream(
             stamped = dataclasses.replace(
                 event, stamp_s=wall_stamp_s(event.stamp_s, stream.start_s, t0_wall, rate)
             )
-            role = TYPE_ROLES[msgtype_of(stamped)]  # an event of no input role raises
-            publishers[role].publish(to_message(stamped, MESSAGES))
+            msgtype = msgtype_of(stamped)
+            role = TYPE_ROLES[msgtype]  # an event of no input role raises
+            msg = to_message(stamped, MESSAGES)
+            publishers[role].publish(
+                msg if signer is None else signer.sign(msg, msgtype, MESSAGES)
+            )
             counts[role] += 1
         timeout = Duration(nanoseconds=int(ack_s * 1e9))
         acked = True
@@ -250,6 +259,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--yard", help="yard file; the embedded default yard otherwise")
     parser.add_argument("--truth-out", help="write the per-cut truth to this JSON-lines file")
+    parser.add_argument(
+        "--signing-key",
+        help=f"signing key file of this source (hump-predictor keys new); default "
+        f"${SIGNING_KEY_ENV}; empty = unauthenticated messages",
+    )
     parser.add_argument(
         "--wait-for-subscribers-s",
         type=float,
@@ -323,6 +337,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.truth_out:
         open(args.truth_out, "w").close()  # fail now, not after the wait for subscribers
     stream = stream_from_args(args, config)
+    signer = tool_signer(args.signing_key)  # a bad key file fails before any wait
 
     def write_truth(t0_wall_s: float) -> None:
         if not args.truth_out:
@@ -345,8 +360,15 @@ def _run(args: argparse.Namespace) -> int:
             f"{len(stream.wind)} wind samples over {stream.end_s - stream.start_s:.0f} s "
             f"of stream time at rate {rate:g}"
         )
+        if signer is None:
+            node.get_logger().warning("no signing key: publishing unauthenticated messages")
         result = publish_stream(
-            node, stream, rate=rate, wait_for_subscribers_s=wait_s, on_start=write_truth
+            node,
+            stream,
+            rate=rate,
+            wait_for_subscribers_s=wait_s,
+            on_start=write_truth,
+            signer=signer,
         )
         print(
             f"published {result.releases} releases, {result.measurements} measurements, "

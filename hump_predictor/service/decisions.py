@@ -11,17 +11,16 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.physics.dynamics import EnsembleRun
-from hump_predictor.physics.inputs import Loading, SampleSet
-from hump_predictor.service.envelope import Envelope, Status
+from hump_predictor.physics.inputs import Loading
+from hump_predictor.service.envelope import Envelope, RetarderAdvice, Status
 from hump_predictor.service.events import Release
 from hump_predictor.service.routing import CutPlan
 from hump_predictor.service.track_fill import FillStatus
 from hump_predictor.service.wind import WindEstimate, WindStatus
-from hump_predictor.uncertainty.ensemble import percentiles, summarise
+from hump_predictor.uncertainty.ensemble import summarise
 
 PERCENTILES = (5.0, 50.0, 95.0)
 
@@ -45,12 +44,12 @@ class CatchUp:
 def envelope_of(
     release: Release,
     wind: WindEstimate,
-    inputs: SampleSet,
     run: EnsembleRun,
     plan: CutPlan,
     catch_up: CatchUp,
     fill: FillStatus,
     cfg: PredictorConfig,
+    advice: RetarderAdvice,
     extra: Status = Status.OK,
 ) -> Envelope:
     """Percentiles, decisions and flags of one cut's ensemble.
@@ -60,18 +59,20 @@ def envelope_of(
     release : Release
     wind : WindEstimate
         The wind the ensemble was drawn with.
-    inputs : SampleSet
-        The ensemble's samples (n of them).
     run : EnsembleRun
-        Their integration over ``plan.profile``'s report points.
+        The ensemble's integration over ``plan.profile``'s report points, each retarder
+        leaving the cut at its advice (with its control error).
     plan : CutPlan
         The cut's route and coupling point.
     catch_up : CatchUp
     fill : FillStatus
         How far the track's fill could be trusted when the coupling point was set.
     cfg : PredictorConfig
+    advice : RetarderAdvice
+        The advice of the route's retarders (:class:`~hump_predictor.service.advice.Advisor`);
+        the scalar retarder energies are its first retarder's.
     extra : Status
-        Bits to add (UPDATED_FROM_MEASUREMENT for an updated envelope).
+        Bits to add (UPDATED_FROM_MEASUREMENT for an updated envelope, the advice's bits).
     """
     dec = cfg.decision
     profile = plan.profile
@@ -79,7 +80,9 @@ def envelope_of(
     speed = np.where(run.arrived, run.speed_mps, 0.0)
     coupling = plan.coupling_index
     overspeed = float(np.mean(speed[:, coupling] > dec.max_coupling_speed_mps))
-    demand_p50, demand_p95 = _first_retarder_demand_j(inputs, speed, plan)
+    first = advice.energy_p50_j.size > 0
+    demand_p50 = float(advice.energy_p50_j[0]) if first else 0.0
+    demand_p95 = float(advice.energy_p95_j[0]) if first else 0.0
     status = extra | status_of(
         release, wind, summary.arrival_probability[coupling], overspeed, catch_up, fill, cfg
     )
@@ -105,21 +108,8 @@ def envelope_of(
         destination_track=plan.route.track,
         coupling_chainage_m=plan.coupling_chainage_m,
         catch_up_switch=catch_up.where,
+        advice=advice,
     )
-
-
-def _first_retarder_demand_j(
-    inputs: SampleSet, speed_mps: NDArray[np.float64], plan: CutPlan
-) -> tuple[float, float]:
-    """P50 and P95 of the energy the route's first retarder removes [J], rotating share in."""
-    if not plan.speed_caps_mps:
-        return 0.0, 0.0
-    index = min(plan.speed_caps_mps)
-    excess = np.maximum(speed_mps[:, index] ** 2 - plan.speed_caps_mps[index] ** 2, 0.0)
-    demand = percentiles(
-        (0.5 * inputs.mass_kg * (1.0 + inputs.kappa) * excess)[:, None], (50.0, 95.0)
-    )
-    return float(demand[0, 0]), float(demand[1, 0])
 
 
 def status_of(

@@ -110,8 +110,14 @@ def diagnostic_reports(
                 f"{prefix}.mae_mps": f"{m.mae_mps:.4f}",
                 f"{prefix}.rmse_mps": f"{m.rmse_mps:.4f}",
                 f"{prefix}.coverage_p05_p95": f"{m.coverage:.3f}",
+                f"{prefix}.crps_mps": f"{m.crps_mps:.4f}",
+                f"{prefix}.pit_counts": " ".join(str(c) for c in m.pit_counts),
+                f"{prefix}.pit_uniformity_p": f"{m.uniformity().p_value:.4f}",
             }
         )
+        for detector, d in sorted(m.by_detector.items()):
+            scores[f"{prefix}.detector.{detector}.readings"] = str(d.count)
+            scores[f"{prefix}.detector.{detector}.coverage_p05_p95"] = f"{d.coverage:.3f}"
     track_values: dict[str, str] = {}
     for track, fill in tracks.items():
         track_values.update(
@@ -137,5 +143,52 @@ def diagnostic_reports(
             f"season {active.season}",
             {"season": active.season, "calibration_id": active.calibration_id},
         ),
-        DiagnosticReport("validation", "OK", f"{len(metrics)} classes scored", scores),
+        DiagnosticReport("validation", *_validation_status(named, len(metrics)), scores),
     ]
+
+
+#: Readings a class needs before its PIT's uniformity is judged (50 per bin at 250).
+PIT_JUDGED_AFTER = 250
+PIT_REJECTED_P = 0.01
+
+
+def _validation_status(named: list[tuple[str, RunningMetrics]], classes: int) -> tuple[str, str]:
+    """The validation level and message: WARN while a class or group with enough
+    readings has a PIT histogram that a chi-square test rejects as uniform at 1 %."""
+    rejected = [
+        prefix
+        for prefix, m in named
+        if m.scored >= PIT_JUDGED_AFTER and m.uniformity().p_value < PIT_REJECTED_P
+    ]
+    if rejected:
+        return "WARN", f"PIT not uniform (p < {PIT_REJECTED_P}): {', '.join(rejected)}"
+    return "OK", f"{classes} classes scored"
+
+
+def security_report(
+    counters: Mapping[str, int], require_authentication: bool, signs_envelopes: bool
+) -> DiagnosticReport:
+    """The authentication status: counts by decision, WARN in the unauthenticated mode.
+
+    Parameters
+    ----------
+    counters : mapping of str to int
+        The verifier's counters (``auth_accepted``, ``auth_refused.<reason>``,
+        ``unauthenticated_accepted``, ``auth_sequence_gaps``, ...).
+    require_authentication : bool
+        Input messages without an authentication code are refused.
+    signs_envelopes : bool
+        The node signs its envelopes.
+    """
+    values = {k: str(v) for k, v in sorted(counters.items())}
+    values["require_authentication"] = str(require_authentication).lower()
+    values["signs_envelopes"] = str(signs_envelopes).lower()
+    refused = sum(v for k, v in counters.items() if k.startswith("auth_refused."))
+    if not require_authentication:
+        accepted = counters.get("unauthenticated_accepted", 0)
+        message = (
+            f"unauthenticated messages accepted ({accepted} so far): "
+            "security.require_authentication is false"
+        )
+        return DiagnosticReport("security", "WARN", message, values)
+    return DiagnosticReport("security", "OK", f"authenticated; {refused} refused", values)

@@ -10,30 +10,34 @@ envelope comes out of it.
 from __future__ import annotations
 
 import math
+import zlib
 from collections import Counter, OrderedDict
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from hump_predictor.params.config import PredictorConfig
-from hump_predictor.physics.dynamics import EnsembleRun
+from hump_predictor.physics.dynamics import EnsembleRun, SpeedCap, integrate_distance
 from hump_predictor.physics.inputs import MIN_MASS_KG, Loading, SampleSet
-from hump_predictor.physics.yard import BrakingPosition, Route
+from hump_predictor.physics.shift import shift_last_point
+from hump_predictor.physics.yard import COUPLING_POINT, BrakingPosition, Route
 from hump_predictor.service.admission import (
     Refusal,
     check_measurement,
     check_occupancy,
     check_release,
 )
+from hump_predictor.service.advice import Advisor
+from hump_predictor.service.coupling import MIN_CLEARANCE_M, CouplingError
 from hump_predictor.service.decisions import CatchUp, envelope_of
 from hump_predictor.service.diagnostics import (
     DiagnosticReport,
     ReleaseActivity,
     diagnostic_reports,
 )
-from hump_predictor.service.envelope import Envelope, Status, guard
+from hump_predictor.service.envelope import Envelope, RetarderAdvice, Status, guard
 from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
-from hump_predictor.service.metrics import RunningMetrics
+from hump_predictor.service.metrics import RunningMetrics, reading_scores
 from hump_predictor.service.routing import CutPlan, Passage, catch_up, plan_cut
 from hump_predictor.service.track_fill import FillStatus, TrackFill
 from hump_predictor.service.update import Posterior, update
@@ -100,6 +104,8 @@ class MatchOutcome:
     season: str = ""
     updated: Envelope | None = None
     posterior: Posterior | None = None
+    pit: float = math.nan
+    crps_mps: float = math.nan
     detail: str = ""
 
 
@@ -146,6 +152,8 @@ class _CutRecord:
     plan: CutPlan
     catch_up: CatchUp
     measured: set[str] = field(default_factory=set)
+    # the advice last published for the cut: an update keeps the entries of retarders passed
+    advice: RetarderAdvice = field(default_factory=RetarderAdvice)
 
 
 class Predictor:
@@ -176,6 +184,8 @@ class Predictor:
             config.track.stale_after_s,
         )
         self.group_metrics: dict[str, RunningMetrics] = {}
+        # where cuts really couple, against where they were predicted to
+        self.coupling = CouplingError(config.track)
         self._start_s = start_s
         self._last_release_s = -math.inf
         self._last_gap_s = -math.inf
@@ -192,6 +202,7 @@ class Predictor:
         self.wind.config = config.wind
         self.fill.unknown_free_share = config.track.unknown_free_share
         self.fill.stale_after_s = config.track.stale_after_s
+        self.coupling.configure(config.track)
 
     # -- wind ------------------------------------------------------------------------------
     def on_wind(self, sample: WindSample, now_s: float) -> str | None:
@@ -340,26 +351,67 @@ class Predictor:
         spec = self.spec_for(release, wind)
         seed = (cfg.ensemble.seed, int(release.sequence))
         plan, fill = self._plan(release.destination_track, now_s)
+        advisors: list[Advisor] = []
+
+        def advised(samples: SampleSet) -> dict[int, SpeedCap]:
+            # the windows need the drawn samples; the rules choose as the run reaches them
+            advisors.append(
+                Advisor(
+                    plan,
+                    samples,
+                    cfg.decision,
+                    seed,
+                    cfg.physics.gravity_mps2,
+                    cfg.ensemble.step_m,
+                )
+            )
+            return advisors[0].caps()
+
         inputs, run = simulate(
             plan.profile,
             spec,
             cfg.ensemble.samples,
             seed,
             step_m=cfg.ensemble.step_m,
-            speed_caps_mps=plan.speed_caps_mps,
+            speed_caps_mps=advised,
             gravity_mps2=cfg.physics.gravity_mps2,
+            wind_process=wind.process,
         )
+        run = self._spread_coupling(plan, inputs, run, (*seed, 7))
         length_m = release.wagon_count * cfg.track.wagon_length_m
         passage = Passage(release.stamp_s, plan, run.time_s, run.speed_mps, length_m)
         gap_s, where = catch_up(
             predecessor, passage, cfg.yard, cfg.decision.switch_throw_time_s, seed
         )
         check = CatchUp(gap_s, where)
-        envelope = envelope_of(release, wind, inputs, run, plan, check, fill, cfg)
+        advisor = advisors[0]
+        envelope = envelope_of(
+            release, wind, run, plan, check, fill, cfg, advisor.advice(), advisor.status()
+        )
         self._ensembles[release.cut_id] = CutEnsemble(
             spec, seed, wind, inputs, run, plan, fill, predecessor
         )
         return envelope, passage, check
+
+    def _spread_coupling(
+        self, plan: CutPlan, samples: SampleSet, run: EnsembleRun, key: tuple[int, ...]
+    ) -> EnsembleRun:
+        """``run`` with each sample coupling at its own offset from the predicted coupling
+        point (:class:`~hump_predictor.service.coupling.CouplingError`), within its track:
+        the coupling-point speeds carry the track fill's error.  ``key`` seeds the draw."""
+        chainages = plan.profile.chainage_m
+        coupling_m = float(chainages[-1])
+        before_m = float(chainages[-2]) if chainages.size > 1 else 0.0
+        low_m = min(0.0, before_m + MIN_CLEARANCE_M - coupling_m)
+        high_m = max(0.0, plan.route.length_m - coupling_m)
+        offsets = self.coupling.offsets(
+            samples.size, np.random.default_rng(list(key)), low_m, high_m
+        )
+        if not offsets.any():
+            return run
+        return shift_last_point(
+            run, plan.profile, samples, offsets, self._config.physics.gravity_mps2
+        )
 
     def _remember(
         self,
@@ -371,7 +423,9 @@ class Predictor:
         rerouted: bool,
     ) -> None:
         limit = self._config.release.history
-        self._recent[release.cut_id] = _CutRecord(release, envelope, passage.plan, check)
+        self._recent[release.cut_id] = _CutRecord(
+            release, envelope, passage.plan, check, advice=envelope.advice
+        )
         self._sequences[sequence] = None
         while len(self._recent) > limit:
             self._recent.popitem(last=False)
@@ -442,15 +496,45 @@ class Predictor:
         inside = low_mps <= m.speed_mps <= high_mps
         loading = Loading(record.release.loading).label
         key = (loading, env.season)
-        self.metrics.setdefault(key, RunningMetrics()).add(error, inside)
+        pit_value, crps_value = self._scores(m)
+        scores = (error, inside, pit_value, crps_value, m.detector_id)
+        self.metrics.setdefault(key, RunningMetrics()).add(*scores)
         group = route_group(record.plan.route)
-        self.group_metrics.setdefault(group, RunningMetrics()).add(error, inside)
+        self.group_metrics.setdefault(group, RunningMetrics()).add(*scores)
         self.counters["measurements_scored"] += 1
+        if m.detector_id == COUPLING_POINT:  # after its own scoring: it scores the prior
+            self.coupling.add(m.chainage_m - record.plan.coupling_chainage_m)
         if m.chainage_m >= record.plan.coupling_chainage_m - self._config.track.safety_margin_m:
             self.fill.confirm(m.cut_id, m.stamp_s)  # it has reached its coupling point
         updated, posterior = self._update(record, m)
         return MatchOutcome(
-            None, (p05, p50, p95), error, inside, loading, env.season, updated, posterior
+            None,
+            (p05, p50, p95),
+            error,
+            inside,
+            loading,
+            env.season,
+            updated,
+            posterior,
+            pit=pit_value,
+            crps_mps=crps_value,
+        )
+
+    def _scores(self, m: Measurement) -> tuple[float, float]:
+        """PIT [-] and CRPS [m/s] of a reading against its cut's release-time ensemble (NaN
+        once the ensemble is no longer kept)."""
+        kept = self._ensembles.get(m.cut_id)
+        if kept is None:
+            return math.nan, math.nan
+        seed = zlib.crc32(f"{self._config.ensemble.seed}/{m.cut_id}/{m.detector_id}".encode())
+        return reading_scores(
+            kept.run.speed_mps,
+            kept.run.arrived,
+            kept.run.chainage_m,
+            m.chainage_m,
+            m.speed_mps,
+            self._config.update.detector_sigma_mps,
+            seed=seed,
         )
 
     def _update(
@@ -471,21 +555,26 @@ class Predictor:
                 m,
                 cfg.update.detector_sigma_mps,
                 (kept.inputs, kept.run),
+                kept.wind.process,
             )
             if reason:
                 self.counters[f"update_skipped.{reason}"] += 1
                 return None, None
             assert post is not None and run is not None  # no reason: an update was made
+            run, advisor = self._readvise(kept, record.advice, post, run, m.chainage_m)
+            run = self._spread_coupling(
+                kept.plan, post, run, (*kept.seed, 7, round(m.chainage_m * 1000))
+            )
             envelope = envelope_of(
                 record.release,
                 kept.wind,
-                post,
                 run,
                 kept.plan,
                 record.catch_up,
                 kept.fill,
                 cfg,
-                Status.UPDATED_FROM_MEASUREMENT,
+                advisor.advice(),
+                Status.UPDATED_FROM_MEASUREMENT | advisor.status(),
             )
         except Exception as err:  # an update must never take the node down
             self.counters["update_failures"] += 1
@@ -497,7 +586,60 @@ class Predictor:
             self._last_failure = (m.stamp_s, f"update of {m.cut_id}: guard: {problems}")
             return None, None
         self.counters["updates"] += 1
+        record.advice = envelope.advice
         return envelope, posterior
+
+    def _readvise(
+        self,
+        kept: CutEnsemble,
+        previous: RetarderAdvice,
+        post: SampleSet,
+        run: EnsembleRun,
+        chainage_m: float,
+    ) -> tuple[EnsembleRun, Advisor]:
+        """The posterior run from the first retarder ahead of ``chainage_m`` [m] on, each
+        retarder ahead advised from the posterior samples ``post``; the retarders behind keep
+        ``previous``.  Up to that retarder ``run`` is kept (nothing brakes in between)."""
+        cfg, plan = self._config, kept.plan
+        advisor = Advisor(
+            plan,
+            post,
+            cfg.decision,
+            kept.seed,
+            cfg.physics.gravity_mps2,
+            cfg.ensemble.step_m,
+            start_chainage_m=chainage_m,
+            previous=previous,
+        )
+        ahead = [r for r in plan.route.retarders if r.chainage_m > chainage_m]
+        if not ahead:
+            return run, advisor
+        first = plan.index(ahead[0].name)
+        entry = run.speed_mps[:, first]
+        moving = np.isfinite(entry)
+        onward = integrate_distance(
+            plan.profile,
+            replace(post, release_speed_mps=np.where(moving, entry, 1e-3)),
+            gravity_mps2=cfg.physics.gravity_mps2,
+            step_m=cfg.ensemble.step_m,
+            start_chainage_m=ahead[0].chainage_m,
+            start_time_s=np.where(moving, run.time_s[:, first], 0.0),
+            speed_caps_mps=advisor.caps(),
+        )
+        later = (np.arange(run.chainage_m.size) > first)[None, :]
+        # a sample that never reached the retarder stays where it stopped
+        keep_old = ~later | ~moving[:, None]
+        speed = np.where(keep_old, run.speed_mps, onward.speed_mps)
+        times = np.where(keep_old, run.time_s, onward.time_s)
+        merged = EnsembleRun(
+            chainage_m=run.chainage_m,
+            speed_mps=speed,
+            time_s=times,
+            arrived=np.isfinite(speed),
+            stop_chainage_m=np.where(moving, onward.stop_chainage_m, run.stop_chainage_m),
+            mass_kg=run.mass_kg,
+        )
+        return merged, advisor
 
     # -- diagnostics -----------------------------------------------------------------------
     def diagnostics(self, now_s: float) -> list[DiagnosticReport]:

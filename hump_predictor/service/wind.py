@@ -1,12 +1,21 @@
 """Anemometer samples to the track-aligned wind distribution of the ensemble.
 
 Each sample is projected onto the direction of motion (positive = tailwind)
-and kept for ``window_s``.  The sampled wind is normal around the window mean
-with a spread that is at least ``sigma_floor_mps``, at least the spread of the
-window, and at least ``gust_factor`` times the mean gust excess (gust - mean
-speed, counted in full whatever its direction: conservative).  Without a valid
-sample younger than ``stale_after_s`` the wide fallback distribution is used,
-never calm air.
+and kept.  The wind a cut meets has two parts:
+
+- a constant per sample, common to the whole route: normal around the mean of the
+  last ``window_s``, with a spread of at least ``sigma_floor_mps`` and at least
+  ``gust_factor`` times the mean gust excess (gust - mean speed, counted in full
+  whatever its direction: conservative), and at least the error of that window
+  mean as the mean of the fluctuation below (``sigma sqrt(2 tau / window)``);
+- a fluctuation that varies along the roll, an Ornstein-Uhlenbeck process whose
+  variance and correlation time are those of the along-track samples of the last
+  ``process_window_s`` (:func:`~hump_predictor.uncertainty.wind_process.fit_series`),
+  the correlation time at most ``process_max_time_s``.
+
+With ``process_window_s`` 0 the wind is constant per sample and the window's own
+spread goes into the constant part instead.  Without a valid sample younger than
+``stale_after_s`` the wide fallback distribution is used, never calm air.
 """
 
 from __future__ import annotations
@@ -23,6 +32,9 @@ from hump_predictor.params.config import WindConfig
 from hump_predictor.physics.inputs import MAX_WIND_MPS
 from hump_predictor.service.events import WindSample
 from hump_predictor.uncertainty.distributions import Distribution, Fixed, TruncatedNormal
+from hump_predictor.uncertainty.wind_process import WindProcess, fit_series
+
+CONSTANT = WindProcess(0.0, 1.0)  # no fluctuation: a constant wind per sample
 
 MAX_PLAUSIBLE_WIND_MPS = 75.0  # above any recorded surface gust in a yard
 
@@ -83,7 +95,9 @@ class WindEstimate:
     age_s : float
         Age of the newest valid sample at the release [s]; NaN if none.
     distribution : Distribution
-        What the ensemble samples [m/s].
+        What the ensemble samples [m/s]: each sample's constant wind.
+    process : WindProcess
+        The fluctuation around it during the roll (``CONSTANT`` when stale or missing).
     """
 
     status: WindStatus
@@ -92,6 +106,7 @@ class WindEstimate:
     samples: int
     age_s: float
     distribution: Distribution
+    process: WindProcess = CONSTANT
 
 
 class WindEstimator:
@@ -152,7 +167,8 @@ class WindEstimator:
         )
         excess = 0.0 if math.isnan(gust) else gust - sample.speed_mps
         self._samples.append((sample.stamp_s, along, excess))
-        horizon = self._newest_s - max(self.config.window_s, self.config.stale_after_s)
+        cfg = self.config
+        horizon = self._newest_s - max(cfg.window_s, cfg.stale_after_s, cfg.process_window_s)
         while self._samples and self._samples[0][0] < horizon:
             self._samples.popleft()
         return None
@@ -173,12 +189,31 @@ class WindEstimator:
         window = np.array([s for s in usable if s[0] >= newest - cfg.window_s])
         along, excess = window[:, 1], window[:, 2]
         mean = float(along.mean())
-        sigma = max(
-            cfg.sigma_floor_mps, float(along.std()), cfg.gust_factor * float(excess.mean())
-        )
+        process, mean_error = self._process(usable, newest)
+        spread = float(along.std()) if process.constant else mean_error
+        sigma = max(cfg.sigma_floor_mps, spread, cfg.gust_factor * float(excess.mean()))
         return WindEstimate(
-            WindStatus.OK, mean, sigma, len(window), age, _bounded_normal(mean, sigma)
+            WindStatus.OK, mean, sigma, len(window), age, _bounded_normal(mean, sigma), process
         )
+
+    def _process(
+        self, usable: list[tuple[float, float, float]], newest_s: float
+    ) -> tuple[WindProcess, float]:
+        """The fluctuation fitted to the last ``process_window_s``, and the error [m/s] of
+        the ``window_s`` mean as the mean of that fluctuation."""
+        cfg = self.config
+        if cfg.process_window_s <= 0:
+            return CONSTANT, 0.0
+        series = np.array([s[:2] for s in usable if s[0] >= newest_s - cfg.process_window_s])
+        if len(series) < 3:
+            return CONSTANT, 0.0
+        period = float(np.median(np.diff(series[:, 0])))
+        fit = fit_series(series[:, 1], period, cfg.process_max_time_s)
+        if fit.sigma_mps <= 0:
+            return CONSTANT, 0.0
+        process = WindProcess(min(fit.sigma_mps, 30.0), fit.time_scale_s)
+        share = min(1.0, 2.0 * fit.time_scale_s / max(cfg.window_s, period))
+        return process, fit.sigma_mps * math.sqrt(share)
 
     def _fallback(self, status: WindStatus, age: float) -> WindEstimate:
         dist = self.config.fallback

@@ -39,11 +39,13 @@ DEFAULT_START_S = 1_767_592_800.0
 """Start of the first synthetic day: 2026-01-05 06:00:00 UTC [s since epoch]."""
 
 WIND_REGIMES: dict[str, WindModel] = {
-    "calm": WindModel(mean_speed_mps=1.5, speed_std_mps=0.7, turbulence_std_mps=0.2),
-    "breezy": WindModel(mean_speed_mps=6.0, speed_std_mps=2.0, turbulence_std_mps=0.3),
-    "windy": WindModel(mean_speed_mps=12.0, speed_std_mps=3.0, turbulence_std_mps=0.8),
+    "calm": WindModel(mean_speed_mps=1.5, speed_std_mps=0.7, turbulence_std_mps=0.4),
+    "breezy": WindModel(mean_speed_mps=6.0, speed_std_mps=2.0, turbulence_std_mps=0.9),
+    "windy": WindModel(mean_speed_mps=12.0, speed_std_mps=3.0, turbulence_std_mps=1.8),
 }
-"""Illustrative wind regimes of a synthetic day, drawn per day with a wind direction."""
+"""Illustrative wind regimes of a synthetic day, drawn per day with a wind direction: the
+turbulence is about 15 % of the mean speed (a turbulence intensity typical near the ground),
+and gusts, the turning direction and the slow drift come on top (see ``WindModel``)."""
 WIND_REGIME_WEIGHTS = (0.3, 0.5, 0.2)
 
 

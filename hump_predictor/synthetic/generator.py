@@ -41,8 +41,11 @@ cut is kept in :attr:`SyntheticStream.truth`, and each track's true fill in
 Everything is seeded: the same arguments and ``seed`` always give the same stream.  Wind,
 cuts, sensor noise, the sorting plan, the track fill and the occupancy reports draw from
 independent child streams of one ``numpy.random.SeedSequence``, so that, e.g., a change of the
-wind model leaves the cuts unchanged.  The wind along the track is the mean of the anemometer
-samples in the ``wind_window_s`` before a release, constant over the cut's roll.
+wind model leaves the cuts unchanged.  The wind varies during each roll: a cut meets the
+along-track component of the anemometer's own wind at every instant of its roll (linear
+between the samples, constant over each integration step of ``TRUTH_STEP_M``), so the
+anemometer's samples and the wind the cuts feel are one series: slow drift, turbulence, gusts
+and a turning direction (:class:`WindModel`).
 
 All numbers of the default models are illustrative (plausible for a medium 1520 mm hump yard),
 not measurements of any yard.
@@ -90,6 +93,11 @@ MAX_WAGON_MASS_KG = 200_000.0
 
 Event = WindSample | Release | Measurement | Occupancy
 """One event of the stream."""
+
+TRUTH_STEP_M = 5.0
+"""Distance step of a cut's true roll [m]: the wind it meets changes from step to step."""
+ROLL_HORIZON_S = 900.0
+"""Wind drawn beyond the last release [s], so the last cuts meet a wind all their roll."""
 
 
 def _loading_key(loading: Loading | str) -> Loading:
@@ -296,9 +304,15 @@ class CutPopulation:
 class WindModel:
     """The anemometer's wind (illustrative defaults).
 
-    The mean speed is an Ornstein-Uhlenbeck process around ``mean_speed_mps``; each sample
-    adds turbulence.  The direction is a random walk with occasional shifts.  The gust is
-    the sample's speed plus a positive gamma-distributed excursion, so gust >= speed.
+    The slow mean speed is an Ornstein-Uhlenbeck process around ``mean_speed_mps``.  On it
+    ride turbulence (a fast Ornstein-Uhlenbeck process) and gusts: shot noise, gamma
+    distributed jumps (mean ``gust_jump_share`` of the mean speed) at Poisson times that
+    decay over ``gust_decay_s``, so the wind is skewed, and fluctuates on more than one time
+    scale (harder than the single Gaussian process the ensemble assumes).  The direction is
+    a random walk with occasional shifts plus a fast wobble (Ornstein-Uhlenbeck), so the
+    along-track component also turns with the wind.  A sample reports the instantaneous
+    speed and direction; its gust is the speed plus a positive gamma-distributed excursion
+    (the peak within the sample), so gust >= speed.
 
     Parameters
     ----------
@@ -309,11 +323,23 @@ class WindModel:
     time_constant_s : float
         Mean-reversion time of the mean speed [s], > 0.
     turbulence_std_mps : float
-        Sample-to-sample turbulence added to the mean speed [m/s], >= 0.
+        Stationary standard deviation of the turbulence added to the mean speed [m/s], >= 0.
+    turbulence_time_s : float
+        Correlation time of the turbulence [s], > 0.
+    gust_rate_per_min : float
+        Mean number of gusts per minute [1/min], >= 0.
+    gust_jump_share : float
+        Mean jump of a gust as a share of the regime's mean speed [-], >= 0 (plus 0.3 m/s).
+    gust_decay_s : float
+        Decay time of a gust [s], > 0.
     direction_from_deg : float
         Initial direction the wind blows from [deg], in [0, 360).
     direction_walk_deg : float
         Random-walk standard deviation of the direction per sqrt(second) [deg/sqrt(s)], >= 0.
+    direction_wobble_deg : float
+        Stationary standard deviation of the direction's fast wobble [deg], >= 0.
+    direction_wobble_time_s : float
+        Correlation time of the wobble [s], > 0.
     shift_rate_per_h : float
         Mean number of sudden direction shifts per hour [1/h], >= 0.
     shift_deg : (float, float)
@@ -331,9 +357,15 @@ class WindModel:
     mean_speed_mps: float = 6.0
     speed_std_mps: float = 2.0
     time_constant_s: float = 600.0
-    turbulence_std_mps: float = 0.3
+    turbulence_std_mps: float = 0.9
+    turbulence_time_s: float = 8.0
+    gust_rate_per_min: float = 1.5
+    gust_jump_share: float = 0.25
+    gust_decay_s: float = 6.0
     direction_from_deg: float = 250.0
     direction_walk_deg: float = 0.3
+    direction_wobble_deg: float = 12.0
+    direction_wobble_time_s: float = 20.0
     shift_rate_per_h: float = 2.0
     shift_deg: tuple[float, float] = (20.0, 60.0)
     gust_factor: float = 0.35
@@ -346,6 +378,11 @@ class WindModel:
         in_range("wind.speed_std_mps", self.speed_std_mps, "m/s", 0.0, 20.0)
         in_range("wind.time_constant_s", self.time_constant_s, "s", 0.0, None, low_open=True)
         in_range("wind.turbulence_std_mps", self.turbulence_std_mps, "m/s", 0.0, 10.0)
+        for name in ("turbulence_time_s", "gust_decay_s", "direction_wobble_time_s"):
+            in_range(f"wind.{name}", getattr(self, name), "s", 0.0, 3600.0, low_open=True)
+        in_range("wind.gust_rate_per_min", self.gust_rate_per_min, "1/min", 0.0, 60.0)
+        in_range("wind.gust_jump_share", self.gust_jump_share, "-", 0.0, 5.0)
+        in_range("wind.direction_wobble_deg", self.direction_wobble_deg, "deg", 0.0, 90.0)
         in_range("wind.direction_from_deg", self.direction_from_deg, "deg", 0.0, 360.0)
         in_range("wind.direction_walk_deg", self.direction_walk_deg, "deg/sqrt(s)", 0.0, 30.0)
         in_range("wind.shift_rate_per_h", self.shift_rate_per_h, "1/h", 0.0, 3600.0)
@@ -538,7 +575,8 @@ class CutTruth:
     override : bool
         Whether the release reported ``frontal_area_m2`` and ``drag_coefficient``.
     wind_along_track_mps : float
-        Along-track wind used for the whole roll [m/s], positive = tailwind.
+        Mean along-track wind of the samples in the ``wind_window_s`` before the release
+        [m/s], positive = tailwind; during the roll the cut meets the varying wind itself.
     destination_track : str
         The track the cut really went to.
     planned_track : str
@@ -747,6 +785,9 @@ class _WindProcess:
         self.rng = rng
         self.mean = model.mean_speed_mps + model.speed_std_mps * rng.standard_normal()
         self.direction = model.direction_from_deg
+        self.turbulence = 0.0
+        self.gusts = 0.0
+        self.wobble = 0.0
 
     def advance(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The next ``n`` samples: speed [m/s], direction from [deg], gust [m/s], each (n,)."""
@@ -757,19 +798,55 @@ class _WindProcess:
         z_dir = rng.standard_normal(n)
         shifted = rng.random(n) < m.shift_rate_per_h / 3600.0 * dt
         shift = rng.uniform(*m.shift_deg, n) * rng.choice((-1.0, 1.0), n)
-        means = np.empty(n)
+        # the fast parts: exact OU transitions over a period, and gust shot noise
+        z_wobble = rng.standard_normal(n)
+        gusting = rng.random(n) < 1.0 - math.exp(-m.gust_rate_per_min / 60.0 * dt)
+        jump_mps = m.gust_jump_share * m.mean_speed_mps + 0.3
+        jumps = np.where(gusting, rng.gamma(2.0, jump_mps / 2.0, n), 0.0)
+        turb_decay = math.exp(-dt / m.turbulence_time_s)
+        turb_kick = m.turbulence_std_mps * math.sqrt(1.0 - turb_decay**2)
+        wobble_decay = math.exp(-dt / m.direction_wobble_time_s)
+        wobble_kick = m.direction_wobble_deg * math.sqrt(1.0 - wobble_decay**2)
+        gust_decay = math.exp(-dt / m.gust_decay_s)
+        means, wobbles = np.empty(n), np.empty(n)
         for i in range(n):
             self.mean = m.mean_speed_mps + (self.mean - m.mean_speed_mps) * decay
             self.mean += kick * z_mean[i]
-            means[i] = self.mean
+            self.turbulence = self.turbulence * turb_decay + turb_kick * z_turb[i]
+            self.gusts = self.gusts * gust_decay + jumps[i]
+            self.wobble = self.wobble * wobble_decay + wobble_kick * z_wobble[i]
+            means[i] = self.mean + self.turbulence + self.gusts
+            wobbles[i] = self.wobble
         steps = m.direction_walk_deg * math.sqrt(dt) * z_dir + np.where(shifted, shift, 0.0)
         directions = self.direction + np.cumsum(steps)
         if n:
             self.direction = float(directions[-1])
-        speed = np.clip(means + m.turbulence_std_mps * z_turb, 0.0, MAX_WIND_MPS)
+        speed = np.clip(means, 0.0, MAX_WIND_MPS)
         excursion_mps = m.gust_factor * speed + m.gust_floor_mps
         gust = speed + rng.gamma(2.0, excursion_mps / 2.0)
-        return speed, np.mod(directions, 360.0), gust
+        return speed, np.mod(directions + wobbles, 360.0), gust
+
+
+@dataclass(frozen=True)
+class _SeriesWind:
+    """The wind one cut meets during its roll: the along-track series of the anemometer,
+    linear between its samples (a :class:`~hump_predictor.physics.dynamics.WindPath`)."""
+
+    elapsed_s: np.ndarray  # sample stamps relative to the cut's release [s], increasing
+    along_mps: np.ndarray  # along-track wind at them [m/s], positive = tailwind
+
+    def initial(self) -> np.ndarray:
+        return self.at(np.zeros(1))
+
+    def advance(self, wind_mps: np.ndarray, time_s: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
+        return self.at(time_s)
+
+    def at(self, elapsed_s: np.ndarray) -> np.ndarray:
+        """The wind [m/s] at ``elapsed_s`` [s] after the release, shape of ``elapsed_s``.
+
+        Relative times keep the interpolation exact to ~1e-15 s (absolute stamps of ~1.8e9 s
+        would round to ~2e-7 s)."""
+        return np.interp(np.asarray(elapsed_s), self.elapsed_s, self.along_mps)
 
 
 @functools.lru_cache(maxsize=1)
@@ -1032,12 +1109,12 @@ def _roll_cut(
     i: int,
     cuts: _Cuts,
     kappa: float,
-    wind_mps: float,
+    wind: _SeriesWind,
     air_density_kgpm3: float,
     config: PredictorConfig,
 ) -> tuple[CutPlan, EnsembleRun]:
-    """Roll cut ``i`` over its route to the wagons standing on its track: the plan has its
-    true coupling point (no margin) last."""
+    """Roll cut ``i`` over its route to the wagons standing on its track, in the wind that
+    varies during its roll: the plan has its true coupling point (no margin) last."""
     plan = plan_cut(state.route, state.free_m, 0.0, config.decision.retarder_exit_speeds_mps)
     one = slice(i, i + 1)
     run = integrate_distance(
@@ -1050,11 +1127,14 @@ def _roll_cut(
             drag_coefficient=cuts.drag_coefficient[one],
             resistance_permille=cuts.resistance_permille[one],
             gradient_offset_permille=0.0,
-            wind_mps=wind_mps,
+            wind_mps=wind.initial(),
             air_density_kgpm3=air_density_kgpm3,
         ),
         gravity_mps2=config.physics.gravity_mps2,
+        step_m=TRUTH_STEP_M,
         speed_caps_mps=plan.speed_caps_mps,
+        state_dtype=np.float64,
+        wind_path=wind,
     )
     return plan, run
 
@@ -1102,7 +1182,7 @@ def _sort_and_roll(
     release_t: np.ndarray,
     cuts: _Cuts,
     kappa: float,
-    wind_at_release: np.ndarray,
+    wind_series: tuple[np.ndarray, np.ndarray],
     air_density_kgpm3: float,
     sorting: _Sorting,
     tracks: dict[str, _Track],
@@ -1118,9 +1198,8 @@ def _sort_and_roll(
         track = _choose_track(tracks, sorting.weights, previous, plan, sorting.fill, draws[:2])
         state = tracks[track]
         free = state.free_m
-        cut_plan, run = _roll_cut(
-            state, i, cuts, kappa, float(wind_at_release[i]), air_density_kgpm3, sorting.config
-        )
+        wind = _SeriesWind(wind_series[0] - float(release_s), wind_series[1])
+        cut_plan, run = _roll_cut(state, i, cuts, kappa, wind, air_density_kgpm3, sorting.config)
         speed, times, stop = run.speed_mps[0], run.time_s[0], float(run.stop_chainage_m[0])
         chainages = cut_plan.profile.chainage_m
         coupled = math.isnan(stop)
@@ -1329,11 +1408,11 @@ def _wind_samples(
     start_s: float,
     until_s: float,
 ) -> list[WindSample]:
-    """The anemometer's samples from ``start_s`` on: the ``first`` block (speed, direction,
-    gust), extended by ``process`` until ``until_s`` [s] (the last measurement)."""
+    """The anemometer's samples from ``start_s`` until ``until_s`` [s] (the last measurement):
+    the ``first`` block (speed, direction, gust), cut there or extended by ``process``."""
     model = process.model
-    speed, direction, gust = first
-    n = speed.size
+    n = min(first[0].size, math.floor((until_s - start_s) / model.period_s + 1e-9) + 1)
+    speed, direction, gust = (part[:n] for part in first)
     extra = math.ceil((until_s - (start_s + model.period_s * (n - 1))) / model.period_s - 1e-9)
     if extra > 0:
         more = process.advance(extra)
@@ -1382,8 +1461,9 @@ def generate_stream(
     and the release events (re-routes included) are numbered 1, 2, ... in time order.  Wind
     samples start at ``start_s`` every ``wind.period_s`` and run until the last measurement
     (see :attr:`SyntheticStream.end_s`), and so do the occupancy reports.  Each cut rolls over
-    its route (see the module docstring) with its true values and the mean along-track wind
-    of the samples in the ``wind_window_s`` before its release, constant over the roll.  A
+    its route (see the module docstring) with its true values, in the along-track wind of the
+    anemometer's series as it varies during the roll (linear between samples, constant over
+    each ``TRUTH_STEP_M`` step of the integration).  A
     detector reports ``release stamp + true arrival time`` and ``true speed + noise`` at its
     chainage on the cut's route; a cut that stops before a detector produces no measurement
     there.
@@ -1420,7 +1500,8 @@ def generate_stream(
     fill : TrackFillModel, optional
     reports : OccupancyReports, optional
     wind_window_s : float
-        Averaging window of the true along-track wind before a release [s], in (0, 3600].
+        Averaging window of the truth record's mean along-track wind before a release [s],
+        in (0, 3600].
 
     Returns
     -------
@@ -1455,11 +1536,11 @@ def generate_stream(
         np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(6)
     )
 
-    # the wind over the release span, and the make-up of every cut released in it
+    # the wind over the release span and the rolls after it, and the make-up of every cut
     process = _WindProcess(wind, wind_rng)
     n_wind = math.floor(span.duration_s / wind.period_s) + 1
-    first_wind = process.advance(n_wind)
-    wind_t = span.start_s + wind.period_s * np.arange(n_wind)
+    first_wind = process.advance(n_wind + math.ceil(ROLL_HORIZON_S / wind.period_s))
+    wind_t = span.start_s + wind.period_s * np.arange(first_wind[0].size)
     release_t = _release_times(cut_rng, span)
     drawn = _draw_cuts(cut_rng, release_t.size, cuts, truth, season)
     speed, direction, _ = first_wind
@@ -1473,7 +1554,7 @@ def generate_stream(
         release_t,
         drawn,
         cuts.kappa,
-        wind_at_release,
+        (wind_t, along),
         truth.air_density_kgpm3,
         sorting,
         tracks,

@@ -10,15 +10,19 @@ Times therefore increase along the route and agree with ``arrival_probability``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
-from scipy.stats import rankdata
 
 from hump_predictor.checks import InputError, in_range
 from hump_predictor.physics.arrays import FloatArray
-from hump_predictor.physics.dynamics import DEFAULT_STEP_M, EnsembleRun, integrate_distance
+from hump_predictor.physics.dynamics import (
+    DEFAULT_STEP_M,
+    EnsembleRun,
+    SpeedCap,
+    integrate_distance,
+)
 from hump_predictor.physics.inputs import (
     GRADIENT_OFFSET_LIMIT_PERMILLE,
     MAX_AIR_DENSITY_KGPM3,
@@ -41,8 +45,10 @@ from hump_predictor.uncertainty.distributions import (
     check_support,
     from_mapping,
 )
+from hump_predictor.uncertainty.wind_process import OrnsteinUhlenbeck, WindProcess
 
 DEFAULT_CHUNK = 16_384  # samples integrated together; bounds memory for large ensembles
+WIND_STREAM = 0x57494E44  # seed suffix of the wind process's draws ("WIND")
 IMAN_CONOVER_ROUNDS = 4
 MAX_SAMPLES = 10_000_000
 
@@ -196,9 +202,12 @@ def simulate(
     level: ModelLevel = ModelLevel.WIND,
     step_m: float = DEFAULT_STEP_M,
     chunk: int = DEFAULT_CHUNK,
-    speed_caps_mps: dict[int, float] | None = None,
+    speed_caps_mps: (
+        Mapping[int, SpeedCap] | Callable[[SampleSet], Mapping[int, SpeedCap]] | None
+    ) = None,
     sampling: str = "random",
     gravity_mps2: float = 9.81,
+    wind_process: WindProcess | None = None,
 ) -> tuple[SampleSet, EnsembleRun]:
     """Sample ``spec`` and integrate every sample over ``profile``, ``chunk`` at a time.
 
@@ -215,13 +224,19 @@ def simulate(
         Largest distance step of the integrator [m].
     chunk : int
         Samples integrated at once; memory grows with it, not with ``samples``.
-    speed_caps_mps : dict, optional
-        Retarder exit speeds by report chainage index [m/s]; see
-        :func:`~hump_predictor.physics.dynamics.integrate_distance`.
+    speed_caps_mps : mapping, or callable returning one, optional
+        Retarder exit speeds or rules by report chainage index [m/s]; see
+        :func:`~hump_predictor.physics.dynamics.integrate_distance`.  A callable is given
+        the drawn samples and returns the mapping (the advice, which depends on them);
+        then the samples are integrated in one chunk, so that a rule sees them all.
     sampling : str
         ``random`` or ``lhs``; see :meth:`EnsembleSpec.sample`.
     gravity_mps2 : float
         Gravitational acceleration g [m/s^2].
+    wind_process : WindProcess, optional
+        The wind's fluctuation during the roll around each sample's drawn wind; its draws
+        come from a stream of their own (``seed`` + WIND_STREAM), so the inputs are those
+        of the constant-wind ensemble.  None, or sigma 0: each sample's wind is constant.
 
     Returns
     -------
@@ -238,6 +253,16 @@ def simulate(
             raise InputError(f"seed[{i}]", part, "-", "a non-negative integer")
     rng = np.random.default_rng(entropy)
     inputs = spec.sample(rng, n, sampling)
+    if callable(speed_caps_mps):
+        speed_caps_mps, size = speed_caps_mps(inputs), n
+    varying = wind_process is not None and not wind_process.constant
+    wind_rng = np.random.default_rng([*entropy, WIND_STREAM]) if varying else None
+
+    def path(part: SampleSet) -> OrnsteinUhlenbeck | None:
+        if wind_process is None or wind_rng is None:
+            return None
+        return wind_process.path(np.asarray(part.wind_mps, dtype=float), wind_rng)
+
     if n <= size:  # one chunk: no slicing, no copies
         return inputs, integrate_distance(
             profile,
@@ -246,18 +271,22 @@ def simulate(
             gravity_mps2=gravity_mps2,
             step_m=step_m,
             speed_caps_mps=speed_caps_mps,
+            wind_path=path(inputs),
         )
+    parts = [inputs.take(slice(i, i + size)) for i in range(0, n, size)]
     runs = [
         integrate_distance(
             profile,
-            inputs.take(slice(i, i + size)),
+            part,
             level,
             gravity_mps2=gravity_mps2,
             step_m=step_m,
             speed_caps_mps=speed_caps_mps,
+            wind_path=path(part),
         )
-        for i in range(0, n, size)
+        for part in parts
     ]
+    winds = [r.wind_mps for r in runs if r.wind_mps is not None]
     run = EnsembleRun(
         chainage_m=profile.chainage_m,
         speed_mps=np.concatenate([r.speed_mps for r in runs]),
@@ -265,6 +294,7 @@ def simulate(
         arrived=np.concatenate([r.arrived for r in runs]),
         stop_chainage_m=np.concatenate([r.stop_chainage_m for r in runs]),
         mass_kg=np.asarray(inputs.mass_kg, dtype=float),
+        wind_mps=np.concatenate(winds) if winds else None,
     )
     return inputs, run
 
@@ -294,7 +324,7 @@ def decorrelate(columns: dict[str, FloatArray]) -> dict[str, FloatArray]:
     n = columns[varying[0]].size
     out = dict(columns)
     for _ in range(IMAN_CONOVER_ROUNDS):  # each round removes most of what is left
-        scores = rankdata(np.column_stack([out[k] for k in varying]), axis=0) - (n + 1) / 2
+        scores = ranks(np.column_stack([out[k] for k in varying])) - (n + 1) / 2
         lower = np.linalg.cholesky(np.corrcoef(scores, rowvar=False))
         white = np.linalg.solve(lower, scores.T).T
         for j, key in enumerate(varying):
@@ -350,8 +380,12 @@ def summarise(
     table = percentiles(np.hstack((speed, energy, time)), percentiles_pct)
     spearman = {}
     if inputs is not None:
-        outputs = {"speed": speed, "time": time, "energy": energy}
-        spearman = {name: rank_correlations(inputs, values) for name, values in outputs.items()}
+        # One ranking pass over every input and output column: each column is sorted once.
+        table_all = rank_correlations(inputs, np.hstack((speed, time, energy)))
+        spearman = {
+            name: {key: rho[i * k : (i + 1) * k] for key, rho in table_all.items()}
+            for i, name in enumerate(("speed", "time", "energy"))
+        }
     stops = run.stop_chainage_m
     return EnsembleSummary(
         chainage_name=profile.chainage_names,
@@ -410,6 +444,10 @@ def percentiles(values: FloatArray, percentiles_pct: Sequence[float]) -> FloatAr
 def rank_correlations(inputs: SampleSet, output: FloatArray) -> dict[str, FloatArray]:
     """Spearman correlation of every varying input with each column of ``output``.
 
+    ``scipy.stats.spearmanr`` of each pair, ties averaged (stalled samples all at 0 m/s
+    share one rank), computed on one ranking pass over the inputs and the output columns
+    together (:func:`ranks`) and one matrix product of the centred ranks.
+
     Parameters
     ----------
     inputs : SampleSet
@@ -421,18 +459,54 @@ def rank_correlations(inputs: SampleSet, output: FloatArray) -> dict[str, FloatA
     -------
     dict of str to ndarray, shape (k,)
         Input name -> rank correlations [-]; inputs that do not vary are left out.
-        A constant output column gives NaN.
+        A constant output column, or one with a NaN, gives NaN.
     """
-    out_ranks = rankdata(output, axis=0)
-    out_ranks -= out_ranks.mean(axis=0)
-    out_norm = np.sqrt((out_ranks**2).sum(axis=0))
-    result: dict[str, FloatArray] = {}
-    for f in fields(inputs):
-        values = np.asarray(getattr(inputs, f.name))
-        if np.ptp(values) == 0:
+    names = [f.name for f in fields(inputs) if np.ptp(getattr(inputs, f.name)) > 0]
+    n = output.shape[0]
+    columns = [np.broadcast_to(getattr(inputs, name), (n,)) for name in names]
+    # Stacked as rows and passed transposed, so ranks() sorts them without another copy.
+    centred = ranks(np.vstack([*columns, output.T]).T) - (n + 1) / 2  # the mean rank, exactly
+    norm = np.sqrt(np.einsum("ij,ij->j", centred, centred))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rho = (centred[:, : len(names)].T @ centred[:, len(names) :]) / np.outer(
+            norm[: len(names)], norm[len(names) :]
+        )
+    return {name: rho[i] for i, name in enumerate(names)}
+
+
+def ranks(values: FloatArray) -> FloatArray:
+    """Ranks of each column, ties averaged: ``scipy.stats.rankdata(values, axis=0)``.
+
+    All columns are argsorted in one call (laid out as rows, so each sort runs on
+    contiguous memory); a column without ties takes its ranks straight from its order,
+    one with ties gives each run of equal values the mean of its ranks.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n, m)
+        Any unit; +inf ranks above every number.
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        Ranks 1..n [-]; a column holding a NaN is NaN throughout (as scipy).
+    """
+    rows = np.ascontiguousarray(np.asarray(values, dtype=float).T)
+    n = rows.shape[1]
+    order = rows.argsort(axis=1)
+    out = np.empty_like(rows)
+    steps = np.arange(1.0, n + 1.0)
+    new = np.ones(n, dtype=bool)  # whether each sorted entry starts a run of equal values
+    for row, index, dest in zip(rows, order, out, strict=True):
+        ordered = row[index]
+        if n and np.isnan(ordered[-1]):  # NaN sorts last
+            dest[:] = np.nan
             continue
-        r = rankdata(values)
-        r -= r.mean()
-        with np.errstate(invalid="ignore", divide="ignore"):
-            result[f.name] = (r @ out_ranks) / (np.sqrt(r @ r) * out_norm)
-    return result
+        np.not_equal(ordered[1:], ordered[:-1], out=new[1:])
+        if new.all():
+            dest[index] = steps
+        else:
+            starts = np.flatnonzero(new)
+            ends = np.append(starts[1:], n)
+            dest[index] = np.repeat((starts + 1 + ends) / 2, ends - starts)
+    return out.T

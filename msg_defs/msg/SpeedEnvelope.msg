@@ -61,3 +61,8 @@ float64[] exit_speed_low            # feasible exit-speed window, lower end [m/s
 float64[] exit_speed_high           # feasible exit-speed window, upper end [m/s]; NaN where the window is empty
 float64[] retarder_energy_removed_p50  # energy the retarder removes at its advice, median [J]
 float64[] retarder_energy_removed_p95  # same, 95th percentile [J]
+# Authentication (EN 50159 category 3; README "Security"): code over every other field
+uint32 sequence                     # increasing per source_id, so repetition, resequencing and deletion are detectable [-]
+string source_id                    # identifier of the sending source, as named in the receiver's key file [-]
+string key_id                       # identifier of the source's key that made auth_code (two may be valid during a rotation) [-]
+uint8[] auth_code                   # Ed25519 signature (64 bytes) over the canonical encoding of every other field [-]; empty = unauthenticated

@@ -71,7 +71,10 @@ class Fuzz:
 
     def __init__(self, params: Path, process: NodeProcess) -> None:
         self.process = process
-        self.client = YardClient("fuzzer", on_envelope=lambda msg: None)
+        # unsigned, to a node in the explicit unauthenticated mode: the predictor's own
+        # checks are fuzzed here, the authentication fields in test/property/test_auth_fuzz.py
+        # and test/dds/test_security_auth.py
+        self.client = YardClient("fuzzer", on_envelope=lambda msg: None, signing_key="")
         # a reader deep enough for every envelope of the run: a KEEP_LAST reader that is not
         # read while the fuzzer publishes would drop the oldest ones silently
         self.client.node.create_subscription(
@@ -226,7 +229,8 @@ class Fuzz:
 def fuzz(tmp_path_factory):
     rclpy.init()
     params = write_params(
-        tmp_path_factory.mktemp("fuzz") / "params.yaml", {"ensemble.samples": SAMPLES}
+        tmp_path_factory.mktemp("fuzz") / "params.yaml",
+        {"ensemble.samples": SAMPLES, "security.require_authentication": False},
     )
     process = NodeProcess(params)
     state = None

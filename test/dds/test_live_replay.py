@@ -54,9 +54,16 @@ def wait_for_line(log, text: str, proc: subprocess.Popen, timeout_s: float = 30.
 @pytest.fixture(scope="module")
 def session(tmp_path_factory: pytest.TempPathFactory):
     tmp = tmp_path_factory.mktemp("live")
-    # the recorded day lies in the past: a live node replaying it takes old release stamps
+    # the recorded day lies in the past: a live node replaying it takes old release stamps;
+    # the synthetic bag is unauthenticated (test/data/README.md): the explicit mode for it
     params = write_params(
-        tmp / "params.yaml", {"ensemble.samples": SAMPLES, "release.max_age_s": 0.0}
+        tmp / "params.yaml",
+        {
+            "ensemble.samples": SAMPLES,
+            "release.max_age_s": 0.0,
+            "security.max_age_s": 0.0,
+            "security.require_authentication": False,
+        },
     )
     offline = replay_offline(BAG, params)
     rclpy.init()

@@ -21,6 +21,7 @@ from helpers.processes import node_argv
 from helpers.releases import release
 from hump_predictor.interface import envelope_from_msg, to_message
 from hump_predictor.params.config import DEFAULT_YARD_FILE, PredictorConfig, parameters_from_file
+from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.inputs import Loading
 from hump_predictor.ros.client import NodeProcess, YardClient
 from hump_predictor.ros.messages import MESSAGES
@@ -43,6 +44,25 @@ def params(tmp_path: Path) -> Path:
 def node(ros, params: Path):
     process = NodeProcess(params)
     client = YardClient()
+    try:
+        client.wait_for_node()
+        yield process, client
+    finally:
+        client.close()
+        process.stop()
+
+
+@pytest.fixture
+def open_node(ros, tmp_path: Path):
+    """The node in the explicit unauthenticated mode, fed by an unsigned client: for the
+    predictor's own checks (stamps, duplicates, sequence gaps), which the authentication
+    checks (test/dds/test_security_auth.py) would otherwise answer first."""
+    params = write_params(
+        tmp_path / "open.yaml",
+        {"ensemble.samples": SAMPLES, "security.require_authentication": False},
+    )
+    process = NodeProcess(params)
+    client = YardClient(signing_key="")
     try:
         client.wait_for_node()
         yield process, client
@@ -149,9 +169,10 @@ def test_season_switch_changes_only_the_following_releases(node) -> None:
         ("winter", "default-winter"),
         ("winter", "default-winter"),
     ]
-    # winter resistance is higher: the loaded cut is slower on the track's last switch (the
-    # coupling points differ: the second cut couples on the first)
-    at = list(client.envelopes[0].chainage_name).index("switch_3a2")
+    # winter resistance is higher: the loaded cut is slower where nothing has braked it yet,
+    # at the master retarder's entry (downstream each envelope assumes its own advice, and
+    # the coupling points differ: the second cut couples on the first)
+    at = list(client.envelopes[0].chainage_name).index("master_retarder")
     assert client.envelopes[1].speed_p50[at] < client.envelopes[0].speed_p50[at]
 
 
@@ -254,8 +275,8 @@ def test_a_file_written_by_calibrate_is_accepted_through_set_parameters(
     assert next_calibration_id(client) == "calibrated-summer"
 
 
-def test_bad_messages_are_counted_and_do_not_crash_the_node(node) -> None:
-    process, client = node
+def test_bad_messages_are_counted_and_do_not_crash_the_node(open_node) -> None:
+    process, client = open_node
     t = now_s()
     bad_releases = [
         release(1, t, speed_mps=math.nan),
@@ -511,3 +532,55 @@ def test_a_synthetic_stream_replayed_over_dds(node, tmp_path: Path) -> None:
     tracks = diagnostics["hump_predictor: tracks"]
     assert tracks["occupancy_received"] == str(reports)
     assert not any(k.startswith("occupancy_rejected") for k in tracks)
+
+
+def test_envelope_carries_the_advice_of_every_retarder_and_an_update_recomputes_it(
+    node,
+) -> None:
+    # issue 13 over DDS: one advice entry per retarder on the route, in route order; a reading
+    # at the track retarder's radar re-advises that retarder (from the posterior) and keeps
+    # the advice of the retarders the cut has passed
+    _, client = node
+    t0 = now_s() - 30
+    publish_wind(client, t0)
+    cut = release(1, t0 + 25, destination_track="4", speed_mps=1.2)
+    client.release_pub.publish(to_message(cut, MESSAGES))
+    assert client.spin_until(lambda: len(client.envelopes) >= 1)
+    first = client.envelopes[0]
+    route = PredictorConfig.from_parameters(defaults()).yard.route("4")
+    names = [r.name for r in route.retarders]
+    assert list(first.retarder_name) == names and len(names) == 3
+    np.testing.assert_array_equal(first.retarder_chainage, [r.chainage_m for r in route.retarders])
+    for field in (
+        "exit_speed_advice",
+        "retarder_energy_removed_p50",
+        "retarder_energy_removed_p95",
+    ):
+        values = np.asarray(getattr(first, field))
+        assert values.shape == (3,) and np.all(np.isfinite(values)), field
+    low, high = np.asarray(first.exit_speed_low), np.asarray(first.exit_speed_high)
+    # a window is open (both ends, advice inside) or empty (NaN at both ends, and flagged)
+    assert np.array_equal(np.isnan(low), np.isnan(high))
+    open_ = ~np.isnan(low)
+    assert np.all(low[open_] <= np.asarray(first.exit_speed_advice)[open_] + 1e-9)
+    assert np.all(np.asarray(first.exit_speed_advice)[open_] <= high[open_] + 1e-9)
+    if not open_.all():
+        assert first.status & Status.NO_FEASIBLE_EXIT_SPEED
+    assert first.retarder_energy_p50 == first.retarder_energy_removed_p50[0]
+    # the cut's track radar reads it much slower than predicted: re-advised from the posterior
+    j = list(first.chainage_name).index("track_radar_4")
+    measured = 0.8 * first.speed_p50[j]
+    # stamped now: the node refuses stamps from the future (the cut is faster than the clock)
+    reading = Measurement(now_s(), "C1", "track_radar_4", 335.0, measured)
+    client.measure_pub.publish(to_message(reading, MESSAGES))
+    assert client.spin_until(lambda: len(client.envelopes) >= 2)
+    updated = client.envelopes[1]
+    assert updated.cut_id == "C1" and updated.status & Status.UPDATED_FROM_MEASUREMENT
+    assert list(updated.retarder_name) == names
+    # the master and group retarders are behind it: their advice stands
+    np.testing.assert_array_equal(updated.exit_speed_advice[:2], first.exit_speed_advice[:2])
+    # the track retarder's is recomputed from the posterior: the cut is slower and rolls
+    # worse than expected, so it is advised no slower, and the retarder removes less energy
+    assert updated.exit_speed_advice[2] >= first.exit_speed_advice[2]
+    assert first.retarder_energy_removed_p50[2] > 0.0
+    assert updated.retarder_energy_removed_p50[2] < first.retarder_energy_removed_p50[2]

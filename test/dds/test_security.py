@@ -1,16 +1,18 @@
 """Who can reach hump_predictor_node, measured over real Fast DDS (see docs/security.md).
 
 - The Fast DDS of the pinned wheels is built without DDS-Security: a node given a complete,
-  valid SROS2 keystore refuses to start, so authentication and access control are not
-  available here.
-- Without it, a stranger on the node's domain gets envelopes for fake releases, can suppress
-  a genuine release by taking its sequence number, and can change the calibration, unless the
-  node runs with ``calibration.locked: true``, which refuses runtime calibration changes from
-  everyone.
+  valid SROS2 keystore refuses to start, so DDS-level authentication and access control are
+  not available here; the messages carry their own (issue 16, test_security_auth.py).
+- A stranger on the node's domain with no yard keys gets no envelope for its releases and
+  cannot take a genuine release's sequence number; it can still call the parameter services
+  (the calibration lock refuses calibration changes from everyone) and the lifecycle services
+  (unless ``lifecycle.external_control: false``).
 - A participant on another domain cannot reach the node.
-- ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` alone does not stop a stranger on another host
-  that names this host as a static peer; the loopback-only Fast DDS profile of
-  docs/security.md does (measured with network namespaces; needs root, skipped otherwise).
+- Another host (network namespaces; needs root, skipped otherwise), under every
+  ``ROS_AUTOMATIC_DISCOVERY_RANGE``: ``LOCALHOST`` alone lets a stranger that names this host as
+  a static peer in; the loopback-only profile (config/loopback_only.xml) keeps every socket on
+  127.0.0.1 with the default range, but not with ``LOCALHOST`` (rmw_fastrtps adds transports
+  of its own); the set-up docs/security.md documents is run as written.
 
 Strangers run in subprocesses with their own environment (``python test_security.py probe``),
 because rcl reads the ROS_* variables once per process.
@@ -57,11 +59,21 @@ _NETWORK_VARS = (
 )
 
 
+KEYLESS = {"HUMP_PREDICTOR_SIGNING_KEY": "", "HUMP_PREDICTOR_TRUSTED_KEYS": ""}
+"""A stranger holds none of the yard's message-authentication keys."""
+PROFILE = ROOT / "config" / "loopback_only.xml"
+
+
 def clean_env(**overrides: str) -> dict[str, str]:
     """This process's environment without security/discovery settings, plus ``overrides``."""
     env = {k: v for k, v in os.environ.items() if k not in _NETWORK_VARS}
     env.update(overrides)
     return env
+
+
+def stranger_env(**overrides: str) -> dict[str, str]:
+    """:func:`clean_env` without the yard's keys: a stranger's environment."""
+    return clean_env(**KEYLESS, **overrides)
 
 
 class Probe:
@@ -382,7 +394,7 @@ def test_a_stranger_on_the_domain_and_the_calibration_lock(
         {"ensemble.samples": SAMPLES + 1},
     ]
     stranger = Probe(
-        clean_env(), "STRANGER1", 500, batches, wait_s=20.0, transitions=("deactivate",)
+        stranger_env(), "STRANGER1", 500, batches, wait_s=20.0, transitions=("deactivate",)
     )
     try:
         # not wait_for_node(): the stranger may deactivate the node before it is asked
@@ -397,9 +409,9 @@ def test_a_stranger_on_the_domain_and_the_calibration_lock(
     finally:
         stranger.kill()
     assert report["matched"] and report["service_ready"]
-    # a fake release is answered like a genuine one: the lock does not help here
-    assert report["own_envelope"]
-    assert observer.spin_until(lambda: seen(observer, "STRANGER1"), 10.0)
+    # its unsigned release is refused (issue 16): no envelope, to it or to the yard
+    assert not report["own_envelope"]
+    assert not seen(observer, "STRANGER1")
     active, from_file, probe_file, lock, samples = report["results"]
     assert not lock["successful"] and "read-only" in lock["reason"]
     assert samples["successful"]  # only calibration.* is locked
@@ -425,7 +437,8 @@ def test_a_stranger_on_the_domain_and_the_calibration_lock(
     assert values["calibration.winter.calibration_id"] == (
         "default-winter" if locked else "stranger-winter"
     )
-    # the stranger took sequence 500: the genuine release with that number is refused
+    # the stranger sent sequence 500 first, unsigned: it took nothing from the genuine
+    # release with that number (before issue 16 it did: that release was refused)
     observer.release_pub.publish(
         to_message(release(500, time.time(), cut_id="GENUINE500"), MESSAGES)
     )
@@ -433,8 +446,8 @@ def test_a_stranger_on_the_domain_and_the_calibration_lock(
         to_message(release(501, time.time(), cut_id="GENUINE501"), MESSAGES)
     )
     assert observer.spin_until(lambda: seen(observer, "GENUINE501"), 10.0)
-    observer.spin_for(0.5)
-    assert not seen(observer, "GENUINE500")
+    assert seen(observer, "GENUINE500")
+    assert not seen(observer, "STRANGER1")
     last = next(e for e in observer.envelopes if e.cut_id == "GENUINE501")
     assert last.calibration_id == ("default-summer" if locked else "stranger-winter")
 
@@ -445,7 +458,7 @@ def test_a_participant_on_another_domain_cannot_reach_the_node(start_node) -> No
     other = str(102 + os.getpid() % 100)  # conftest's domains are 1..101
     assert other != os.environ["ROS_DOMAIN_ID"]
     report = run_probe(
-        clean_env(ROS_DOMAIN_ID=other),
+        stranger_env(ROS_DOMAIN_ID=other),
         "FARAWAY1",
         700,
         [{"ensemble.samples": SAMPLES + 7}],
@@ -460,14 +473,37 @@ def test_a_participant_on_another_domain_cannot_reach_the_node(start_node) -> No
     assert observer.parameters(["ensemble.samples"]) == {"ensemble.samples": SAMPLES}
 
 
-# -- another host: LOCALHOST discovery range versus the loopback-only profile --------------------
-def loopback_profile() -> str:
-    """The loopback-only Fast DDS profile, as docs/security.md gives it."""
+# -- another host: the discovery ranges versus the loopback-only profile -----------------------
+def documented_setup() -> dict[str, str]:
+    """The environment docs/security.md tells every yard process to use (its ``export``
+    lines beside FASTRTPS_DEFAULT_PROFILES_FILE), with the shipped profile's path and without
+    the placeholder ROS_DOMAIN_ID; the doc's XML, if it shows one, must be the shipped file."""
     text = SECURITY_DOC.read_text()
     blocks = re.findall(r"```xml\n(.*?)```", text, re.S)
-    profile = [b for b in blocks if 'profile_name="loopback_only"' in b]
-    assert len(profile) == 1, "docs/security.md must hold the loopback_only profile once"
-    return profile[0]
+    for block in blocks:
+        if 'profile_name="loopback_only"' in block:
+            assert block == PROFILE.read_text(), "docs/security.md shows another profile"
+    shell = [b for b in re.findall(r"```sh\n(.*?)```", text, re.S) if "PROFILES_FILE" in b]
+    assert len(shell) == 1, "docs/security.md must give the loopback-only set-up once"
+    env: dict[str, str] = {}
+    for line in shell[0].splitlines():
+        if line.startswith("export "):
+            env.update(w.split("=", 1) for w in line.split()[1:] if "=" in w)
+    env.pop("ROS_DOMAIN_ID", None)
+    assert "FASTRTPS_DEFAULT_PROFILES_FILE" in env
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
+    return env
+
+
+def udp_sockets(prefix: list[str]) -> list[str]:
+    """The local addresses of the UDP sockets of python processes (``ss -ulpn``)."""
+    out = subprocess.run([*prefix, "ss", "-ulpn"], capture_output=True, text=True, check=True)
+    return sorted({line.split()[3] for line in out.stdout.splitlines()[1:] if "python" in line})
+
+
+def loopback_only(sockets: list[str]) -> bool:
+    """Every socket on 127.0.0.1, or on the discovery multicast group (joined on lo)."""
+    return bool(sockets) and all(a.startswith(("127.0.0.1:", "239.255.0.1:")) for a in sockets)
 
 
 class Hosts:
@@ -546,13 +582,37 @@ def hosts():
         pair.close()
 
 
-@pytest.mark.parametrize("profile", [False, True], ids=["localhost_range", "loopback_profile"])
-def test_a_stranger_on_another_host(hosts: Hosts, tmp_path: Path, profile: bool) -> None:
-    env = clean_env(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    if profile:
-        xml = tmp_path / "loopback_only.xml"
-        xml.write_text(loopback_profile())
-        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(xml)
+RANGES = ("LOCALHOST", "SUBNET", "SYSTEM_DEFAULT", "OFF", None)
+"""Every ROS_AUTOMATIC_DISCOVERY_RANGE setting (None: unset)."""
+
+
+@pytest.mark.parametrize(
+    ("setup", "node_range"),
+    [
+        ("no_profile", "LOCALHOST"),
+        *(("profile", r) for r in RANGES),
+        ("documented", None),
+    ],
+    ids=[
+        "localhost_range",
+        *(f"profile-{r or 'unset'}" for r in RANGES),
+        "documented_setup",
+    ],
+)
+def test_a_stranger_on_another_host(
+    hosts: Hosts, tmp_path: Path, setup: str, node_range: str | None
+) -> None:
+    """The node on the yard host; a stranger on another host that names the yard host as
+    its static peer (with no yard keys); a client on the yard host with the node's set-up."""
+    if setup == "documented":
+        env = clean_env(**documented_setup())
+    else:
+        env = clean_env()
+        env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+        if node_range is not None:
+            env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = node_range
+        if setup == "profile":
+            env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
     params = write_params(tmp_path / "params.yaml", {"ensemble.samples": SAMPLES})
     log = tmp_path / "node.log"
     with log.open("w") as sink:
@@ -564,32 +624,43 @@ def test_a_stranger_on_another_host(hosts: Hosts, tmp_path: Path, profile: bool)
         )
         try:
             active_at = wait_active(log, node)
+            sockets = udp_sockets(hosts.on_yard())
             # the stranger knows the yard host's address and names it as its static peer
-            stranger_env = clean_env(
-                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_STATIC_PEERS=hosts.YARD_IP
-            )
             stranger = run_probe(
-                stranger_env,
+                stranger_env(
+                    ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_STATIC_PEERS=hosts.YARD_IP
+                ),
                 "REMOTE1",
                 900,
                 [{"ensemble.samples": 901}],
-                wait_s=3.0 if profile else 20.0,
+                wait_s=20.0 if setup == "no_profile" else 8.0,
                 prefix=hosts.on_stranger(),
             )
-            # a client on the yard host, started afterwards, sees the latest envelopes
+            # a client on the yard host, started afterwards, with the node's environment
             local = run_probe(env, "LOCAL1", 950, [], wait_s=20.0, prefix=hosts.on_yard())
         finally:
             stop(node, signal.SIGINT, 15.0)
+    assert not stranger["own_envelope"]  # never: it has no keys (issue 16)
+    assert "REMOTE1" not in local["envelope_cut_ids"]
+    if setup == "no_profile":  # LOCALHOST alone: the remote stranger reaches the node
+        assert not loopback_only(sockets), sockets
+        assert stranger["matched"] and stranger["service_ready"]
+        assert stranger["results"][0]["successful"]  # and changes its parameters
+        return
+    if node_range == "OFF":  # no discovery at all, not even on the host
+        assert loopback_only(sockets), sockets
+        assert not stranger["matched"] and not local["matched"]
+        return
     assert local["matched"] and local["own_envelope"]
-    if profile:
-        assert stranger["wait_ended"] - active_at > 2.5  # the node was up all along
-        assert not stranger["matched"] and not stranger["service_ready"]
-        assert "REMOTE1" not in local["envelope_cut_ids"]
-        assert "not available" in stranger["results"][0]["error"]
-    else:  # LOCALHOST alone: the remote stranger is served like a local client
-        assert stranger["matched"] and stranger["own_envelope"]
-        assert "REMOTE1" in local["envelope_cut_ids"]
-        assert stranger["results"][0]["successful"]
+    if node_range == "LOCALHOST":
+        # the trap: rmw_fastrtps adds UDP and shared-memory transports of its own beside the
+        # profile's, and the node listens on 0.0.0.0 and the host's address again
+        assert not loopback_only(sockets), sockets
+        return
+    assert loopback_only(sockets), sockets
+    assert stranger["wait_ended"] - active_at > 2.5  # the node was up all along
+    assert not stranger["matched"] and not stranger["service_ready"]
+    assert "not available" in stranger["results"][0]["error"]
 
 
 # -- the probe participant (run as a script) ---------------------------------------------------

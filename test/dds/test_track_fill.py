@@ -191,8 +191,9 @@ def test_occupancy_reports_set_the_coupling_point_and_cuts_fill_the_track(
 
 def test_cuts_predicted_to_have_coupled_shrink_the_free_length(ros, tmp_path: Path) -> None:
     """Without a detector: once a cut's P50 coupling time has passed it stands on its track.
-    The releases are stamped minutes ago (release.max_age_s 0: no age limit)."""
-    params = _params(tmp_path, **{"release.max_age_s": 0.0})
+    The releases are stamped minutes ago (release.max_age_s and security.max_age_s 0: no age
+    limit)."""
+    params = _params(tmp_path, **{"release.max_age_s": 0.0, "security.max_age_s": 0.0})
     config = _config(params)
     margin, wagon = config.track.safety_margin_m, config.track.wagon_length_m
     clearance = config.yard.route("6").clearance_m

@@ -25,12 +25,23 @@ def _header(sec: int, nanosec: int, frame_id: str) -> dict:
     return {"stamp": {"sec": sec, "nanosec": nanosec}, "frame_id": frame_id}
 
 
+def _auth(n: int, sequence: bool = True) -> dict:
+    """Distinctive authentication fields (a 64-byte code: an Ed25519 signature's length)."""
+    fields = {
+        "source_id": f"source-{n}",
+        "key_id": f"2026-key-{n}",
+        "auth_code": [(n * 37 + i) % 256 for i in range(64)],
+    }
+    return {"sequence": 3_000_000_000 + n, **fields} if sequence else fields
+
+
 EXPECTED: dict[str, dict] = {
     "WindObservation": {
         "header": _header(1_700_000_101, 101_000_001, "anemometer-7"),
         "speed": 6.25,
         "direction_from": 247.5,
         "gust": 11.875,
+        **_auth(1),
     },
     "ReleaseEvent": {
         "header": _header(1_700_000_202, 202_000_002, "hump-crest"),
@@ -43,6 +54,7 @@ EXPECTED: dict[str, dict] = {
         "frontal_area": NAN,  # NaN = use the configured value
         "drag_coefficient": 1.35,
         "destination_track": "Gleis 7b",
+        **_auth(2, sequence=False),
     },
     "SpeedMeasurement": {
         "header": _header(1_700_000_303, 303_000_003, "radar-frame"),
@@ -50,12 +62,14 @@ EXPECTED: dict[str, dict] = {
         "detector_id": "radar-R2",
         "chainage": 187.25,
         "speed": 4.625,
+        **_auth(3),
     },
     "TrackOccupancy": {
         "header": _header(1_700_000_505, 505_000_005, "track-circuits"),
         "track": "Gleis 7b",
         "free_length": 412.75,
         "wagons_standing": 23,
+        **_auth(5),
     },
     "SpeedEnvelope": {
         "header": _header(1_700_000_404, 404_000_004, "yard"),
@@ -92,6 +106,7 @@ EXPECTED: dict[str, dict] = {
         "exit_speed_high": [5.125, NAN],
         "retarder_energy_removed_p50": [150_000.25, 20_000.5],
         "retarder_energy_removed_p95": [250_000.75, 40_000.125],
+        **_auth(4),
     },
 }
 

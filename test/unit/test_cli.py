@@ -216,6 +216,9 @@ def test_bench_quick_times_the_longest_route_both_ways() -> None:
     assert route["chainages"] == len(yard.route(route["track"]).points) + 1
     assert route["max_p50_speed_difference_mps"] == 0.0  # the service adds no error
     assert route["service_ms"]["median"] > 0 and route["direct_ms"]["median"] > 0
+    alone = route["envelope_alone_ms"]["median"]  # with advice beside the envelope alone
+    assert alone > 0
+    assert route["advice_ratio"] == pytest.approx(route["service_ms"]["median"] / alone)
 
 
 @pytest.mark.parametrize("command", ["simulate", "mc"])

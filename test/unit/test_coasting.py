@@ -40,9 +40,17 @@ def _calibrate(config: PredictorConfig, events):
     return runs, split, calib, valid
 
 
+#: The synthetic yard's retarders release every cut at exactly their exit speed (the
+#: generator has no control error), so the node is told the same: with the default control
+#: error (0.2/0.15/0.1 m/s) every band behind a retarder is too wide for this truth.
+EXACT_RETARDERS = {"decision.retarder_control_sigma_mps": [0.0, 0.0, 0.0]}
+
+
 @pytest.fixture(scope="module")
 def days():
-    config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": 2000})
+    config = PredictorConfig.from_parameters(
+        {**defaults(), "ensemble.samples": 2000, **EXACT_RETARDERS}
+    )
     made = synth_days(
         days=3,
         seasons=["summer"],
@@ -50,6 +58,7 @@ def days():
         duration_s=2 * 3600.0,
         start_s=START,
         release_interval_s=45.0,
+        config=config,
     )
     runs, split, calib, valid = _calibrate(config, made.events)
     fits, _estimates = coasting.fit_classes(calib, config)
@@ -128,6 +137,39 @@ def test_blind_validation_coverage_is_85_to_95_percent(days) -> None:
     assert {("loaded", "calm"), ("empty", "calm")} <= classes
 
 
+def test_calibration_scores_at_the_fixed_exit_speeds_whatever_the_policy(days) -> None:
+    """The recorded days' retarders ran at the fixed exit speeds: the blind scoring runs the
+    predictor with decision.advice_policy "fixed" even when the parameters advise."""
+    config, made, _, _, _, valid, _, calibrations, scored = days
+    assert config.decision.advice_policy == "highest"  # the node's default advises
+    assert coasting.CALIBRATION_ADVICE_POLICY == "fixed"
+    fixed = PredictorConfig.from_parameters(
+        {**config.values, "decision.advice_policy": "fixed"}, config.yard
+    )
+    again = coasting.validate(valid, fixed, calibrations, made.events)
+    assert again.rows == scored.rows
+
+
+def test_every_blind_reading_has_its_pit_and_crps(days) -> None:
+    """PIT and CRPS of each reading against its cut's ensemble, and the per-detector scores
+    of the metrics agree with the rows."""
+    *_, scored = days
+    pit = np.array([r["pit"] for r in scored.rows])
+    crps = np.array([r["crps_mps"] for r in scored.rows])
+    assert np.isfinite(pit).all() and ((pit > 0) & (pit < 1)).all()
+    assert np.isfinite(crps).all() and (crps >= 0).all()
+    errors = np.abs([r["error_mps"] for r in scored.rows])
+    assert np.mean(crps) < np.mean(errors)  # the ensemble scores better than its P50 alone
+    (total,) = scored.metrics("season").values()
+    assert total.scored == len(scored.rows)
+    assert total.crps_mps == pytest.approx(np.mean(crps))
+    assert int(total.pit_counts.sum()) == len(scored.rows)
+    master = total.by_detector["master_radar"]
+    rows = [r for r in scored.rows if r["detector_id"] == "master_radar"]
+    assert master.count == len(rows)
+    assert master.coverage == pytest.approx(np.mean([r["inside"] for r in rows]))
+
+
 def test_validation_metrics_per_route_group_and_per_loading_and_season(days) -> None:
     config, *_, scored = days
     by_group = scored.metrics("route_group")
@@ -192,5 +234,10 @@ def test_champion_challenger(days) -> None:
     champion = coasting.validate(valid, config, bad, made.events)
     verdict = coasting.compare(champion, scored)
     assert verdict.swap and verdict.challenger_rmse_mps < verdict.champion_rmse_mps
+    # decided on the CRPS of the whole ensemble; bias and MAE reported beside it
+    assert verdict.challenger_crps_mps < verdict.champion_crps_mps
+    assert verdict.reason.startswith("challenger CRPS")
+    assert abs(verdict.challenger_bias_mps) < abs(verdict.champion_bias_mps)
+    assert verdict.challenger_mae_mps < verdict.champion_mae_mps
     assert not coasting.compare(scored, champion).swap
     assert not coasting.compare(scored, scored).swap  # a tie keeps the calibration in force

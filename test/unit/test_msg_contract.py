@@ -21,6 +21,9 @@ from helpers import msg_samples
 D = "double"
 
 S = "string"
+# every message ends with its authentication fields (issue 16); a release's sequence is its own
+AUTH = {"sequence": "uint32", "source_id": S, "key_id": S, "auth_code": "sequence<uint8>"}
+RELEASE_AUTH = {k: v for k, v in AUTH.items() if k != "sequence"}
 
 FIELDS = {
     WindObservation: {
@@ -28,6 +31,7 @@ FIELDS = {
         "speed": D,
         "direction_from": D,
         "gust": D,
+        **AUTH,
     },
     ReleaseEvent: {
         "header": "std_msgs/Header",
@@ -40,6 +44,7 @@ FIELDS = {
         "frontal_area": D,
         "drag_coefficient": D,
         "destination_track": S,
+        **RELEASE_AUTH,
     },
     SpeedMeasurement: {
         "header": "std_msgs/Header",
@@ -47,12 +52,14 @@ FIELDS = {
         "detector_id": S,
         "chainage": D,
         "speed": D,
+        **AUTH,
     },
     TrackOccupancy: {
         "header": "std_msgs/Header",
         "track": S,
         "free_length": D,
         "wagons_standing": "uint16",
+        **AUTH,
     },
     SpeedEnvelope: {
         "header": "std_msgs/Header",
@@ -94,6 +101,7 @@ FIELDS = {
         "exit_speed_high": "sequence<double>",
         "retarder_energy_removed_p50": "sequence<double>",
         "retarder_energy_removed_p95": "sequence<double>",
+        **AUTH,
     },
 }
 

@@ -42,7 +42,16 @@ IMPORT_TO_ROSDEP = {
     "rosbags": "python3-rosbags-pip",
     "catkin_pkg": "python3-catkin-pkg",
     "setuptools": "python3-setuptools",
+    "cryptography": "python3-cryptography",
+    "uvicorn": "python3-uvicorn",
+    "websockets": "python3-websockets",
 }
+
+# Imports that rosdistro's rosdep/python.yaml has no key for (checked 2026-12: no dask,
+# distributed, starlette or playwright entry, not even a -pip one). They come from the pinned
+# requirements/dev.txt; package.xml names them in a comment and setup.py's extras_require
+# declares them, so a colcon/rosdep user knows to pip-install them.
+PIP_ONLY = {"dask", "distributed", "starlette", "playwright"}
 
 # Our own top-level packages/modules, never dependencies.
 OWN = (
@@ -53,6 +62,8 @@ OWN = (
         if p.suffix == ".py" or (p.is_dir() and (p / "__init__.py").exists())
     }
     | {p.stem for p in (TEST_DIR / "helpers").glob("*.py")}
+    # a tier's own helper modules (test/browser/pages.py), imported by its tests by name
+    | {p.stem for p in TEST_DIR.glob("*/*.py") if not p.stem.startswith(("test_", "conftest"))}
 )
 
 
@@ -183,6 +194,8 @@ def _check_covered(found: dict[str, set[str]], declared: set[str], what: str) ->
     problems = []
     for name, files in sorted(found.items()):
         key = IMPORT_TO_ROSDEP.get(name)
+        if name in PIP_ONLY:
+            continue
         if key is None:
             problems.append(
                 f"import {name!r} ({', '.join(sorted(files))}) has no rosdep key in "
@@ -244,3 +257,13 @@ def test_msg_fields_document_units(msg):
         if NUMERIC.match(typ):
             assert re.search(r"\[[^\]]+\]", comment), f"{where}: numeric field needs a [unit]"
     assert fields > 0
+
+
+def test_pip_only_dependencies_are_declared_for_pip():
+    """What rosdep cannot install is named in package.xml's comment and setup.py's extras."""
+    manifest = (ROOT / "package.xml").read_text()
+    setup_py = (ROOT / "setup.py").read_text()
+    for name in sorted(PIP_ONLY):
+        assert name in manifest, f"package.xml does not name {name}"
+        assert f'"{name}"' in setup_py, f"setup.py extras_require lacks {name}"
+        assert name not in IMPORT_TO_ROSDEP

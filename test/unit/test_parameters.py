@@ -211,6 +211,10 @@ def _derived(config: PredictorConfig) -> dict[str, object]:
         "wind.fallback_sigma_mps": wind.fallback.sigma,
         "wind.fallback_limit_mps": wind.fallback.high,
         "decision.retarder_exit_speeds_mps": list(dec.retarder_exit_speeds_mps.values()),
+        "decision.retarder_min_exit_speed_mps": list(dec.retarder_min_exit_speed_mps.values()),
+        "decision.retarder_max_exit_speed_mps": list(dec.retarder_max_exit_speed_mps.values()),
+        "decision.retarder_energy_capacity_j": list(dec.retarder_energy_capacity_j.values()),
+        "decision.retarder_control_sigma_mps": list(dec.retarder_control_sigma_mps.values()),
         "calibration.seasons": list(config.calibration.seasons),
     }
     for calibration in config.calibration.seasons.values():
@@ -229,3 +233,15 @@ def test_the_typed_configuration_holds_every_parameter_by_attribute() -> None:
         else:
             assert getattr(holder, leaf) == value, name  # the field is named after the key
     assert config.calibration.active.season == "winter" and not config.update.enabled
+
+
+def test_lifecycle_without_external_control_needs_autostart() -> None:
+    """lifecycle.external_control false refuses every change_state call: without autostart
+    nothing could configure the node, so the configuration is refused, naming the field."""
+    config = PredictorConfig.from_parameters({**defaults(), "lifecycle.external_control": False})
+    assert config.lifecycle.external_control is False and config.autostart
+    with pytest.raises(InputError) as err:
+        PredictorConfig.from_parameters(
+            {**defaults(), "lifecycle.external_control": False, "autostart": False}
+        )
+    assert err.value.field == "lifecycle.external_control"

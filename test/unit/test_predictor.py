@@ -248,13 +248,19 @@ def test_unknown_loading_is_wider_than_either_known_loading() -> None:
         env = p.on_release(
             release(seq, T0 + 100, loading=loading, mass_kg=40_000.0), T0 + 100
         ).envelope
-        width[loading] = env.speed_mps[2, 4] - env.speed_mps[0, 4]
+        # at the first retarder's entry: downstream of it, each ensemble's own advice shapes
+        # the spread (the retarders adapt to the prior), upstream only the prior does
+        j = env.chainage_name.index("master_retarder")
+        width[loading] = env.speed_mps[2, j] - env.speed_mps[0, j]
         assert bool(env.status & Status.LOADING_UNKNOWN_PRIOR) == (loading is Loading.UNKNOWN)
     assert width[Loading.UNKNOWN] > max(width[Loading.EMPTY], width[Loading.LOADED])
 
 
+FIXED = {"decision.advice_policy": "fixed"}  # the retarders brake to the configured speeds
+
+
 def test_retarder_energy_and_overspeed_probability() -> None:
-    p = make(**{"decision.max_coupling_speed_mps": 0.5})
+    p = make(**{"decision.max_coupling_speed_mps": 0.5, **FIXED})
     feed_wind(p, 0.0, 90.0)
     env = p.on_release(release(1, T0 + 100), T0 + 100).envelope
     v_entry = env.speed_mps[1, env.chainage_name.index("master_retarder")]
@@ -263,15 +269,15 @@ def test_retarder_energy_and_overspeed_probability() -> None:
     assert env.retarder_energy_p50_j == pytest.approx(expected, rel=0.03)
     assert env.retarder_energy_p95_j >= env.retarder_energy_p50_j
     assert env.coupling_overspeed_probability > 0.5 and env.status & Status.OVERSPEED_RISK
-    strict = make(**{"decision.max_coupling_speed_mps": 9.0})
+    strict = make(**{"decision.max_coupling_speed_mps": 9.0, **FIXED})
     env2 = strict.on_release(release(1, T0 + 100), T0 + 100).envelope
     assert env2.coupling_overspeed_probability == 0.0 and not env2.status & Status.OVERSPEED_RISK
 
 
 def test_retarder_exit_speed_caps_the_downstream_prediction() -> None:
-    capped = make().on_release(release(1, T0 + 100), T0 + 100).envelope
+    capped = make(**FIXED).on_release(release(1, T0 + 100), T0 + 100).envelope
     free = (
-        make(**{"decision.retarder_exit_speeds_mps": [3.5, 3.0, 15.0]})
+        make(**{"decision.retarder_exit_speeds_mps": [3.5, 3.0, 15.0], **FIXED})
         .on_release(release(1, T0 + 100), T0 + 100)
         .envelope
     )
@@ -373,3 +379,46 @@ def test_unknown_prior_is_at_least_ten_percent_wider(share: float) -> None:
     prior = unknown_loading_prior(loaded, empty, share)
     assert prior.std >= 1.1 * 0.67 - 1e-12
     assert prior.mean == pytest.approx(share * 1.3 + (1 - share) * 1.9)
+
+
+def _readvised(factor: float) -> tuple:
+    """A cut to track 4 and its envelope updated from its track radar reading ``factor`` times
+    the release-time P50 there."""
+    p = make()
+    feed_wind(p, 0.0, 90.0)
+    cut = release(1, T0 + 100, destination_track="4", speed_mps=1.2)
+    env = p.on_release(cut, T0 + 100).envelope
+    assert env is not None
+    j = env.chainage_name.index("track_radar_4")
+    stamp = T0 + 100 + float(env.time_s[1, j])
+    reading = Measurement(stamp, "C1", "track_radar_4", 335.0, factor * env.speed_mps[1, j])
+    outcome = p.on_measurement(reading, stamp)
+    assert outcome.rejected is None and outcome.updated is not None, outcome
+    return env, outcome.updated
+
+
+def test_an_update_ahead_of_a_retarder_re_advises_it_and_keeps_the_passed_ones() -> None:
+    env, updated = _readvised(0.8)
+    assert updated.status & Status.UPDATED_FROM_MEASUREMENT
+    before, after = env.advice, updated.advice
+    assert after.name == before.name and len(after.name) == 3
+    # master and group retarders are behind the track radar: what was published stands
+    for key in ("advice_mps", "low_mps", "high_mps", "energy_p50_j", "energy_p95_j"):
+        np.testing.assert_array_equal(getattr(after, key)[:2], getattr(before, key)[:2])
+    # the slower cut (it rolls worse) needs at least as fast an exit, and is braked less
+    assert after.advice_mps[2] >= before.advice_mps[2]
+    assert before.energy_p50_j[2] > 0.0
+    assert after.energy_p50_j[2] < before.energy_p50_j[2]
+
+
+def test_a_reading_as_predicted_narrows_the_spread_and_raises_the_overspeed_end() -> None:
+    # the reading agrees with the prediction: f_eq is known better, so the upper tail of the
+    # coupling speed shrinks and the highest exit speed meeting the overspeed bound rises
+    env, updated = _readvised(1.0)
+    assert updated.advice.advice_mps[2] > env.advice.advice_mps[2]
+    k = env.chainage_name.index("track_retarder_4")
+    spread = env.speed_mps[2, k] - env.speed_mps[0, k]
+    assert updated.speed_mps[2, k] - updated.speed_mps[0, k] < spread
+    # and a slower reading never lowers it
+    slower = _readvised(0.8)[1]
+    assert slower.advice.advice_mps[2] >= updated.advice.advice_mps[2] - 1e-9

@@ -84,6 +84,20 @@ def overspeed_probability(config: PredictorConfig) -> object:
     return _envelope_of(config, release(1, RELEASE_S)).coupling_overspeed_probability  # type: ignore[attr-defined]
 
 
+def exit_speed_advice(config: PredictorConfig) -> object:
+    """The loaded cut's exit-speed advice (windows, advice, energies) and its status bits."""
+    envelope = _envelope_of(config, release(1, RELEASE_S))
+    return envelope.advice, envelope.status  # type: ignore[attr-defined]
+
+
+def near_coupling_advice(config: PredictorConfig) -> object:
+    """The advice of a loaded cut to a nearly full track 3 (its window is open)."""
+    p = _predictor(config)
+    assert p.on_occupancy(Occupancy(RELEASE_S - 1.0, "3", 60.0, 40), RELEASE_S) is None
+    envelope = _envelope_of_predictor(p, release(1, RELEASE_S))
+    return envelope.advice, envelope.status  # type: ignore[attr-defined]
+
+
 def first_track_envelope(config: PredictorConfig) -> object:
     """The envelope of a loaded cut to the yard's first track."""
     return _envelope_of(config, release(1, RELEASE_S, destination_track=config.yard.tracks[0]))
@@ -128,6 +142,14 @@ def wind_estimate(config: PredictorConfig) -> object:
     return p.wind.estimate(RELEASE_S)
 
 
+def rolling_wind(config: PredictorConfig) -> object:
+    """The wind's fluctuation during the roll (fitted to the anemometer's recent samples) and
+    the release envelope it widens."""
+    p = _predictor(config)
+    envelope = _envelope_of_predictor(p, release(1, RELEASE_S))
+    return p.wind.estimate(RELEASE_S).process, envelope
+
+
 def aging_wind_estimate(config: PredictorConfig) -> object:
     """The wind estimate at the release when the newest sample is 40 s old."""
     return _predictor(config, wind_age_s=40.0).wind.estimate(RELEASE_S)
@@ -164,6 +186,21 @@ def online_update(config: PredictorConfig) -> object:
     outcome = p.on_measurement(reading, reading.stamp_s)
     assert outcome.rejected is None
     return outcome.updated, outcome.posterior
+
+
+def envelope_after_couplings(config: PredictorConfig) -> object:
+    """The envelope of a third cut after two cuts were read coupling 30 m beyond and 10 m
+    short of their predicted coupling points (the learned coupling error)."""
+    p = _predictor(config)
+    for i, offset_m in ((1, 30.0), (2, -10.0)):
+        envelope = p.on_release(release(i, RELEASE_S + i), RELEASE_S + i).envelope
+        assert envelope is not None
+        coupling_m = float(envelope.chainage_m[-1]) + offset_m
+        reading = Measurement(RELEASE_S + 90.0 + i, f"C{i}", "coupling_point", coupling_m, 1.2)
+        assert p.on_measurement(reading, reading.stamp_s).rejected is None
+    third = p.on_release(release(3, RELEASE_S + 95.0), RELEASE_S + 95.0).envelope
+    assert third is not None
+    return third
 
 
 def release_diagnostics(config: PredictorConfig) -> object:
@@ -210,6 +247,27 @@ def _season(season: str) -> dict[str, Reach]:
     }
 
 
+def authentication(offset_s: float) -> Callable[[PredictorConfig], object]:
+    """The node's verdicts (refusal or None) on an unsigned release and on a signed one
+    stamped ``offset_s`` [s] from its receive time."""
+    from hump_predictor.bags.typestore import message_factory
+    from hump_predictor.interface import RELEASE_TYPE, to_message
+    from hump_predictor.security.checks import Signer, Verifier
+    from hump_predictor.security.endpoints import node_policy
+    from hump_predictor.security.keys import NO_KEYS, generate
+
+    def auth_verdicts(config: PredictorConfig) -> object:
+        key = generate("yard", "k")
+        check = Verifier(NO_KEYS.add("yard", "k", key.public_bytes), node_policy(config.security))
+        factory = message_factory()
+        unsigned = to_message(release(1, RELEASE_S), factory)
+        signed = Signer(key).message(release(2, RELEASE_S + offset_s), factory)
+        return [check.check(m, RELEASE_TYPE, RELEASE_S).refusal for m in (unsigned, signed)]
+
+    auth_verdicts.__name__ = f"auth_verdicts({offset_s:+g} s)"
+    return auth_verdicts
+
+
 REACH: dict[str, Reach] = {
     "yard.file": Reach(first_track_envelope, str(YARDS / "single_route.yaml")),
     "track_bearing_deg": Reach(wind_estimate, 90.0),
@@ -229,6 +287,8 @@ REACH: dict[str, Reach] = {
     "wind.future_tolerance_s": Reach(wind_estimate, 10.0),
     "wind.sigma_floor_mps": Reach(wind_estimate, 8.0),
     "wind.gust_factor": Reach(wind_estimate, 1.5),
+    "wind.process_window_s": Reach(rolling_wind, 0.0),
+    "wind.process_max_time_s": Reach(rolling_wind, 5.0),
     "wind.fallback_mean_mps": Reach(fallback_wind, -3.0),
     "wind.fallback_sigma_mps": Reach(fallback_wind, 3.0),
     "wind.fallback_limit_mps": Reach(fallback_wind, 5.0),
@@ -236,19 +296,36 @@ REACH: dict[str, Reach] = {
     "release.future_tolerance_s": Reach(admission(+10.0), 30.0),
     "release.max_age_s": Reach(admission(-100.0), 0.0),
     "release.history": Reach(measurement_matching, 8),
+    "security.require_authentication": Reach(authentication(0.0), False),
+    "security.max_age_s": Reach(authentication(-200.0), 600.0),
+    "security.future_tolerance_s": Reach(authentication(+10.0), 30.0),
     "decision.max_coupling_speed_mps": Reach(overspeed_probability, 3.0),
     "decision.max_overspeed_probability": Reach(decision_flags, 0.9),
-    "decision.max_stall_probability": Reach(decision_flags, 0.5),
+    "decision.max_stall_probability": Reach(near_coupling_advice, 0.5),
     "decision.min_arrival_probability": Reach(decision_flags, 0.05),
-    "decision.retarder_exit_speeds_mps": Reach(release_envelope, [4.0, 3.0, 2.0]),
+    "decision.retarder_exit_speeds_mps": Reach(
+        release_envelope, [4.0, 3.0, 2.0], {"decision.advice_policy": "fixed"}
+    ),
+    "decision.retarder_min_exit_speed_mps": Reach(near_coupling_advice, [2.5, 2.5, 1.2]),
+    "decision.retarder_max_exit_speed_mps": Reach(near_coupling_advice, [4.0, 3.5, 1.0]),
+    "decision.retarder_energy_capacity_j": Reach(exit_speed_advice, [2e5, 1e5, 5e4]),
+    "decision.retarder_control_sigma_mps": Reach(near_coupling_advice, [0.5, 0.5, 0.5]),
+    "decision.max_cannot_reach_probability": Reach(exit_speed_advice, 0.5),
+    "decision.advice_policy": Reach(near_coupling_advice, "lowest"),
+    "decision.empty_window_policy": Reach(exit_speed_advice, "avoid_stall"),
     "decision.switch_throw_time_s": Reach(catch_up, 5.0),
     "decision.min_headway_s": Reach(catch_up, 600.0),
     "track.safety_margin_m": Reach(release_envelope, 20.0),
     "track.wagon_length_m": Reach(follower_coupling, 20.0),
     "track.stale_after_s": Reach(fill_flags, 50.0),
     "track.unknown_free_share": Reach(release_envelope, 0.8),
+    "track.coupling_sigma_m": Reach(release_envelope, 40.0),
+    "track.coupling_prior_readings": Reach(envelope_after_couplings, 0),
+    "track.coupling_error_window": Reach(envelope_after_couplings, 1),
     "update.enabled": Reach(online_update, False),
     "update.detector_sigma_mps": Reach(online_update, 0.5),
+    "update.model_sigma_mps": Reach(online_update, 0.3),
+    "update.resistance_jitter": Reach(online_update, 0.0),
     "calibration.seasons": Reach(calibrated_seasons, [*DEFAULT_SEASONS, "monsoon"]),
     "calibration.locked": Reach(runtime_calibration_change, False),
     "calibration.active_season": Reach(release_envelope, "winter"),
@@ -259,7 +336,17 @@ REACH: dict[str, Reach] = {
 # Read by the ROS node only, never by the service: covered by the DDS tests.
 NODE_ONLY: dict[str, str] = {
     "autostart": "the node configures and activates itself (test/dds/test_node.py)",
-    "calibration.file": "the node expands it into calibration.<season>.* values",
+    "calibration.file": "read at start-up by with_calibration_file (the node, replay --offline: "
+    "test/unit/test_startup_calibration.py, test/dds/test_calibration_file.py) and expanded by "
+    "an unlocked node's set_parameters into calibration.<season>.* values",
+    "lifecycle.external_control": "read by the node's change_state service, which refuses "
+    "external transitions when it is false (test/dds/test_security_auth.py; the autostart rule: "
+    "test/unit/test_parameters.py)",
+    "security.trusted_keys_file": "read at start-up by the node (node_keys: "
+    "test/unit/test_auth.py) and by replay --offline; its keys verify the inputs "
+    "(test/dds/test_security_auth.py)",
+    "security.signing_key_file": "read at start-up by the node, which signs every envelope "
+    "with it (test/dds/test_security_auth.py: the display verifies them)",
 }
 
 

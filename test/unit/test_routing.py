@@ -93,7 +93,11 @@ def test_a_first_cut_stopping_on_the_switch_blocks_the_way() -> None:
 # -- routes through the service ---------------------------------------------------------------
 def test_a_route_envelope_equals_the_single_route_envelope_of_its_sections() -> None:
     path = str(YARDS / "single_route.yaml")
-    predictor = make(1000, **{"yard.file": path, "track.safety_margin_m": 0.0})
+    # retarders that brake exactly to today's fixed exit speeds: no control error
+    fixed = {"decision.advice_policy": "fixed", "decision.retarder_control_sigma_mps": [0.0] * 3}
+    # and a coupling point known exactly (no spread of the track fill's error)
+    exact = {"track.safety_margin_m": 0.0, "track.coupling_sigma_m": 0.0}
+    predictor = make(1000, **{"yard.file": path, **exact, **fixed})
     occupancy = Occupancy(T0 + 90, "1", 100.0, 3)  # coupling at 240 + 100 = 340 m
     assert predictor.on_occupancy(occupancy, T0 + 95) is None
     cut = release(1, "1")
@@ -157,7 +161,15 @@ def test_a_re_route_after_the_parting_switch_is_too_late() -> None:
 
 
 def test_occupancy_replaces_the_estimate_and_coupled_cuts_shrink_it() -> None:
-    predictor = make(**{"track.safety_margin_m": 5.0, "track.wagon_length_m": 14.0})
+    # the fixed exit speeds, so that the cut is predicted to reach its far coupling point
+    # (the default advice protects the coupling there: most of the ensemble stops short)
+    predictor = make(
+        **{
+            "track.safety_margin_m": 5.0,
+            "track.wagon_length_m": 14.0,
+            "decision.advice_policy": "fixed",
+        }
+    )
     assert predictor.on_occupancy(Occupancy(T0 + 90, "3", 500.0, 10), T0 + 95) is None
     route = predictor.config.yard.route("3")
     first = predictor.on_release(release(1, "3"), T0 + 100).envelope

@@ -22,6 +22,7 @@ from hump_predictor.service.routing import plan_cut
 from hump_predictor.synthetic.generator import (
     DEFAULT_RESISTANCE_PERMILLE,
     SEASONS,
+    TRUTH_STEP_M,
     CutPopulation,
     OccupancyReports,
     SensorNoise,
@@ -166,14 +167,59 @@ def test_wind_series(hour):
 
 
 def test_wind_direction_shifts():
+    """Without the fast wobble the direction moves by the shifts alone: 20-60 deg each."""
     stream = generate_stream(
-        START_S, 4 * 3600.0, seed=2, wind=WindModel(shift_rate_per_h=6.0, direction_walk_deg=0.0)
+        START_S,
+        4 * 3600.0,
+        seed=2,
+        wind=WindModel(shift_rate_per_h=6.0, direction_walk_deg=0.0, direction_wobble_deg=0.0),
     )
     direction = np.array([w.direction_from_deg for w in stream.wind])
     step = np.abs((np.diff(direction) + 180.0) % 360.0 - 180.0)
     assert 5 <= int(np.sum(step >= 20.0)) <= 60
     assert np.all(step[step > 1e-9] >= 20.0 - 1e-9)
     assert np.all(step <= 60.0 + 1e-9)
+
+
+def test_wind_direction_shifts_stand_out_of_the_wobble():
+    """With the wobble (an OU of std W over tau), a one-period step of the wobble has std
+    W sqrt(2 (1 - exp(-period / tau))): the shifts are the steps beyond 5 of those, as many as
+    their rate gives, and the other steps have the wobble's step std."""
+    model = WindModel(shift_rate_per_h=6.0, direction_walk_deg=0.0)
+    stream = generate_stream(START_S, 4 * 3600.0, seed=2, wind=model)
+    direction = np.array([w.direction_from_deg for w in stream.wind])
+    step = (np.diff(direction) + 180.0) % 360.0 - 180.0
+    wobble_step = model.direction_wobble_deg * math.sqrt(
+        2.0 * (1.0 - math.exp(-model.period_s / model.direction_wobble_time_s))
+    )
+    shifts = np.abs(step) > 5.0 * wobble_step
+    expected = model.shift_rate_per_h * (direction.size - 1) * model.period_s / 3600.0
+    assert abs(int(shifts.sum()) - expected) < 4.0 * math.sqrt(expected)  # Poisson count
+    assert np.all(np.abs(step) <= model.shift_deg[1] + 6.0 * wobble_step)
+    assert np.std(step[~shifts]) == pytest.approx(wobble_step, rel=0.05)
+
+
+def test_wind_wobble_and_turbulence_have_their_variance_and_time_scale():
+    """The direction's wobble and the speed's turbulence, each alone, are OU processes of the
+    variance and correlation time they were given (measured over 6 hours)."""
+    quiet = {"direction_walk_deg": 0.0, "shift_rate_per_h": 0.0, "speed_std_mps": 0.0}
+    wobbling = WindModel(
+        **quiet, turbulence_std_mps=0.0, gust_rate_per_min=0.0, direction_from_deg=180.0
+    )
+    turbulent = WindModel(**quiet, direction_wobble_deg=0.0, gust_rate_per_min=0.0)
+    for model, key, std, tau in (
+        (wobbling, "direction", wobbling.direction_wobble_deg, wobbling.direction_wobble_time_s),
+        (turbulent, "speed", turbulent.turbulence_std_mps, turbulent.turbulence_time_s),
+    ):
+        wind = generate_stream(START_S, 6 * 3600.0, seed=4, wind=model).wind
+        x = np.array([w.direction_from_deg if key == "direction" else w.speed_mps for w in wind])[
+            600:
+        ]  # the processes start at 0: skip their first 10 minutes
+        x = x - x.mean()
+        lag = round(tau / model.period_s)
+        assert np.std(x) == pytest.approx(std, rel=0.1), key
+        rho = float(x[lag:] @ x[:-lag]) / float(x @ x)
+        assert rho == pytest.approx(math.exp(-1.0), abs=0.07), key
 
 
 def test_cut_mix(hour):
@@ -292,6 +338,20 @@ def test_retarders_act_on_the_truth_at_the_configured_exit_speeds():
     assert slowed > len(braked.truth) / 2
 
 
+class _AnemometerWind:
+    """The along-track wind [m/s] of the anemometer's samples at ``elapsed_s`` [s] since the
+    release, linear between them; a WindPath for integrate_distance."""
+
+    def __init__(self, elapsed_s: np.ndarray, along_mps: np.ndarray) -> None:
+        self.elapsed_s, self.along_mps = elapsed_s, along_mps
+
+    def initial(self) -> np.ndarray:
+        return np.interp([0.0], self.elapsed_s, self.along_mps)
+
+    def advance(self, wind_mps: np.ndarray, time_s: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
+        return np.interp(time_s, self.elapsed_s, self.along_mps)
+
+
 def test_measurements_match_an_independent_roll(hour):
     """Re-integrate every cut on its route to its coupling point: the detectors report the
     truth + N(0, 0.05) at the route's chainages, at the release stamp + the travel time."""
@@ -304,11 +364,17 @@ def test_measurements_match_an_independent_roll(hour):
         assert m.detector_id not in by_cut.setdefault(m.cut_id, {})
         by_cut[m.cut_id][m.detector_id] = m
     residuals = []
-    for t in hour.truth:
+    # the stream holds the wind until its last measurement: a cut still rolling then met a
+    # wind the stream does not hold, and is left out (one cut of the hour)
+    rolled = [t for t in hour.truth if t.stand_stamp_s <= wind_t[-1]]
+    assert len(hour.truth) - 2 <= len(rolled) < len(hour.truth)
+    for t in rolled:
         recent = (wind_t > t.release_stamp_s - 30.0) & (wind_t <= t.release_stamp_s)
         assert recent.sum() == min(30, int(np.sum(wind_t <= t.release_stamp_s)))
         wind_mps = float(np.mean(along[recent]))
         assert wind_mps == pytest.approx(t.wind_along_track_mps, abs=1e-12)
+        # the cut meets the anemometer's along-track wind as it varies during its roll
+        wind_path = _AnemometerWind(wind_t - t.release_stamp_s, along)
         route = YARD.route(t.destination_track)
         plan = plan_cut(route, t.free_length_m, 0.0, exits)
         assert plan.coupling_chainage_m == t.coupling_chainage_m
@@ -322,12 +388,15 @@ def test_measurements_match_an_independent_roll(hour):
                 drag_coefficient=t.drag_coefficient,
                 resistance_permille=t.resistance_permille,
                 gradient_offset_permille=0.0,
-                wind_mps=wind_mps,
+                wind_mps=wind_path.initial(),
                 air_density_kgpm3=1.225,
             ),
+            step_m=TRUTH_STEP_M,
             speed_caps_mps={
                 plan.index(r.name): exits[r.position] for r in route.retarders if r.position
             },
+            state_dtype=np.float64,
+            wind_path=wind_path,
         )
         on_route = [
             n for n in hour.detectors if n == COUPLING_POINT or n in plan.profile.chainage_names
@@ -348,6 +417,8 @@ def test_measurements_match_an_independent_roll(hour):
             assert abs(m.speed_mps - v) < 5 * 0.05
             residuals.append(m.speed_mps - v)
         assert t.arrived == bool(np.isfinite(run.speed_mps[0, -1]))
+        if t.arrived:
+            assert t.stand_stamp_s == pytest.approx(t.release_stamp_s + run.time_s[0, -1])
     assert len(residuals) > 500
     assert abs(float(np.mean(residuals))) < 0.01
     assert 0.04 < float(np.std(residuals)) < 0.06

@@ -1,0 +1,109 @@
+"""Per-bag work of a fleet on Dask: each bag's identification, or offline replay, is a task.
+
+A railway calibrates and re-scores all its humps together, years of bags at once.  The
+work of one bag (read it, group its runs, identify their f_eq; or replay it through the
+predictor) depends on nothing but the bag and the parameters, so it runs as one
+``dask.distributed`` task per bag, on an existing cluster (``--scheduler ADDRESS``) or a
+:class:`distributed.LocalCluster` of this machine (``--workers N``).  Without either, the
+same function runs bag by bag in this process; the results are the same (the order of the
+bags is kept, and each bag's work never depends on where it runs).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any, TypeVar
+
+from hump_predictor.bags.reader import read_bag
+from hump_predictor.bags.replay import ReplayResult, replay_offline
+from hump_predictor.calibration.coasting import CoastingRun, Event, identify_runs, runs_from_events
+from hump_predictor.checks import InputError
+from hump_predictor.params.config import PredictorConfig
+from hump_predictor.physics.inputs import Loading
+from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+@contextlib.contextmanager
+def cluster(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    """A ``distributed.Client``: of the scheduler at ``scheduler`` (``tcp://host:8786``), or
+    of a new LocalCluster of ``workers`` processes (one thread each, as the numpy work
+    holds the GIL between its array passes); None (this process) without either."""
+    if scheduler is not None and workers is not None:
+        raise InputError("--workers", workers, "-", "either --scheduler or --workers, not both")
+    if scheduler is None and workers is None:
+        yield None
+        return
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler) as client:
+            yield client
+        return
+    if workers is None or workers < 1:
+        raise InputError("--workers", workers, "-", "a number of workers >= 1")
+    with (
+        LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=":0") as local,
+        Client(local) as client,
+    ):
+        yield client
+
+
+def map_bags(func: Callable[[T], R], items: Sequence[T], client: Any) -> list[R]:
+    """``[func(item) for item in items]``, one Dask task per item on ``client`` (in order)."""
+    if client is None:
+        return [func(item) for item in items]
+    futures = client.map(func, items, pure=False)
+    return list(client.gather(futures))
+
+
+def bag_events(path: str | Path) -> list[Event]:
+    """The calibration inputs of one bag (wind, releases, measurements, occupancy), in the
+    core's types; the envelopes a bag may hold are left out."""
+    return [
+        value
+        for _, _, value in read_bag(path, required=("release", "measured_speed"))
+        if isinstance(value, WindSample | Release | Measurement | Occupancy)
+    ]
+
+
+def identify_bag(
+    path: str | Path, config: PredictorConfig, season: str | None = None
+) -> tuple[list[CoastingRun], list[tuple[float, float]]]:
+    """One bag's task of ``calibrate``: its runs (:func:`coasting.runs_from_events`) and the
+    f_eq [permille] and RMS residual [m/s] of each (:func:`coasting.identify_runs`; NaN for
+    a run of unknown loading, which the calibration does not use)."""
+    runs = runs_from_events(bag_events(path), config, season=season)
+    known = [i for i, r in enumerate(runs) if r.release.loading is not Loading.UNKNOWN]
+    found = dict(zip(known, identify_runs([runs[i] for i in known], config), strict=True))
+    nan = (float("nan"), float("nan"))
+    return runs, [found.get(i, nan) for i in range(len(runs))]
+
+
+def replay_bags(
+    bags: Sequence[str | Path],
+    params: str | Path | Mapping[str, object] | None,
+    client: Any,
+    csv_dir: str | Path | None = None,
+) -> list[ReplayResult]:
+    """``replay --offline`` of each bag as its own task, with a fresh predictor each (a bag
+    is a recording of one node); ``csv_dir``: one CSV per bag, ``<bag name>.csv``."""
+    names = [Path(b).name for b in bags]
+    if csv_dir is not None and len(set(names)) < len(names):
+        raise InputError("--csv", str(csv_dir), "-", "bags of distinct names (one CSV each)")
+    jobs = [
+        (str(bag), params, None if csv_dir is None else str(Path(csv_dir) / f"{name}.csv"))
+        for bag, name in zip(bags, names, strict=True)
+    ]
+    return map_bags(_replay_job, jobs, client)
+
+
+def _replay_job(
+    job: tuple[str, str | Path | Mapping[str, object] | None, str | None],
+) -> ReplayResult:
+    bag, params, csv_path = job
+    return replay_offline(bag, params, csv_path=csv_path)

@@ -1,0 +1,150 @@
+"""Backward integration in distance: the speed each sample needs earlier to meet a target later.
+
+The force balance of :mod:`~hump_predictor.physics.dynamics` in ``w = v^2``,
+``dw/ds = 2 a(sqrt(w))``, has unique solutions for ``w > 0``, so the speed at a later
+chainage is monotone in the speed at an earlier one, sample by sample.  Integrating from a
+target ``w`` at the later chainage back to the earlier one therefore gives, per sample, the
+exact earlier speed at which it meets the target: the inverse of the forward engine, with no
+search loop.  Steps are the engine's shared grid (RK4 on the same nodes), graded towards the
+target end, where ``w`` may be 0 (a cut that just reaches a point) and the drag term is not
+smooth in ``w``.
+
+``w`` is clipped at 0 after every step: where the backward solution would need a negative
+``w``, the cut is pushed along there even from rest, so any speed > 0 will do at that point,
+and the requirement further back is the one of reaching that point at all.  The cut must not
+stop anywhere in between, and the clip keeps exactly that requirement.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hump_predictor.checks import InputError
+from hump_predictor.physics.arrays import FloatArray
+from hump_predictor.physics.dynamics import (
+    DEFAULT_STEP_M,
+    Coefficients,
+    _rk4,
+    acceleration,
+    distance_grid,
+)
+from hump_predictor.physics.profile import Profile
+
+# Pieces towards the target end, as the engine grades the start of a run: h/2, ..., h/16.
+_END_GRADING = (2, 4, 8, 16)
+
+
+def backward_grid(
+    profile: Profile, step_m: float, start_chainage_m: float, end_chainage_m: float
+) -> tuple[FloatArray, NDArray[np.intp]]:
+    """The nodes of a backward run from ``end_chainage_m`` to ``start_chainage_m``.
+
+    The engine's grid from the start (:func:`~hump_predictor.physics.dynamics.distance_grid`)
+    up to the end, the end added as a node, and the last interval graded into pieces
+    h/2, h/4, h/8, h/16, h/16 towards the end.
+
+    Parameters
+    ----------
+    profile : Profile
+    step_m : float
+        Largest step [m].
+    start_chainage_m, end_chainage_m : float
+        The earlier and the later chainage [m], start < end <= the last report chainage.
+
+    Returns
+    -------
+    nodes : ndarray, shape (m + 1,)
+        Chainages [m], increasing, from start to end.
+    section : ndarray of int, shape (m,)
+        Section index of each interval.
+    """
+    nodes, _ = distance_grid(profile, step_m, start_chainage_m)
+    if not start_chainage_m < end_chainage_m <= nodes[-1]:
+        raise InputError(
+            "end_chainage_m",
+            end_chainage_m,
+            "m",
+            f"a chainage in ({start_chainage_m:g}, {nodes[-1]:g}] m",
+        )
+    inside = nodes[nodes < end_chainage_m]
+    left = float(inside[-1])
+    h = end_chainage_m - left
+    graded = [end_chainage_m - h / k for k in _END_GRADING]
+    grid = np.concatenate((inside, graded, [end_chainage_m]))
+    midpoints = 0.5 * (grid[:-1] + grid[1:])
+    section: NDArray[np.intp] = np.asarray(profile.section_index(midpoints), dtype=np.intp)
+    return grid, section
+
+
+def integrate_backward(
+    profile: Profile,
+    coef: Coefficients,
+    start_chainage_m: float,
+    end_chainage_m: float,
+    end_speed_mps: float | FloatArray,
+    step_m: float = DEFAULT_STEP_M,
+    wind_mps: FloatArray | None = None,
+    wind_chainage_m: FloatArray | None = None,
+) -> FloatArray:
+    """The speed at ``start_chainage_m`` with which each sample meets its target at the end.
+
+    Parameters
+    ----------
+    profile : Profile
+        Sections and report chainages.
+    coef : Coefficients
+        The n samples' force balance on ``profile``
+        (:func:`~hump_predictor.physics.dynamics.coefficients`, which sets the model level).
+    start_chainage_m : float
+        The earlier chainage [m] (a retarder's exit).
+    end_chainage_m : float
+        The later chainage [m] (the coupling point, or the next retarder), at most the
+        last report chainage.
+    end_speed_mps : float or ndarray, shape (n,) or (q, n)
+        Target speed at the end [m/s], >= 0: a scalar, one per sample, or q targets per
+        sample integrated together.  0 asks for the speed that just reaches the end.
+    step_m : float
+        Largest step [m], the engine's.
+    wind_mps : ndarray, shape (n, k), optional
+        Track-aligned wind by chainage [m/s], positive = tailwind: sample i meets
+        ``wind_mps[i, j]`` from ``wind_chainage_m[j]`` on (piecewise constant; before the
+        first chainage, the first value).  Default: each sample's constant
+        ``coef.wind_mps``.
+    wind_chainage_m : ndarray, shape (k,), optional
+        Increasing chainages [m] of ``wind_mps``'s columns; required with it.
+
+    Returns
+    -------
+    ndarray, shape of ``end_speed_mps`` broadcast to (n,) or (q, n)
+        Speed at the start [m/s], >= 0, float64.  0 where any speed > 0 meets the target.
+    """
+    target = np.asarray(end_speed_mps, dtype=np.float64)
+    n = coef.drag.size
+    shape = target.shape if target.ndim == 2 else (n,)
+    target = np.broadcast_to(target, shape if target.ndim == 2 else (n,))
+    if not np.all(np.isfinite(target)) or np.any(target < 0):
+        raise InputError("end_speed_mps", float(np.min(target)), "m/s", "finite and >= 0")
+    nodes, section = backward_grid(profile, step_m, start_chainage_m, end_chainage_m)
+    q = target.shape[0] if target.ndim == 2 else 1
+    drag = np.tile(coef.drag, q)
+    a_rows = np.tile(coef.a_static, (q, 1)).T.copy()  # a row per section, q * n samples
+    if wind_mps is None:
+        winds = np.tile(coef.wind_mps, q)[None, :]
+        wind_col = np.zeros(section.size, dtype=np.intp)
+    else:
+        if wind_chainage_m is None or wind_mps.shape != (n, np.size(wind_chainage_m)):
+            raise InputError(
+                "wind_mps", np.shape(wind_mps), "m/s", "shape (n, k) with wind_chainage_m (k,)"
+            )
+        winds = np.tile(np.asarray(wind_mps, dtype=np.float64), (q, 1)).T
+        found = np.searchsorted(np.asarray(wind_chainage_m), nodes[:-1], side="right") - 1
+        wind_col = np.maximum(found, 0)
+    w = (target**2).reshape(-1).copy()
+    for j in range(section.size - 1, -1, -1):
+        h = float(nodes[j] - nodes[j + 1])  # negative: from node j + 1 back to node j
+        a_sec, wind = a_rows[section[j]], winds[wind_col[j]]
+        a1 = acceleration(np.sqrt(w), a_sec, drag, wind)
+        w = np.maximum(_rk4(w, a1, h, a_sec, drag, wind), 0.0)
+    speed: FloatArray = np.sqrt(w).reshape(shape)
+    return speed

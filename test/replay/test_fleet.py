@@ -1,0 +1,80 @@
+"""The per-bag work on a Dask LocalCluster of 2 worker processes gives exactly what it gives
+bag by bag in this process: each bag's runs and f_eq identifications, and its offline replay
+(every envelope, counter and diagnostic)."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hump_predictor.bags.replay import replay_offline
+from hump_predictor.calibration import fleet
+from hump_predictor.params.config import PredictorConfig
+from hump_predictor.params.declarations import defaults
+from hump_predictor.synthetic.days import synth_bag
+
+SAMPLES = 500  # the replay's ensemble size: identical results, not accuracy, are tested
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
+    root = tmp_path_factory.mktemp("fleet")
+    out = []
+    for i, season in enumerate(("winter", "summer", "autumn")):
+        bag = root / f"day_{i}"
+        synth_bag(
+            bag,
+            days=1,
+            seasons=[season],
+            seed=40 + i,
+            duration_s=900.0,
+            start_s=1_780_000_000.0 + i * 86_400.0,
+            release_interval_s=30.0,
+        )
+        out.append(bag)
+    return out
+
+
+@pytest.fixture(scope="module")
+def client():
+    with fleet.cluster(None, 2) as c:
+        assert len(c.scheduler_info()["workers"]) == 2
+        yield c
+
+
+def test_identification_per_bag_is_identical_on_two_workers(bags, client) -> None:
+    config = PredictorConfig.from_parameters(defaults())
+    task = functools.partial(fleet.identify_bag, config=config)
+    here = fleet.map_bags(task, bags, None)
+    there = fleet.map_bags(task, bags, client)
+    assert [len(runs) for runs, _ in here] == [len(runs) for runs, _ in there]
+    assert sum(len(runs) for runs, _ in here) > 60
+    identified = 0
+    for (runs_a, fits_a), (runs_b, fits_b) in zip(here, there, strict=True):
+        assert repr(runs_a) == repr(runs_b)  # repr: NaN fields (no frontal area) compare
+        np.testing.assert_array_equal(np.array(fits_a), np.array(fits_b))  # NaN == NaN here
+        identified += int(np.isfinite(np.array(fits_a)[:, 0]).sum())
+    assert identified > 40
+
+
+def test_offline_replay_per_bag_is_identical_on_two_workers(bags, client, tmp_path) -> None:
+    params = {**defaults(), "ensemble.samples": SAMPLES}
+    (tmp_path / "here").mkdir()
+    (tmp_path / "there").mkdir()
+    here = fleet.replay_bags(bags, params, None, tmp_path / "here")
+    there = fleet.replay_bags(bags, params, client, tmp_path / "there")
+    alone = replay_offline(bags[1], params)  # the plain single-bag replay
+    assert [len(r.envelopes) for r in here] == [len(r.envelopes) for r in there]
+    assert len(alone.envelopes) == len(here[1].envelopes) > 10
+    for a, b in zip([*here, alone], [*there, here[1]], strict=True):
+        assert a.counters == b.counters and a.inputs == b.inputs
+        for (t_a, env_a), (t_b, env_b) in zip(a.envelopes, b.envelopes, strict=True):
+            assert t_a == t_b and env_a.cut_id == env_b.cut_id
+            np.testing.assert_array_equal(env_a.speed_mps, env_b.speed_mps)
+            np.testing.assert_array_equal(env_a.time_s, env_b.time_s)
+    for bag in bags:
+        name = f"{bag.name}.csv"
+        assert (tmp_path / "here" / name).read_text() == (tmp_path / "there" / name).read_text()
