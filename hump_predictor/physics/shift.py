@@ -121,8 +121,13 @@ def shift_last_point(
     # shifted point comes from its last report point, at the mean of the two speeds
     last_t, last_v, last_c = _last_reported(run)
     from_last = last_t + 2.0 * (target - last_c) / np.maximum(last_v + v_new, _MIN_SPEED_MPS)
-    # backwards (h < 0) the sample got there earlier
-    onward = t0 + np.where(h < 0, -dt, dt)
+    # backwards (h < 0) the sample got there earlier, but after it passed the previous
+    # report point: where the last section's gradient does not hold back there, w can reach
+    # 0 backwards and the RK4 running time bounds nothing, so the time is kept above a
+    # floor between the two points (a strict order along the route, as the guard demands)
+    share = (target - last_c) / np.maximum(last_m - last_c, 1e-9)
+    floor = last_t + 0.5 * share * (t0 - last_t)
+    onward = np.where(h < 0, np.fmax(t0 - dt, floor), t0 + dt)
     speed[:, -1] = np.where(arrived, v_new, np.nan)
     time[:, -1] = np.where(arrived, np.where(arrived0, onward, from_last), np.nan)
     arrived_cols = run.arrived.copy()

@@ -13,7 +13,9 @@ against its prediction, a running tally of the outcomes at the coupling points, 
 occupancy report, and a track fill line from the node's ``tracks`` diagnostics whenever a
 track's free length, status or cuts on their way change.  Ends after ``--duration-s`` of
 wall time (or Ctrl-C) with the node's validation summary, the tally and the last track
-fill, and exits 0.
+fill, and exits 0.  The live dashboard (``hump-predictor dashboard``, verifying with the
+run's keys) serves the same yard at http://127.0.0.1:8080/ meanwhile (``--dashboard-port``;
+0 turns it off).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from hump_predictor_msgs.msg import ReleaseEvent, SpeedEnvelope, SpeedMeasurement, TrackOccupancy
 
+from hump_predictor.dashboard.process import DashboardProcess
 from hump_predictor.interface import (
     TOPICS,
     envelope_from_msg,
@@ -518,6 +521,19 @@ def summary(display: Display, client: YardClient) -> str:
     return "\n".join(lines)
 
 
+def start_dashboard(port: int, trusted: Path) -> DashboardProcess | None:
+    """The live dashboard on 127.0.0.1:``port``, verifying with the run's keys; None, with
+    a line saying why, when it cannot start (the demo runs on without it)."""
+    try:
+        dashboard = DashboardProcess(port, args=("--trusted-keys", str(trusted)))
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()[-1] if str(exc).strip() else "no output"
+        print(f"DASHBOARD not started on port {port}: {first}", flush=True)
+        return None
+    print(f"DASHBOARD live at {dashboard.url} (open it in a browser)", flush=True)
+    return dashboard
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the demo; returns 0 (also after Ctrl-C)."""
     parser = argparse.ArgumentParser(
@@ -549,9 +565,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--wind", choices=list(WIND_REGIMES), default="crosswind", help="the day's wind"
     )
+    parser.add_argument(
+        "--dashboard-port",
+        type=int,
+        default=8080,
+        help="TCP port of the live dashboard on 127.0.0.1 (default 8080; 0: no dashboard)",
+    )
     args = parser.parse_args(argv)
     if not (args.duration_s > 0 and args.rate > 0):
         parser.error("--duration-s and --rate must be > 0")
+    if not 0 <= args.dashboard_port <= 65535:
+        parser.error(f"--dashboard-port {args.dashboard_port} [-] is outside 0..65535")
     rclpy.init()
     # keys made for this run: the yard signs its messages, the node its envelopes, and the
     # display verifies them (README "Security"); they go when the demo ends
@@ -570,6 +594,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = NodeProcess(params)  # the declared defaults (config/hump_predictor.yaml) + keys
     display = None
     client = None
+    dashboard: DashboardProcess | None = None
     interrupted = False
 
     def stop(signum: int, frame: object) -> None:
@@ -598,6 +623,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("starting hump_predictor_node on config/hump_predictor.yaml ...", flush=True)
         print(FILL_LEGEND, flush=True)
         client.wait_for_node()
+        if args.dashboard_port:
+            dashboard = start_dashboard(args.dashboard_port, trusted)
         # releases stop at 60 % of the run, so that the cuts of its first part couple in it
         cuts = max(int(args.duration_s * args.rate * 0.6 / args.release_interval_s), 1)
         config = PredictorConfig.from_parameters(  # the node's, and its yard
@@ -613,6 +640,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             yards[0].publish_due()
             client.executor.spin_once(timeout_sec=0.02)
     finally:
+        if dashboard is not None:
+            dashboard.stop()
         if display is not None and client is not None:
             client.spin_for(1.5)  # the newest diagnostics, with the node's metrics
             print(summary(display, client), flush=True)

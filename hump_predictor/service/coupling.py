@@ -76,9 +76,7 @@ class CouplingError:
         spread = sum((e - mean) ** 2 for e in self._errors)
         return math.sqrt((self._prior_weight * self._prior_sigma_m**2 + spread) / total)
 
-    def offsets(
-        self, n: int, rng: np.random.Generator, low_m: float, high_m: float
-    ) -> FloatArray:
+    def offsets(self, n: int, rng: np.random.Generator, low_m: float, high_m: float) -> FloatArray:
         """Each of ``n`` samples' coupling offset [m], shape (n,), within [low_m, high_m].
 
         ``low_m`` < 0 bounds it before the coupling point (the previous report point plus

@@ -90,3 +90,21 @@ SAMPLE_FIELDS = (
     "wind_mps",
     "air_density_kgpm3",
 )
+
+
+def test_a_backward_shift_stays_after_the_previous_report_point() -> None:
+    """Shifted back onto a flat stretch from a steep last section (where the last section's
+    gradient does not hold), each sample still reaches its moved point after the previous
+    report point: the guard's strict order of times along the route."""
+    profile = Profile.from_arrays(
+        [60.0, 40.0, 10.0], [25.0, 0.0, 40.0], ["a", "end"], [80.0, 105.0]
+    )
+    samples = cuts(200, 0.0)
+    base = integrate_distance(profile, samples)
+    moved = shift_last_point(base, profile, samples, np.full(samples.size, -24.0), 9.81)
+    both = moved.arrived[:, -1] & np.isfinite(base.time_s[:, -2])
+    assert both.sum() > 100
+    # without the floor, a slow sample's backward running time on the steep gradient
+    # would put it at the moved point before it passed the previous one
+    assert np.all(moved.time_s[both, -1] > base.time_s[both, -2])
+    assert np.all(moved.time_s[both, -1] <= base.time_s[both, -1])
