@@ -134,9 +134,9 @@ hump_predictor:
       unknown_free_share: 0.5
       # Prior standard deviation of where a cut couples about its predicted coupling point (the track fill estimate's error): each sample couples at its own offset, so the coupling-point speeds, times and arrival carry it; the coupling readings (detector coupling_point, at the chainage where the cut coupled) refine it [m]. Range [0, 500]. Default 10.0.
       coupling_sigma_m: 10.0
-      # Weight of track.coupling_sigma_m, in coupling readings: the offsets' mean and spread move from the prior to the readings' as readings come [-]. Range [0, 100000]. Default 10.
+      # Weight of track.coupling_sigma_m, in coupling readings: a sample draws its offset from the prior with this weight against the readings kept, else one of the readings' errors [-]. Range [0, 100000]. Default 10.
       coupling_prior_readings: 10
-      # Latest coupling readings whose error (the coupling chainage read less the predicted one) sets the offsets' mean and spread [-]. Range [1, 100000]. Default 200.
+      # Latest coupling readings whose errors (the coupling chainage read less the predicted one) the samples' coupling offsets are drawn from [-]. Range [1, 100000]. Default 200.
       coupling_error_window: 200
 
     # Online rollability update: a measured speed refines the cut's prediction ahead.

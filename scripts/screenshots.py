@@ -47,7 +47,7 @@ def main(argv: list[str]) -> int:
         "HUMP_DASHBOARD_SCREENSHOTS": str(out),
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
     }
-    tests = ["test/browser/test_live.py", "test/browser/test_bag.py"]
+    tests = ["test/browser/test_live.py", "test/browser/test_bag_mode.py"]
     run = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *tests],
         cwd=ROOT,

@@ -599,8 +599,9 @@ def _static() -> list[ParameterSpec]:
             _I,
             10,
             "-",
-            "Weight of track.coupling_sigma_m, in coupling readings: the offsets' mean and "
-            "spread move from the prior to the readings' as readings come",
+            "Weight of track.coupling_sigma_m, in coupling readings: a sample draws its "
+            "offset from the prior with this weight against the readings kept, else one of "
+            "the readings' errors",
             0,
             100_000,
         ),
@@ -609,8 +610,8 @@ def _static() -> list[ParameterSpec]:
             _I,
             200,
             "-",
-            "Latest coupling readings whose error (the coupling chainage read less the "
-            "predicted one) sets the offsets' mean and spread",
+            "Latest coupling readings whose errors (the coupling chainage read less the "
+            "predicted one) the samples' coupling offsets are drawn from",
             1,
             100_000,
         ),

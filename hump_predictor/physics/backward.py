@@ -86,6 +86,7 @@ def integrate_backward(
     step_m: float = DEFAULT_STEP_M,
     wind_mps: FloatArray | None = None,
     wind_chainage_m: FloatArray | None = None,
+    end_offsets_m: FloatArray | None = None,
 ) -> FloatArray:
     """The speed at ``start_chainage_m`` with which each sample meets its target at the end.
 
@@ -113,6 +114,10 @@ def integrate_backward(
         ``coef.wind_mps``.
     wind_chainage_m : ndarray, shape (k,), optional
         Increasing chainages [m] of ``wind_mps``'s columns; required with it.
+    end_offsets_m : ndarray, shape (n,), optional
+        Each sample's own end, relative to ``end_chainage_m`` [m] (where each one couples):
+        finite, the ends after ``start_chainage_m`` and within the profile.  Without it
+        every sample ends at ``end_chainage_m``.
 
     Returns
     -------
@@ -125,6 +130,10 @@ def integrate_backward(
     target = np.broadcast_to(target, shape if target.ndim == 2 else (n,))
     if not np.all(np.isfinite(target)) or np.any(target < 0):
         raise InputError("end_speed_mps", float(np.min(target)), "m/s", "finite and >= 0")
+    if end_offsets_m is not None:
+        return _integrate_to_own_ends(
+            profile, coef, start_chainage_m, end_chainage_m, target, step_m, end_offsets_m
+        )
     nodes, section = backward_grid(profile, step_m, start_chainage_m, end_chainage_m)
     q = target.shape[0] if target.ndim == 2 else 1
     drag = np.tile(coef.drag, q)
@@ -147,4 +156,60 @@ def integrate_backward(
         a1 = acceleration(np.sqrt(w), a_sec, drag, wind)
         w = np.maximum(_rk4(w, a1, h, a_sec, drag, wind), 0.0)
     speed: FloatArray = np.sqrt(w).reshape(shape)
+    return speed
+
+
+def _integrate_to_own_ends(
+    profile: Profile,
+    coef: Coefficients,
+    start_chainage_m: float,
+    end_chainage_m: float,
+    target: FloatArray,
+    step_m: float,
+    end_offsets_m: FloatArray,
+) -> FloatArray:
+    """:func:`integrate_backward` with each sample ending at its own chainage (constant
+    wind per sample).  The grid runs to the furthest end; a sample joins the backward run
+    at the interval holding its end, whose part before the end it crosses in the pieces
+    h/2, h/4, h/8, h/16, h/16 towards the end, as the common end is graded."""
+    n = coef.drag.size
+    offsets = np.asarray(end_offsets_m, dtype=np.float64)
+    ends = end_chainage_m + offsets
+    if offsets.shape != (n,) or not np.all(np.isfinite(offsets)):
+        raise InputError("end_offsets_m", offsets.shape, "m", f"{n} finite offsets")
+    if np.any(ends <= start_chainage_m) or np.any(ends > profile.length_m):
+        raise InputError(
+            "end_offsets_m",
+            float(offsets.min() if np.any(ends <= start_chainage_m) else offsets.max()),
+            "m",
+            f"ends in ({start_chainage_m:g}, {profile.length_m:g}] m",
+        )
+    furthest = float(ends.max())
+    nodes, _ = distance_grid(profile, step_m, start_chainage_m)
+    inside = nodes[nodes < furthest]
+    beyond = np.arange(float(inside[-1]) + step_m, furthest, step_m)
+    nodes = np.concatenate((inside, beyond, [furthest]))
+    section = np.asarray(profile.section_index(0.5 * (nodes[:-1] + nodes[1:])), dtype=np.intp)
+    q = target.shape[0] if target.ndim == 2 else 1
+    drag = np.tile(coef.drag, q)
+    winds = np.tile(coef.wind_mps, q)
+    a_rows = np.tile(coef.a_static, (q, 1)).T.copy()
+    own_end = np.tile(ends, q)
+    w = (target**2).reshape(-1).copy()
+    # from the end back: h/16, h/16, h/8, h/4, h/2 (the common end's grading, reversed)
+    shares = np.array([1.0 / _END_GRADING[-1]] + [1.0 / k for k in reversed(_END_GRADING)])
+    for j in range(section.size - 1, -1, -1):
+        left, right = float(nodes[j]), float(nodes[j + 1])
+        joined = own_end > left
+        if not joined.any():
+            continue
+        a_sec = a_rows[section[j]]
+        h = np.where(joined, left - np.minimum(own_end, right), 0.0)  # <= 0: backwards
+        starting = joined & (own_end < right)
+        pieces = shares if starting.any() else np.array([1.0])
+        for share in pieces:  # graded towards each joining sample's end
+            dh = h * share
+            a1 = acceleration(np.sqrt(w), a_sec, drag, winds)
+            w = np.where(joined, np.maximum(_rk4(w, a1, dh, a_sec, drag, winds), 0.0), w)
+    speed: FloatArray = np.sqrt(w).reshape(target.shape if target.ndim == 2 else (n,))
     return speed

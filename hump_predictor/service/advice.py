@@ -132,6 +132,10 @@ class Advisor:
         Where the run starts [m]; retarders at or behind it keep ``previous``'s advice.
     previous : RetarderAdvice, optional
         The advice published before (an update keeps the entries of the retarders passed).
+    coupling_offsets_m : ndarray, shape (n,), optional
+        Where each sample couples relative to ``plan.coupling_chainage_m`` [m] (the track
+        fill's error, :class:`~hump_predictor.service.coupling.CouplingError`): the last
+        retarder's limits are each sample's at its own coupling point.  Default: all at it.
     """
 
     def __init__(
@@ -144,8 +148,10 @@ class Advisor:
         step_m: float = DEFAULT_STEP_M,
         start_chainage_m: float = 0.0,
         previous: RetarderAdvice | None = None,
+        coupling_offsets_m: FloatArray | None = None,
     ) -> None:
         self._plan, self._dec, self._previous = plan, dec, previous
+        self._offsets = coupling_offsets_m
         self._points = plan.route.retarders
         self._index = [plan.index(r.name) for r in self._points]
         self._chainage = np.array([r.chainage_m for r in self._points], dtype=float)
@@ -182,8 +188,15 @@ class Advisor:
                 fastest = np.sqrt(upper**2 + 2.0 * capacity / self._effective_mass)
                 targets = np.stack((np.minimum(fastest, 1e3), np.full(inputs.size, lower)))
                 end_m = float(self._chainage[i + 1])
+            last = i == len(self._points) - 1
             limit_high, limit_low = integrate_backward(
-                profile, coef, float(self._chainage[i]), end_m, targets, step_m=step_m
+                profile,
+                coef,
+                float(self._chainage[i]),
+                end_m,
+                targets,
+                step_m=step_m,
+                end_offsets_m=self._offsets if last else None,
             )
             self._limits[i] = (limit_high, limit_low)
             e = self.control_error_mps[i]

@@ -10,8 +10,12 @@ that error, or it promises more than it holds.
 cut coupled, as the coupling-point detector reads it, less the chainage predicted for it)
 and blends them with a prior (``track.coupling_sigma_m``, worth
 ``track.coupling_prior_readings`` readings).  :meth:`CouplingError.offsets` draws each
-sample's offset from a normal law with that mean and spread, clipped to the cut's track:
-not before the previous report point, not beyond the track's end.
+sample's offset from that blend: from the prior's normal law with the prior's share of the
+weight, else one of the kept errors (a bootstrap, plus :data:`JITTER_M`), clipped to the
+cut's track: not before the previous report point, not beyond the track's end.  The errors
+are not normal: most are a few metres, and a cut that stopped short ahead of the one
+measured moves its coupling point tens of metres nearer.  A normal law of the same spread
+would put as many samples as far beyond the point, and empty windows the yard does not have.
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ import numpy as np
 from hump_predictor.params.config import TrackConfig
 from hump_predictor.physics.arrays import FloatArray
 
+JITTER_M = 1.0
+"""Standard deviation added to a resampled error [m]: the readings' own resolution."""
 MIN_CLEARANCE_M = 1.0
 """A shifted coupling point stays at least this far beyond the previous report point [m]."""
 
@@ -83,8 +89,12 @@ class CouplingError:
         :data:`MIN_CLEARANCE_M`), ``high_m`` >= 0 beyond it (the track's end); a sample
         whose offset would pass the track's end couples at the end (the buffer stop).
         """
-        sigma = self.sigma_m
-        if sigma == 0.0 and self.mean_m == 0.0:
+        errors = np.asarray(self._errors, dtype=float)
+        if self._prior_sigma_m == 0.0 and not errors.any():
             return np.zeros(n)
-        drawn = self.mean_m + sigma * rng.standard_normal(n)
-        return np.clip(drawn, low_m, high_m)
+        prior = self._prior_sigma_m * rng.standard_normal(n)
+        if errors.size == 0:
+            return np.clip(prior, low_m, high_m)
+        from_prior = rng.random(n) < self._prior_weight / (self._prior_weight + errors.size)
+        resampled = errors[rng.integers(0, errors.size, n)] + JITTER_M * rng.standard_normal(n)
+        return np.clip(np.where(from_prior, prior, resampled), low_m, high_m)

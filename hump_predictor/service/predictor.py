@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hump_predictor.params.config import PredictorConfig
+from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import EnsembleRun, SpeedCap, integrate_distance
 from hump_predictor.physics.inputs import MIN_MASS_KG, Loading, SampleSet
 from hump_predictor.physics.shift import shift_last_point
@@ -353,8 +354,12 @@ class Predictor:
         plan, fill = self._plan(release.destination_track, now_s)
         advisors: list[Advisor] = []
 
+        offsets: list[FloatArray] = []
+
         def advised(samples: SampleSet) -> dict[int, SpeedCap]:
-            # the windows need the drawn samples; the rules choose as the run reaches them
+            # the windows need the drawn samples (and where each couples); the rules choose
+            # as the run reaches them
+            offsets.append(self._coupling_offsets(plan, samples.size, (*seed, 7), release.cut_id))
             advisors.append(
                 Advisor(
                     plan,
@@ -363,6 +368,7 @@ class Predictor:
                     seed,
                     cfg.physics.gravity_mps2,
                     cfg.ensemble.step_m,
+                    coupling_offsets_m=offsets[0],
                 )
             )
             return advisors[0].caps()
@@ -377,7 +383,7 @@ class Predictor:
             gravity_mps2=cfg.physics.gravity_mps2,
             wind_process=wind.process,
         )
-        run = self._spread_coupling(plan, inputs, run, (*seed, 7))
+        run = self._spread_coupling(plan, inputs, run, offsets[0])
         length_m = release.wagon_count * cfg.track.wagon_length_m
         passage = Passage(release.stamp_s, plan, run.time_s, run.speed_mps, length_m)
         gap_s, where = catch_up(
@@ -393,20 +399,56 @@ class Predictor:
         )
         return envelope, passage, check
 
-    def _spread_coupling(
-        self, plan: CutPlan, samples: SampleSet, run: EnsembleRun, key: tuple[int, ...]
-    ) -> EnsembleRun:
-        """``run`` with each sample coupling at its own offset from the predicted coupling
-        point (:class:`~hump_predictor.service.coupling.CouplingError`), within its track:
-        the coupling-point speeds carry the track fill's error.  ``key`` seeds the draw."""
+    def _coupling_offsets(
+        self,
+        plan: CutPlan,
+        n: int,
+        key: tuple[int, ...],
+        cut_id: str,
+        shift_m: float = 0.0,
+    ) -> FloatArray:
+        """Each of ``n`` samples' coupling offset from ``plan``'s coupling point [m], within
+        the track: about that point moved by ``shift_m`` [m] (a re-planned coupling point),
+        the coupling error's draw (:class:`~hump_predictor.service.coupling.CouplingError`),
+        or, in the share of samples where the cut ahead on the track stops short, that
+        cut's rear (:meth:`TrackFill.shortfall_ahead_m`).  ``key`` seeds the draws."""
         chainages = plan.profile.chainage_m
         coupling_m = float(chainages[-1])
         before_m = float(chainages[-2]) if chainages.size > 1 else 0.0
-        low_m = min(0.0, before_m + MIN_CLEARANCE_M - coupling_m)
-        high_m = max(0.0, plan.route.length_m - coupling_m)
-        offsets = self.coupling.offsets(
-            samples.size, np.random.default_rng(list(key)), low_m, high_m
+        low_m = min(min(0.0, before_m + MIN_CLEARANCE_M - coupling_m) - shift_m, 0.0)
+        high_m = max(max(0.0, plan.route.length_m - coupling_m) - shift_m, 0.0)
+        rng = np.random.default_rng(list(key))
+        offsets = self.coupling.offsets(n, rng, low_m, high_m)
+        ahead = self.fill.shortfall_ahead_m(plan.route.track, cut_id)
+        if ahead is not None and ahead.size and np.any(ahead < 0.0):
+            short = ahead[rng.integers(0, ahead.size, n)]
+            offsets = np.where(short < 0.0, np.clip(short, low_m, high_m), offsets)
+        return offsets + shift_m
+
+    def _replan(self, plan: CutPlan, release: Release, m: Measurement) -> CutPlan:
+        """The cut's plan with its coupling point from the track's fill as of reading ``m``
+        (the cuts that stood or stopped short since its release, as the occupancy reports
+        now show them); ``plan`` itself when that point has not moved, or would lie before
+        the reading or the route's last fixed point."""
+        cfg = self._config
+        free_m = self.fill.free_ahead_m(release.destination_track, release.cut_id, m.stamp_s)
+        if free_m is None:
+            return plan
+        new = plan_cut(
+            plan.route, free_m, cfg.track.safety_margin_m, cfg.decision.retarder_exit_speeds_mps
         )
+        chainages = plan.profile.chainage_m
+        before_m = float(chainages[-2]) if chainages.size > 1 else 0.0
+        floor_m = max(before_m, m.chainage_m) + MIN_CLEARANCE_M
+        moved = abs(new.coupling_chainage_m - plan.coupling_chainage_m) > 1e-6
+        return new if moved and new.coupling_chainage_m > floor_m else plan
+
+    def _spread_coupling(
+        self, plan: CutPlan, samples: SampleSet, run: EnsembleRun, offsets: FloatArray
+    ) -> EnsembleRun:
+        """``run`` with each sample coupling at its own offset [m] from the predicted
+        coupling point (:meth:`_coupling_offsets`, the same the advice was computed for):
+        the coupling-point speeds carry the track fill's error."""
         if not offsets.any():
             return run
         return shift_last_point(
@@ -435,11 +477,13 @@ class Predictor:
             self._ensembles.popitem(last=False)
         if not rerouted:
             self._previous = passage
+        kept = self._ensembles.get(release.cut_id)
         self.fill.expect(
             release.destination_track,
             release.cut_id,
             passage.length_m,
             release.stamp_s + _coupling_time_s(envelope),
+            _shortfall_m(kept.run, kept.plan) if kept is not None else None,
         )
 
     # -- track occupancy -------------------------------------------------------------------
@@ -561,15 +605,23 @@ class Predictor:
                 self.counters[f"update_skipped.{reason}"] += 1
                 return None, None
             assert post is not None and run is not None  # no reason: an update was made
-            run, advisor = self._readvise(kept, record.advice, post, run, m.chainage_m)
-            run = self._spread_coupling(
-                kept.plan, post, run, (*kept.seed, 7, round(m.chainage_m * 1000))
+            plan = self._replan(kept.plan, record.release, m)
+            shift_m = plan.coupling_chainage_m - kept.plan.coupling_chainage_m
+            offsets = self._coupling_offsets(
+                kept.plan,
+                post.size,
+                (*kept.seed, 7, round(m.chainage_m * 1000)),
+                m.cut_id,
+                shift_m,
             )
+            run, advisor = self._readvise(kept, record.advice, post, run, m.chainage_m, offsets)
+            run = self._spread_coupling(kept.plan, post, run, offsets)
+            self.fill.set_shortfall(m.cut_id, _shortfall_m(run, kept.plan))
             envelope = envelope_of(
                 record.release,
                 kept.wind,
                 run,
-                kept.plan,
+                plan,
                 record.catch_up,
                 kept.fill,
                 cfg,
@@ -596,10 +648,12 @@ class Predictor:
         post: SampleSet,
         run: EnsembleRun,
         chainage_m: float,
+        coupling_offsets_m: FloatArray,
     ) -> tuple[EnsembleRun, Advisor]:
         """The posterior run from the first retarder ahead of ``chainage_m`` [m] on, each
-        retarder ahead advised from the posterior samples ``post``; the retarders behind keep
-        ``previous``.  Up to that retarder ``run`` is kept (nothing brakes in between)."""
+        retarder ahead advised from the posterior samples ``post`` (coupling at their
+        ``coupling_offsets_m`` [m]); the retarders behind keep ``previous``.  Up to that
+        retarder ``run`` is kept (nothing brakes in between)."""
         cfg, plan = self._config, kept.plan
         advisor = Advisor(
             plan,
@@ -610,6 +664,7 @@ class Predictor:
             cfg.ensemble.step_m,
             start_chainage_m=chainage_m,
             previous=previous,
+            coupling_offsets_m=coupling_offsets_m,
         )
         ahead = [r for r in plan.route.retarders if r.chainage_m > chainage_m]
         if not ahead:
@@ -691,6 +746,24 @@ def route_group(route: Route) -> str:
     """The route group of a route: its group retarder (the tracks behind it), or ``all``."""
     groups = [r.name for r in route.retarders if r.position is BrakingPosition.GROUP]
     return groups[0] if groups else "all"
+
+
+SHORTFALL_SAMPLES = 256
+"""Samples of a cut's shortfall kept for the cut behind it on its track [-]."""
+
+
+def _shortfall_m(run: EnsembleRun, plan: CutPlan) -> FloatArray:
+    """Where each of (up to :data:`SHORTFALL_SAMPLES` of) ``run``'s samples stops short of
+    its coupling point [m]: negative for one that stops on its track, 0 for one that
+    couples, and for one that stops before the track's clearance point (the trimmer pushes
+    it on at once)."""
+    n = run.speed_mps.shape[0]
+    picked = np.linspace(0, n - 1, min(n, SHORTFALL_SAMPLES)).astype(int)
+    stop = np.asarray(run.stop_chainage_m, dtype=float)[picked]
+    coupled = np.asarray(run.arrived, dtype=bool)[picked, -1]
+    on_track = np.isfinite(stop) & (stop > plan.route.clearance_m)
+    shortfall = np.where(~coupled & on_track, stop - float(run.chainage_m[-1]), 0.0)
+    return np.minimum(shortfall, 0.0)
 
 
 def _coupling_time_s(envelope: Envelope) -> float:

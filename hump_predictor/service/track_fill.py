@@ -6,6 +6,9 @@ estimate: when a cut is predicted to have coupled (its P50 arrival time at the c
 point has passed), the free length shrinks by the cut's length.  The next report replaces
 the estimate.  A speed measured at or beyond the cut's coupling chainage confirms that the
 cut has arrived: it counts as standing from the measurement on, even before its P50 time.
+A cut may also stop short on its track; until a report shows where, the service keeps where
+its ensemble's samples stop short (:meth:`TrackFill.set_shortfall`), and the next cut to the
+track couples on its rear there in that share of its own samples.
 
 An estimate whose last report is older than the configured age is STALE; a track that never
 had a report is UNKNOWN, and then the documented default free length is assumed.
@@ -17,6 +20,7 @@ import enum
 import math
 from dataclasses import dataclass, field
 
+from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.service.events import Occupancy
 
 
@@ -57,6 +61,8 @@ class FillEstimate:
 class _Arrival:
     length_m: float
     at_s: float  # predicted (P50) or measured coupling time [s since the epoch]
+    # where its samples stop short of its coupling point [m, < 0], 0 for those that couple
+    shortfall_m: FloatArray | None = None
 
 
 @dataclass
@@ -123,31 +129,78 @@ class TrackFill:
         state.arrivals = {k: a for k, a in state.arrivals.items() if a.at_s > report.stamp_s}
         state.folded_m = 0.0  # folded cuts stood before the report: it counts them
 
-    def expect(self, track: str, cut_id: str, length_m: float, coupling_s: float) -> None:
+    def expect(
+        self,
+        track: str,
+        cut_id: str,
+        length_m: float,
+        coupling_s: float,
+        shortfall_m: FloatArray | None = None,
+    ) -> None:
         """A cut is predicted to couple on ``track`` at ``coupling_s`` [s since the epoch].
 
-        ``length_m`` is its length [m].  A cut already expected elsewhere (re-routed) is
-        moved to this track.
+        ``length_m`` is its length [m]; ``shortfall_m`` where its samples stop short of its
+        coupling point [m] (see :meth:`set_shortfall`).  A cut already expected elsewhere
+        (re-routed) is moved to this track.
         """
         self.forget(cut_id)
         state = self._tracks[track]
-        state.arrivals[cut_id] = _Arrival(length_m, coupling_s)
+        state.arrivals[cut_id] = _Arrival(length_m, coupling_s, shortfall_m)
         if len(state.arrivals) > MAX_ARRIVALS:
             oldest = min(state.arrivals, key=lambda k: state.arrivals[k].at_s)
             if state.arrivals[oldest].at_s < coupling_s:
                 state.folded_m += state.arrivals.pop(oldest).length_m
 
     def confirm(self, cut_id: str, at_s: float) -> None:
-        """A cut was measured at its coupling point at ``at_s``: it stands from then on."""
+        """A cut was measured at its coupling point at ``at_s``: it stands from then on,
+        coupled (no shortfall)."""
         for state in self._tracks.values():
             arrival = state.arrivals.get(cut_id)
             if arrival is not None:
                 arrival.at_s = min(arrival.at_s, at_s)
+                arrival.shortfall_m = None
+
+    def set_shortfall(self, cut_id: str, shortfall_m: FloatArray | None) -> None:
+        """Where an expected cut's samples stop short of its coupling point [m]: negative
+        for those that stop short on its track (its rear is that much nearer, and the next
+        cut couples there), 0 for those that couple; shape (k,), an updated ensemble's."""
+        for state in self._tracks.values():
+            arrival = state.arrivals.get(cut_id)
+            if arrival is not None:
+                arrival.shortfall_m = shortfall_m
+
+    def shortfall_ahead_m(self, track: str, cut_id: str) -> FloatArray | None:
+        """The shortfall samples [m] of the last cut ``cut_id`` couples onto on ``track``:
+        the latest expected before it (since the last report, which shows the cuts that
+        stood before it), or the latest of all when ``cut_id`` is not expected yet; None
+        when there is none or it is known to have coupled."""
+        arrivals = self._tracks[track].arrivals
+        own = arrivals.get(cut_id)
+        ahead = [
+            a for k, a in arrivals.items() if k != cut_id and (own is None or a.at_s < own.at_s)
+        ]
+        if not ahead:
+            return None
+        return max(ahead, key=lambda a: a.at_s).shortfall_m
 
     def forget(self, cut_id: str) -> None:
         """Drop a cut's expected arrival (re-routed elsewhere)."""
         for state in self._tracks.values():
             state.arrivals.pop(cut_id, None)
+
+    def free_ahead_m(self, track: str, cut_id: str, now_s: float) -> float | None:
+        """The free length [m] ``cut_id``, on its way to ``track``, finds there as of
+        ``now_s`` [s since the epoch]: the estimate now, less the cuts still on their way
+        that are predicted to couple before it.  None when the cut is not expected there."""
+        own = self._tracks[track].arrivals.get(cut_id)
+        if own is None:
+            return None
+        ahead = sum(
+            a.length_m
+            for k, a in self._tracks[track].arrivals.items()
+            if k != cut_id and now_s < a.at_s < own.at_s
+        )
+        return max(self.estimate(track, now_s).free_length_m - ahead, 0.0)
 
     def estimate(self, track: str, now_s: float) -> FillEstimate:
         """The free length of ``track`` at ``now_s`` [s since the epoch]."""

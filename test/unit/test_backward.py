@@ -7,6 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
 from hump_predictor.physics.backward import backward_grid, integrate_backward
@@ -185,3 +186,50 @@ def test_window_ends_meet_forward_bisection_of_the_chance_constraints() -> None:
     low = bisect(lambda a: shares(a)[1] > 0.05, 0.0, 8.0)
     assert window.high_mps == pytest.approx(high, abs=TOLERANCE_MPS)
     assert window.low_mps == pytest.approx(low, abs=TOLERANCE_MPS)
+
+
+@pytest.mark.parametrize("target_mps", [0.0, 1.5])
+def test_each_sample_ending_at_its_own_coupling_point(target_mps: float) -> None:
+    """Per-sample ends (the coupling point's offsets) give each sample the speed the common
+    end would give it at its own end, and the forward engine from that speed meets the
+    target there."""
+    plan = _plan(_config())
+    profile = plan.profile
+    start = plan.route.point("track_retarder_4").chainage_m
+    samples = _samples(240)
+    coef = coefficients(profile, samples, ModelLevel.WIND, G)
+    offsets = np.repeat([-37.3, -4.1, 0.0, 6.6, 41.9, 120.2], 40)
+    per_sample = integrate_backward(
+        profile, coef, start, plan.coupling_chainage_m, target_mps, end_offsets_m=offsets
+    )
+    for offset in np.unique(offsets):
+        one = offsets == offset
+        to = plan.coupling_chainage_m + offset
+        common = integrate_backward(plan.route.profile(to), coef, start, to, target_mps)
+        np.testing.assert_allclose(per_sample[one], common[one], atol=2e-3)
+    moving = per_sample > 0.3
+    far = offsets == 41.9
+    ends = plan.route.profile(plan.coupling_chainage_m + 41.9)
+    run = integrate_distance(
+        ends,
+        replace(samples.take(moving & far), release_speed_mps=per_sample[moving & far]),
+        start_chainage_m=start,
+        state_dtype=np.float64,
+    )
+    if target_mps > 0:
+        np.testing.assert_allclose(run.speed_mps[:, -1], target_mps, atol=2e-3)
+    else:  # it just gets there (or nearly stops at it)
+        assert np.all(np.nan_to_num(run.speed_mps[:, -1], nan=0.0) < 0.1)
+    with pytest.raises(InputError, match="end_offsets_m"):
+        integrate_backward(
+            profile, coef, start, plan.coupling_chainage_m, 1.5, end_offsets_m=offsets[:-1]
+        )
+    with pytest.raises(InputError, match="end_offsets_m"):
+        integrate_backward(
+            profile,
+            coef,
+            start,
+            plan.coupling_chainage_m,
+            1.5,
+            end_offsets_m=np.full(offsets.size, start - plan.coupling_chainage_m - 1.0),
+        )

@@ -11,7 +11,7 @@ from helpers.releases import release
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
 from hump_predictor.service.coupling import CouplingError
-from hump_predictor.service.events import Measurement
+from hump_predictor.service.events import Measurement, Occupancy
 from hump_predictor.service.predictor import Predictor
 
 T0 = 1_800_000_000.0
@@ -94,3 +94,78 @@ def test_the_coupling_band_carries_the_learned_error() -> None:
     _, p50_near, _ = _coupling_band(exact, (-40.0, -40.0, -40.0, -40.0))
     assert p50_far < p50_0 - 0.05 < p50_0 + 0.05 < p50_near
     assert p50_far < p50_spread < p50_near
+
+
+def test_offsets_follow_the_readings_skew_not_a_normal_law() -> None:
+    """Mostly small errors and a tail of cuts coupling far nearer (a cut stopped short
+    ahead): the offsets keep that shape, where a normal law of the same spread would put as
+    many samples as far beyond the point."""
+    error = CouplingError(track_config(coupling_sigma_m=10.0, coupling_prior_readings=10).track)
+    readings = [2.0, -3.0, 1.0, 0.0, -1.0, 3.0, -2.0, 1.5] * 10 + [-60.0, -45.0] * 5
+    for e in readings:
+        error.add(e)
+    drawn = error.offsets(20_000, np.random.default_rng(5), -200.0, 200.0)
+    weight = 10 / (10 + len(readings))  # the prior's share
+    # the far-nearer tail is there, about as often as in the readings (and the prior)
+    assert np.mean(drawn < -40.0) == pytest.approx((1 - weight) * 0.111, abs=0.01)
+    # and nothing like it beyond the point: only the prior's own tail reaches +30 m
+    assert np.mean(drawn > 30.0) < weight * 0.01 + 0.002
+    assert np.mean(drawn > 30.0) < 0.1 * np.mean(drawn < -30.0)
+    # a normal law of the readings' spread would have put ~ as many beyond +30 m
+    normal = error.mean_m + error.sigma_m * np.random.default_rng(5).standard_normal(20_000)
+    assert np.mean(normal > 30.0) > 0.01
+
+
+def _updated_coupling(report_free_m: float | None) -> tuple[float, float, float, float]:
+    """Release a cut to track 3 on a 400 m free track; optionally a report of
+    ``report_free_m`` [m] comes before its track radar reads it.  Returns the release
+    envelope's and the updated envelope's coupling chainage [m], and the updated P50 time
+    there [s after release] and P95 speed [m/s]."""
+    p = Predictor(track_config(), T0)
+    assert p.on_occupancy(Occupancy(T0 - 1.0, "3", 400.0, 10), T0 - 1.0) is None
+    env = p.on_release(release(1, T0), T0).envelope
+    assert env is not None
+    radar = env.chainage_name.index("track_radar_3")
+    t_radar = T0 + float(env.time_s[1, radar])
+    if report_free_m is not None:  # a cut ahead stopped short: the track circuits see it
+        assert p.on_occupancy(Occupancy(t_radar - 5.0, "3", report_free_m, 12), t_radar) is None
+    m = Measurement(t_radar, "C1", "track_radar_3", float(env.chainage_m[radar]), 4.0)
+    outcome = p.on_measurement(m, t_radar)
+    assert outcome.rejected is None and outcome.updated is not None
+    up = outcome.updated
+    return env.chainage_m[-1], up.chainage_m[-1], up.time_s[1, -1], up.speed_mps[2, -1]
+
+
+def test_an_update_takes_the_coupling_point_the_track_circuits_now_show() -> None:
+    """A report between the release and the track radar's reading that shows the track
+    120 m fuller moves the updated envelope's coupling point 120 m nearer, where the cut
+    couples sooner and at another speed; without it the coupling point stays."""
+    released, same, t_same, p95_same = _updated_coupling(None)
+    assert same == released
+    released, nearer, t_nearer, p95_nearer = _updated_coupling(280.0)
+    assert nearer == pytest.approx(released - 120.0)
+    assert t_nearer < t_same - 20.0  # 120 m at 1.5-4 m/s
+    assert abs(p95_nearer - p95_same) > 0.1
+
+
+def _follower(keep_shortfall: bool) -> tuple[float, float]:
+    """C1 and then C2 to track 3 with 600 m free; returns C1's P(arriving at its coupling
+    point) and C2's, with or without what C1's samples say about stopping short."""
+    p = Predictor(track_config(), T0)
+    assert p.on_occupancy(Occupancy(T0 - 1.0, "3", 600.0, 4), T0 - 1.0) is None
+    first = p.on_release(release(1, T0, speed_mps=0.6), T0).envelope
+    assert first is not None
+    if not keep_shortfall:
+        p.fill.set_shortfall("C1", None)
+    second = p.on_release(release(2, T0 + 20.0), T0 + 20.0).envelope
+    assert second is not None
+    return float(first.arrival_probability[-1]), float(second.arrival_probability[-1])
+
+
+def test_the_next_cut_couples_where_the_cut_ahead_may_stop_short() -> None:
+    """Where C1's samples stop short on the track, C2's couple on C1's rear there: C2 is far
+    likelier to reach its coupling point than if C1 were sure to couple (0.58 against 0.38)."""
+    first, second = _follower(True)
+    assert 0.05 < first < 0.95  # C1 stops short on its track in a share of its samples
+    _, alone = _follower(False)
+    assert second > alone + 0.25 * (1.0 - first) * (1.0 - alone)

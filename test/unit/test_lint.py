@@ -179,3 +179,10 @@ def test_the_contracts_catch_planted_violations(tmp_path: Path) -> None:
     report = bad.stdout.split("Broken contracts", 1)[1]
     for contract, chain in EXPECTED.items():
         assert chain in report, (contract, bad.stdout)
+
+
+def test_test_modules_have_unique_names_across_tiers() -> None:
+    """pytest imports the tiers' test modules by basename (no packages under test/): two
+    of the same name in two tiers stop `make test` at collection."""
+    names = [p.name for p in (ROOT / "test").rglob("test_*.py")]
+    assert sorted({n for n in names if names.count(n) > 1}) == []
