@@ -94,20 +94,24 @@ def recorded(ros, tmp_path_factory: pytest.TempPathFactory):
         recorder.wait(timeout=30)
         log.seek(0)
         output = log.read()
-        yield {
-            "bag": tmp / "day",
-            "envelopes": [envelope_from_msg(e) for e in client.envelopes],
-            "record": (recorder.returncode, output),
-            "security": security,
-            "tmp": tmp,
-        }
+        envelopes = [envelope_from_msg(e) for e in client.envelopes]
     finally:
         if recorder is not None and recorder.poll() is None:
             recorder.kill()
             recorder.wait()
         log.close()
         client.close()
+        # stopped before the tests: a node still running would also refuse the replay (as
+        # replayed), and its security diagnostics, under the same name, would mix with the
+        # fresh node's
         node.stop()
+    return {
+        "bag": tmp / "day",
+        "envelopes": envelopes,
+        "record": (recorder.returncode, output),
+        "security": security,
+        "tmp": tmp,
+    }
 
 
 def test_the_recorder_checked_every_envelope(recorded) -> None:
