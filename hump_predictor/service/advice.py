@@ -179,7 +179,8 @@ class Advisor:
         windows: dict[int, Window] = {}
         end_m = self._plan.coupling_chainage_m
         for i in reversed(self._ahead):
-            if i == len(self._points) - 1:  # the coupling speed's limit, and just reaching
+            last = i == len(self._points) - 1
+            if last:  # the coupling speed's limit, and just reaching
                 targets: FloatArray | float = np.array([dec.max_coupling_speed_mps, 0.0])
                 targets = np.broadcast_to(np.asarray(targets)[:, None], (2, inputs.size))
             else:  # the next retarder's ends: reach its lower one, brake down to its upper one
@@ -188,7 +189,6 @@ class Advisor:
                 fastest = np.sqrt(upper**2 + 2.0 * capacity / self._effective_mass)
                 targets = np.stack((np.minimum(fastest, 1e3), np.full(inputs.size, lower)))
                 end_m = float(self._chainage[i + 1])
-            last = i == len(self._points) - 1
             limit_high, limit_low = integrate_backward(
                 profile,
                 coef,

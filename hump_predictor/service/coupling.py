@@ -64,24 +64,6 @@ class CouplingError:
         """Coupling readings kept [-]."""
         return len(self._errors)
 
-    @property
-    def mean_m(self) -> float:
-        """Mean offset [m]: the readings' mean, shrunk towards 0 by the prior's weight."""
-        total = self._prior_weight + len(self._errors)
-        return sum(self._errors) / total if total > 0 else 0.0
-
-    @property
-    def sigma_m(self) -> float:
-        """Standard deviation of the offsets [m]: the prior's variance and the readings'
-        spread about :attr:`mean_m`, weighted by their counts."""
-        n = len(self._errors)
-        total = self._prior_weight + n
-        if total <= 0:
-            return self._prior_sigma_m
-        mean = self.mean_m
-        spread = sum((e - mean) ** 2 for e in self._errors)
-        return math.sqrt((self._prior_weight * self._prior_sigma_m**2 + spread) / total)
-
     def offsets(self, n: int, rng: np.random.Generator, low_m: float, high_m: float) -> FloatArray:
         """Each of ``n`` samples' coupling offset [m], shape (n,), within [low_m, high_m].
 

@@ -616,7 +616,6 @@ class Predictor:
             )
             run, advisor = self._readvise(kept, record.advice, post, run, m.chainage_m, offsets)
             run = self._spread_coupling(kept.plan, post, run, offsets)
-            self.fill.set_shortfall(m.cut_id, _shortfall_m(run, kept.plan))
             envelope = envelope_of(
                 record.release,
                 kept.wind,
@@ -639,6 +638,7 @@ class Predictor:
             return None, None
         self.counters["updates"] += 1
         record.advice = envelope.advice
+        self.fill.set_shortfall(m.cut_id, _shortfall_m(run, kept.plan))  # a guarded update
         return envelope, posterior
 
     def _readvise(

@@ -31,25 +31,33 @@ def track_config(**overrides: object) -> PredictorConfig:
 
 def test_the_prior_then_the_readings() -> None:
     error = CouplingError(track_config(coupling_sigma_m=10.0, coupling_prior_readings=4).track)
-    assert (error.mean_m, error.sigma_m, error.readings) == (0.0, 10.0, 0)
+    assert error.readings == 0
+    prior = error.offsets(20_000, np.random.default_rng(2), -100.0, 100.0)
+    assert np.std(prior) == pytest.approx(10.0, rel=0.03) and abs(np.mean(prior)) < 0.3
     for e in (20.0, 24.0, 16.0, 20.0):
         error.add(e)
     error.add(math.nan)  # not a reading
     assert error.readings == 4
-    # the mean is shrunk half way (4 readings against a prior worth 4)
-    assert error.mean_m == pytest.approx(10.0)
-    spread = sum((e - 10.0) ** 2 for e in (20.0, 24.0, 16.0, 20.0))
-    assert error.sigma_m == pytest.approx(math.sqrt((4 * 100.0 + spread) / 8))
+    drawn = error.offsets(20_000, np.random.default_rng(2), -100.0, 100.0)
+    # half from the prior (4 readings against a prior worth 4), half a reading +- 1 m
+    near = np.min(np.abs(drawn[:, None] - np.array([16.0, 20.0, 24.0])), axis=1) < 3.0
+    from_prior_near = 0.5 * np.mean(
+        np.min(np.abs(prior[:, None] - np.array([16.0, 20.0, 24.0])), axis=1) < 3.0
+    )
+    assert np.mean(near) == pytest.approx(0.5 + from_prior_near, abs=0.02)
 
 
 def test_the_window_keeps_the_latest_readings() -> None:
     error = CouplingError(track_config(coupling_prior_readings=0, coupling_error_window=2).track)
     for e in (100.0, 5.0, 7.0):
         error.add(e)
-    assert error.readings == 2 and error.mean_m == pytest.approx(6.0)
-    assert error.sigma_m == pytest.approx(1.0)
+    assert error.readings == 2
+    drawn = error.offsets(2000, np.random.default_rng(3), -200.0, 200.0)
+    assert np.all(np.abs(drawn - 6.0) < 6.0)  # 5 and 7 (+- 1 m), never the dropped 100
     error.configure(track_config(coupling_prior_readings=0, coupling_error_window=1).track)
-    assert error.readings == 1 and error.mean_m == 7.0
+    assert error.readings == 1
+    drawn = error.offsets(2000, np.random.default_rng(3), -200.0, 200.0)
+    assert np.mean(drawn) == pytest.approx(7.0, abs=0.1)
 
 
 def test_offsets_stay_on_the_track_and_are_seeded() -> None:
@@ -112,7 +120,8 @@ def test_offsets_follow_the_readings_skew_not_a_normal_law() -> None:
     assert np.mean(drawn > 30.0) < weight * 0.01 + 0.002
     assert np.mean(drawn > 30.0) < 0.1 * np.mean(drawn < -30.0)
     # a normal law of the readings' spread would have put ~ as many beyond +30 m
-    normal = error.mean_m + error.sigma_m * np.random.default_rng(5).standard_normal(20_000)
+    values = np.array(readings)
+    normal = values.mean() + values.std() * np.random.default_rng(5).standard_normal(20_000)
     assert np.mean(normal > 30.0) > 0.01
 
 
