@@ -4,12 +4,13 @@ Prints, side by side in one run (figures are printed, never asserted: the machin
 
 1. **Identification** of f_eq on the cuts of generated busy days (default yard, one release
    every ``--interval-s`` s): ``calibration.identification.fit_cuts`` (every cut of a route
-   one ensemble, bracketed search) against the reference, each cut on its own with every
-   candidate of ``F_GRID_PERMILLE`` rolled (397 samples a cut: the identification before),
-   timed on ``--reference-cuts`` of the same cuts and scaled per cut.  Both in cuts/s of
-   wall and of CPU time, the largest f_eq difference between them, and the time a year of
-   one busy hump (730,000 cuts) takes at the measured rate (scaled linearly: the work is
-   per route and cut, and a route's ensemble is capped at ``CUTS_PER_ENSEMBLE`` cuts).
+   one ensemble: an estimate, then a window of candidates around it) against the reference,
+   each cut on its own with every candidate of ``F_GRID_PERMILLE`` rolled (397 samples a
+   cut: the identification before), timed on ``--reference-cuts`` of the same cuts and
+   scaled per cut.  Both in cuts/s of wall and of CPU time, the largest f_eq difference
+   between them, and the time a year of one busy hump (730,000 cuts) takes at the measured
+   rate (scaled linearly: the work is per route and cut, and a route's ensemble is capped
+   at ``CUTS_PER_ENSEMBLE`` cuts).
 2. **Fleet**: ``calibrate``'s per-bag task (:func:`calibration.fleet.identify_bag`: read,
    group into runs, identify) over ``--bags`` bags in this process and on a LocalCluster of 2
    worker processes, wall times and speed-up, and whether the results are identical.

@@ -76,7 +76,7 @@ def oracle_calibration(days: int, season: str) -> dict[str, float]:
 
 def role(detector_id: str) -> str:
     """A detector's role: a group or track radar's id without its route's suffix."""
-    return re.sub(r"^((group|track)_radar)_\w+$", r"\1", detector_id)
+    return re.sub(r"^((group|group_exit|track|track_exit)_radar)_\w+$", r"\1", detector_id)
 
 
 def band(env: Envelope, chainage_m: float, sigma_mps: float) -> tuple[float, float, float]:

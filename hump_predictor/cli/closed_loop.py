@@ -15,6 +15,7 @@ from hump_predictor.params.config import PredictorConfig, parameters_from_file
 from hump_predictor.params.declarations import defaults
 from hump_predictor.synthetic.closed_loop import (
     ACTUATOR_SCALE,
+    FILL_KNOWN_M,
     LATENCY_S,
     run_closed_loop,
     summary,
@@ -101,6 +102,11 @@ def format_summary(figures: dict[str, Any]) -> str:
         (f"coupling above {limit:g} m/s", "overspeed_share", _pct),
         ("stopping short of the coupling point", "stop_short_share", _pct),
         ("  of those feasible at the last retarder", "stop_short_share_feasible_at_last", _pct),
+        (
+            f"    and coupling point known within {FILL_KNOWN_M:g} m",
+            "stop_short_share_feasible_at_last_fill_known",
+            _pct,
+        ),
         ("coupling speed P5 [m/s]", "coupling_speed_p05_mps", _mps),
         ("coupling speed P50 [m/s]", "coupling_speed_p50_mps", _mps),
         ("coupling speed P95 [m/s]", "coupling_speed_p95_mps", _mps),

@@ -134,6 +134,15 @@ class CutEnsemble:
         The cut released before this one, for the catch-up check of a re-route.  Kept here,
         with the ensembles of the last cuts only, because a passage holds two arrays of the
         ensemble's size; a re-route of an older cut is checked against no predecessor.
+    chain_m : FloatArray
+        Each sample's coupling offset [m] where it couples on the rear of a cut ahead that
+        stopped short (:meth:`Predictor._coupling_offsets`), 0 elsewhere; shape (n,).
+    posterior : (SampleSet, EnsembleRun) or None
+        The posterior after the cut's latest reading (None before the first): the prior of
+        the next update, so that every reading of the cut counts, and the retarders it has
+        passed braked to the advice they were given (the release-time run assumes the
+        advice at release).  ``inputs`` and ``run`` stay the release-time ensemble, which
+        the validation scores.
     """
 
     spec: EnsembleSpec
@@ -144,6 +153,8 @@ class CutEnsemble:
     plan: CutPlan
     fill: FillStatus
     predecessor: Passage | None
+    chain_m: FloatArray
+    posterior: tuple[SampleSet, EnsembleRun] | None = None
 
 
 @dataclass
@@ -354,7 +365,7 @@ class Predictor:
         plan, fill = self._plan(release.destination_track, now_s)
         advisors: list[Advisor] = []
 
-        offsets: list[FloatArray] = []
+        offsets: list[tuple[FloatArray, FloatArray]] = []
 
         def advised(samples: SampleSet) -> dict[int, SpeedCap]:
             # the windows need the drawn samples (and where each couples); the rules choose
@@ -368,7 +379,7 @@ class Predictor:
                     seed,
                     cfg.physics.gravity_mps2,
                     cfg.ensemble.step_m,
-                    coupling_offsets_m=offsets[0],
+                    coupling_offsets_m=offsets[0][0],
                 )
             )
             return advisors[0].caps()
@@ -383,7 +394,7 @@ class Predictor:
             gravity_mps2=cfg.physics.gravity_mps2,
             wind_process=wind.process,
         )
-        run = self._spread_coupling(plan, inputs, run, offsets[0])
+        run = self._spread_coupling(plan, inputs, run, offsets[0][0])
         length_m = release.wagon_count * cfg.track.wagon_length_m
         passage = Passage(release.stamp_s, plan, run.time_s, run.speed_mps, length_m)
         gap_s, where = catch_up(
@@ -395,7 +406,7 @@ class Predictor:
             release, wind, run, plan, check, fill, cfg, advisor.advice(), advisor.status()
         )
         self._ensembles[release.cut_id] = CutEnsemble(
-            spec, seed, wind, inputs, run, plan, fill, predecessor
+            spec, seed, wind, inputs, run, plan, fill, predecessor, offsets[0][1]
         )
         return envelope, passage, check
 
@@ -406,12 +417,20 @@ class Predictor:
         key: tuple[int, ...],
         cut_id: str,
         shift_m: float = 0.0,
-    ) -> FloatArray:
+    ) -> tuple[FloatArray, FloatArray]:
         """Each of ``n`` samples' coupling offset from ``plan``'s coupling point [m], within
         the track: about that point moved by ``shift_m`` [m] (a re-planned coupling point),
         the coupling error's draw (:class:`~hump_predictor.service.coupling.CouplingError`),
         or, in the share of samples where the cut ahead on the track stops short, that
-        cut's rear (:meth:`TrackFill.shortfall_ahead_m`).  ``key`` seeds the draws."""
+        cut's rear (:meth:`TrackFill.shortfall_ahead_m`).  ``key`` seeds the draws.
+
+        Returns
+        -------
+        offsets_m, chain_m : FloatArray
+            The offsets [m], shape (n,); and the same where they are the rear of a cut ahead
+            that stopped short, 0 elsewhere [m], shape (n,): a cut coupled there leaves its
+            own rear that much nearer for the cut behind it (a chain of short cuts).
+        """
         chainages = plan.profile.chainage_m
         coupling_m = float(chainages[-1])
         before_m = float(chainages[-2]) if chainages.size > 1 else 0.0
@@ -420,10 +439,13 @@ class Predictor:
         rng = np.random.default_rng(list(key))
         offsets = self.coupling.offsets(n, rng, low_m, high_m)
         ahead = self.fill.shortfall_ahead_m(plan.route.track, cut_id)
+        chained = np.zeros(n, dtype=bool)
         if ahead is not None and ahead.size and np.any(ahead < 0.0):
             short = ahead[rng.integers(0, ahead.size, n)]
-            offsets = np.where(short < 0.0, np.clip(short, low_m, high_m), offsets)
-        return offsets + shift_m
+            chained = short < 0.0
+            offsets = np.where(chained, np.clip(short, low_m, high_m), offsets)
+        offsets = offsets + shift_m
+        return offsets, np.where(chained, np.minimum(offsets, 0.0), 0.0)
 
     def _replan(self, plan: CutPlan, release: Release, m: Measurement) -> CutPlan:
         """The cut's plan with its coupling point from the track's fill as of reading ``m``
@@ -483,7 +505,8 @@ class Predictor:
             release.cut_id,
             passage.length_m,
             release.stamp_s + _coupling_time_s(envelope),
-            _shortfall_m(kept.run, kept.plan) if kept is not None else None,
+            _shortfall_m(kept.run, kept.plan, kept.chain_m) if kept is not None else None,
+            release.stamp_s + _stand_time_s(kept.run) if kept is not None else None,
         )
 
     # -- track occupancy -------------------------------------------------------------------
@@ -598,7 +621,7 @@ class Predictor:
                 kept.seed,
                 m,
                 cfg.update.detector_sigma_mps,
-                (kept.inputs, kept.run),
+                kept.posterior or (kept.inputs, kept.run),
                 kept.wind.process,
             )
             if reason:
@@ -607,7 +630,7 @@ class Predictor:
             assert post is not None and run is not None  # no reason: an update was made
             plan = self._replan(kept.plan, record.release, m)
             shift_m = plan.coupling_chainage_m - kept.plan.coupling_chainage_m
-            offsets = self._coupling_offsets(
+            offsets, chain_m = self._coupling_offsets(
                 kept.plan,
                 post.size,
                 (*kept.seed, 7, round(m.chainage_m * 1000)),
@@ -638,7 +661,13 @@ class Predictor:
             return None, None
         self.counters["updates"] += 1
         record.advice = envelope.advice
-        self.fill.set_shortfall(m.cut_id, _shortfall_m(run, kept.plan))  # a guarded update
+        # a guarded update: the prior of the cut's next reading
+        self._ensembles[m.cut_id] = replace(kept, posterior=(post, run), chain_m=chain_m)
+        self.fill.set_shortfall(
+            m.cut_id,
+            _shortfall_m(run, kept.plan, chain_m),
+            record.release.stamp_s + _stand_time_s(run),
+        )
         return envelope, posterior
 
     def _readvise(
@@ -686,6 +715,9 @@ class Predictor:
         keep_old = ~later | ~moving[:, None]
         speed = np.where(keep_old, run.speed_mps, onward.speed_mps)
         times = np.where(keep_old, run.time_s, onward.time_s)
+        winds = None
+        if run.wind_mps is not None and onward.wind_mps is not None:
+            winds = np.where(keep_old, run.wind_mps, onward.wind_mps)
         merged = EnsembleRun(
             chainage_m=run.chainage_m,
             speed_mps=speed,
@@ -693,6 +725,7 @@ class Predictor:
             arrived=np.isfinite(speed),
             stop_chainage_m=np.where(moving, onward.stop_chainage_m, run.stop_chainage_m),
             mass_kg=run.mass_kg,
+            wind_mps=winds,
         )
         return merged, advisor
 
@@ -752,18 +785,47 @@ SHORTFALL_SAMPLES = 256
 """Samples of a cut's shortfall kept for the cut behind it on its track [-]."""
 
 
-def _shortfall_m(run: EnsembleRun, plan: CutPlan) -> FloatArray:
-    """Where each of (up to :data:`SHORTFALL_SAMPLES` of) ``run``'s samples stops short of
-    its coupling point [m]: negative for one that stops on its track, 0 for one that
-    couples, and for one that stops before the track's clearance point (the trimmer pushes
-    it on at once)."""
+def _shortfall_m(run: EnsembleRun, plan: CutPlan, chain_m: FloatArray) -> FloatArray:
+    """Where each of (up to :data:`SHORTFALL_SAMPLES` of) ``run``'s samples comes to stand
+    short of ``plan``'s coupling point [m]: negative for one that stops on its track, and for
+    one that couples on the rear of a cut ahead that stopped short (``chain_m`` [m], shape
+    (n,): see :meth:`Predictor._coupling_offsets`); 0 for one that couples there, and for one
+    that stops before the track's clearance point (the trimmer pushes it on at once)."""
     n = run.speed_mps.shape[0]
     picked = np.linspace(0, n - 1, min(n, SHORTFALL_SAMPLES)).astype(int)
     stop = np.asarray(run.stop_chainage_m, dtype=float)[picked]
     coupled = np.asarray(run.arrived, dtype=bool)[picked, -1]
     on_track = np.isfinite(stop) & (stop > plan.route.clearance_m)
-    shortfall = np.where(~coupled & on_track, stop - float(run.chainage_m[-1]), 0.0)
+    stopped = np.where(on_track, stop - float(run.chainage_m[-1]), 0.0)
+    shortfall = np.where(coupled, np.asarray(chain_m, dtype=float)[picked], stopped)
     return np.minimum(shortfall, 0.0)
+
+
+STAND_QUANTILE = 95.0
+"""The share of a cut's samples standing by its stand time [%] (:func:`_stand_time_s`)."""
+SLOWEST_CREEP_MPS = 0.05
+"""Speed below which a sample stopping short is taken to creep no slower [m/s]."""
+
+
+def _stand_time_s(run: EnsembleRun) -> float:
+    """When ``run``'s cut stands in :data:`STAND_QUANTILE` % of its samples [s after
+    release]: a coupled sample at its coupling time; one that stops short from the last report
+    point it passed, decelerating uniformly to its stop (no slower than
+    :data:`SLOWEST_CREEP_MPS`)."""
+    speed, times = np.asarray(run.speed_mps, dtype=float), np.asarray(run.time_s, dtype=float)
+    passed = np.isfinite(speed)
+    last = np.where(passed.any(axis=1), passed.shape[1] - 1 - np.argmax(passed[:, ::-1], 1), 0)
+    rows = np.arange(speed.shape[0])
+    v, t = speed[rows, last], times[rows, last]
+    chainage = np.asarray(run.chainage_m, dtype=float)[last]
+    stop = np.asarray(run.stop_chainage_m, dtype=float)
+    creep = (
+        2.0
+        * np.maximum(np.nan_to_num(stop - chainage), 0.0)
+        / np.maximum(np.nan_to_num(v), SLOWEST_CREEP_MPS)
+    )
+    stand = np.where(passed[:, -1], times[:, -1], np.nan_to_num(t) + creep)
+    return float(np.percentile(stand, STAND_QUANTILE))
 
 
 def _coupling_time_s(envelope: Envelope) -> float:

@@ -10,6 +10,13 @@ A cut may also stop short on its track; until a report shows where, the service 
 its ensemble's samples stop short (:meth:`TrackFill.set_shortfall`), and the next cut to the
 track couples on its rear there in that share of its own samples.
 
+A report shows the cuts that stood when it was made.  A cut expected on the track counts as
+in a report only once it is predicted to stand by the report's stamp in nearly all its
+samples (its P95 stand time; a cut that creeps to a stop short of its coupling point may
+take minutes): until then it stays expected, and its length is taken off the report's free
+length.  When the report did show it, the coupling point is that cut's length too near for
+a while: the error that brakes a cut more, where the other one would couple it too fast.
+
 An estimate whose last report is older than the configured age is STALE; a track that never
 had a report is UNKNOWN, and then the documented default free length is assumed.
 """
@@ -61,6 +68,9 @@ class FillEstimate:
 class _Arrival:
     length_m: float
     at_s: float  # predicted (P50) or measured coupling time [s since the epoch]
+    # standing in nearly every sample by then (P95) [s since the epoch]: a report after it
+    # shows the cut
+    stand_by_s: float
     # where its samples stop short of its coupling point [m, < 0], 0 for those that couple
     shortfall_m: FloatArray | None = None
 
@@ -119,14 +129,14 @@ class TrackFill:
     def on_occupancy(self, report: Occupancy) -> None:
         """Replace the track's estimate by a (validated) report.
 
-        Cuts predicted to couple before the report's stamp are in it already; later ones
-        are kept and will shrink the new free length when their time comes.
+        Cuts predicted to stand before the report's stamp (P95) are in it already; later
+        ones are kept and will shrink the new free length when their time comes.
         """
         state = self._tracks[report.track]
         if state.report is not None and report.stamp_s < state.report.stamp_s:
             return  # an older report than the one in force tells nothing new
         state.report = report
-        state.arrivals = {k: a for k, a in state.arrivals.items() if a.at_s > report.stamp_s}
+        state.arrivals = {k: a for k, a in state.arrivals.items() if a.stand_by_s > report.stamp_s}
         state.folded_m = 0.0  # folded cuts stood before the report: it counts them
 
     def expect(
@@ -136,16 +146,19 @@ class TrackFill:
         length_m: float,
         coupling_s: float,
         shortfall_m: FloatArray | None = None,
+        stand_by_s: float | None = None,
     ) -> None:
         """A cut is predicted to couple on ``track`` at ``coupling_s`` [s since the epoch].
 
         ``length_m`` is its length [m]; ``shortfall_m`` where its samples stop short of its
-        coupling point [m] (see :meth:`set_shortfall`).  A cut already expected elsewhere
-        (re-routed) is moved to this track.
+        coupling point [m] (see :meth:`set_shortfall`); ``stand_by_s`` when it stands in
+        nearly all its samples [s since the epoch] (default ``coupling_s``).  A cut already
+        expected elsewhere (re-routed) is moved to this track.
         """
         self.forget(cut_id)
         state = self._tracks[track]
-        state.arrivals[cut_id] = _Arrival(length_m, coupling_s, shortfall_m)
+        stand_by = coupling_s if stand_by_s is None else max(stand_by_s, coupling_s)
+        state.arrivals[cut_id] = _Arrival(length_m, coupling_s, stand_by, shortfall_m)
         if len(state.arrivals) > MAX_ARRIVALS:
             oldest = min(state.arrivals, key=lambda k: state.arrivals[k].at_s)
             if state.arrivals[oldest].at_s < coupling_s:
@@ -158,16 +171,23 @@ class TrackFill:
             arrival = state.arrivals.get(cut_id)
             if arrival is not None:
                 arrival.at_s = min(arrival.at_s, at_s)
+                arrival.stand_by_s = arrival.at_s
                 arrival.shortfall_m = None
 
-    def set_shortfall(self, cut_id: str, shortfall_m: FloatArray | None) -> None:
+    def set_shortfall(
+        self, cut_id: str, shortfall_m: FloatArray | None, stand_by_s: float | None = None
+    ) -> None:
         """Where an expected cut's samples stop short of its coupling point [m]: negative
         for those that stop short on its track (its rear is that much nearer, and the next
-        cut couples there), 0 for those that couple; shape (k,), an updated ensemble's."""
+        cut couples there), 0 for those that couple; shape (k,), an updated ensemble's.
+        ``stand_by_s``, when given, is when it stands in nearly all its samples [s since the
+        epoch], from the same ensemble."""
         for state in self._tracks.values():
             arrival = state.arrivals.get(cut_id)
             if arrival is not None:
                 arrival.shortfall_m = shortfall_m
+                if stand_by_s is not None:
+                    arrival.stand_by_s = max(stand_by_s, arrival.at_s)
 
     def shortfall_ahead_m(self, track: str, cut_id: str) -> FloatArray | None:
         """The shortfall samples [m] of the last cut ``cut_id`` couples onto on ``track``:

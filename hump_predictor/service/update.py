@@ -1,7 +1,11 @@
 """The online rollability update: a measured speed refines one cut's prediction.
 
-The cut's release-time ensemble is drawn again (same inputs, same seed), with
-the detector's chainage as an extra report point.  Each sample is weighted by
+The cut's prior ensemble is its posterior after its previous reading (the service keeps
+it, so that every reading of the cut counts and the retarders it passed braked to the
+advice they were given), or before the first reading its release-time ensemble; at a
+detector that is no report point of the plan, the release-time ensemble is drawn again
+(same inputs, same seed) with the detector's chainage as an extra report point, and that
+reading alone counts.  Each sample is weighted by
 the likelihood of the measured speed given its predicted speed there: normal,
 with the detector's error ``detector_sigma_mps`` and the model's own error at the
 detector ``model_sigma_mps`` (what no sample represents) added in quadrature.
@@ -128,8 +132,9 @@ def update(
     detector_sigma_mps : float
         Standard deviation of the detector's speed error [m/s], > 0.
     release_run : (SampleSet, EnsembleRun), optional
-        The release-time ensemble itself; reused when the detector stands at a
-        report chainage (it is drawn again otherwise).
+        The prior ensemble (the release-time one, or the posterior of the cut's previous
+        reading); used when the detector stands at a report chainage (the release-time
+        ensemble is drawn again otherwise).
     wind_process : WindProcess, optional
         The wind's fluctuation the release-time ensemble was run with; the onward run
         continues it.  None: a constant wind per sample.

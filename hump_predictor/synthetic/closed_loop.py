@@ -108,6 +108,9 @@ REPORT_LAG_S = 5.0
 """An occupancy report describes its track as it was this long before its stamp [s] (the
 middle of the generator's ``OccupancyReports.lag_s``)."""
 FILL = TrackFillModel(initial_free_share=INITIAL_FREE_SHARE)
+FILL_KNOWN_M = 20.0
+"""A cut's coupling point counts as known to the node when the envelope its last retarder used
+had it within this of the truth [m]: the stops short of those cuts are the node's own."""
 
 
 class YardTracks:
@@ -289,6 +292,9 @@ class CutOutcome:
         True time after release [s] and speed [m/s] at each switch of its route (NaN where
         it did not get there).
     length_m : float
+    coupling_error_m : float
+        Where the cut really coupled (or would have: its true coupling point) less the
+        coupling chainage of the envelope its last retarder used [m]; NaN without one.
     """
 
     cut_id: str
@@ -309,6 +315,7 @@ class CutOutcome:
     switch_s: dict[str, float]
     switch_mps: dict[str, float]
     length_m: float
+    coupling_error_m: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -705,6 +712,7 @@ class AdvisedYard:
                     {n: s for n, (s, _) in cut.feq.items()},
                     errors,
                     cut.free_m,
+                    _coupling_error_m(cut.roll, used),
                 )
             )
         return out
@@ -800,6 +808,7 @@ def _outcome(
     feq_std: dict[str, float],
     feq_error: dict[str, float],
     free_length_m: float,
+    coupling_error_m: float = math.nan,
 ) -> CutOutcome:
     route = roll.route
     usable = route.length_m - route.clearance_m
@@ -825,7 +834,15 @@ def _outcome(
         switch_s={n: float(roll.time_s[roll.names.index(n)]) for n in switches},
         switch_mps={n: float(roll.speed_mps[roll.names.index(n)]) for n in switches},
         length_m=truth.length_m,
+        coupling_error_m=coupling_error_m,
     )
+
+
+def _coupling_error_m(roll: TruthRoll, envelope: Envelope | None) -> float:
+    """The true coupling chainage of ``roll`` less ``envelope``'s [m]; NaN without one."""
+    if envelope is None:
+        return math.nan
+    return float(roll.coupling_chainage_m - envelope.chainage_m[-1])
 
 
 # -- outcomes ----------------------------------------------------------------------------------
@@ -897,8 +914,13 @@ def _run_summary(
             )
         by_fill[name] = row
     overall = _outcomes_of(outcomes, limit)
-    overall["stop_short_share_feasible_at_last"] = _share(
-        [not o.coupled for o, f in zip(outcomes, feasible_last, strict=True) if f is True]
+    feasible = [o for o, f in zip(outcomes, feasible_last, strict=True) if f is True]
+    overall["stop_short_share_feasible_at_last"] = _share([not o.coupled for o in feasible])
+    # the node's own part: the cuts whose coupling point it had within FILL_KNOWN_M
+    known = [o for o in feasible if abs(o.coupling_error_m) <= FILL_KNOWN_M]
+    overall["feasible_at_last_fill_known_cuts"] = len(known)
+    overall["stop_short_share_feasible_at_last_fill_known"] = _share(
+        [not o.coupled for o in known]
     )
     return {
         **overall,
@@ -961,6 +983,7 @@ def summary(report: ClosedLoopReport) -> dict[str, Any]:
     over_limit = decision.max_overspeed_probability + 0.02
     stall_limit = decision.max_stall_probability + 0.02
     over, stall = advised["overspeed_share"], advised["stop_short_share_feasible_at_last"]
+    known = advised["stop_short_share_feasible_at_last_fill_known"]
     fixed_over = fixed["overspeed_share"]
     brakings = [b for o in report.advice for b in o.brakings]
     return {
@@ -986,5 +1009,6 @@ def summary(report: ClosedLoopReport) -> dict[str, Any]:
             "overspeed_below_baseline": over is not None and over < fixed_over,
             "stop_short_feasible_max": round(stall_limit, 4),
             "stop_short_feasible_met": None if stall is None else stall <= stall_limit,
+            "stop_short_feasible_fill_known_met": None if known is None else known <= stall_limit,
         },
     }

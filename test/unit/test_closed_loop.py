@@ -197,6 +197,7 @@ def _cut(
     feasible: bool | None = None,
     switch: tuple[float, float] = (30.0, 4.0),
     release_s: float = 0.0,
+    coupling_error_m: float = 0.0,
 ) -> cl.CutOutcome:
     """A hand-built outcome: coupled at ``speed`` (NaN: stopped short)."""
     names = [p.name for p in CONFIG.yard.route(track).switches]
@@ -219,6 +220,7 @@ def _cut(
         switch_s=dict.fromkeys(names, switch[0]),
         switch_mps=dict.fromkeys(names, switch[1]),
         length_m=14.0,
+        coupling_error_m=coupling_error_m,
     )
 
 
@@ -244,25 +246,31 @@ def test_outcomes_are_counted_from_the_truth() -> None:
         _cut(1, "5", limit - 0.5, fill="nearly_full", feasible=True, release_s=20.0),
         _cut(2, "2", math.nan, fill="nearly_empty", feasible=False, release_s=40.0),
         _cut(3, "6", 0.5, fill="half", feasible=True, release_s=60.0),
+        # feasible, stopped short: the real coupling point was 150 m beyond the node's
+        _cut(4, "3", math.nan, fill="half", feasible=True, coupling_error_m=150.0),
     ]
     fixed = [replace(o, coupling_speed_mps=limit + 1.0, coupled=True) for o in advised]
     report = cl.ClosedLoopReport(advised, fixed, CONFIG, 0, 1.5, 0.5, [DAY])
     figures = cl.summary(report)
     a, f = figures["advice"], figures["fixed"]
-    assert a["overspeed_share"] == 0.25 and f["overspeed_share"] == 1.0
-    assert a["stop_short_share"] == 0.25 and f["stop_short_share"] == 0.0
-    assert a["stop_short_share_feasible_at_last"] == 0.0
+    assert a["overspeed_share"] == 0.2 and f["overspeed_share"] == 1.0
+    assert a["stop_short_share"] == 0.4 and f["stop_short_share"] == 0.0
+    assert a["stop_short_share_feasible_at_last"] == 0.25
+    # of the feasible cuts whose coupling point the node had right, none stopped short
+    assert a["feasible_at_last_fill_known_cuts"] == 3
+    assert a["stop_short_share_feasible_at_last_fill_known"] == 0.0
     assert a["by_fill"]["nearly_empty"]["stop_short_share_infeasible_at_last"] == 1.0
     assert a["by_fill"]["nearly_full"]["overspeed_share"] == 0.5
     assert a["coupling_speed_p50_mps"] == pytest.approx(limit - 0.5, abs=1e-3)
-    assert figures["feasible_window"]["all"]["at_last_retarder"] == 0.75
+    assert figures["feasible_window"]["all"]["at_last_retarder"] == 0.8
     assert figures["feasible_window"]["nearly_empty"]["at_release"] == 0.0
     targets = figures["targets"]
-    assert not targets["overspeed_met"]  # 25 % > the bound + 2 points
+    assert not targets["overspeed_met"]  # 20 % > the bound + 2 points
     assert targets["overspeed_below_baseline"]
-    assert targets["stop_short_feasible_met"]
-    # every pair of successive cuts parts somewhere: 1 -> 5 -> 2 -> 6
-    assert a["switch_pairs"] == 3
+    assert not targets["stop_short_feasible_met"]  # 25 % > 3 %
+    assert targets["stop_short_feasible_fill_known_met"]  # 0 of 3
+    # every pair of successive cuts parts somewhere: 1 -> 5 -> 2 -> 6 -> 3
+    assert a["switch_pairs"] == 4
 
 
 def test_the_yard_tells_the_track_fill_at_the_start_and_hands_out_events_in_time() -> None:

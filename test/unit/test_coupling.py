@@ -12,7 +12,7 @@ from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
 from hump_predictor.service.coupling import CouplingError
 from hump_predictor.service.events import Measurement, Occupancy
-from hump_predictor.service.predictor import Predictor
+from hump_predictor.service.predictor import Predictor, _shortfall_m
 
 T0 = 1_800_000_000.0
 
@@ -178,3 +178,36 @@ def test_the_next_cut_couples_where_the_cut_ahead_may_stop_short() -> None:
     assert 0.05 < first < 0.95  # C1 stops short on its track in a share of its samples
     _, alone = _follower(False)
     assert second > alone + 0.25 * (1.0 - first) * (1.0 - alone)
+
+
+def _chain(keep_chain: bool) -> tuple[float, float, float]:
+    """C1 (slow), C2 and C3 to track 3 with 600 m free; returns the share of C2's kept
+    shortfall samples that stand short of its coupling point, and C2's and C3's P(arriving
+    at the coupling point), with or without C2's samples coupled on C1's rear."""
+    p = Predictor(track_config(), T0)
+    assert p.on_occupancy(Occupancy(T0 - 1.0, "3", 600.0, 4), T0 - 1.0) is None
+    assert p.on_release(release(1, T0, speed_mps=0.6), T0).envelope is not None
+    second = p.on_release(release(2, T0 + 20.0), T0 + 20.0).envelope
+    assert second is not None
+    kept = p._ensembles["C2"]
+    chain = kept.chain_m if keep_chain else np.zeros_like(kept.chain_m)
+    shortfall = _shortfall_m(kept.run, kept.plan, chain)
+    p.fill.set_shortfall("C2", shortfall)
+    third = p.on_release(release(3, T0 + 40.0), T0 + 40.0).envelope
+    assert third is not None
+    return (
+        float(np.mean(shortfall < 0.0)),
+        float(second.arrival_probability[-1]),
+        float(third.arrival_probability[-1]),
+    )
+
+
+def test_a_chain_of_cuts_short_of_their_coupling_point_moves_the_next_one() -> None:
+    """C2 couples on the rear of C1 where C1 stops short: C2's rear stands short of C2's
+    coupling point there too, and C3 couples on it (a chain), so C3 is likelier to reach its
+    coupling point than if C2 were known to stand where it was planned to couple."""
+    short, second, third = _chain(True)
+    short_alone, _, third_alone = _chain(False)
+    assert short > short_alone + 0.2  # C2's samples that coupled on C1's rear count
+    assert 0.05 < second < 0.95
+    assert third > third_alone + 0.1

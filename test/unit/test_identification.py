@@ -134,3 +134,95 @@ def test_edges_of_the_grid_are_not_identified(problems) -> None:
     assert math.isnan(_full_search(fast, config)[0])
     assert np.isnan(f_hat[:2]).all() and np.isnan(rms[:2]).all()
     assert abs(f_hat[2] - _full_search(cut, config)[0]) <= F_TOLERANCE_PERMILLE
+
+
+def _rolled(cut: Cut, chainage_m: tuple[float, ...], f_permille: float, config) -> np.ndarray:
+    """The engine's speeds [m/s] of ``cut`` at ``chainage_m`` [m] with ``f_permille``
+    [permille] (NaN where it stops short)."""
+    profile, columns = identification.with_points(cut.route.profile(), chainage_m)
+    vehicle = config.vehicle
+    samples = SampleSet(
+        release_speed_mps=cut.release.speed_mps,
+        mass_kg=cut.release.mass_kg,
+        kappa=vehicle.kappa,
+        frontal_area_m2=vehicle.frontal_area_m2,
+        drag_coefficient=vehicle.drag_coefficient,
+        resistance_permille=np.array([f_permille]),
+        gradient_offset_permille=0.0,
+        wind_mps=cut.wind_mps,
+        air_density_kgpm3=config.physics.air_density_kgpm3,
+    )
+    run = integrate_distance(
+        profile,
+        samples,
+        gravity_mps2=config.physics.gravity_mps2,
+        step_m=config.ensemble.step_m,
+        speed_caps_mps=identification.caps_for(profile, cut.route, config),
+    )
+    return run.speed_mps[0, columns]
+
+
+def _assert_full_search(
+    cuts: list[Cut], config, rms_tolerance_mps: float = RMS_TOLERANCE_MPS
+) -> np.ndarray:
+    """:func:`fit_cuts` of ``cuts`` is the full search of each, f_eq [permille] within
+    F_TOLERANCE_PERMILLE and the RMS residual within ``rms_tolerance_mps`` [m/s]."""
+    f_hat, rms = fit_cuts(cuts, config)
+    expected = np.array([_full_search(cut, config) for cut in cuts])
+    np.testing.assert_array_equal(np.isnan(f_hat), np.isnan(expected[:, 0]))
+    ok = np.isfinite(f_hat)
+    assert np.max(np.abs(f_hat[ok] - expected[ok, 0])) <= F_TOLERANCE_PERMILLE
+    assert np.max(np.abs(rms[ok] - expected[ok, 1])) <= rms_tolerance_mps
+    return f_hat
+
+
+def test_cuts_of_known_f_eq_across_the_grid_equal_the_full_search(problems) -> None:
+    """The estimate's candidates are sparse above 6.1 permille, and a reading just past a
+    retarder is rolled on from the retarder's exit: cuts of f_eq from 0.4 to 9.3 permille,
+    read 4 m past each retarder and where they coupled, with noise, as the full search."""
+    config, cuts = problems
+    rng = np.random.default_rng(3)
+    made = []
+    for i, cut in enumerate(cuts[:40]):
+        f_true = (0.4, 2.0, 6.6, 7.7, 9.3)[i % 5]
+        points = {50.0, *(p.chainage_m + 4.0 for p in cut.route.retarders)}
+        chainage = tuple(sorted(points | {c for c in cut.chainage_m if c > 345.0}))
+        speed = _rolled(cut, chainage, f_true, config)
+        keep = np.isfinite(speed)
+        noisy = speed[keep] + rng.normal(0.0, 0.03, keep.sum())
+        made.append(
+            Cut(
+                cut.route,
+                cut.release,
+                cut.wind_mps,
+                tuple(np.array(chainage)[keep].tolist()),
+                tuple(noisy.tolist()),
+            )
+        )
+    f_hat = _assert_full_search(made, config)
+    assert np.isfinite(f_hat).mean() > 0.9 and np.nanmax(f_hat) > 9.0
+
+
+def test_a_best_at_the_edge_of_a_stop_equals_the_full_search(problems) -> None:
+    """A cut read just before it stops, slower there than any candidate that reaches the
+    reading explains: its best is the last candidate before those that stop short (its
+    squared error jumps by STALL_PENALTY_MPS2 there), as in the full search."""
+    config, cuts = problems
+    made = []
+    for cut in cuts[:30]:
+        far = _rolled(cut, (cut.route.length_m,), 2.5, config)
+        if np.isfinite(far[0]):
+            continue
+        # where it stops at 2.5 permille, found on a fine set of chainages
+        probe = tuple(np.arange(150.0, cut.route.length_m, 1.0).tolist())
+        reached = np.isfinite(_rolled(cut, probe, 2.5, config))
+        chainage = (*[c for c in cut.chainage_m if c < 140.0], probe[int(reached.sum()) - 3])
+        speed = _rolled(cut, chainage, 2.5, config)
+        made.append(
+            Cut(cut.route, cut.release, cut.wind_mps, chainage, (*speed[:-1].tolist(), 0.05))
+        )
+    assert len(made) > 10
+    # the last reading is at 0.1-0.3 m/s, where the engine's own error is some 4e-4 m/s
+    # (physics.dynamics) and differs between the batch's grid and the cut's own
+    f_hat = _assert_full_search(made, config, rms_tolerance_mps=2e-3)
+    assert np.all(np.abs(f_hat - 2.5) < 0.2)  # at the edge: about where it stops short

@@ -10,14 +10,15 @@ import pytest
 
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
+from hump_predictor.physics.dynamics import EnsembleRun
 from hump_predictor.physics.inputs import Loading
 from hump_predictor.physics.profile import default_yard
 from hump_predictor.physics.yard import BrakingPosition, Yard
 from hump_predictor.service.envelope import Status
 from hump_predictor.service.events import Occupancy, Release, WindSample
-from hump_predictor.service.predictor import Predictor
+from hump_predictor.service.predictor import Predictor, _stand_time_s
 from hump_predictor.service.routing import Passage, catch_up, plan_cut
-from hump_predictor.service.track_fill import FillStatus
+from hump_predictor.service.track_fill import FillStatus, TrackFill
 from hump_predictor.uncertainty.ensemble import simulate
 
 T0 = 1_800_000_000.0
@@ -228,7 +229,7 @@ def test_a_bad_occupancy_report_is_refused_and_counted(report: Occupancy, reason
 
 
 def test_a_track_without_reports_keeps_a_bounded_estimate() -> None:
-    from hump_predictor.service.track_fill import MAX_ARRIVALS, TrackFill
+    from hump_predictor.service.track_fill import MAX_ARRIVALS
 
     fill = TrackFill({"1": 800.0}, 0.5, 900.0)
     for i in range(MAX_ARRIVALS + 100):
@@ -239,3 +240,43 @@ def test_a_track_without_reports_keeps_a_bounded_estimate() -> None:
     assert fill.estimate("1", T0 + MAX_ARRIVALS + 50.5).free_length_m == 0.0
     early = fill.estimate("1", T0 + 100.5)
     assert early.free_length_m == pytest.approx(400.0 - 101.0)
+
+
+def test_a_report_shows_a_cut_only_once_it_stands_in_nearly_every_sample() -> None:
+    """A cut predicted to couple (P50) at 100 s but to stand in 95 % of its samples only by
+    400 s (it may creep to a stop short of its coupling point) stays expected after a report
+    at 200 s, which need not show it: its length comes off that report's free length.  After
+    a report at 500 s it is in the report; a coupling reading confirms it at once."""
+    fill = TrackFill({"1": 800.0}, 0.5, 900.0)
+    fill.expect("1", "C1", 40.0, T0 + 100.0, stand_by_s=T0 + 400.0)
+    fill.on_occupancy(Occupancy(T0 + 200.0, "1", 300.0, 10))
+    assert fill.estimate("1", T0 + 250.0).free_length_m == pytest.approx(260.0)
+    fill.on_occupancy(Occupancy(T0 + 500.0, "1", 260.0, 12))
+    assert fill.estimate("1", T0 + 550.0).free_length_m == pytest.approx(260.0)
+    fill.expect("1", "C2", 20.0, T0 + 600.0, stand_by_s=T0 + 900.0)
+    fill.confirm("C2", T0 + 610.0)
+    fill.on_occupancy(Occupancy(T0 + 620.0, "1", 240.0, 13))
+    assert fill.estimate("1", T0 + 630.0).free_length_m == pytest.approx(240.0)
+    # without a stand time the P50 coupling time decides, as before
+    fill.expect("1", "C3", 20.0, T0 + 700.0)
+    fill.on_occupancy(Occupancy(T0 + 710.0, "1", 220.0, 14))
+    assert fill.estimate("1", T0 + 720.0).free_length_m == pytest.approx(220.0)
+
+
+def test_the_stand_time_of_an_ensemble_counts_the_creep_of_cuts_stopping_short() -> None:
+    """Samples that couple stand at their coupling time; one that stops 20 m beyond its last
+    report point, passed at 0.5 m/s at 100 s, stands 80 s later (uniform deceleration)."""
+    chainage = np.array([0.0, 100.0, 200.0])
+    speed = np.array([[3.0, 2.0, 1.0]] * 19 + [[3.0, 0.5, np.nan]])
+    times = np.array([[0.0, 40.0, 90.0]] * 19 + [[0.0, 100.0, np.nan]])
+    run = EnsembleRun(
+        chainage_m=chainage,
+        speed_mps=speed,
+        time_s=times,
+        arrived=np.isfinite(speed),
+        stop_chainage_m=np.array([np.nan] * 19 + [120.0]),
+        mass_kg=np.full(20, 30_000.0),
+    )
+    stand = _stand_time_s(run)
+    assert 90.0 < stand < 180.0  # P95 of 19 at 90 s and one at 180 s
+    assert np.percentile(np.r_[np.full(19, 90.0), 180.0], 95.0) == pytest.approx(stand)

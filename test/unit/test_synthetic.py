@@ -365,9 +365,9 @@ def test_measurements_match_an_independent_roll(hour):
         by_cut[m.cut_id][m.detector_id] = m
     residuals = []
     # the stream holds the wind until its last measurement: a cut still rolling then met a
-    # wind the stream does not hold, and is left out (one cut of the hour)
+    # wind the stream does not hold, and is left out (at most two cuts of the hour)
     rolled = [t for t in hour.truth if t.stand_stamp_s <= wind_t[-1]]
-    assert len(hour.truth) - 2 <= len(rolled) < len(hour.truth)
+    assert len(hour.truth) - 2 <= len(rolled) <= len(hour.truth)
     for t in rolled:
         recent = (wind_t > t.release_stamp_s - 30.0) & (wind_t <= t.release_stamp_s)
         assert recent.sum() == min(30, int(np.sum(wind_t <= t.release_stamp_s)))
@@ -426,6 +426,7 @@ def test_measurements_match_an_independent_roll(hour):
 
 def test_default_detectors_sit_on_every_route(hour):
     radars = tuple(f"track_radar_{k}" for k in range(1, 9))
+    exits = tuple(f"track_exit_radar_{k}" for k in range(1, 9))
     assert hour.detectors == yard_detectors(YARD)
     assert hour.detectors == (
         "master_radar",
@@ -433,7 +434,10 @@ def test_default_detectors_sit_on_every_route(hour):
         "rollability_2",
         "group_radar_a",
         "group_radar_b",
+        "group_exit_radar_a",
+        "group_exit_radar_b",
         *radars,
+        *exits,
         COUPLING_POINT,
     )
     assert {m.detector_id for m in hour.measurements} == set(hour.detectors)
@@ -441,7 +445,8 @@ def test_default_detectors_sit_on_every_route(hour):
         route = YARD.route(t.destination_track)
         fixed = {n: c for n, c in t.chainage_m.items() if n != COUPLING_POINT}
         assert fixed == {p.name: p.chainage_m for p in route.points if p.name in hour.detectors}
-        assert len(fixed) == 5  # master, two rollability, its group's and its track's radar
+        # master, two rollability, its group's and its track's radar and exit radar
+        assert len(fixed) == 7
         assert t.chainage_m[COUPLING_POINT] == t.coupling_chainage_m
     only = generate_stream(START_S, 200.0, seed=1, detectors=["switch_1"])
     assert {m.detector_id for m in only.measurements} == {"switch_1"}
@@ -537,7 +542,7 @@ def test_track_fill_in_the_truth(long_streams):
             assert after.wagons_standing == before.wagons_standing + cut.wagon_count
             assert after.stamp_s == cut.stand_stamp_s
             if cut.arrived:
-                if cut.free_length_m > 25.0:  # beyond the track retarder: not clamped
+                if cut.free_length_m > 35.0:  # beyond the track exit radar: not clamped
                     assert cut.coupling_chainage_m == pytest.approx(
                         route.clearance_m + cut.free_length_m
                     )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -80,27 +81,45 @@ def test_update_lowers_the_error_at_the_last_chainage(yard_day) -> None:
 def test_posterior_narrows_and_moves_towards_the_true_resistance(yard_day) -> None:
     stream, _, _, _, posteriors = yard_day
     truth = {t.cut_id: t.resistance_permille for t in stream.truth}
-    prior_err, post_err, narrowing = [], [], []
+    by_cut: dict[str, list] = {}
     for cut, post in posteriors:
         assert post.effective_samples > 1
-        narrowing.append(post.resistance_std_permille / post.prior_std_permille)
-        prior_err.append(abs(post.prior_mean_permille - truth[cut]))
-        post_err.append(abs(post.resistance_mean_permille - truth[cut]))
-    # a speed just behind a retarder (its exit speed) says little of f_eq: a few updates
-    # leave the spread as it was, give or take the resampling
+        by_cut.setdefault(cut, []).append(post)
+    # each reading's prior is the posterior of the cut's previous one: from the release-time
+    # prior (the first reading's) to the last posterior, every reading of the cut counts
+    prior_err, post_err, narrowing, z, carried = [], [], [], [], []
+    for cut, chain in by_cut.items():
+        first, last = chain[0], chain[-1]
+        narrowing.append(last.resistance_std_permille / first.prior_std_permille)
+        prior_err.append(abs(first.prior_mean_permille - truth[cut]))
+        post_err.append(abs(last.resistance_mean_permille - truth[cut]))
+        z.append(post_err[-1] / last.resistance_std_permille)
+        carried += [
+            after.prior_std_permille == pytest.approx(before.resistance_std_permille, 0.2)
+            for before, after in itertools.pairwise(chain)
+        ]
+    # (a re-routed cut starts again from a release-time ensemble on its new route)
+    print(f"readings whose prior is the previous posterior: {np.mean(carried):.1%}")
+    assert np.mean(carried) > 0.9
     print(
-        f"posterior/prior spread of f_eq: mean {np.mean(narrowing):.2f}, "
-        f"narrower in {np.mean(np.array(narrowing) < 1):.0%} of {len(narrowing)} updates"
+        f"last posterior/release prior spread of f_eq: mean {np.mean(narrowing):.2f}, "
+        f"narrower in {np.mean(np.array(narrowing) < 1):.0%} of {len(narrowing)} cuts"
     )
-    assert np.mean(narrowing) < 0.8
+    assert len(narrowing) >= 20
+    assert np.mean(narrowing) < 0.7
     assert np.mean(np.array(narrowing) < 1.0) > 0.9
     # the gusty wind explains part of a reading that f_eq would otherwise have to: the posterior
-    # moves towards the truth (0.72 of the prior's error measured), not onto it
-    assert np.mean(post_err) < 0.8 * np.mean(prior_err)
+    # moves towards the truth, not onto it
+    print(
+        f"f_eq error: release prior {np.mean(prior_err):.3f}, last posterior "
+        f"{np.mean(post_err):.3f} permille"
+    )
+    assert np.mean(post_err) < 0.7 * np.mean(prior_err)
     # and it stays honest: its 90 % interval (mean +- 1.645 std) holds the true f_eq
-    z = np.array(post_err) / np.array([p.resistance_std_permille for _, p in posteriors])
-    print(f"true f_eq inside the posterior's 90 % interval: {np.mean(z < 1.645):.1%}")
-    assert np.mean(z < 1.645) > 0.85
+    print(
+        f"true f_eq inside the last posterior's 90 % interval: {np.mean(np.array(z) < 1.645):.1%}"
+    )
+    assert np.mean(np.array(z) < 1.645) > 0.85
 
 
 def test_updated_envelopes_are_flagged_and_metrics_keep_the_release_prediction(yard_day) -> None:

@@ -11,8 +11,10 @@
 # section (two detectors 50 m apart) -> switch_1 -> two bundles, each with its group
 # retarder -> switch_2a/b -> four fans -> switch_3a1..b2 -> 8 track entries (clearance
 # point) -> tracks 1..8 with a track retarder 15 m in. Three braking positions: master,
-# group and track retarders; a radar ahead of each. Geometry is illustrative: replace it
-# with a survey of your own yard.
+# group and track retarders; a radar ahead of each, and one 10 m behind each group and
+# track retarder (its exit speed: without it the next reading mixes the retarder's control
+# error with the cut's rollability). Geometry is illustrative: replace it with a survey of
+# your own yard.
 yard:
   name: default
   sections:
@@ -42,6 +44,7 @@ yard:
     points:
     - {name: group_radar_a, kind: detector, at_m: 30.0}
     - {name: group_retarder_a, kind: retarder, position: group, at_m: 40.0}
+    - {name: group_exit_radar_a, kind: detector, at_m: 50.0}
   - name: fan_a1
     parent: bundle_a
     length_m: 70.0
@@ -69,6 +72,7 @@ yard:
     points:
     - {name: group_radar_b, kind: detector, at_m: 30.0}
     - {name: group_retarder_b, kind: retarder, position: group, at_m: 40.0}
+    - {name: group_exit_radar_b, kind: detector, at_m: 50.0}
   - name: fan_b1
     parent: bundle_b
     length_m: 70.0
@@ -102,6 +106,7 @@ yard:
     points:
     - {name: track_radar_1, kind: detector, at_m: 5.0}
     - {name: track_retarder_1, kind: retarder, position: track, at_m: 15.0}
+    - {name: track_exit_radar_1, kind: detector, at_m: 25.0}
   - name: entry_2
     parent: fan_a1
     length_m: 40.0
@@ -119,6 +124,7 @@ yard:
     points:
     - {name: track_radar_2, kind: detector, at_m: 5.0}
     - {name: track_retarder_2, kind: retarder, position: track, at_m: 15.0}
+    - {name: track_exit_radar_2, kind: detector, at_m: 25.0}
   - name: entry_3
     parent: fan_a2
     length_m: 40.0
@@ -136,6 +142,7 @@ yard:
     points:
     - {name: track_radar_3, kind: detector, at_m: 5.0}
     - {name: track_retarder_3, kind: retarder, position: track, at_m: 15.0}
+    - {name: track_exit_radar_3, kind: detector, at_m: 25.0}
   - name: entry_4
     parent: fan_a2
     length_m: 40.0
@@ -153,6 +160,7 @@ yard:
     points:
     - {name: track_radar_4, kind: detector, at_m: 5.0}
     - {name: track_retarder_4, kind: retarder, position: track, at_m: 15.0}
+    - {name: track_exit_radar_4, kind: detector, at_m: 25.0}
   - name: entry_5
     parent: fan_b1
     length_m: 40.0
@@ -170,6 +178,7 @@ yard:
     points:
     - {name: track_radar_5, kind: detector, at_m: 5.0}
     - {name: track_retarder_5, kind: retarder, position: track, at_m: 15.0}
+    - {name: track_exit_radar_5, kind: detector, at_m: 25.0}
   - name: entry_6
     parent: fan_b1
     length_m: 40.0
@@ -187,6 +196,7 @@ yard:
     points:
     - {name: track_radar_6, kind: detector, at_m: 5.0}
     - {name: track_retarder_6, kind: retarder, position: track, at_m: 15.0}
+    - {name: track_exit_radar_6, kind: detector, at_m: 25.0}
   - name: entry_7
     parent: fan_b2
     length_m: 40.0
@@ -204,6 +214,7 @@ yard:
     points:
     - {name: track_radar_7, kind: detector, at_m: 5.0}
     - {name: track_retarder_7, kind: retarder, position: track, at_m: 15.0}
+    - {name: track_exit_radar_7, kind: detector, at_m: 25.0}
   - name: entry_8
     parent: fan_b2
     length_m: 40.0
@@ -221,3 +232,4 @@ yard:
     points:
     - {name: track_radar_8, kind: detector, at_m: 5.0}
     - {name: track_retarder_8, kind: retarder, position: track, at_m: 15.0}
+    - {name: track_exit_radar_8, kind: detector, at_m: 25.0}
