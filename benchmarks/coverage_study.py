@@ -22,6 +22,9 @@ loading state measured on separate calibration days of the same generator, so th
 figures judge the ensemble's other uncertainties and the update, not the calibration
 (``hump-predictor calibrate`` is scored separately).
 
+Also the release-time PIT histogram (every reading, and the detectors without the coupling
+point) with its chi-square and KS p-values.
+
 Usage: python benchmarks/coverage_study.py [--days 4] [--seed 101] [--samples 4000]
        [--set ensemble.gradient_sigma_permille=0] [--only process] [--json]
 """
@@ -43,6 +46,7 @@ from hump_predictor.service.envelope import Envelope
 from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 from hump_predictor.service.predictor import Predictor, reading_band_mps
 from hump_predictor.synthetic.days import SynthDays, synth_days
+from hump_predictor.uncertainty.scoring import uniformity
 
 COUPLING_POINT = "coupling_point"
 # The coupling point's row is also given for the cuts whose predicted coupling point was
@@ -125,6 +129,7 @@ def run(synth: SynthDays, samples: int, settings: dict[str, object], oracle: boo
                 row = rows[name]
                 row["chainage_m"].append(event.chainage_m)
                 row["inside"].append(float(outcome.inside))
+                row["pit"].append(outcome.pit)
                 row["width_mps"].append(outcome.predicted_mps[2] - outcome.predicted_mps[0])
                 if before is not None:
                     low, high, width = band(before, event.chainage_m, sigma)
@@ -150,6 +155,12 @@ def run(synth: SynthDays, samples: int, settings: dict[str, object], oracle: boo
             ),
         }
     every = [x for k, r in rows.items() if "|" not in k for x in r["inside"]]
+    pit_all = uniformity(np.array([x for k, r in rows.items() if "|" not in k for x in r["pit"]]))
+    pit_detectors = uniformity(
+        np.array(
+            [x for k, r in rows.items() if k != COUPLING_POINT and "|" not in k for x in r["pit"]]
+        )
+    )
     updated = [x for k, r in rows.items() if "|" not in k for x in r["updated_inside"]]
     return {
         "settings": settings,
@@ -159,6 +170,15 @@ def run(synth: SynthDays, samples: int, settings: dict[str, object], oracle: boo
         "coverage": float(np.mean(every)),
         "n_updated": len(updated),
         "updated_coverage": float(np.mean(updated)) if updated else math.nan,
+        "pit": {
+            name: {
+                "n": u.n,
+                "chi2_p": u.p_value,
+                "ks_p": u.ks_p_value,
+                "density": [round(float(d), 3) for d in u.density],
+            }
+            for name, u in (("all", pit_all), ("detectors", pit_detectors))
+        },
         "by_detector": table,
     }
 
@@ -203,6 +223,12 @@ def main() -> None:
             f"overall {name:9}: release-time {r['coverage']:.1%} of {r['n']}, "
             f"updated {r['updated_coverage']:.1%} of {r['n_updated']}"
         )
+        for scope, u in r["pit"].items():
+            print(
+                f"  release-time PIT ({scope}): {u['n']} readings, chi2 p = {u['chi2_p']:.2g}, "
+                f"KS p = {u['ks_p']:.2g}; density per tenth "
+                + " ".join(f"{d:.2f}" for d in u["density"])
+            )
     print(
         "P5-P95 coverage [%] and mean P5-P95 speed width [m/s] per detector: at release time "
         "(rel) and updated from the cut's previous reading (upd)"

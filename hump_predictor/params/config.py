@@ -22,6 +22,7 @@ from hump_predictor.params.declarations import (
     Kind,
     ParameterSpec,
     ParameterValue,
+    defaults,
     parameter_table,
 )
 from hump_predictor.params.season import (
@@ -715,10 +716,12 @@ def _decision(v: _Checked) -> DecisionConfig:
 
 
 def parameters_from_file(path: str | Path, node_name: str = "hump_predictor") -> dict[str, object]:
-    """The dotted parameter values of ``node_name`` in a ROS 2 parameter YAML file.
+    """The dotted parameter values of ``node_name`` in a ROS 2 parameter YAML file, over the
+    defaults.
 
     Nested mappings under ``ros__parameters`` become dotted names, as ROS 2
-    reads them; a ``/**`` section applies too.
+    reads them; a ``/**`` section applies too.  As for the node, which declares every
+    parameter with its default, a file need only hold the parameters it changes.
     """
     data = read_yaml("params-file", path)
     if not isinstance(data, dict):
@@ -732,7 +735,7 @@ def parameters_from_file(path: str | Path, node_name: str = "hump_predictor") ->
         raise InputError(
             "params-file", str(path), "file", f"a '{node_name}: ros__parameters:' section"
         )
-    return values
+    return {**defaults(), **values}
 
 
 def profile_from_file(path: str | Path, field: str = "--profile") -> Profile:

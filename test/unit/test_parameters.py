@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+import yaml
 from hump_predictor_msgs.msg import SpeedEnvelope
 
 from hump_predictor.checks import InputError
@@ -22,8 +23,19 @@ from hump_predictor.service.envelope import Status
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "hump_predictor.yaml"
 
 
+def _file_keys(tree: dict, prefix: str = "") -> dict[str, object]:
+    """The dotted keys the file itself holds (not the defaults parameters_from_file adds)."""
+    out: dict[str, object] = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out.update(_file_keys(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
 def test_yaml_has_exactly_the_declared_keys_with_their_defaults() -> None:
-    values = parameters_from_file(CONFIG)
+    values = _file_keys(yaml.safe_load(CONFIG.read_text())["hump_predictor"]["ros__parameters"])
     table = parameter_table(values["calibration.seasons"])
     assert set(values) == set(table)
     for name, spec in table.items():
@@ -245,3 +257,13 @@ def test_lifecycle_without_external_control_needs_autostart() -> None:
             {**defaults(), "lifecycle.external_control": False, "autostart": False}
         )
     assert err.value.field == "lifecycle.external_control"
+
+
+def test_a_parameter_file_need_only_hold_what_it_changes(tmp_path: Path) -> None:
+    """As for the node, which declares every parameter with its default: a file of one key
+    gives the defaults and that key."""
+    path = tmp_path / "one.yaml"
+    path.write_text("hump_predictor:\n  ros__parameters:\n    ensemble:\n      samples: 123\n")
+    values = parameters_from_file(path)
+    assert values == {**defaults(), "ensemble.samples": 123}
+    assert PredictorConfig.from_parameters(values).ensemble.samples == 123
