@@ -54,8 +54,8 @@ hump_predictor:
       release_speed_sigma_mps: 0.03
       # Standard deviation of the weighed mass [%]. Range [0, 20]. Default 1.0.
       mass_sigma_pct: 1.0
-      # Standard deviation of the surveyed gradient, common to all sections [permille]. Range [0, 5]. Default 0.3.
-      gradient_sigma_permille: 0.3
+      # Standard deviation of the surveyed gradient's error common to all sections that the calibration leaves: 0 when the season's f_eq was identified on this yard's own runs (a common gradient error acts as an f_eq offset, so the class means hold it already); the survey's accuracy when the calibration comes from another yard [permille]. Range [0, 5]. Default 0.0.
+      gradient_sigma_permille: 0.0
 
     # Wind handling: averaging, staleness, and the fallback used when wind is stale or missing.
     wind:

@@ -289,8 +289,14 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
         outcome = predictor.on_release(cut, stamp_s)
         service_s.append(time.perf_counter() - start)
 
+        # each sample couples at its own offset, as in the service (the same draws)
+        offsets, _ = predictor._coupling_offsets(plan, samples, (*seed, 7), cut.cut_id)
+
         def advised(
-            inputs: SampleSet, plan: CutPlan = plan, seed: tuple[int, int] = seed
+            inputs: SampleSet,
+            plan: CutPlan = plan,
+            seed: tuple[int, int] = seed,
+            offsets: FloatArray = offsets,
         ) -> dict[int, SpeedCap]:
             advisor = Advisor(
                 plan,
@@ -299,12 +305,13 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
                 seed,
                 config.physics.gravity_mps2,
                 config.ensemble.step_m,
+                coupling_offsets_m=offsets,
             )
             return advisor.caps()
 
         start = time.perf_counter()
         spec = predictor.spec_for(cut, wind)
-        _, run = simulate(
+        inputs, run = simulate(
             plan.profile,
             spec,
             samples,
@@ -314,6 +321,7 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
             gravity_mps2=config.physics.gravity_mps2,
             wind_process=wind.process,
         )
+        run = predictor._spread_coupling(plan, inputs, run, offsets)
         summary = summarise(plan.profile, run, None, (5.0, 50.0, 95.0), seed)
         direct_s.append(time.perf_counter() - start)
         start = time.perf_counter()

@@ -267,9 +267,13 @@ def _static() -> list[ParameterSpec]:
         p(
             "ensemble.gradient_sigma_permille",
             _F,
-            0.3,
+            0.0,
             "permille",
-            "Standard deviation of the surveyed gradient, common to all sections",
+            "Standard deviation of the surveyed gradient's error common to all sections that "
+            "the calibration leaves: 0 when the season's f_eq was identified on this yard's "
+            "own runs (a common gradient error acts as an f_eq offset, so the class means "
+            "hold it already); the survey's accuracy when the calibration comes from another "
+            "yard",
             0.0,
             5.0,
         ),

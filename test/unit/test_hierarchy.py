@@ -155,7 +155,8 @@ def test_on_the_synthetic_yard_the_fit_matches_the_realised_truth() -> None:
 def test_the_class_means_uncertainty_widens_the_envelope() -> None:
     """Fits of the empty class with the same mean and true spread, and a standard error of
     the mean from small (many runs) to large (few runs): the season file's prior is the
-    predictive one, and the envelope of an empty cut widens with it at every chainage."""
+    predictive one, and the envelope of an empty cut widens with it at every chainage but the
+    retarders'."""
     from hump_predictor.calibration.coasting import ClassFit, calibrations_from
     from hump_predictor.params.config import PredictorConfig
     from hump_predictor.params.declarations import defaults
@@ -179,7 +180,9 @@ def test_the_class_means_uncertainty_widens_the_envelope() -> None:
         envelope = Predictor(config, 0.0).on_release(cut, 1000.0).envelope
         assert envelope is not None and envelope.calibration_id == f"{label}-summer"
         widths[label] = envelope.speed_mps[2] - envelope.speed_mps[0]
-        chainage = envelope.chainage_m
-    moving = chainage > 0.0
+        chainage, names = envelope.chainage_m, list(envelope.chainage_name)
+    # at a retarder the exit speed caps the faster samples: its band is not monotone in f_eq's
+    retarders = {r.name for r in base.yard.route(track).retarders}
+    moving = (chainage > 0.0) & np.array([n not in retarders for n in names])
     assert (widths["few"][moving] > widths["many"][moving]).all()
     assert (widths["two"][moving] > widths["few"][moving]).all()

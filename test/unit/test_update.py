@@ -152,7 +152,7 @@ def test_update_is_reproducible_and_can_be_disabled() -> None:
 
 
 def test_a_reading_in_the_far_tail_tempers_the_update_instead_of_collapsing() -> None:
-    """A reading 1 m/s above every sample would leave one sample with all the weight: the
+    """A reading 2 m/s above every sample would leave one sample with all the weight: the
     likelihood is widened until the weights keep MIN_EFFECTIVE_SHARE of the samples (at
     least MIN_EFFECTIVE_SAMPLES)."""
     values = {**defaults(), "ensemble.samples": 1000, **TRUTH_RETARDERS}
@@ -165,7 +165,7 @@ def test_a_reading_in_the_far_tail_tempers_the_update_instead_of_collapsing() ->
     envelope = predictor.on_release(release, START + 100).envelope
     assert envelope is not None
     k = list(envelope.chainage_name).index("switch_1")
-    fast = envelope.speed_mps[2, k] + 1.0  # far above the P95
+    fast = envelope.speed_mps[2, k] + 2.0  # far above the P95
     stamp = START + 100 + envelope.time_s[1, k]
     outcome = predictor.on_measurement(
         Measurement(stamp, "C1", "det", envelope.chainage_m[k], fast), stamp
