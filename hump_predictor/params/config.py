@@ -218,6 +218,8 @@ class TrackConfig:
         One wagon over its couplers [m].
     stale_after_s : float
         Age of an occupancy report after which the track's fill is stale [s].
+    trim_after_s : float
+        Time after a cut stops short until its gap is closed [s].
     unknown_free_share : float
         Share of a track assumed free before any report [-].
     coupling_sigma_m : float
@@ -231,6 +233,7 @@ class TrackConfig:
     safety_margin_m: float
     wagon_length_m: float
     stale_after_s: float
+    trim_after_s: float
     unknown_free_share: float
     coupling_sigma_m: float
     coupling_prior_readings: int
@@ -444,6 +447,7 @@ class PredictorConfig:
                 safety_margin_m=v.number("track.safety_margin_m"),
                 wagon_length_m=v.number("track.wagon_length_m"),
                 stale_after_s=v.number("track.stale_after_s"),
+                trim_after_s=v.number("track.trim_after_s"),
                 unknown_free_share=v.number("track.unknown_free_share"),
                 coupling_sigma_m=v.number("track.coupling_sigma_m"),
                 coupling_prior_readings=v.integer("track.coupling_prior_readings"),

@@ -577,6 +577,17 @@ def _static() -> list[ParameterSpec]:
             86_400.0,
         ),
         p(
+            "track.trim_after_s",
+            _F,
+            300.0,
+            "s",
+            "Time after a cut stops short on its track until the yard closes the gap (the "
+            "trimmer pushes it onto the standing wagons): a cut behind it couples on its rear "
+            "only if it gets there before then; 86400 for a yard that leaves gaps open",
+            1.0,
+            86_400.0,
+        ),
+        p(
             "track.unknown_free_share",
             _F,
             0.5,

@@ -166,6 +166,9 @@ class _CutRecord:
     measured: set[str] = field(default_factory=set)
     # the advice last published for the cut: an update keeps the entries of retarders passed
     advice: RetarderAdvice = field(default_factory=RetarderAdvice)
+    # the cut ahead on its track on whose rear some of its release-time samples couple, where
+    # that cut stops short (the chain of :meth:`Predictor._coupling_offsets`); None if none
+    behind: str | None = None
 
 
 class Predictor:
@@ -194,10 +197,15 @@ class Predictor:
             {t: r.length_m - r.clearance_m for t, r in self._routes.items()},
             config.track.unknown_free_share,
             config.track.stale_after_s,
+            config.track.trim_after_s,
         )
         self.group_metrics: dict[str, RunningMetrics] = {}
         # where cuts really couple, against where they were predicted to
         self.coupling = CouplingError(config.track)
+        # the cuts read at their coupling point, latest last
+        self._coupled: OrderedDict[str, None] = OrderedDict()
+        # the latest cut's P50 time from release to its coupling point, per track [s]
+        self._roll_s: dict[str, float] = {}
         self._start_s = start_s
         self._last_release_s = -math.inf
         self._last_gap_s = -math.inf
@@ -214,6 +222,7 @@ class Predictor:
         self.wind.config = config.wind
         self.fill.unknown_free_share = config.track.unknown_free_share
         self.fill.stale_after_s = config.track.stale_after_s
+        self.fill.trim_after_s = config.track.trim_after_s
         self.coupling.configure(config.track)
 
     # -- wind ------------------------------------------------------------------------------
@@ -370,7 +379,10 @@ class Predictor:
         def advised(samples: SampleSet) -> dict[int, SpeedCap]:
             # the windows need the drawn samples (and where each couples); the rules choose
             # as the run reaches them
-            offsets.append(self._coupling_offsets(plan, samples.size, (*seed, 7), release.cut_id))
+            due_s = release.stamp_s + self._roll_s.get(release.destination_track, 0.0)
+            offsets.append(
+                self._coupling_offsets(plan, samples.size, (*seed, 7), release.cut_id, due_s=due_s)
+            )
             advisors.append(
                 Advisor(
                     plan,
@@ -417,12 +429,15 @@ class Predictor:
         key: tuple[int, ...],
         cut_id: str,
         shift_m: float = 0.0,
+        due_s: float = -math.inf,
     ) -> tuple[FloatArray, FloatArray]:
         """Each of ``n`` samples' coupling offset from ``plan``'s coupling point [m], within
         the track: about that point moved by ``shift_m`` [m] (a re-planned coupling point),
         the coupling error's draw (:class:`~hump_predictor.service.coupling.CouplingError`),
         or, in the share of samples where the cut ahead on the track stops short, that
-        cut's rear (:meth:`TrackFill.shortfall_ahead_m`).  ``key`` seeds the draws.
+        cut's rear (:meth:`TrackFill.shortfall_ahead_m`), unless the yard has closed its
+        gap by ``due_s`` [s since the epoch], when the cut is due to couple.  ``key`` seeds
+        the draws.
 
         Returns
         -------
@@ -438,12 +453,12 @@ class Predictor:
         high_m = max(max(0.0, plan.route.length_m - coupling_m) - shift_m, 0.0)
         rng = np.random.default_rng(list(key))
         offsets = self.coupling.offsets(n, rng, low_m, high_m)
-        ahead = self.fill.shortfall_ahead_m(plan.route.track, cut_id)
+        ahead = self.fill.shortfall_ahead_m(plan.route.track, cut_id, due_s)
         chained = np.zeros(n, dtype=bool)
         if ahead is not None and ahead.size and np.any(ahead < 0.0):
             short = ahead[rng.integers(0, ahead.size, n)]
             chained = short < 0.0
-            offsets = np.where(chained, np.clip(short, low_m, high_m), offsets)
+            offsets = np.where(chained, np.clip(short + offsets, low_m, high_m), offsets)
         offsets = offsets + shift_m
         return offsets, np.where(chained, np.minimum(offsets, 0.0), 0.0)
 
@@ -487,8 +502,12 @@ class Predictor:
         rerouted: bool,
     ) -> None:
         limit = self._config.release.history
+        kept = self._ensembles.get(release.cut_id)
+        behind = None
+        if kept is not None and kept.chain_m.any():  # before it is expected itself
+            behind = self.fill.cut_ahead(release.destination_track, release.cut_id)
         self._recent[release.cut_id] = _CutRecord(
-            release, envelope, passage.plan, check, advice=envelope.advice
+            release, envelope, passage.plan, check, advice=envelope.advice, behind=behind
         )
         self._sequences[sequence] = None
         while len(self._recent) > limit:
@@ -499,7 +518,8 @@ class Predictor:
             self._ensembles.popitem(last=False)
         if not rerouted:
             self._previous = passage
-        kept = self._ensembles.get(release.cut_id)
+        # how long the next cut to this track will take to couple, about [s]
+        self._roll_s[release.destination_track] = _coupling_time_s(envelope)
         self.fill.expect(
             release.destination_track,
             release.cut_id,
@@ -570,7 +590,14 @@ class Predictor:
         self.group_metrics.setdefault(group, RunningMetrics()).add(*scores)
         self.counters["measurements_scored"] += 1
         if m.detector_id == COUPLING_POINT:  # after its own scoring: it scores the prior
-            self.coupling.add(m.chainage_m - record.plan.coupling_chainage_m)
+            # Where the cut ahead may have stopped short, the samples coupling on its rear
+            # carry that error already: unless it is known to have coupled, the error is
+            # the chain's, and kept it would count twice (too few samples beyond the point).
+            if record.behind is None or record.behind in self._coupled:
+                self.coupling.add(m.chainage_m - record.plan.coupling_chainage_m)
+            self._coupled[m.cut_id] = None
+            while len(self._coupled) > self._config.release.history:
+                self._coupled.popitem(last=False)
         if m.chainage_m >= record.plan.coupling_chainage_m - self._config.track.safety_margin_m:
             self.fill.confirm(m.cut_id, m.stamp_s)  # it has reached its coupling point
         updated, posterior = self._update(record, m)
@@ -636,6 +663,7 @@ class Predictor:
                 (*kept.seed, 7, round(m.chainage_m * 1000)),
                 m.cut_id,
                 shift_m,
+                record.release.stamp_s + _coupling_time_s(record.envelope),
             )
             run, advisor = self._readvise(kept, record.advice, post, run, m.chainage_m, offsets)
             run = self._spread_coupling(kept.plan, post, run, offsets)

@@ -11,11 +11,18 @@ its ensemble's samples stop short (:meth:`TrackFill.set_shortfall`), and the nex
 track couples on its rear there in that share of its own samples.
 
 A report shows the cuts that stood when it was made.  A cut expected on the track counts as
-in a report only once it is predicted to stand by the report's stamp in nearly all its
-samples (its P95 stand time; a cut that creeps to a stop short of its coupling point may
-take minutes): until then it stays expected, and its length is taken off the report's free
-length.  When the report did show it, the coupling point is that cut's length too near for
-a while: the error that brakes a cut more, where the other one would couple it too fast.
+in a report once it is predicted to stand by the report's stamp in nearly all its samples
+(its P95 stand time; a cut that creeps to a stop short of its coupling point may take
+minutes), or once the report is fuller than the estimate without it by at least half its
+length: the report shows it, with its gap if it stopped short.  Until then it stays
+expected, its length is taken off the report's free length, and the next cut couples on its
+rear where its samples stop short.  Counted twice, a cut standing short would put the next
+cut's coupling point its gap too near, and that cut would couple farther and slower than
+its band said.
+
+A cut that stopped short does not stand there for ever: the yard closes the gap
+(``trim_after_s`` after it stood, the trimmer pushes it onto the standing wagons; counted
+from its P95 stand time).  A cut due to couple after that finds no gap.
 
 An estimate whose last report is older than the configured age is STALE; a track that never
 had a report is UNKNOWN, and then the documented default free length is assumed.
@@ -73,6 +80,9 @@ class _Arrival:
     stand_by_s: float
     # where its samples stop short of its coupling point [m, < 0], 0 for those that couple
     shortfall_m: FloatArray | None = None
+    # when the yard closes that gap (and the gap of a short cut it coupled onto) [s since
+    # the epoch]: a cut coupling later finds it pushed onto the standing wagons
+    short_until_s: float = math.inf
 
 
 @dataclass
@@ -100,10 +110,12 @@ class TrackFill:
         [-], in [0, 1].
     stale_after_s : float
         Age of a report after which the estimate is STALE [s].
+    trim_after_s : float
+        Time after a cut stops short until the yard closes its gap [s] (default: never).
 
     Attributes
     ----------
-    unknown_free_share, stale_after_s : float
+    unknown_free_share, stale_after_s, trim_after_s : float
         As given; the service sets them again when its configuration changes.
     """
 
@@ -112,10 +124,12 @@ class TrackFill:
         usable_length_m: dict[str, float],
         unknown_free_share: float,
         stale_after_s: float,
+        trim_after_s: float = math.inf,
     ) -> None:
         self._tracks = {name: _Track(length) for name, length in usable_length_m.items()}
         self.unknown_free_share = unknown_free_share
         self.stale_after_s = stale_after_s
+        self.trim_after_s = trim_after_s
 
     @property
     def tracks(self) -> tuple[str, ...]:
@@ -129,15 +143,39 @@ class TrackFill:
     def on_occupancy(self, report: Occupancy) -> None:
         """Replace the track's estimate by a (validated) report.
 
-        Cuts predicted to stand before the report's stamp (P95) are in it already; later
-        ones are kept and will shrink the new free length when their time comes.
+        Cuts predicted to stand before the report's stamp (P95) are in it already, and so
+        are the later ones the report shows (:meth:`_shown`); the others are kept and will
+        shrink the new free length when their time comes.
         """
         state = self._tracks[report.track]
         if state.report is not None and report.stamp_s < state.report.stamp_s:
             return  # an older report than the one in force tells nothing new
+        kept = {k: a for k, a in state.arrivals.items() if a.stand_by_s > report.stamp_s}
+        shown = self._shown(state, kept, report) if state.report is not None else set()
         state.report = report
-        state.arrivals = {k: a for k, a in state.arrivals.items() if a.stand_by_s > report.stamp_s}
+        state.arrivals = {k: a for k, a in kept.items() if k not in shown}
         state.folded_m = 0.0  # folded cuts stood before the report: it counts them
+
+    @staticmethod
+    def _shown(state: _Track, kept: dict[str, _Arrival], report: Occupancy) -> set[str]:
+        """The cuts of ``kept`` (not yet sure to stand) that ``report`` shows all the same:
+        taken in their order of arrival, once predicted to stand (P50) by its stamp, while
+        the report is fuller than the estimate without them by at least half a cut's
+        length.  Each one shown takes its length off that excess, and its gap (where it
+        stopped short) up to its samples' largest."""
+        assert state.report is not None
+        sure = sum(a.length_m for k, a in state.arrivals.items() if k not in kept)
+        excess = state.report.free_length_m - state.folded_m - sure - report.free_length_m
+        shown: set[str] = set()
+        for cut_id, arrival in sorted(kept.items(), key=lambda item: item[1].at_s):
+            if arrival.at_s > report.stamp_s or excess < 0.5 * arrival.length_m:
+                break
+            shown.add(cut_id)
+            excess -= arrival.length_m
+            gap = arrival.shortfall_m
+            if gap is not None and gap.size:
+                excess -= min(max(excess, 0.0), -float(gap.min()))
+        return shown
 
     def expect(
         self,
@@ -159,6 +197,7 @@ class TrackFill:
         state = self._tracks[track]
         stand_by = coupling_s if stand_by_s is None else max(stand_by_s, coupling_s)
         state.arrivals[cut_id] = _Arrival(length_m, coupling_s, stand_by, shortfall_m)
+        self._close_gaps(track, cut_id)
         if len(state.arrivals) > MAX_ARRIVALS:
             oldest = min(state.arrivals, key=lambda k: state.arrivals[k].at_s)
             if state.arrivals[oldest].at_s < coupling_s:
@@ -188,20 +227,50 @@ class TrackFill:
                 arrival.shortfall_m = shortfall_m
                 if stand_by_s is not None:
                     arrival.stand_by_s = max(stand_by_s, arrival.at_s)
+        for track, state in self._tracks.items():
+            if cut_id in state.arrivals:
+                self._close_gaps(track, cut_id)
 
-    def shortfall_ahead_m(self, track: str, cut_id: str) -> FloatArray | None:
-        """The shortfall samples [m] of the last cut ``cut_id`` couples onto on ``track``:
-        the latest expected before it (since the last report, which shows the cuts that
-        stood before it), or the latest of all when ``cut_id`` is not expected yet; None
-        when there is none or it is known to have coupled."""
+    def _close_gaps(self, track: str, cut_id: str) -> None:
+        """When ``cut_id``'s gap closes: ``trim_after_s`` after it stands in nearly every
+        sample (P95: a gap taken as closed too soon would couple the next cut too fast), or
+        sooner when the short cut it may couple onto is pushed on before (the two move
+        together)."""
+        own = self._tracks[track].arrivals[cut_id]
+        until = own.stand_by_s + self.trim_after_s
+        ahead = self._ahead(track, cut_id)
+        if ahead is not None and ahead[1].shortfall_m is not None:
+            if own.at_s < ahead[1].short_until_s < until:
+                until = ahead[1].short_until_s
+        own.short_until_s = until
+
+    def shortfall_ahead_m(
+        self, track: str, cut_id: str, at_s: float = -math.inf
+    ) -> FloatArray | None:
+        """The shortfall samples [m] of the last cut ``cut_id`` couples onto on ``track``
+        (:meth:`cut_ahead`); None when there is none, it is known to have coupled, or its
+        gap is closed by ``at_s`` [s since the epoch], when ``cut_id`` is due to couple."""
+        ahead = self._ahead(track, cut_id)
+        if ahead is None or at_s >= ahead[1].short_until_s:
+            return None
+        return ahead[1].shortfall_m
+
+    def cut_ahead(self, track: str, cut_id: str) -> str | None:
+        """The last cut ``cut_id`` couples onto on ``track``: the latest expected before it
+        (since the last report, which shows the cuts that stood before it), or the latest of
+        all when ``cut_id`` is not expected yet; None when there is none."""
+        ahead = self._ahead(track, cut_id)
+        return ahead[0] if ahead is not None else None
+
+    def _ahead(self, track: str, cut_id: str) -> tuple[str, _Arrival] | None:
         arrivals = self._tracks[track].arrivals
         own = arrivals.get(cut_id)
         ahead = [
-            a for k, a in arrivals.items() if k != cut_id and (own is None or a.at_s < own.at_s)
+            (k, a)
+            for k, a in arrivals.items()
+            if k != cut_id and (own is None or a.at_s < own.at_s)
         ]
-        if not ahead:
-            return None
-        return max(ahead, key=lambda a: a.at_s).shortfall_m
+        return max(ahead, key=lambda item: item[1].at_s) if ahead else None
 
     def forget(self, cut_id: str) -> None:
         """Drop a cut's expected arrival (re-routed elsewhere)."""

@@ -12,8 +12,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from hump_predictor.checks import InputError, in_range
 from hump_predictor.physics.arrays import FloatArray
@@ -377,14 +379,17 @@ def summarise(
     k = run.chainage_m.size
     # A sample that stops short never passes the later chainages: its time there is +inf.
     time = np.where(run.arrived, run.time_s, np.inf)
-    table = percentiles(np.hstack((speed, energy, time)), percentiles_pct)
+    outputs = np.hstack((speed, energy, time))
     spearman = {}
-    if inputs is not None:
-        # One ranking pass over every input and output column: each column is sorted once.
-        table_all = rank_correlations(inputs, np.hstack((speed, time, energy)))
+    if inputs is None:
+        table = percentiles(outputs, percentiles_pct)
+    else:
+        # One sort of every input and output column serves the ranks and the percentiles.
+        table_all, ordered = _ranked(inputs, outputs)
+        table = sorted_percentiles(ordered, percentiles_pct)
         spearman = {
             name: {key: rho[i * k : (i + 1) * k] for key, rho in table_all.items()}
-            for i, name in enumerate(("speed", "time", "energy"))
+            for i, name in enumerate(("speed", "energy", "time"))
         }
     stops = run.stop_chainage_m
     return EnsembleSummary(
@@ -423,10 +428,29 @@ def percentiles(values: FloatArray, percentiles_pct: Sequence[float]) -> FloatAr
     ndarray, shape (len(percentiles_pct), k)
         NaN for a column without entries.
     """
-    q = np.asarray(percentiles_pct, dtype=float) / 100.0
     rows = np.ascontiguousarray(values.T, dtype=np.float32)
-    count = rows.shape[1] - np.isnan(rows).sum(axis=1)
     rows.sort(axis=1)  # +inf after every number, NaN last
+    return sorted_percentiles(rows, percentiles_pct)
+
+
+def sorted_percentiles(
+    rows: NDArray[np.floating[Any]], percentiles_pct: Sequence[float]
+) -> FloatArray:
+    """:func:`percentiles` of columns already sorted, laid out as rows.
+
+    Parameters
+    ----------
+    rows : ndarray, shape (k, n)
+        Each row one column's entries in ascending order, +inf after every number, NaN last.
+    percentiles_pct : sequence of float
+        Percentiles [%], each in [0, 100].
+
+    Returns
+    -------
+    ndarray, shape (len(percentiles_pct), k)
+    """
+    q = np.asarray(percentiles_pct, dtype=float) / 100.0
+    count = rows.shape[1] - np.isnan(rows).sum(axis=1)
     position = q[:, None] * np.maximum(count - 1, 0)[None, :]
     low = np.floor(position).astype(int)
     high = np.minimum(low + 1, np.maximum(count - 1, 0))
@@ -461,20 +485,27 @@ def rank_correlations(inputs: SampleSet, output: FloatArray) -> dict[str, FloatA
         Input name -> rank correlations [-]; inputs that do not vary are left out.
         A constant output column, or one with a NaN, gives NaN.
     """
+    return _ranked(inputs, output)[0]
+
+
+def _ranked(inputs: SampleSet, output: FloatArray) -> tuple[dict[str, FloatArray], FloatArray]:
+    """:func:`rank_correlations`, and the output columns sorted by the same pass, as rows
+    (shape (k, n), NaN last)."""
     names = [f.name for f in fields(inputs) if np.ptp(getattr(inputs, f.name)) > 0]
     n = output.shape[0]
     columns = [np.broadcast_to(getattr(inputs, name), (n,)) for name in names]
     # Stacked as rows and passed transposed, so ranks() sorts them without another copy.
-    centred = ranks(np.vstack([*columns, output.T]).T) - (n + 1) / 2  # the mean rank, exactly
+    ordered = np.empty((len(names) + output.shape[1], n))
+    centred = ranks(np.vstack([*columns, output.T]).T, ordered) - (n + 1) / 2  # the mean rank
     norm = np.sqrt(np.einsum("ij,ij->j", centred, centred))
     with np.errstate(invalid="ignore", divide="ignore"):
         rho = (centred[:, : len(names)].T @ centred[:, len(names) :]) / np.outer(
             norm[: len(names)], norm[len(names) :]
         )
-    return {name: rho[i] for i, name in enumerate(names)}
+    return {name: rho[i] for i, name in enumerate(names)}, ordered[len(names) :]
 
 
-def ranks(values: FloatArray) -> FloatArray:
+def ranks(values: FloatArray, ordered: FloatArray | None = None) -> FloatArray:
     """Ranks of each column, ties averaged: ``scipy.stats.rankdata(values, axis=0)``.
 
     All columns are argsorted in one call (laid out as rows, so each sort runs on
@@ -485,6 +516,8 @@ def ranks(values: FloatArray) -> FloatArray:
     ----------
     values : ndarray, shape (n, m)
         Any unit; +inf ranks above every number.
+    ordered : ndarray, shape (m, n), optional
+        Filled with each column in ascending order (NaN last), as a row.
 
     Returns
     -------
@@ -497,12 +530,14 @@ def ranks(values: FloatArray) -> FloatArray:
     out = np.empty_like(rows)
     steps = np.arange(1.0, n + 1.0)
     new = np.ones(n, dtype=bool)  # whether each sorted entry starts a run of equal values
-    for row, index, dest in zip(rows, order, out, strict=True):
-        ordered = row[index]
-        if n and np.isnan(ordered[-1]):  # NaN sorts last
+    for i, (row, index, dest) in enumerate(zip(rows, order, out, strict=True)):
+        values_sorted = row[index]
+        if ordered is not None:
+            ordered[i] = values_sorted
+        if n and np.isnan(values_sorted[-1]):  # NaN sorts last
             dest[:] = np.nan
             continue
-        np.not_equal(ordered[1:], ordered[:-1], out=new[1:])
+        np.not_equal(values_sorted[1:], values_sorted[:-1], out=new[1:])
         if new.all():
             dest[index] = steps
         else:

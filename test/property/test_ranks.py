@@ -83,14 +83,12 @@ def test_rank_correlations_equal_scipy_spearmanr(
             assert abs(rho[j] - expected) <= 1e-12, (name, j, rho[j], expected)
 
 
-def test_summary_spearman_ties_stalled_samples_at_zero() -> None:
-    """The summary's table: a stalled sample counts at 0 m/s and 0 J (and +inf s) when
-    ranked, exactly as spearmanr of those arrays."""
-    rng = np.random.default_rng(3)
-    n = 500
+def _stalling_run(seed: int, n: int, arriving: float) -> tuple[Profile, SampleSet, EnsembleRun]:
+    """n samples on two chainages (30 and 60 m); a share ``arriving`` gets to the second."""
+    rng = np.random.default_rng(seed)
     inputs = _samples(rng, n)
     profile = Profile.from_arrays([30.0, 30.0], [10.0, 0.0], ["a", "b"], [30.0, 60.0])
-    arrived = np.column_stack([np.ones(n, bool), rng.random(n) < 0.6])
+    arrived = np.column_stack([np.ones(n, bool), rng.random(n) < arriving])
     run = EnsembleRun(
         chainage_m=profile.chainage_m,
         speed_mps=np.where(arrived, rng.gamma(3.0, 1.0, (n, 2)), np.nan),
@@ -99,6 +97,14 @@ def test_summary_spearman_ties_stalled_samples_at_zero() -> None:
         stop_chainage_m=np.where(arrived[:, 1], np.nan, 45.0),
         mass_kg=np.asarray(inputs.mass_kg),
     )
+    return profile, inputs, run
+
+
+def test_summary_spearman_ties_stalled_samples_at_zero() -> None:
+    """The summary's table: a stalled sample counts at 0 m/s and 0 J (and +inf s) when
+    ranked, exactly as spearmanr of those arrays."""
+    profile, inputs, run = _stalling_run(3, 500, 0.6)
+    arrived = run.arrived
     table = summarise(profile, run, inputs, (5.0, 50.0, 95.0), 0).spearman
     outputs = {
         "speed": np.where(arrived, run.speed_mps, 0.0),
@@ -110,3 +116,22 @@ def test_summary_spearman_ties_stalled_samples_at_zero() -> None:
             for j in range(2):
                 expected = spearmanr(getattr(inputs, name), values[:, j]).statistic
                 assert abs(table[out][name][j] - expected) <= 1e-12, (out, name, j)
+
+
+def test_the_summary_takes_its_percentiles_from_the_ranking_sort() -> None:
+    """With inputs, the percentiles come from the sort the ranking made (float64); without,
+    from :func:`percentiles` (float32): the same table within float32's rounding, +inf and
+    NaN (times never reached by p % of the samples) in the same places."""
+    profile, inputs, run = _stalling_run(4, 700, 0.3)
+    pct = (5.0, 50.0, 95.0)
+    fused, alone = summarise(profile, run, inputs, pct, 0), summarise(profile, run, None, pct, 0)
+    assert fused.spearman and not alone.spearman
+    for got, expected in (
+        (fused.speed_mps, alone.speed_mps),
+        (fused.energy_j, alone.energy_j),
+        (fused.time_s, alone.time_s),
+    ):
+        np.testing.assert_array_equal(np.isnan(got), np.isnan(expected))
+        finite = np.isfinite(expected)
+        assert finite.sum() >= 4
+        np.testing.assert_allclose(got[finite], expected[finite], rtol=3e-7, atol=0)

@@ -211,3 +211,26 @@ def test_a_chain_of_cuts_short_of_their_coupling_point_moves_the_next_one() -> N
     assert short > short_alone + 0.2  # C2's samples that coupled on C1's rear count
     assert 0.05 < second < 0.95
     assert third > third_alone + 0.1
+
+
+def test_a_coupling_error_the_chain_drew_already_is_not_kept_twice() -> None:
+    """C2's samples couple on C1's rear where C1 may stop short.  C2's coupling reading 100 m
+    short of its coupling point is the chain's error while C1 is not known to have coupled:
+    not kept, or the samples would draw it twice (the chain's and the kept error's).  Once
+    C1's own coupling reading came, it is the fill estimate's error, and kept."""
+    kept = []
+    for c1_coupled in (False, True):
+        p = Predictor(track_config(), T0)
+        assert p.on_occupancy(Occupancy(T0 - 1.0, "3", 600.0, 4), T0 - 1.0) is None
+        first = p.on_release(release(1, T0, speed_mps=0.6), T0).envelope
+        second = p.on_release(release(2, T0 + 20.0), T0 + 20.0).envelope
+        assert first is not None and second is not None
+        assert p._recent["C2"].behind == "C1"
+        if c1_coupled:
+            m1 = Measurement(T0 + 200.0, "C1", "coupling_point", first.coupling_chainage_m, 0.5)
+            assert p.on_measurement(m1, T0 + 200.0).rejected is None
+        at_m = second.coupling_chainage_m - 100.0
+        m2 = Measurement(T0 + 220.0, "C2", "coupling_point", at_m, 1.0)
+        assert p.on_measurement(m2, T0 + 220.0).rejected is None
+        kept.append(p.coupling.readings)
+    assert kept == [0, 2]

@@ -122,6 +122,18 @@ def follower_coupling(config: PredictorConfig) -> object:
     return envelope.coupling_chainage_m
 
 
+def follower_of_a_short_cut(config: PredictorConfig) -> object:
+    """P(arriving at its coupling point) of a cut released 600 s after a slow one, which
+    stops short on the track (600 m free) in some of its samples: it couples on that cut's
+    rear while the gap is open, and the yard closes it trim_after_s after that cut stood."""
+    p = _predictor(config)
+    assert p.on_occupancy(Occupancy(RELEASE_S - 1.0, "3", 600.0, 4), RELEASE_S) is None
+    slow = release(1, RELEASE_S, speed_mps=0.6)
+    assert p.on_release(slow, RELEASE_S).envelope is not None
+    later = _envelope_of_predictor(p, release(2, RELEASE_S + 600.0))
+    return later.arrival_probability[-1]  # type: ignore[attr-defined]
+
+
 def fill_flags(config: PredictorConfig) -> object:
     """The status of a cut released 100 s after its track's occupancy report."""
     p = _predictor(config)
@@ -318,6 +330,7 @@ REACH: dict[str, Reach] = {
     "track.safety_margin_m": Reach(release_envelope, 20.0),
     "track.wagon_length_m": Reach(follower_coupling, 20.0),
     "track.stale_after_s": Reach(fill_flags, 50.0),
+    "track.trim_after_s": Reach(follower_of_a_short_cut, 1.0),
     "track.unknown_free_share": Reach(release_envelope, 0.8),
     "track.coupling_sigma_m": Reach(release_envelope, 40.0),
     "track.coupling_prior_readings": Reach(envelope_after_couplings, 0),

@@ -280,3 +280,51 @@ def test_the_stand_time_of_an_ensemble_counts_the_creep_of_cuts_stopping_short()
     stand = _stand_time_s(run)
     assert 90.0 < stand < 180.0  # P95 of 19 at 90 s and one at 180 s
     assert np.percentile(np.r_[np.full(19, 90.0), 180.0], 95.0) == pytest.approx(stand)
+
+
+def test_a_report_fuller_by_a_cut_shows_it_before_its_stand_time() -> None:
+    """C1 (40 m) may still creep at a report 15 m fuller than the estimate without it: less
+    than half its length, so the report does not show it and C1 still counts.  A later
+    report 105 m fuller shows C1 standing 60 m short (its length, then its gap up to its
+    samples' largest): C1 is in it, once, and the next cut couples on no gap of it; C2, on
+    its way, is not in it."""
+    fill = TrackFill({"1": 800.0}, 0.5, 900.0)
+    fill.on_occupancy(Occupancy(T0, "1", 300.0, 10))
+    fill.expect("1", "C1", 40.0, T0 + 100.0, stand_by_s=T0 + 400.0)
+    fill.on_occupancy(Occupancy(T0 + 200.0, "1", 285.0, 10))
+    assert fill.estimate("1", T0 + 210.0).free_length_m == pytest.approx(245.0)
+    fill.set_shortfall("C1", np.array([-60.0, -50.0, 0.0]))
+    fill.expect("1", "C2", 20.0, T0 + 300.0, stand_by_s=T0 + 320.0)
+    assert fill.shortfall_ahead_m("1", "C2") is not None
+    fill.on_occupancy(Occupancy(T0 + 250.0, "1", 180.0, 12))
+    assert fill.estimate("1", T0 + 260.0).free_length_m == pytest.approx(180.0)
+    assert fill.estimate("1", T0 + 310.0).free_length_m == pytest.approx(160.0)
+    assert fill.shortfall_ahead_m("1", "C2") is None and fill.cut_ahead("1", "C2") is None
+
+
+def test_a_gap_closes_trim_after_s_after_the_cut_stood() -> None:
+    """C1 stands at 100 s, 80 m short in some samples: a cut due to couple before 400 s
+    (trim_after_s 300 s later) couples on its rear there, one due after finds the gap closed.
+    C2, coupled on C1's rear at 200 s, moves with C1: its gap closes at 400 s too, not 500 s.
+    Without a trimmer (the default) the gap stays."""
+    short = np.array([-80.0, 0.0])
+    fill = TrackFill({"1": 800.0}, 0.5, 900.0, trim_after_s=300.0)
+    fill.expect("1", "C1", 40.0, T0 + 100.0, shortfall_m=short)
+    assert fill.shortfall_ahead_m("1", "C2", T0 + 350.0) is short
+    assert fill.shortfall_ahead_m("1", "C2", T0 + 450.0) is None
+    fill.expect("1", "C2", 20.0, T0 + 200.0, shortfall_m=short)
+    assert fill.cut_ahead("1", "C3") == "C2"
+    assert fill.shortfall_ahead_m("1", "C3", T0 + 380.0) is short
+    assert fill.shortfall_ahead_m("1", "C3", T0 + 420.0) is None
+    never = TrackFill({"1": 800.0}, 0.5, 900.0)
+    never.expect("1", "C1", 40.0, T0 + 100.0, shortfall_m=short)
+    assert never.shortfall_ahead_m("1", "C2", T0 + 86_400.0) is short
+
+
+def test_trim_after_s_reaches_the_track_fill() -> None:
+    predictor = make(**{"track.trim_after_s": 120.0})
+    assert predictor.fill.trim_after_s == 120.0
+    predictor.reconfigure(
+        PredictorConfig.from_parameters({**defaults(), "track.trim_after_s": 60.0})
+    )
+    assert predictor.fill.trim_after_s == 60.0
