@@ -1,8 +1,10 @@
-"""Per-bag work of a fleet on Dask: each bag's identification, or offline replay, is a task.
+"""Per-bag work of a fleet on Dask: each bag's identification, blind scoring or offline
+replay is a task.
 
 A railway calibrates and re-scores all its humps together, years of bags at once.  The
-work of one bag (read it, group its runs, identify their f_eq; or replay it through the
-predictor) depends on nothing but the bag and the parameters, so it runs as one
+work of one bag (read it, group its runs, identify their f_eq; score its blind runs against
+a calibration; or replay it through the predictor) depends on nothing but the bag and the
+parameters, so it runs as one
 ``dask.distributed`` task per bag, on an existing cluster (``--scheduler ADDRESS``) or a
 :class:`distributed.LocalCluster` of this machine (``--workers N``).  Without either, the
 same function runs bag by bag in this process; the results are the same (the order of the
@@ -12,15 +14,24 @@ bags is kept, and each bag's work never depends on where it runs).
 from __future__ import annotations
 
 import contextlib
+import functools
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
 from hump_predictor.bags.reader import read_bag
 from hump_predictor.bags.replay import ReplayResult, replay_offline
-from hump_predictor.calibration.coasting import CoastingRun, Event, identify_runs, runs_from_events
+from hump_predictor.calibration.coasting import (
+    CoastingRun,
+    Event,
+    Scored,
+    identify_runs,
+    runs_from_events,
+    validate,
+)
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
+from hump_predictor.params.season import SeasonCalibration
 from hump_predictor.physics.inputs import Loading
 from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 
@@ -82,6 +93,31 @@ def identify_bag(
     found = dict(zip(known, identify_runs([runs[i] for i in known], config), strict=True))
     nan = (float("nan"), float("nan"))
     return runs, [found.get(i, nan) for i in range(len(runs))]
+
+
+def score_bags(
+    bags: Sequence[str | Path],
+    runs: Sequence[Sequence[CoastingRun]],
+    config: PredictorConfig,
+    calibrations: Mapping[str, SeasonCalibration],
+    client: Any,
+) -> Scored:
+    """The blind scores of ``runs`` (each bag's validation runs, in the order of ``bags``)
+    against ``calibrations``: one task per bag, whose events are replayed through fresh
+    predictors as the node saw that bag (:func:`coasting.validate`); the rows in bag order.
+    Only one bag's events are read at a time, in each worker."""
+    jobs = [(str(bag), list(kept)) for bag, kept in zip(bags, runs, strict=True) if kept]
+    task = functools.partial(_score_job, config=config, calibrations=dict(calibrations))
+    return Scored([row for scored in map_bags(task, jobs, client) for row in scored.rows])
+
+
+def _score_job(
+    job: tuple[str, list[CoastingRun]],
+    config: PredictorConfig,
+    calibrations: dict[str, SeasonCalibration],
+) -> Scored:
+    bag, runs = job
+    return validate(runs, config, calibrations, bag_events(bag))
 
 
 def replay_bags(

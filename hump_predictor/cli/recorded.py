@@ -6,6 +6,7 @@ import argparse
 import csv
 import functools
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from hump_predictor.bags.records import STORAGES
 from hump_predictor.checks import InputError
@@ -20,12 +21,12 @@ from hump_predictor.params.declarations import defaults
 from hump_predictor.synthetic.days import DEFAULT_START_S
 from hump_predictor.synthetic.generator import SEASONS
 
+if TYPE_CHECKING:
+    from hump_predictor.calibration.coasting import CoastingRun
+
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from hump_predictor.calibration import coasting, fleet
-    from hump_predictor.calibration.scorecard import scorecard, scorecard_figure, scorecard_lines
-    from hump_predictor.paper.figures import calibration_figures
-    from hump_predictor.params.season import load_season_file, write_season_file
+    from hump_predictor.calibration import fleet
 
     config = (
         PredictorConfig.from_parameters(with_calibration_file(parameters_from_file(args.params)))
@@ -35,12 +36,24 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     # Each bag's runs and their identification: one task per bag (calibration.fleet).
     task = functools.partial(fleet.identify_bag, config=config, season=args.season)
     with fleet.cluster(args.scheduler, args.workers) as client:
-        per_bag = fleet.map_bags(task, list(args.bags), client)
+        return _calibrate(args, config, fleet.map_bags(task, list(args.bags), client), client)
+
+
+def _calibrate(
+    args: argparse.Namespace,
+    config: PredictorConfig,
+    per_bag: list[tuple[list[CoastingRun], list[tuple[float, float]]]],
+    client: Any,
+) -> int:
+    from hump_predictor.calibration import coasting, fleet
+    from hump_predictor.calibration.scorecard import scorecard, scorecard_figure, scorecard_lines
+    from hump_predictor.paper.figures import calibration_figures
+    from hump_predictor.params.season import load_season_file, write_season_file
+
     runs = [run for bag_runs, _ in per_bag for run in bag_runs]
     identified = {
         id(run): fit for bag_runs, fits in per_bag for run, fit in zip(bag_runs, fits, strict=True)
     }
-    events = [event for path in args.bags for event in fleet.bag_events(path)]
     lost = coasting.unrouted(runs, config)
     if lost:
         print(
@@ -52,6 +65,9 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     split = coasting.split_runs(runs, args.split, args.calibration_fraction, args.seed)
     calib = [r for r in runs if r.key in set(split.calibration_ids)]
     valid = [r for r in runs if r.key in set(split.validation_ids)]
+    # each bag's blind runs, scored bag by bag (one task each): no bag's events outlive it
+    kept = {id(run) for run in valid}
+    blind = [[r for r in bag_runs if id(r) in kept] for bag_runs, _ in per_bag]
     fits, _ = coasting.fit_classes(calib, config, [identified[id(run)] for run in calib])
     if not fits:
         raise InputError(
@@ -77,7 +93,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     }
     for season, cal in calibrations.items():
         write_season_file(cal, out / f"season_{season}.yaml", provenance)
-    scored = coasting.validate(valid, config, calibrations, events)
+    scored = fleet.score_bags(args.bags, blind, config, calibrations, client)
     with open(out / "validation.csv", "w", newline="") as handle:
         if scored.rows:
             writer = csv.DictWriter(handle, fieldnames=list(scored.rows[0]))
@@ -133,7 +149,8 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
                 f"champion: no {season} file given; the parameters' {season} prior is the "
                 "champion there"
             )
-        verdict = coasting.compare(coasting.validate(valid, config, champion, events), scored)
+        against = fleet.score_bags(args.bags, blind, config, champion, client)
+        verdict = coasting.compare(against, scored)
         for side in ("champion", "challenger"):
             print(
                 f"  {side:10} CRPS {getattr(verdict, f'{side}_crps_mps'):.4f} "

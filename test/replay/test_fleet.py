@@ -1,6 +1,6 @@
 """The per-bag work on a Dask LocalCluster of 2 worker processes gives exactly what it gives
-bag by bag in this process: each bag's runs and f_eq identifications, and its offline replay
-(every envelope, counter and diagnostic)."""
+bag by bag in this process: each bag's runs and f_eq identifications, its blind scores, and
+its offline replay (every envelope, counter and diagnostic)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from hump_predictor.bags.replay import replay_offline
-from hump_predictor.calibration import fleet
+from hump_predictor.calibration import coasting, fleet
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.declarations import defaults
+from hump_predictor.physics.inputs import Loading
 from hump_predictor.synthetic.days import synth_bag
 
 SAMPLES = 500  # the replay's ensemble size: identical results, not accuracy, are tested
@@ -78,3 +79,24 @@ def test_offline_replay_per_bag_is_identical_on_two_workers(bags, client, tmp_pa
     for bag in bags:
         name = f"{bag.name}.csv"
         assert (tmp_path / "here" / name).read_text() == (tmp_path / "there" / name).read_text()
+
+
+def test_blind_scoring_per_bag_is_identical_on_two_workers(bags, client) -> None:
+    """Each bag's blind runs scored as one task: the same rows on 2 workers as here, and the
+    same as :func:`coasting.validate` of that bag alone, in bag order."""
+    config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": SAMPLES})
+    per_bag = fleet.map_bags(functools.partial(fleet.identify_bag, config=config), bags, None)
+    # every third known run of each bag kept blind; the middle bag keeps none (no task)
+    blind = [
+        [] if i == 1 else [r for r in runs if r.release.loading is not Loading.UNKNOWN][::3]
+        for i, (runs, _) in enumerate(per_bag)
+    ]
+    calibrations = {}  # the parameters' own priors
+    here = fleet.score_bags(bags, blind, config, calibrations, None)
+    there = fleet.score_bags(bags, blind, config, calibrations, client)
+    alone = coasting.validate(blind[2], config, calibrations, fleet.bag_events(bags[2]))
+    assert len(here.rows) > 40 and {r["run"] for r in here.rows} == {
+        r.key for runs in blind for r in runs
+    }
+    assert repr(here.rows) == repr(there.rows)  # repr: NaN fields compare
+    assert repr(here.rows[-len(alone.rows) :]) == repr(alone.rows)
