@@ -91,23 +91,30 @@ def _timed(func: Any) -> tuple[float, float, Any]:
     return time.perf_counter() - wall, time.process_time() - cpu, out
 
 
+def day_bags(root: Path, bags: int, hours: float, interval_s: float, seed: int) -> list[Path]:
+    """``bags`` one-day summer bags of the synthetic yard under ``root``, ``hours`` recorded
+    each, one release every ``interval_s`` [s]; day i seeded ``seed + i``."""
+    paths = []
+    for i in range(bags):
+        path = root / f"day_{i}"
+        synth_bag(
+            path,
+            days=1,
+            seasons=["summer"],
+            seed=seed + i,
+            duration_s=hours * 3600.0,
+            start_s=1_780_000_000.0 + i * 86_400.0,
+            release_interval_s=interval_s,
+        )
+        paths.append(path)
+    return paths
+
+
 def run(bags: int, hours: float, interval_s: float, reference_cuts: int) -> dict[str, Any]:
     config = PredictorConfig.from_parameters(defaults())
     out: dict[str, Any] = {"bags": bags, "hours_per_bag": hours, "release_interval_s": interval_s}
     with tempfile.TemporaryDirectory() as tmp:
-        paths = []
-        for i in range(bags):
-            path = Path(tmp) / f"day_{i}"
-            synth_bag(
-                path,
-                days=1,
-                seasons=["summer"],
-                seed=60 + i,
-                duration_s=hours * 3600.0,
-                start_s=1_780_000_000.0 + i * 86_400.0,
-                release_interval_s=interval_s,
-            )
-            paths.append(path)
+        paths = day_bags(Path(tmp), bags, hours, interval_s, 60)
         # 1. identification, batched against the reference, on the first bag's cuts
         runs = coasting.runs_from_events(fleet.bag_events(paths[0]), config)
         routes = {t: config.yard.route(t) for t in config.yard.tracks}
