@@ -7,8 +7,9 @@ detector (and of the coupling point) is scored twice: against the cut's release-
 and against the envelope updated from the cut's previous reading (the last update before it).
 A reading is inside when it falls in the reading's P5-P95 band
 (:func:`~hump_predictor.service.predictor.reading_band_mps`: the speed's band widened by the
-detector's error).  Printed per detector (its role and chainages): readings, coverage and the
-mean P5-P95 width of the speed (the coupling point also for the cuts whose predicted coupling
+detector's error).  Printed per detector (its role and chainages): readings, coverage, the
+mean CRPS of the release-time ensemble against the reading, and the mean P5-P95 width of
+the speed (the coupling point also for the cuts whose predicted coupling
 point was right within ``FILL_KNOWN_M``), side by side for the ensembles of ``CONFIGURATIONS``
 on the same days: ``constant`` (each sample's wind constant over the roll,
 ``wind.process_window_s`` 0) and ``process`` (the default: the wind an Ornstein-Uhlenbeck
@@ -130,6 +131,7 @@ def run(synth: SynthDays, samples: int, settings: dict[str, object], oracle: boo
                 row["chainage_m"].append(event.chainage_m)
                 row["inside"].append(float(outcome.inside))
                 row["pit"].append(outcome.pit)
+                row["crps_mps"].append(outcome.crps_mps)
                 row["width_mps"].append(outcome.predicted_mps[2] - outcome.predicted_mps[0])
                 if before is not None:
                     low, high, width = band(before, event.chainage_m, sigma)
@@ -146,6 +148,7 @@ def run(synth: SynthDays, samples: int, settings: dict[str, object], oracle: boo
             "n": len(row["inside"]),
             "coverage": float(np.mean(row["inside"])),
             "width_mps": float(np.mean(row["width_mps"])),
+            "crps_mps": float(np.nanmean(row["crps_mps"])),
             "n_updated": len(row["updated_inside"]),
             "updated_coverage": (
                 float(np.mean(row["updated_inside"])) if row["updated_inside"] else math.nan
@@ -162,12 +165,14 @@ def run(synth: SynthDays, samples: int, settings: dict[str, object], oracle: boo
         )
     )
     updated = [x for k, r in rows.items() if "|" not in k for x in r["updated_inside"]]
+    crps = [x for k, r in rows.items() if "|" not in k for x in r["crps_mps"]]
     return {
         "settings": settings,
         "samples": samples,
         "elapsed_s": elapsed,
         "n": len(every),
         "coverage": float(np.mean(every)),
+        "crps_mps": float(np.nanmean(crps)),
         "n_updated": len(updated),
         "updated_coverage": float(np.mean(updated)) if updated else math.nan,
         "pit": {
@@ -220,8 +225,9 @@ def main() -> None:
     )
     for name, r in results.items():
         print(
-            f"overall {name:9}: release-time {r['coverage']:.1%} of {r['n']}, "
-            f"updated {r['updated_coverage']:.1%} of {r['n_updated']}"
+            f"overall {name:9}: release-time {r['coverage']:.1%} of {r['n']} "
+            f"(CRPS {r['crps_mps']:.4f} m/s), updated {r['updated_coverage']:.1%} of "
+            f"{r['n_updated']}"
         )
         for scope, u in r["pit"].items():
             print(
@@ -230,10 +236,10 @@ def main() -> None:
                 + " ".join(f"{d:.2f}" for d in u["density"])
             )
     print(
-        "P5-P95 coverage [%] and mean P5-P95 speed width [m/s] per detector: at release time "
-        "(rel) and updated from the cut's previous reading (upd)"
+        "P5-P95 coverage [%], mean P5-P95 speed width [m/s] and (release time) mean CRPS [m/s] "
+        "per detector: at release time (rel) and updated from the cut's previous reading (upd)"
     )
-    head = "".join(f" {'rel ' + n[:5]:>9} {'width':>5}" for n in names)
+    head = "".join(f" {'rel ' + n[:5]:>9} {'width':>5} {'crps':>6}" for n in names)
     head += "".join(f" {'upd ' + n[:5]:>9} {'width':>5}" for n in names)
     print(f"{'detector':22} {'chainage':>9} {'n':>5} {'n_upd':>5}" + head)
     reference = results[names[-1]]["by_detector"]
@@ -241,7 +247,9 @@ def main() -> None:
     for key in order:
         rows = [results[n]["by_detector"][key] for n in names]
         line = f"{key:22} {rows[0]['chainage_m']:>9} {rows[0]['n']:5d} {rows[0]['n_updated']:5d}"
-        line += "".join(f" {r['coverage'] * 100:9.1f} {r['width_mps']:5.2f}" for r in rows)
+        line += "".join(
+            f" {r['coverage'] * 100:9.1f} {r['width_mps']:5.2f} {r['crps_mps']:6.3f}" for r in rows
+        )
         line += "".join(
             f" {r['updated_coverage'] * 100:9.1f} {r['updated_width_mps']:5.2f}" for r in rows
         )
