@@ -11,7 +11,7 @@ Prints, side by side in one run (figures are printed, never asserted: the machin
    between them, and the time a year of one busy hump (730,000 cuts) takes at the measured
    rate (scaled linearly: the work is per route and cut, and a route's ensemble is capped
    at ``CUTS_PER_ENSEMBLE`` cuts).
-2. **Fleet**: ``calibrate``'s per-bag task (:func:`calibration.fleet.identify_bag`: read,
+2. **Fleet**: ``calibrate``'s per-bag task (:func:`calibration.fleet.summarise_bag`: read,
    group into runs, identify) over ``--bags`` bags in this process and on a LocalCluster of 2
    worker processes, wall times and speed-up, and whether the results are identical.
 3. **Memory**: peak RSS of ``hump-predictor calibrate`` over those bags, in a fresh process.
@@ -142,17 +142,13 @@ def run(bags: int, hours: float, interval_s: float, reference_cuts: int) -> dict
             "year_minutes_at_cpu_rate": YEAR_CUTS / (len(cuts) / cpu) / 60.0,
         }
         # 2. the fleet: per-bag tasks here and on 2 local workers
-        task = functools.partial(fleet.identify_bag, config=config)
+        task = functools.partial(fleet.summarise_bag, config=config)
         here_s, _, here = _timed(lambda: fleet.map_bags(task, paths, None))
         with fleet.cluster(None, 2) as client:
             fleet.map_bags(task, paths[:1], client)  # warm the workers (imports)
             there_s, _, there = _timed(lambda: fleet.map_bags(task, paths, client))
-        same = all(
-            repr(a_runs) == repr(b_runs)
-            and np.array_equal(np.array(a_fits), np.array(b_fits), equal_nan=True)
-            for (a_runs, a_fits), (b_runs, b_fits) in zip(here, there, strict=True)
-        )
-        total = sum(len(r) for r, _ in here)
+        same = repr(here) == repr(there)  # repr: NaN fields compare
+        total = sum(len(summaries) for summaries in here)
         out["fleet"] = {
             "runs": total,
             "one_process_s": here_s,

@@ -41,13 +41,14 @@ from __future__ import annotations
 import math
 import zlib
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import Protocol, TypeVar
 
 import numpy as np
 
 from hump_predictor.calibration.hierarchy import class_spread
 from hump_predictor.calibration.identification import Cut, fit_cuts
+from hump_predictor.calibration.scored import Scored
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.season import SeasonCalibration
@@ -56,12 +57,13 @@ from hump_predictor.physics.inputs import Loading, SampleSet
 from hump_predictor.physics.profile import Chainage, Profile
 from hump_predictor.physics.yard import PointKind, Route, RoutePoint
 from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
-from hump_predictor.service.metrics import RunningMetrics, reading_scores
+from hump_predictor.service.metrics import reading_scores
 from hump_predictor.service.predictor import CutEnsemble, MatchOutcome, Predictor, route_group
 from hump_predictor.service.wind import WindEstimate
 from hump_predictor.uncertainty.distributions import Gamma
 
 Event = WindSample | Release | Measurement | Occupancy  # a recorded input, in the core's types
+K = TypeVar("K", bound="Keyed")
 WIND_CLASS_MPS = 2.0  # |u_w| below this is "calm"
 MIN_RUNS_PER_CLASS = 3
 #: Calibration scores rollability against days whose retarders ran at the configured fixed
@@ -126,6 +128,85 @@ class CoastingRun:
     def track(self) -> str:
         """The destination track, after any re-route."""
         return self.release.destination_track
+
+
+class Keyed(Protocol):
+    """A run as the split and the yard check see it: its key, day and destination track."""
+
+    @property
+    def key(self) -> str: ...
+
+    @property
+    def day(self) -> str: ...
+
+    @property
+    def track(self) -> str: ...
+
+
+@dataclass(frozen=True)
+class NoiseTerms:
+    """The parts of a run's identification error (:func:`identification_noise`).
+
+    Attributes
+    ----------
+    per_reading_sigma : float
+        The identified f_eq's variance per unit variance of each reading's own error
+        [permille^2 per (m/s)^2]: ``1 / J.J``.
+    wind_permille, radar_permille : float
+        The identified f_eq's errors from the track wind's and the release radar's, one each
+        for the roll [permille].
+    """
+
+    per_reading_sigma: float
+    wind_permille: float
+    radar_permille: float
+
+    def std_permille(self, reading_sigma_mps: float) -> float:
+        """The standard error [permille] with readings of error ``reading_sigma_mps`` [m/s]."""
+        return math.sqrt(
+            reading_sigma_mps**2 * self.per_reading_sigma
+            + self.wind_permille**2
+            + self.radar_permille**2
+        )
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What ``calibrate`` keeps of a run between its bag's tasks: a few numbers, not its
+    readings (a year of one hump is 730,000 runs).
+
+    Attributes
+    ----------
+    index : int
+        The run's position among its bag's runs (:func:`runs_from_events`): a later task
+        on the same bag finds it again there.
+    key, day, season, track : str
+        As :class:`CoastingRun`'s.
+    loading : Loading
+    f_permille, rms_mps : float
+        Its identified f_eq [permille] and RMS residual [m/s] (:func:`identify_runs`); NaN
+        when not identified or of unknown loading.
+    readings : int
+        Its usable readings on its route.
+    noise : NoiseTerms or None
+        Its identification error's parts (:func:`with_details`), None until known or where
+        there is none.
+    offset_permille : float
+        Its survey offset (:func:`route_surveys`) [permille]; NaN until known or where it
+        has none.
+    """
+
+    index: int
+    key: str
+    day: str
+    season: str
+    track: str
+    loading: Loading
+    f_permille: float = math.nan
+    rms_mps: float = math.nan
+    readings: int = 0
+    noise: NoiseTerms | None = None
+    offset_permille: float = math.nan
 
 
 def season_of(stamp_s: float) -> str:
@@ -196,7 +277,7 @@ def runs_from_events(
     return runs
 
 
-def unrouted(runs: Sequence[CoastingRun], config: PredictorConfig) -> list[CoastingRun]:
+def unrouted(runs: Sequence[K], config: PredictorConfig) -> list[K]:
     """The runs whose destination track is not a track of the yard: they cannot be
     identified (their route is unknown) and are left out of the calibration."""
     return [r for r in runs if r.track not in config.yard.tracks]
@@ -223,7 +304,7 @@ class Split:
     validation_ids: tuple[str, ...]
 
 
-def split_runs(runs: Sequence[CoastingRun], by: str, fraction: float, seed: int) -> Split:
+def split_runs(runs: Sequence[Keyed], by: str, fraction: float, seed: int) -> Split:
     """Split runs into calibration and validation subsets, by day or by run, seeded."""
     if by not in ("day", "run"):
         raise InputError("--split", by, "-", "'day' or 'run'")
@@ -382,13 +463,22 @@ def identification_noise(
     each reading's own (independent, ``reading_sigma_mps`` [m/s]), the track wind's
     (one for the roll, the run's ``wind_sigma_mps``) and the radar's release speed (one for
     the roll, ``ensemble.release_speed_sigma_mps``); the sensitivities to both come from the
-    same roll, four samples in one ensemble.  NaN when the run has no route or no reading
-    that depends on f_eq.
+    same roll, four samples in one ensemble (:func:`noise_terms`).  NaN when the run has no
+    route or no reading that depends on f_eq.
     """
+    terms = noise_terms(run, f_hat_permille, config)
+    return math.nan if terms is None else terms.std_permille(reading_sigma_mps)
+
+
+def noise_terms(
+    run: CoastingRun, f_hat_permille: float, config: PredictorConfig
+) -> NoiseTerms | None:
+    """The parts of :func:`identification_noise` that do not depend on the readings' error;
+    None when the run has no route or no reading that depends on f_eq."""
     route = _route(run, config)
     measures = _usable(route, run.measurements) if route is not None else []
     if route is None or not measures or not math.isfinite(f_hat_permille):
-        return math.nan
+        return None
     profile, columns = _with_points(route.profile(), [m.chainage_m for m in measures])
     caps = _caps_for(profile, route, config)
     step_f, step_v, step_w = 0.05, 0.05, 0.2  # [permille], [m/s], [m/s]: linear ranges
@@ -399,15 +489,72 @@ def identification_noise(
     j_f, j_v, j_w = (speeds[1:] - speeds[0]) / np.array([[step_f], [step_v], [step_w]])
     info = float(j_f @ j_f)
     if info <= 0:
-        return math.nan
+        return None
     wind_sigma = 0.0 if math.isnan(run.wind_sigma_mps) else run.wind_sigma_mps
     radar_sigma = config.ensemble.release_speed_sigma_mps
-    variance = (
-        reading_sigma_mps**2 / info
-        + (float(j_f @ j_w) / info * wind_sigma) ** 2
-        + (float(j_f @ j_v) / info * radar_sigma) ** 2
+    return NoiseTerms(
+        1.0 / info,
+        float(j_f @ j_w) / info * wind_sigma,
+        float(j_f @ j_v) / info * radar_sigma,
     )
-    return math.sqrt(variance)
+
+
+def summarise(
+    runs: Sequence[CoastingRun],
+    config: PredictorConfig,
+    identified: Sequence[tuple[float, float]] | None = None,
+) -> list[RunSummary]:
+    """Each run's :class:`RunSummary`, in order, with its identification: ``identified``
+    gives each run's (f_eq [permille], RMS [m/s]) where it is known already, else
+    :func:`identify_runs` of the runs of a known loading (NaN for the others)."""
+    if identified is None:
+        known = [i for i, r in enumerate(runs) if r.release.loading is not Loading.UNKNOWN]
+        found = dict(zip(known, identify_runs([runs[i] for i in known], config), strict=True))
+        identified = [found.get(i, (math.nan, math.nan)) for i in range(len(runs))]
+    out = []
+    for i, (run, (f_hat, rms)) in enumerate(zip(runs, identified, strict=True)):
+        route = _route(run, config)
+        loading = Loading(run.release.loading)
+        unknown = loading is Loading.UNKNOWN
+        out.append(
+            RunSummary(
+                i,
+                run.key,
+                run.day,
+                run.season,
+                run.track,
+                loading,
+                math.nan if unknown else f_hat,
+                math.nan if unknown else rms,
+                len(_usable(route, run.measurements)) if route is not None else 0,
+            )
+        )
+    return out
+
+
+def with_details(
+    runs: Sequence[CoastingRun],
+    summaries: Sequence[RunSummary],
+    config: PredictorConfig,
+    noise: bool = True,
+    offsets: bool = True,
+) -> list[RunSummary]:
+    """``summaries`` (of ``runs``, in order) with what the class fit and the survey check
+    need of each run of a known loading: its identification error's parts
+    (:func:`noise_terms`, ``noise``) and its survey offset (``offsets``)."""
+    out = []
+    for run, summary in zip(runs, summaries, strict=True):
+        if summary.loading is Loading.UNKNOWN:
+            out.append(summary)
+            continue
+        terms = noise_terms(run, summary.f_permille, config) if noise else None
+        offset = math.nan
+        if offsets and (route := _route(run, config)) is not None:
+            split = _split_point(route)
+            if split is not None:
+                offset = _offset(route, split.chainage_m, run, config)
+        out.append(replace(summary, noise=terms, offset_permille=offset))
+    return out
 
 
 @dataclass(frozen=True)
@@ -440,41 +587,45 @@ def fit_classes(
     config: PredictorConfig,
     identified: Sequence[tuple[float, float]] | None = None,
 ) -> tuple[list[ClassFit], dict[str, float]]:
-    """Identify every run and fit each season and loading's class: mean and true spread
-    with their standard errors, the identification noise of each run removed.
+    """Identify every run and fit each season and loading's class (:func:`class_fits`).
+
+    ``identified``: each run's (f_eq [permille], RMS [m/s]) of :func:`identify_runs` where
+    it is already known, in the order of ``runs``.
+    """
+    summaries = with_details(runs, summarise(runs, config, identified), config, offsets=False)
+    return class_fits(summaries, config)
+
+
+def class_fits(
+    summaries: Sequence[RunSummary], config: PredictorConfig
+) -> tuple[list[ClassFit], dict[str, float]]:
+    """Each season and loading's class from its runs' summaries (with their noise terms,
+    :func:`with_details`): mean and true spread with their standard errors, the
+    identification noise of each run removed.
 
     Runs of unknown loading are not used: a prior per loading state needs the state.  The
     readings' error is the class's pooled residual RMS, at least ``update.detector_sigma_mps``
     (it holds the model's misfit along the roll as well as the detector's noise).
-    ``identified``: each run's (f_eq [permille], RMS [m/s]) of :func:`identify_runs` where
-    it is already known (a fleet's tasks, :mod:`~hump_predictor.calibration.fleet`), in the
-    order of ``runs``.  Returns the fits and the per-run f_eq estimates [permille], by run key.
+    Returns the fits and the per-run f_eq estimates [permille], by run key.
     """
     estimates: dict[str, float] = {}
-    groups: dict[tuple[str, str], list[tuple[CoastingRun, float, float, int]]] = {}
-    known = [i for i, run in enumerate(runs) if run.release.loading is not Loading.UNKNOWN]
-    found = (
-        identify_runs([runs[i] for i in known], config)
-        if identified is None
-        else [identified[i] for i in known]
-    )
-    for run, (f_hat, rms) in zip([runs[i] for i in known], found, strict=True):
-        if math.isfinite(f_hat):
-            estimates[run.key] = f_hat
-            route = _route(run, config)
-            readings = len(_usable(route, run.measurements)) if route is not None else 0
-            key = (run.season, Loading(run.release.loading).label)
-            groups.setdefault(key, []).append((run, f_hat, rms, readings))
+    groups: dict[tuple[str, str], list[RunSummary]] = {}
+    for run in summaries:
+        if run.loading is not Loading.UNKNOWN and math.isfinite(run.f_permille):
+            estimates[run.key] = run.f_permille
+            groups.setdefault((run.season, run.loading.label), []).append(run)
     fits = []
     for (season, loading), members in sorted(groups.items()):
         if len(members) < MIN_RUNS_PER_CLASS:
             continue
-        sse = sum(rms**2 * n for _, _, rms, n in members)
-        dof = sum(n - 1 for _, _, _, n in members)
+        sse = sum(m.rms_mps**2 * m.readings for m in members)
+        dof = sum(m.readings - 1 for m in members)
         pooled = math.sqrt(sse / dof) if dof > 0 else 0.0
         sigma = max(config.update.detector_sigma_mps, pooled)
-        noise = np.array([identification_noise(r, f, config, sigma) for r, f, _, _ in members])
-        values = np.array([f for _, f, _, _ in members])
+        noise = np.array(
+            [math.nan if m.noise is None else m.noise.std_permille(sigma) for m in members]
+        )
+        values = np.array([m.f_permille for m in members])
         known = np.isfinite(noise)
         fit = class_spread(values[known], noise[known])
         fits.append(
@@ -518,37 +669,6 @@ def calibrations_from(
     return out
 
 
-@dataclass
-class Scored:
-    """Measured against release-time predicted speeds of the validation runs.
-
-    Attributes
-    ----------
-    rows : list of dict
-        One scored measurement each: the run, ``season``, ``loading``, ``wind_class``,
-        ``track``, ``route_group``, the detector and its chainage, the measured and
-        predicted speeds and the error [m/s], whether it fell inside P5-P95, its PIT
-        (``pit`` [-]) and CRPS (``crps_mps`` [m/s]) against the cut's ensemble.
-    """
-
-    rows: list[dict[str, Any]] = field(default_factory=list)
-
-    def metrics(self, *keys: str) -> dict[tuple[str, ...], RunningMetrics]:
-        """The metrics of the rows grouped by the values of ``keys`` (e.g. ``"season",
-        "loading"`` or ``"route_group"``), in sorted order."""
-        out: dict[tuple[str, ...], RunningMetrics] = {}
-        for row in sorted(self.rows, key=lambda r: tuple(str(r[k]) for k in keys)):
-            group = tuple(str(row[k]) for k in keys)
-            out.setdefault(group, RunningMetrics()).add(
-                row["error_mps"],
-                row["inside"],
-                row.get("pit", math.nan),
-                row.get("crps_mps", math.nan),
-                str(row["detector_id"]),
-            )
-        return out
-
-
 def wind_class(wind_mps: float) -> str:
     """``headwind``, ``calm`` or ``tailwind`` by the track wind [m/s]."""
     if wind_mps <= -WIND_CLASS_MPS:
@@ -581,7 +701,7 @@ def validate(
         values["update.enabled"] = False
         values["decision.advice_policy"] = CALIBRATION_ADVICE_POLICY
         scoring = PredictorConfig.from_parameters(values, config.yard)
-        predictor = Predictor(scoring, 0.0)
+        predictor = Predictor(scoring, 0.0, windows=False)  # the speeds are scored, not advice
         days = {r.day for r in runs if r.season == season}
         first: dict[str, Release] = {}  # each cut id's latest first release
         current: dict[str, CoastingRun] = {}  # the validation runs, by cut id
@@ -611,7 +731,7 @@ def validate(
                 if outcome.rejected:
                     continue
                 pit_value, crps_value = _scores(outcome, kept, event, scoring)
-                scored.rows.append(
+                scored.add(
                     {
                         "run": run.key,
                         "season": season,
@@ -715,18 +835,25 @@ def route_surveys(runs: Sequence[CoastingRun], config: PredictorConfig) -> list[
     """Per route (in yard order), how far its detector data disagree with its surveyed extra
     resistance (:class:`RouteSurvey`), over the runs of a known loading; routes with fewer
     than :data:`MIN_RUNS_PER_CLASS` usable runs are left out."""
+    unidentified = [(math.nan, math.nan)] * len(runs)
+    summaries = summarise(runs, config, unidentified)
+    return surveys_of(with_details(runs, summaries, config, noise=False), config)
+
+
+def surveys_of(summaries: Sequence[RunSummary], config: PredictorConfig) -> list[RouteSurvey]:
+    """:func:`route_surveys` from the runs' summaries with their offsets
+    (:func:`with_details`)."""
     out = []
     for track in config.yard.tracks:
-        route = config.yard.route(track)
-        split = _split_point(route)
+        split = _split_point(config.yard.route(track))
         if split is None:
             continue
         offsets = [
-            offset
-            for run in runs
-            if run.track == track and run.release.loading is not Loading.UNKNOWN
-            for offset in [_offset(route, split.chainage_m, run, config)]
-            if math.isfinite(offset)
+            s.offset_permille
+            for s in summaries
+            if s.track == track
+            and s.loading is not Loading.UNKNOWN
+            and math.isfinite(s.offset_permille)
         ]
         if len(offsets) >= MIN_RUNS_PER_CLASS:
             out.append(
@@ -811,9 +938,8 @@ def compare(champion: Scored, challenger: Scored, target_coverage: float = 0.90)
     coverage no further from ``target_coverage`` [-] than the champion's (+0.02)."""
 
     def totals(scored: Scored) -> tuple[float, float, float, float, float]:
-        errors = np.array([r["error_mps"] for r in scored.rows])
-        inside = np.array([r["inside"] for r in scored.rows])
-        crps = np.array([r.get("crps_mps", math.nan) for r in scored.rows], dtype=float)
+        errors, inside = scored.column("error_mps"), scored.column("inside")
+        crps = scored.column("crps_mps")
         crps = crps[np.isfinite(crps)]
         if errors.size == 0:
             return math.nan, math.nan, math.nan, math.nan, math.nan

@@ -1,14 +1,19 @@
-"""Per-bag work of a fleet on Dask: each bag's identification, blind scoring or offline
-replay is a task.
+"""Per-bag work of a fleet on Dask: each bag's identification, details, blind scoring or
+offline replay is a task.
 
 A railway calibrates and re-scores all its humps together, years of bags at once.  The
-work of one bag (read it, group its runs, identify their f_eq; score its blind runs against
-a calibration; or replay it through the predictor) depends on nothing but the bag and the
-parameters, so it runs as one
+work of one bag (read it, group its runs, identify their f_eq; the noise terms and survey
+offsets of its calibration runs; score its blind runs against a calibration; or replay it
+through the predictor) depends on nothing but the bag and the parameters, so it runs as one
 ``dask.distributed`` task per bag, on an existing cluster (``--scheduler ADDRESS``) or a
 :class:`distributed.LocalCluster` of this machine (``--workers N``).  Without either, the
 same function runs bag by bag in this process; the results are the same (the order of the
 bags is kept, and each bag's work never depends on where it runs).
+
+``calibrate`` keeps only each run's :class:`~hump_predictor.calibration.coasting.RunSummary`
+(a few numbers) between the tasks, and each task reads its bag again: a year of one hump
+(730,000 runs) then needs a few hundred bytes per run in the main process, not the runs
+with their readings.
 """
 
 from __future__ import annotations
@@ -24,15 +29,16 @@ from hump_predictor.bags.replay import ReplayResult, replay_offline
 from hump_predictor.calibration.coasting import (
     CoastingRun,
     Event,
+    RunSummary,
     Scored,
-    identify_runs,
     runs_from_events,
+    summarise,
     validate,
+    with_details,
 )
 from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.params.season import SeasonCalibration
-from hump_predictor.physics.inputs import Loading
 from hump_predictor.service.events import Measurement, Occupancy, Release, WindSample
 
 T = TypeVar("T")
@@ -82,42 +88,80 @@ def bag_events(path: str | Path) -> list[Event]:
     ]
 
 
-def identify_bag(
+def bag_runs(
     path: str | Path, config: PredictorConfig, season: str | None = None
-) -> tuple[list[CoastingRun], list[tuple[float, float]]]:
-    """One bag's task of ``calibrate``: its runs (:func:`coasting.runs_from_events`) and the
-    f_eq [permille] and RMS residual [m/s] of each (:func:`coasting.identify_runs`; NaN for
-    a run of unknown loading, which the calibration does not use)."""
-    runs = runs_from_events(bag_events(path), config, season=season)
-    known = [i for i, r in enumerate(runs) if r.release.loading is not Loading.UNKNOWN]
-    found = dict(zip(known, identify_runs([runs[i] for i in known], config), strict=True))
-    nan = (float("nan"), float("nan"))
-    return runs, [found.get(i, nan) for i in range(len(runs))]
+) -> list[CoastingRun]:
+    """One bag's coasting runs (:func:`coasting.runs_from_events`), in the same order each
+    time it is read: a :class:`~hump_predictor.calibration.coasting.RunSummary`'s ``index``
+    finds its run again."""
+    return runs_from_events(bag_events(path), config, season=season)
+
+
+def summarise_bag(
+    path: str | Path, config: PredictorConfig, season: str | None = None
+) -> list[RunSummary]:
+    """One bag's first task of ``calibrate``: its runs' summaries with their f_eq [permille]
+    and RMS residual [m/s] (:func:`coasting.summarise`; NaN for a run of unknown loading,
+    which the calibration does not use).  Only the summaries leave the task."""
+    return summarise(bag_runs(path, config, season), config)
+
+
+def detail_bags(
+    bags: Sequence[str | Path],
+    kept: Sequence[Sequence[RunSummary]],
+    config: PredictorConfig,
+    client: Any,
+    season: str | None = None,
+) -> list[RunSummary]:
+    """``calibrate``'s second task per bag: the summaries ``kept`` of each bag's calibration
+    runs (in the order of ``bags``) with their noise terms and survey offsets
+    (:func:`coasting.with_details`), the bag read again for their readings."""
+    jobs = [(str(bag), list(k)) for bag, k in zip(bags, kept, strict=True) if k]
+    task = functools.partial(_detail_job, config=config, season=season)
+    return [summary for done in map_bags(task, jobs, client) for summary in done]
+
+
+def _detail_job(
+    job: tuple[str, list[RunSummary]], config: PredictorConfig, season: str | None
+) -> list[RunSummary]:
+    bag, kept = job
+    runs = bag_runs(bag, config, season)
+    return with_details([runs[s.index] for s in kept], kept, config)
 
 
 def score_bags(
     bags: Sequence[str | Path],
-    runs: Sequence[Sequence[CoastingRun]],
+    kept: Sequence[Sequence[int]],
     config: PredictorConfig,
     calibrations: Mapping[str, SeasonCalibration],
     client: Any,
+    season: str | None = None,
 ) -> Scored:
-    """The blind scores of ``runs`` (each bag's validation runs, in the order of ``bags``)
-    against ``calibrations``: one task per bag, whose events are replayed through fresh
-    predictors as the node saw that bag (:func:`coasting.validate`); the rows in bag order.
-    Only one bag's events are read at a time, in each worker."""
-    jobs = [(str(bag), list(kept)) for bag, kept in zip(bags, runs, strict=True) if kept]
-    task = functools.partial(_score_job, config=config, calibrations=dict(calibrations))
-    return Scored([row for scored in map_bags(task, jobs, client) for row in scored.rows])
+    """The blind scores of each bag's validation runs (``kept``: their indices among the
+    bag's runs, :func:`bag_runs`, in the order of ``bags``) against ``calibrations``: one
+    task per bag, whose events are replayed through fresh predictors as the node saw that
+    bag (:func:`coasting.validate`); the rows in bag order.  Only one bag's events are read
+    at a time, in each worker, and only the scored rows leave it."""
+    jobs = [(str(bag), list(k)) for bag, k in zip(bags, kept, strict=True) if k]
+    task = functools.partial(
+        _score_job, config=config, calibrations=dict(calibrations), season=season
+    )
+    out = Scored()
+    for scored in map_bags(task, jobs, client):
+        out.extend(scored)
+    return out
 
 
 def _score_job(
-    job: tuple[str, list[CoastingRun]],
+    job: tuple[str, list[int]],
     config: PredictorConfig,
     calibrations: dict[str, SeasonCalibration],
+    season: str | None,
 ) -> Scored:
-    bag, runs = job
-    return validate(runs, config, calibrations, bag_events(bag))
+    bag, kept = job
+    events = bag_events(bag)
+    runs = runs_from_events(events, config, season=season)
+    return validate([runs[i] for i in kept], config, calibrations, events)
 
 
 def replay_bags(

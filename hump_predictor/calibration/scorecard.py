@@ -6,11 +6,11 @@ compares a challenger with the champion on them.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from hump_predictor.calibration.scored import Scored
 from hump_predictor.uncertainty.scoring import Scores, scores
 
 #: The band's promise and the range per detector the issue's targets ask for [-].
@@ -19,21 +19,17 @@ DETECTOR_RANGE = (0.85, 0.95)
 REJECTED_P = 0.01  # a PIT histogram is judged not uniform below this p-value
 
 
-def scorecard(rows: Sequence[Mapping[str, object]]) -> Scores:
-    """The scores of blind validation rows (:class:`~hump_predictor.calibration.coasting.Scored`
-    rows: ``detector_id``, ``chainage_m`` [m], ``inside``, ``pit`` [-], ``crps_mps`` [m/s],
+def scorecard(scored: Scored) -> Scores:
+    """The scores of blind validation readings (:class:`~hump_predictor.calibration.scored.Scored`:
+    ``detector_id``, ``chainage_m`` [m], ``inside``, ``pit`` [-], ``crps_mps`` [m/s],
     ``predicted_p05_mps`` and ``predicted_p95_mps`` [m/s])."""
-
-    def column(key: str) -> np.ndarray:
-        return np.asarray([r[key] for r in rows], dtype=np.float64)
-
     return scores(
-        [str(r["detector_id"]) for r in rows],
-        column("chainage_m"),
-        np.array([bool(r["inside"]) for r in rows], dtype=bool),
-        column("pit"),
-        column("crps_mps"),
-        column("predicted_p95_mps") - column("predicted_p05_mps"),
+        scored.texts("detector_id"),
+        scored.column("chainage_m"),
+        scored.column("inside"),
+        scored.column("pit"),
+        scored.column("crps_mps"),
+        scored.column("predicted_p95_mps") - scored.column("predicted_p05_mps"),
     )
 
 

@@ -22,7 +22,7 @@ from hump_predictor.synthetic.days import DEFAULT_START_S
 from hump_predictor.synthetic.generator import SEASONS
 
 if TYPE_CHECKING:
-    from hump_predictor.calibration.coasting import CoastingRun
+    from hump_predictor.calibration.coasting import RunSummary
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
@@ -34,7 +34,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         else PredictorConfig.from_parameters(defaults())
     )
     # Each bag's runs and their identification: one task per bag (calibration.fleet).
-    task = functools.partial(fleet.identify_bag, config=config, season=args.season)
+    task = functools.partial(fleet.summarise_bag, config=config, season=args.season)
     with fleet.cluster(args.scheduler, args.workers) as client:
         return _calibrate(args, config, fleet.map_bags(task, list(args.bags), client), client)
 
@@ -42,33 +42,40 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 def _calibrate(
     args: argparse.Namespace,
     config: PredictorConfig,
-    per_bag: list[tuple[list[CoastingRun], list[tuple[float, float]]]],
+    per_bag: list[list[RunSummary]],
     client: Any,
 ) -> int:
     from hump_predictor.calibration import coasting, fleet
     from hump_predictor.calibration.scorecard import scorecard, scorecard_figure, scorecard_lines
-    from hump_predictor.paper.figures import calibration_figures
+    from hump_predictor.calibration.scored import COLUMNS
+    from hump_predictor.paper.figures import PLOTTED_COLUMNS, calibration_figures
     from hump_predictor.params.season import load_season_file, write_season_file
 
-    runs = [run for bag_runs, _ in per_bag for run in bag_runs]
-    identified = {
-        id(run): fit for bag_runs, fits in per_bag for run, fit in zip(bag_runs, fits, strict=True)
-    }
-    lost = coasting.unrouted(runs, config)
+    # Only the runs' summaries stay in this process; each later task reads its bag again.
+    lost = {id(s) for bag in per_bag for s in coasting.unrouted(bag, config)}
     if lost:
+        first = next(s for bag in per_bag for s in bag if id(s) in lost)
         print(
             f"WARNING: {len(lost)} runs left out: their destination track is not a track of the "
             f"yard {config.yard.name} {list(config.yard.tracks)} (e.g. "
-            f"{lost[0].release.destination_track!r} of {lost[0].key})"
+            f"{first.track!r} of {first.key})"
         )
-        runs = [r for r in runs if r not in lost]
+        per_bag = [[s for s in bag if id(s) not in lost] for bag in per_bag]
+    runs = [s for bag in per_bag for s in bag]
     split = coasting.split_runs(runs, args.split, args.calibration_fraction, args.seed)
-    calib = [r for r in runs if r.key in set(split.calibration_ids)]
-    valid = [r for r in runs if r.key in set(split.validation_ids)]
+    calib_keys, valid_keys = set(split.calibration_ids), set(split.validation_ids)
+    calib_count = sum(s.key in calib_keys for s in runs)
+    valid_count = sum(s.key in valid_keys for s in runs)
     # each bag's blind runs, scored bag by bag (one task each): no bag's events outlive it
-    kept = {id(run) for run in valid}
-    blind = [[r for r in bag_runs if id(r) in kept] for bag_runs, _ in per_bag]
-    fits, _ = coasting.fit_classes(calib, config, [identified[id(run)] for run in calib])
+    blind = [[s.index for s in bag if s.key in valid_keys] for bag in per_bag]
+    calib = fleet.detail_bags(
+        args.bags,
+        [[s for s in bag if s.key in calib_keys] for bag in per_bag],
+        config,
+        client,
+        args.season,
+    )
+    fits, _ = coasting.class_fits(calib, config)
     if not fits:
         raise InputError(
             "bags",
@@ -93,15 +100,15 @@ def _calibrate(
     }
     for season, cal in calibrations.items():
         write_season_file(cal, out / f"season_{season}.yaml", provenance)
-    scored = fleet.score_bags(args.bags, blind, config, calibrations, client)
+    scored = fleet.score_bags(args.bags, blind, config, calibrations, client, args.season)
     with open(out / "validation.csv", "w", newline="") as handle:
-        if scored.rows:
-            writer = csv.DictWriter(handle, fieldnames=list(scored.rows[0]))
+        if len(scored):
+            writer = csv.DictWriter(handle, fieldnames=list(COLUMNS))
             writer.writeheader()
-            writer.writerows(scored.rows)
-    calibration_figures(scored.rows, out)
+            writer.writerows(scored.iter_rows())
+    calibration_figures({key: scored.column(key) for key in PLOTTED_COLUMNS}, out)
     print(
-        f"{len(runs)} runs: {len(calib)} calibrate, {len(valid)} kept blind "
+        f"{calib_count + valid_count} runs: {calib_count} calibrate, {valid_count} kept blind "
         f"(split by {split.by}, seed {split.seed}; recorded in the season files)"
     )
     print(" class f_eq: mean +/- its SE, true spread +/- its SE (identification noise removed)")
@@ -125,11 +132,11 @@ def _calibrate(
                 f"  {' '.join(f'{g:9}' for g in group)} n={m.count:4d} bias {m.bias_mps:+.3f} "
                 f"MAE {m.mae_mps:.3f} RMSE {m.rmse_mps:.3f} m/s, P5-P95 coverage {m.coverage:.0%}"
             )
-    card = scorecard(scored.rows)
+    card = scorecard(scored)
     print("Blind calibration of the P5-P95 band and of the whole ensemble:")
     print("\n".join(scorecard_lines(card)))
     scorecard_figure(card, out)
-    surveys = coasting.route_surveys(calib, config)
+    surveys = coasting.surveys_of(calib, config)
     print(
         "Survey check per route (f_eq the speeds imply beyond the route's last switch minus "
         "before it; 0 when the surveyed switch and curve resistance is right):"
@@ -149,7 +156,7 @@ def _calibrate(
                 f"champion: no {season} file given; the parameters' {season} prior is the "
                 "champion there"
             )
-        against = fleet.score_bags(args.bags, blind, config, champion, client)
+        against = fleet.score_bags(args.bags, blind, config, champion, client, args.season)
         verdict = coasting.compare(against, scored)
         for side in ("champion", "challenger"):
             print(

@@ -5,8 +5,7 @@ Every function takes the output folder and returns the path(s) of the PNG files 
 
 from __future__ import annotations
 
-import numbers
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 import matplotlib
@@ -195,19 +194,41 @@ def write_figures(out: Path) -> list[Path]:
     ]
 
 
-def calibration_figures(rows: Sequence[Mapping[str, object]], out: Path) -> list[Path]:
+#: The most readings a validation plot draws; a larger set is drawn as a seeded sample.
+MAX_PLOTTED_READINGS = 20_000
+_PLOTTED = (
+    "measured_mps",
+    "predicted_p05_mps",
+    "predicted_p50_mps",
+    "predicted_p95_mps",
+    "error_mps",
+    "wind_mps",
+    "mass_kg",
+    "release_speed_mps",
+    "chainage_m",
+)
+#: The columns :func:`calibration_figures` reads.
+PLOTTED_COLUMNS = ("loading", *_PLOTTED)
+
+
+def calibration_figures(
+    columns: Mapping[str, np.ndarray], out: Path, max_points: int = MAX_PLOTTED_READINGS
+) -> list[Path]:
     """Blind validation plots: measured against predicted speed, and the residuals
     against wind, mass, release speed and chainage, coloured by loading state.
 
     Parameters
     ----------
-    rows : sequence of mapping
-        One scored measurement each, with ``loading`` (a label) and the numbers
+    columns : mapping of str to ndarray, each shape (n,)
+        One entry per scored measurement: ``loading`` (labels) and the numbers
         ``measured_mps``, ``predicted_p05_mps``, ``predicted_p50_mps``,
         ``predicted_p95_mps``, ``error_mps`` [m/s], ``wind_mps`` [m/s], ``mass_kg``
         [kg], ``release_speed_mps`` [m/s] and ``chainage_m`` [m].
     out : Path
         Output folder, created if needed.
+    max_points : int
+        Above this many readings the plots draw a seeded sample of this size (a year of
+        readings would bury its own pattern), and their titles say so.
 
     Returns
     -------
@@ -215,17 +236,25 @@ def calibration_figures(rows: Sequence[Mapping[str, object]], out: Path) -> list
         The two PNG files written.
     """
     out.mkdir(parents=True, exist_ok=True)
+    n = len(columns["loading"])
+    pick_all = np.arange(n)
+    note = ""
+    if n > max_points:
+        pick_all = np.sort(np.random.default_rng(0).choice(n, max_points, replace=False))
+        note = f" ({max_points:,} of {n:,} readings)"
+    data = {key: np.asarray(columns[key])[pick_all] for key in ("loading", *_PLOTTED)}
+    for key in _PLOTTED:
+        if not np.issubdtype(data[key].dtype, np.number):
+            raise TypeError(f"calibration_figures: {key!r} holds {data[key].dtype}, not numbers")
     colours = {"loaded": "tab:blue", "empty": "tab:orange", "unknown": "tab:gray"}
     fig, ax = plt.subplots(figsize=(6, 6))
     for loading, colour in colours.items():
-        pick = [r for r in rows if r["loading"] == loading]
-        if pick:
-            p05, p50, p95 = (
-                np.array(_numbers(pick, f"predicted_p{p}_mps")) for p in ("05", "50", "95")
-            )
+        pick = data["loading"] == loading
+        if pick.any():
+            p05, p50, p95 = (data[f"predicted_p{p}_mps"][pick] for p in ("05", "50", "95"))
             ax.errorbar(
                 p50,
-                _numbers(pick, "measured_mps"),
+                data["measured_mps"][pick],
                 xerr=[p50 - p05, p95 - p50],
                 fmt="o",
                 ms=3,
@@ -234,11 +263,11 @@ def calibration_figures(rows: Sequence[Mapping[str, object]], out: Path) -> list
                 elinewidth=0.5,
                 label=loading,
             )
-    top = max(_numbers(rows, "measured_mps") + _numbers(rows, "predicted_p95_mps") + [1])
+    top = max([*data["measured_mps"], *data["predicted_p95_mps"], 1.0])
     ax.plot([0, top], [0, top], color="black", linewidth=0.8)
     ax.set_xlabel("predicted speed, P50 with P5-P95 [m/s]")
     ax.set_ylabel("measured speed [m/s]")
-    ax.set_title("Blind validation: measured against predicted")
+    ax.set_title(f"Blind validation: measured against predicted{note}")
     ax.legend()
     paths = [_save(fig, out / "validation_measured_vs_predicted.png")]
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharey=True)
@@ -253,10 +282,10 @@ def calibration_figures(rows: Sequence[Mapping[str, object]], out: Path) -> list
         strict=True,
     ):
         for loading, colour in colours.items():
-            pick = [r for r in rows if r["loading"] == loading]
+            pick = data["loading"] == loading
             ax.scatter(
-                _numbers(pick, key),
-                _numbers(pick, "error_mps"),
+                data[key][pick],
+                data["error_mps"][pick],
                 s=6,
                 alpha=0.5,
                 color=colour,
@@ -266,15 +295,6 @@ def calibration_figures(rows: Sequence[Mapping[str, object]], out: Path) -> list
         ax.set_xlabel(label)
         ax.set_ylabel("measured - predicted P50 [m/s]")
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle("Blind validation residuals")
+    fig.suptitle(f"Blind validation residuals{note}")
     paths.append(_save(fig, out / "validation_residuals.png"))
     return paths
-
-
-def _numbers(rows: Sequence[Mapping[str, object]], key: str) -> list[float]:
-    """``row[key]`` of every row, each of which must hold a number there."""
-    values = [row[key] for row in rows]
-    reals = [float(v) for v in values if isinstance(v, numbers.Real)]
-    if len(reals) != len(values):
-        raise TypeError(f"calibration_figures: not every row has a number in {key!r}")
-    return reals

@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hump_predictor.checks import InputError
 from hump_predictor.params.config import DecisionConfig
 from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.backward import integrate_backward
@@ -136,6 +137,11 @@ class Advisor:
         Where each sample couples relative to ``plan.coupling_chainage_m`` [m] (the track
         fill's error, :class:`~hump_predictor.service.coupling.CouplingError`): the last
         retarder's limits are each sample's at its own coupling point.  Default: all at it.
+    windows : bool
+        False: no windows (about half the work of an envelope), only with
+        ``decision.advice_policy`` ``fixed``, whose exit speeds do not depend on them: the
+        advice's window ends are NaN and no NO_FEASIBLE_EXIT_SPEED is judged.  For blind
+        scoring, which scores the speeds only; a published envelope always has them.
     """
 
     def __init__(
@@ -149,7 +155,15 @@ class Advisor:
         start_chainage_m: float = 0.0,
         previous: RetarderAdvice | None = None,
         coupling_offsets_m: FloatArray | None = None,
+        windows: bool = True,
     ) -> None:
+        if not windows and dec.advice_policy != "fixed":
+            raise InputError(
+                "decision.advice_policy",
+                dec.advice_policy,
+                "-",
+                "fixed, for advice without windows",
+            )
         self._plan, self._dec, self._previous = plan, dec, previous
         self._offsets = coupling_offsets_m
         self._points = plan.route.retarders
@@ -164,7 +178,7 @@ class Advisor:
             for i in self._ahead
         }
         self._limits: dict[int, tuple[FloatArray, FloatArray]] = {}
-        self.windows = self._windows(inputs, gravity_mps2, step_m)
+        self.windows = self._windows(inputs, gravity_mps2, step_m) if windows else {}
         self._choices = {i: _Choice() for i in self._ahead}
 
     def _position(self, i: int) -> BrakingPosition:
@@ -269,18 +283,20 @@ class Advisor:
         def rule(entry_mps: FloatArray, time_s: FloatArray) -> FloatArray:
             del time_s  # the spacing at parting switches is checked by the catch-up
             entry = np.nan_to_num(entry_mps, nan=0.0)
-            window = self.window_at_entry(i, entry)
-            low, high = self._targets(window, position)
+            window = self.window_at_entry(i, entry) if i in self.windows else None
             if dec.advice_policy == "fixed":
                 advice = dec.retarder_exit_speeds_mps[position]
-            elif not window.feasible:  # the empty-window policy's end, as it is
-                advice = low
             else:
-                target = {"highest": high, "middle": 0.5 * (low + high), "lowest": low}[
-                    dec.advice_policy
-                ]
-                reached = float(np.quantile(entry, dec.max_cannot_reach_probability))
-                advice = max(low, min(target, reached))
+                assert window is not None  # __init__ refuses a chosen advice without windows
+                low, high = self._targets(window, position)
+                if not window.feasible:  # the empty-window policy's end, as it is
+                    advice = low
+                else:
+                    target = {"highest": high, "middle": 0.5 * (low + high), "lowest": low}[
+                        dec.advice_policy
+                    ]
+                    reached = float(np.quantile(entry, dec.max_cannot_reach_probability))
+                    advice = max(low, min(target, reached))
             aimed = np.maximum(advice + self.control_error_mps[i], 0.0)
             # a retarder removes at most its capacity; it never accelerates a cut
             floor = np.sqrt(np.maximum(entry**2 - 2.0 * capacity / self._effective_mass, 0.0))
@@ -305,10 +321,10 @@ class Advisor:
         }
         for i in self._ahead:
             choice = self._choices[i]
-            window = choice.window or self.windows[i]
-            feasible = window.feasible
-            out["low_mps"][i] = window.low_mps if feasible else math.nan
-            out["high_mps"][i] = window.high_mps if feasible else math.nan
+            window = choice.window or self.windows.get(i)
+            feasible = window is not None and window.feasible
+            out["low_mps"][i] = window.low_mps if window is not None and feasible else math.nan
+            out["high_mps"][i] = window.high_mps if window is not None and feasible else math.nan
             out["advice_mps"][i] = choice.advice_mps
             if choice.energy_j.size:
                 p50, p95 = percentiles(choice.energy_j[:, None], (50.0, 95.0))[:, 0]
@@ -322,13 +338,18 @@ class Advisor:
     @property
     def used_windows(self) -> dict[int, Window]:
         """The window each retarder ahead chose its advice in (:meth:`window_at_entry`, once
-        the run has reached it; :attr:`windows` before), by its position on the route."""
-        return {i: self._choices[i].window or self.windows[i] for i in self._ahead}
+        the run has reached it; :attr:`windows` before), by its position on the route; none
+        without windows."""
+        return {
+            i: window
+            for i in self._ahead
+            if (window := self._choices[i].window or self.windows.get(i)) is not None
+        }
 
     def status(self) -> Status:
         """NO_FEASIBLE_EXIT_SPEED and RETARDER_CANNOT_REACH of the retarders ahead."""
         status = Status.OK
-        if any(not (self._choices[i].window or self.windows[i]).feasible for i in self._ahead):
+        if any(not window.feasible for window in self.used_windows.values()):
             status |= Status.NO_FEASIBLE_EXIT_SPEED
         threshold = self._dec.max_cannot_reach_probability
         if any(self._choices[i].cannot_reach > threshold for i in self._ahead):

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import EnsembleRun, SpeedCap, integrate_distance
@@ -179,10 +180,22 @@ class Predictor:
     config : PredictorConfig
     start_s : float
         Time the service started [s since epoch], for the release STALE timer.
+    windows : bool
+        False: the advice without its exit-speed windows
+        (:class:`~hump_predictor.service.advice.Advisor`), only with
+        ``decision.advice_policy`` ``fixed``: blind scoring, which scores the speeds only.
     """
 
-    def __init__(self, config: PredictorConfig, start_s: float) -> None:
+    def __init__(self, config: PredictorConfig, start_s: float, windows: bool = True) -> None:
+        if not windows and config.decision.advice_policy != "fixed":
+            raise InputError(
+                "decision.advice_policy",
+                config.decision.advice_policy,
+                "-",
+                "fixed, for a predictor without exit-speed windows",
+            )
         self._config = config
+        self._windows = windows
         self.wind = WindEstimator(config.wind, config.track_bearing_deg)
         self.counters: Counter[str] = Counter()
         self.metrics: dict[tuple[str, str], RunningMetrics] = {}
@@ -392,6 +405,7 @@ class Predictor:
                     cfg.physics.gravity_mps2,
                     cfg.ensemble.step_m,
                     coupling_offsets_m=offsets[0][0],
+                    windows=self._windows,
                 )
             )
             return advisors[0].caps()
@@ -722,6 +736,7 @@ class Predictor:
             start_chainage_m=chainage_m,
             previous=previous,
             coupling_offsets_m=coupling_offsets_m,
+            windows=self._windows,
         )
         ahead = [r for r in plan.route.retarders if r.chainage_m > chainage_m]
         if not ahead:

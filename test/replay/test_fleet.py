@@ -47,18 +47,27 @@ def client():
 
 
 def test_identification_per_bag_is_identical_on_two_workers(bags, client) -> None:
+    """The first task (the runs' summaries with their f_eq) and the second (the calibration
+    runs' noise terms and survey offsets, the bag read again): the same on 2 workers, and
+    the same as the runs of each bag summarised in this process."""
     config = PredictorConfig.from_parameters(defaults())
-    task = functools.partial(fleet.identify_bag, config=config)
+    task = functools.partial(fleet.summarise_bag, config=config)
     here = fleet.map_bags(task, bags, None)
     there = fleet.map_bags(task, bags, client)
-    assert [len(runs) for runs, _ in here] == [len(runs) for runs, _ in there]
-    assert sum(len(runs) for runs, _ in here) > 60
-    identified = 0
-    for (runs_a, fits_a), (runs_b, fits_b) in zip(here, there, strict=True):
-        assert repr(runs_a) == repr(runs_b)  # repr: NaN fields (no frontal area) compare
-        np.testing.assert_array_equal(np.array(fits_a), np.array(fits_b))  # NaN == NaN here
-        identified += int(np.isfinite(np.array(fits_a)[:, 0]).sum())
+    assert repr(here) == repr(there)  # repr: NaN fields compare
+    assert sum(len(summaries) for summaries in here) > 60
+    runs = fleet.bag_runs(bags[0], config)
+    assert repr(here[0]) == repr(coasting.summarise(runs, config))
+    assert [s.key for s in here[0]] == [r.key for r in runs]
+    identified = sum(np.isfinite(s.f_permille) for summaries in here for s in summaries)
     assert identified > 40
+    kept = [[s for s in summaries if np.isfinite(s.f_permille)][::2] for summaries in here]
+    detailed = fleet.detail_bags(bags, kept, config, None)
+    assert repr(detailed) == repr(fleet.detail_bags(bags, kept, config, client))
+    chosen = [runs[s.index] for s in kept[0]]
+    assert repr(detailed[: len(kept[0])]) == repr(coasting.with_details(chosen, kept[0], config))
+    assert sum(s.noise is not None for s in detailed) > 0.9 * len(detailed)
+    assert sum(np.isfinite(s.offset_permille) for s in detailed) > len(detailed) / 2
 
 
 def test_offline_replay_per_bag_is_identical_on_two_workers(bags, client, tmp_path) -> None:
@@ -85,18 +94,21 @@ def test_blind_scoring_per_bag_is_identical_on_two_workers(bags, client) -> None
     """Each bag's blind runs scored as one task: the same rows on 2 workers as here, and the
     same as :func:`coasting.validate` of that bag alone, in bag order."""
     config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": SAMPLES})
-    per_bag = fleet.map_bags(functools.partial(fleet.identify_bag, config=config), bags, None)
+    per_bag = fleet.map_bags(functools.partial(fleet.summarise_bag, config=config), bags, None)
     # every third known run of each bag kept blind; the middle bag keeps none (no task)
     blind = [
-        [] if i == 1 else [r for r in runs if r.release.loading is not Loading.UNKNOWN][::3]
-        for i, (runs, _) in enumerate(per_bag)
+        [] if i == 1 else [s.index for s in summaries if s.loading is not Loading.UNKNOWN][::3]
+        for i, summaries in enumerate(per_bag)
     ]
     calibrations = {}  # the parameters' own priors
     here = fleet.score_bags(bags, blind, config, calibrations, None)
     there = fleet.score_bags(bags, blind, config, calibrations, client)
-    alone = coasting.validate(blind[2], config, calibrations, fleet.bag_events(bags[2]))
+    runs = fleet.bag_runs(bags[2], config)
+    alone = coasting.validate(
+        [runs[i] for i in blind[2]], config, calibrations, fleet.bag_events(bags[2])
+    )
     assert len(here.rows) > 40 and {r["run"] for r in here.rows} == {
-        r.key for runs in blind for r in runs
+        per_bag[b][i].key for b, kept in enumerate(blind) for i in kept
     }
     assert repr(here.rows) == repr(there.rows)  # repr: NaN fields compare
     assert repr(here.rows[-len(alone.rows) :]) == repr(alone.rows)

@@ -257,3 +257,45 @@ def test_precision_of_f_eq_before_each_retarder() -> None:
     got = feq_precision_before_retarders(route, readings)
     assert got == {"master_retarder": 0.4, "group_retarder_a": 0.2, "track_retarder_4": 0.12}
     assert all(math.isnan(v) for v in feq_precision_before_retarders(route, []).values())
+
+
+def test_fixed_exit_speeds_without_windows_predict_the_same_speeds() -> None:
+    """Blind scoring's predictor (no windows, about half an envelope's work) gives the same
+    speeds as one with windows, the same control errors and energies, and judges no window:
+    NaN ends, no NO_FEASIBLE_EXIT_SPEED.  A chosen advice refuses to go without them."""
+    config = _config(**{"decision.advice_policy": "fixed"})
+    plan = _plan(config, 600.0)  # far: the window is empty, so the flag would be set
+
+    def run(windows: bool) -> tuple[Advisor, SampleSet, object]:
+        made: list[Advisor] = []
+
+        def caps(samples: SampleSet) -> dict:
+            made.append(Advisor(plan, samples, config.decision, (5,), windows=windows))
+            return made[0].caps()
+
+        inputs, out = simulate(plan.profile, _spec(0.4), N, 5, speed_caps_mps=caps)
+        return made[0], inputs, out
+
+    (full, inputs, with_windows), (bare, _, without) = run(True), run(False)
+    np.testing.assert_array_equal(with_windows.speed_mps, without.speed_mps)
+    np.testing.assert_array_equal(with_windows.time_s, without.time_s)
+    assert full.status() & Status.NO_FEASIBLE_EXIT_SPEED
+    assert not bare.status() & Status.NO_FEASIBLE_EXIT_SPEED and not bare.used_windows
+    a, b = full.advice(), bare.advice()
+    np.testing.assert_array_equal(a.advice_mps, b.advice_mps)
+    np.testing.assert_array_equal(a.energy_p95_j, b.energy_p95_j)
+    assert np.isnan(b.low_mps).all() and np.isnan(b.high_mps).all()
+    envelopes = [
+        Predictor(config, T0, windows=w).on_release(
+            Release(T0 + 100, "C1", 1, 1.2, 68_000.0, 2, Loading.LOADED, destination_track="4"),
+            T0 + 100,
+        )
+        for w in (True, False)
+    ]
+    env_a, env_b = (e.envelope for e in envelopes)
+    assert env_a is not None and env_b is not None
+    np.testing.assert_array_equal(env_a.speed_mps, env_b.speed_mps)
+    with pytest.raises(InputError, match=r"decision\.advice_policy"):
+        Predictor(_config(), T0, windows=False)
+    with pytest.raises(InputError, match=r"decision\.advice_policy"):
+        Advisor(plan, inputs, _config().decision, (5,), windows=False)

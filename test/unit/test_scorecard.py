@@ -32,7 +32,7 @@ def _rows(pits: np.ndarray, crps_mps: float, offset_mps: float = 0.0) -> list[di
 
 def test_scorecard_of_a_uniform_and_of_a_u_shaped_pit(tmp_path: Path) -> None:
     uniform = (np.arange(1000) + 0.5) / 1000  # 100 per bin, every other row per detector
-    card = scorecard(_rows(uniform, 0.2))
+    card = scorecard(Scored(_rows(uniform, 0.2)))
     assert card.n == 1000 and card.coverage == pytest.approx(0.9)
     assert card.by_detector.detector == ("retarder_entry", "coupling_point")
     np.testing.assert_allclose(card.by_detector.width_mps, [1.0, 0.5])
@@ -42,7 +42,7 @@ def test_scorecard_of_a_uniform_and_of_a_u_shaped_pit(tmp_path: Path) -> None:
     assert any(line.strip().startswith("retarder_entry") for line in lines)
     # overconfident: too many readings in the outer bins
     u_shaped = np.concatenate([np.full(300, 0.02), np.full(300, 0.98), uniform[::2]])
-    bad = scorecard(_rows(u_shaped, 0.3))
+    bad = scorecard(Scored(_rows(u_shaped, 0.3)))
     text = "\n".join(scorecard_lines(bad))
     assert "REJECTED" in text and "<- outside 85%-95%" in text
     path = scorecard_figure(bad, tmp_path)
