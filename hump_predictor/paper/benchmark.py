@@ -101,12 +101,33 @@ class RouteFigures(TypedDict):
     advice_ratio: float
 
 
+class AdviceAccuracy(TypedDict):
+    """The window limits behind the advice against their converged reference.
+
+    Per retarder of the route (route order), the largest difference [m/s] of the per-sample
+    exit-speed limits (:func:`~hump_predictor.physics.backward.integrate_backward`: the
+    exit speed at which the sample meets the upper and the lower target) between the
+    engine's settings (float32, ``ensemble.step_m``) and a float64 run at a 0.25 m step,
+    over the samples whose limit is >= 0.3 m/s.  A window end is an order statistic of
+    these limits less the control errors, so it moves by at most as much.  Two releases:
+    with a measured wind (``measured_wind``: 3 m/s across the track, steady) and with none
+    (``fallback_wind``: the node's fallback, sigma ``wind.fallback_sigma_mps``, whose
+    strongest tailwinds make cuts crawl between the group and the track retarder).
+    """
+
+    retarders: list[str]
+    measured_wind: list[float]
+    fallback_wind: list[float]
+    samples: int
+
+
 class Benchmarks(TypedDict):
     """Every figure of ``hump-predictor bench``, keyed as ``--json`` prints it."""
 
     cases: list[CaseFigures]
     envelope_10000_single_route_ms: LatencyFigures
     route_envelope_10000: RouteFigures
+    advice_accuracy: AdviceAccuracy
     peak_rss_mb_100000_samples: float
 
 
@@ -360,6 +381,73 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
     }
 
 
+def advice_accuracy(samples: int = 10_000, reference_step_m: float = 0.25) -> AdviceAccuracy:
+    """:class:`AdviceAccuracy` of a loaded cut's release on the longest route of the
+    default yard, its samples coupling at their own offsets as in the service."""
+    names, measured = _limit_differences(samples, reference_step_m, True)
+    _, fallback = _limit_differences(samples, reference_step_m, False)
+    return {
+        "retarders": names,
+        "measured_wind": measured,
+        "fallback_wind": fallback,
+        "samples": samples,
+    }
+
+
+def _limit_differences(
+    samples: int, reference_step_m: float, measured_wind: bool
+) -> tuple[list[str], list[float]]:
+    from hump_predictor.physics.backward import integrate_backward
+    from hump_predictor.physics.dynamics import coefficients
+    from hump_predictor.service.events import WindSample
+
+    config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": samples})
+    yard, dec = config.yard, config.decision
+    track = max(yard.tracks, key=lambda t: yard.route(t).length_m)
+    cut = Release(1_000.0, "A1", 1, 0.8, 68_000.0, 1, Loading.LOADED, destination_track=track)
+    predictor = Predictor(config, start_s=0.0)
+    for i in range(60 if measured_wind else 0):
+        stamp_s = cut.stamp_s - 60.0 + i
+        predictor.on_wind(WindSample(stamp_s, "a", 3.0, 90.0, float("nan")), stamp_s)
+    fill = predictor.fill.estimate(track, cut.stamp_s)
+    plan = plan_cut(
+        yard.route(track),
+        fill.free_length_m - fill.pending_length_m,
+        config.track.safety_margin_m,
+        dec.retarder_exit_speeds_mps,
+    )
+    seed = (config.ensemble.seed, cut.sequence)
+    spec = predictor.spec_for(cut, predictor.wind.estimate(cut.stamp_s))
+    inputs, _ = simulate(plan.profile, spec, samples, seed, speed_caps_mps=plan.speed_caps_mps)
+    offsets, _ = predictor._coupling_offsets(plan, samples, (*seed, 7), cut.cut_id)
+    coef = coefficients(plan.profile, inputs, ModelLevel.WIND, config.physics.gravity_mps2)
+    retarders = plan.route.retarders
+    out = []
+    for i, retarder in enumerate(retarders):
+        last = i == len(retarders) - 1
+        if last:
+            targets = [dec.max_coupling_speed_mps, 0.0]
+            end_m = plan.coupling_chainage_m
+        else:  # the next braking position's exit-speed range as the targets
+            after = retarders[i + 1].position
+            assert after is not None
+            targets = [
+                dec.retarder_max_exit_speed_mps[after],
+                dec.retarder_min_exit_speed_mps[after],
+            ]
+            end_m = retarders[i + 1].chainage_m
+        target = np.broadcast_to(np.array(targets)[:, None], (2, samples))
+        own = offsets if last else None
+        args = (plan.profile, coef, retarder.chainage_m, end_m, target)
+        engine = integrate_backward(*args, step_m=config.ensemble.step_m, end_offsets_m=own)
+        reference = integrate_backward(
+            *args, step_m=reference_step_m, end_offsets_m=own, state_dtype=np.float64
+        )
+        moving = reference >= 0.3
+        out.append(float(np.max(np.abs(engine - reference)[moving], initial=0.0)))
+    return [r.name for r in retarders], out
+
+
 def _latency(seconds: FloatArray) -> LatencyFigures:
     """Median and p90 [ms] of wall times [s]."""
     return {
@@ -402,6 +490,7 @@ def run_benchmarks(quick: bool = False) -> Benchmarks:
         "cases": figures,
         "envelope_10000_single_route_ms": _latency(latency),
         "route_envelope_10000": route_envelope(10_000, 7 if quick else 21),
+        "advice_accuracy": advice_accuracy(2_000 if quick else 10_000),
         "peak_rss_mb_100000_samples": peak_rss_mb(100_000),
     }
 
@@ -465,6 +554,14 @@ def format_benchmarks(data: Benchmarks) -> str:
         f"{route['max_p50_speed_difference_mps']:.1e} m/s; with advice / envelope alone: "
         f"{route['advice_ratio']:.2f}",
     ]
+    accuracy = data["advice_accuracy"]
+    lines.append(
+        f"advice: window limits of {accuracy['samples']:,} samples against float64 at 0.25 m, "
+        "largest difference at >= 0.3 m/s:"
+    )
+    for key, title in (("measured_wind", "measured wind"), ("fallback_wind", "fallback wind")):
+        values = zip(accuracy["retarders"], accuracy[key], strict=True)  # type: ignore[literal-required]
+        lines.append(f"  {title:14} " + ", ".join(f"{n} {v:.1e} m/s" for n, v in values))
     lines.append(
         "peak RSS of a 100,000-sample ensemble with rank correlations: "
         f"{data['peak_rss_mb_100000_samples']:.0f} MB"

@@ -24,6 +24,7 @@ from hump_predictor.checks import InputError
 from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import (
     DEFAULT_STEP_M,
+    STATE_DTYPE,
     Coefficients,
     _rk4,
     acceleration,
@@ -87,6 +88,7 @@ def integrate_backward(
     wind_mps: FloatArray | None = None,
     wind_chainage_m: FloatArray | None = None,
     end_offsets_m: FloatArray | None = None,
+    state_dtype: type[np.floating] = STATE_DTYPE,
 ) -> FloatArray:
     """The speed at ``start_chainage_m`` with which each sample meets its target at the end.
 
@@ -118,6 +120,9 @@ def integrate_backward(
         Each sample's own end, relative to ``end_chainage_m`` [m] (where each one couples):
         finite, the ends after ``start_chainage_m`` and within the profile.  Without it
         every sample ends at ``end_chainage_m``.
+    state_dtype : numpy.float32 or numpy.float64
+        Precision of the integrated w, as the forward engine's (float32: about 3e-7 m/s of
+        rounding, far below the step's error; float64 for exact-solution checks).
 
     Returns
     -------
@@ -130,32 +135,41 @@ def integrate_backward(
     target = np.broadcast_to(target, shape if target.ndim == 2 else (n,))
     if not np.all(np.isfinite(target)) or np.any(target < 0):
         raise InputError("end_speed_mps", float(np.min(target)), "m/s", "finite and >= 0")
+    if state_dtype not in (np.float32, np.float64):
+        raise InputError("state_dtype", state_dtype, "-", "numpy.float32 or numpy.float64")
     if end_offsets_m is not None:
         return _integrate_to_own_ends(
-            profile, coef, start_chainage_m, end_chainage_m, target, step_m, end_offsets_m
+            profile,
+            coef,
+            start_chainage_m,
+            end_chainage_m,
+            target,
+            step_m,
+            end_offsets_m,
+            state_dtype,
         )
     nodes, section = backward_grid(profile, step_m, start_chainage_m, end_chainage_m)
     q = target.shape[0] if target.ndim == 2 else 1
-    drag = np.tile(coef.drag, q)
-    a_rows = np.tile(coef.a_static, (q, 1)).T.copy()  # a row per section, q * n samples
+    drag = np.tile(coef.drag, q).astype(state_dtype)
+    a_rows = np.ascontiguousarray(np.tile(coef.a_static, (q, 1)).T, dtype=state_dtype)
     if wind_mps is None:
-        winds = np.tile(coef.wind_mps, q)[None, :]
+        winds = np.tile(coef.wind_mps, q)[None, :].astype(state_dtype)
         wind_col = np.zeros(section.size, dtype=np.intp)
     else:
         if wind_chainage_m is None or wind_mps.shape != (n, np.size(wind_chainage_m)):
             raise InputError(
                 "wind_mps", np.shape(wind_mps), "m/s", "shape (n, k) with wind_chainage_m (k,)"
             )
-        winds = np.tile(np.asarray(wind_mps, dtype=np.float64), (q, 1)).T
+        winds = np.tile(np.asarray(wind_mps, dtype=np.float64), (q, 1)).T.astype(state_dtype)
         found = np.searchsorted(np.asarray(wind_chainage_m), nodes[:-1], side="right") - 1
         wind_col = np.maximum(found, 0)
-    w = (target**2).reshape(-1).copy()
+    w = (target**2).reshape(-1).astype(state_dtype)
     for j in range(section.size - 1, -1, -1):
         h = float(nodes[j] - nodes[j + 1])  # negative: from node j + 1 back to node j
         a_sec, wind = a_rows[section[j]], winds[wind_col[j]]
         a1 = acceleration(np.sqrt(w), a_sec, drag, wind)
         w = np.maximum(_rk4(w, a1, h, a_sec, drag, wind), 0.0)
-    speed: FloatArray = np.sqrt(w).reshape(shape)
+    speed: FloatArray = np.sqrt(w.astype(np.float64)).reshape(shape)
     return speed
 
 
@@ -167,6 +181,7 @@ def _integrate_to_own_ends(
     target: FloatArray,
     step_m: float,
     end_offsets_m: FloatArray,
+    state_dtype: type[np.floating],
 ) -> FloatArray:
     """:func:`integrate_backward` with each sample ending at its own chainage (constant
     wind per sample).  The grid runs to the furthest end; a sample joins the backward run
@@ -191,11 +206,11 @@ def _integrate_to_own_ends(
     nodes = np.concatenate((inside, beyond, [furthest]))
     section = np.asarray(profile.section_index(0.5 * (nodes[:-1] + nodes[1:])), dtype=np.intp)
     q = target.shape[0] if target.ndim == 2 else 1
-    drag = np.tile(coef.drag, q)
-    winds = np.tile(coef.wind_mps, q)
-    a_rows = np.tile(coef.a_static, (q, 1)).T.copy()
+    drag = np.tile(coef.drag, q).astype(state_dtype)
+    winds = np.tile(coef.wind_mps, q).astype(state_dtype)
+    a_rows = np.ascontiguousarray(np.tile(coef.a_static, (q, 1)).T, dtype=state_dtype)
     own_end = np.tile(ends, q)
-    w = (target**2).reshape(-1).copy()
+    w = (target**2).reshape(-1).astype(state_dtype)
     # from the end back: h/16, h/16, h/8, h/4, h/2 (the common end's grading, reversed)
     shares = np.array([1.0 / _END_GRADING[-1]] + [1.0 / k for k in reversed(_END_GRADING)])
     for j in range(section.size - 1, -1, -1):
@@ -205,11 +220,14 @@ def _integrate_to_own_ends(
             continue
         a_sec = a_rows[section[j]]
         h = np.where(joined, left - np.minimum(own_end, right), 0.0)  # <= 0: backwards
+        h = h.astype(state_dtype)
         starting = joined & (own_end < right)
         pieces = shares if starting.any() else np.array([1.0])
         for share in pieces:  # graded towards each joining sample's end
-            dh = h * share
+            dh = h * state_dtype(share)
             a1 = acceleration(np.sqrt(w), a_sec, drag, winds)
             w = np.where(joined, np.maximum(_rk4(w, a1, dh, a_sec, drag, winds), 0.0), w)
-    speed: FloatArray = np.sqrt(w).reshape(target.shape if target.ndim == 2 else (n,))
+    speed: FloatArray = np.sqrt(w.astype(np.float64)).reshape(
+        target.shape if target.ndim == 2 else (n,)
+    )
     return speed

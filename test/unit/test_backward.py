@@ -91,9 +91,15 @@ def test_constant_gradient_without_drag_is_exact() -> None:
     coef = coefficients(profile, samples, ModelLevel.CONSTANT, G)
     a = coef.a_static[:, 0]
     for target in (0.0, 1.5, 3.0):
-        got = integrate_backward(profile, coef, 50.0, 350.0, target)
         expected = np.sqrt(np.maximum(target**2 - 2.0 * a * 300.0, 0.0))
-        np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-10)
+        exact = integrate_backward(profile, coef, 50.0, 350.0, target, state_dtype=np.float64)
+        np.testing.assert_allclose(exact, expected, rtol=1e-10, atol=1e-10)
+        # the default float32 state: its rounding only, 10 times below the 1e-4 m/s target
+        # (w = v^2 rounds to ~1e-6 m^2/s^2 over the steps; sqrt(w) is steep near 0)
+        got = integrate_backward(profile, coef, 50.0, 350.0, target)
+        moving = expected >= 0.3
+        np.testing.assert_allclose(got[moving], expected[moving], rtol=0, atol=1e-5)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=2e-5)
     assert (a > 0).any() and (a < 0).any()  # both the clip and the climb are exercised
 
 
