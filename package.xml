@@ -27,7 +27,8 @@
   <exec_depend>python3-websockets</exec_depend>
   <!-- No rosdep key exists for starlette (dashboard), dask and distributed (fleet calibration)
        or playwright (browser tests): pip install them (setup.py extras_require, pinned in
-       requirements/dev.txt). -->
+       requirements/dev.txt). numba (the engine's compiled loops) is optional: without it the
+       engine runs its numpy path, with the same results; pip install it (extra "fast"). -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

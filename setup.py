@@ -23,6 +23,7 @@ setup(
     extras_require={
         "dashboard": ["starlette", "uvicorn", "websockets"],
         "fleet": ["dask", "distributed"],
+        "fast": ["numba"],
         "test": ["playwright"],
     },
     zip_safe=True,

@@ -122,6 +122,7 @@ def year_state(bag: Path, cuts_per_day: int, days: int, out: Path) -> dict[str, 
     def lap(name: str) -> None:
         nonlocal clock
         figures[f"{name}_s"] = time.perf_counter() - clock
+        figures[f"{name}_peak_mb"] = rss_mb()  # the peak so far, after this step
         clock = time.perf_counter()
 
     config = PredictorConfig.from_parameters(defaults())
@@ -244,6 +245,7 @@ def main() -> None:
     )
     steps = ("template", "build", "split_fit", "scores", "report", "season_file")
     print("  seconds: " + ", ".join(f"{k} {year[k + '_s']:.1f}" for k in steps))
+    print("  peak so far [MB]: " + ", ".join(f"{k} {year[k + '_peak_mb']:.0f}" for k in steps))
 
 
 if __name__ == "__main__":

@@ -1,9 +1,10 @@
 """The blind validation's scored readings, kept by column.
 
 A year of one hump's blind runs holds millions of scored readings.  As a list of dicts
-each costs about 1.5 kB; by column (numbers in ``array('d')``, the repeated texts shared)
-about 150 bytes, so the whole year stays within ``calibrate``'s memory budget.  A row is
-built as a dict only when it is asked for (:meth:`Scored.iter_rows`).
+each costs about 1.5 kB; by column about 120 bytes (the numbers in ``array('d')``, each
+text a 4-byte code into its column's distinct texts), so the whole year stays within
+``calibrate``'s memory budget.  A row is built as a dict only when it is asked for
+(:meth:`Scored.iter_rows`).
 """
 
 from __future__ import annotations
@@ -61,26 +62,37 @@ class Scored:
     """
 
     def __init__(self, rows: Iterable[Mapping[str, Any]] = ()) -> None:
-        self._text: dict[str, list[str]] = {k: [] for k in TEXT}
+        # a text column is kept as codes into its distinct values (a run key once per run)
+        self._codes: dict[str, array[int]] = {k: array("i") for k in TEXT}
+        self._values: dict[str, list[str]] = {k: [] for k in TEXT}
+        self._index: dict[str, dict[str, int]] = {k: {} for k in TEXT}
         self._numbers: dict[str, array[float]] = {k: array("d") for k in NUMBERS}
         self._inside = array("b")
-        self._shared: dict[str, str] = {}  # one object per distinct text
         for row in rows:
             self.add(row)
 
+    def _code(self, key: str, text: str) -> int:
+        index = self._index[key]
+        code = index.get(text)
+        if code is None:
+            code = index[text] = len(self._values[key])
+            self._values[key].append(text)
+        return code
+
     def add(self, row: Mapping[str, Any]) -> None:
         """Append one scored reading."""
-        for key, column in self._text.items():
-            text = str(row.get(key, ""))
-            column.append(self._shared.setdefault(text, text))
+        for key, codes in self._codes.items():
+            codes.append(self._code(key, str(row.get(key, ""))))
         for key, values in self._numbers.items():
             values.append(float(row.get(key, math.nan)))
         self._inside.append(bool(row.get("inside", False)))
 
     def extend(self, other: Scored) -> None:
         """Append ``other``'s rows, in order."""
-        for key, column in self._text.items():
-            column.extend(self._shared.setdefault(t, t) for t in other._text[key])
+        for key, codes in self._codes.items():
+            mapping = np.array([self._code(key, t) for t in other._values[key]], dtype=np.int32)
+            theirs = np.frombuffer(other._codes[key], dtype=np.int32)
+            codes.frombytes(mapping[theirs].tobytes() if theirs.size else b"")
         for key, values in self._numbers.items():
             values.extend(other._numbers[key])
         self._inside.extend(other._inside)
@@ -95,8 +107,8 @@ class Scored:
             for key in COLUMNS:
                 if key == "inside":
                     row[key] = bool(self._inside[i])
-                elif key in self._text:
-                    row[key] = self._text[key][i]
+                elif key in self._codes:
+                    row[key] = self._values[key][self._codes[key][i]]
                 else:
                     row[key] = self._numbers[key][i]
             yield row
@@ -114,33 +126,51 @@ class Scored:
             return np.frombuffer(self._inside, dtype=np.int8).astype(bool)
         if key in self._numbers:
             return np.array(self._numbers[key], dtype=np.float64)
-        if key in self._text:
-            return np.array(self._text[key], dtype=str)
+        if key in self._codes:
+            return np.array(self._values[key], dtype=str)[self._codes_of(key)]
         raise KeyError(key)
 
     def texts(self, key: str) -> list[str]:
-        """A text column as it is kept (no copy of the strings)."""
-        return self._text[key]
+        """A text column as a list (each distinct text one object)."""
+        values = self._values[key]
+        return [values[c] for c in self._codes[key]]
+
+    def _codes_of(self, key: str) -> np.ndarray:
+        return np.frombuffer(self._codes[key], dtype=np.int32)
 
     def select(self, index: np.ndarray) -> Scored:
         """The rows at ``index`` (integer positions), in that order."""
         out = Scored()
-        for key, column in self._text.items():
-            out._text[key] = [column[i] for i in index]
+        for key in TEXT:
+            out._values[key] = list(self._values[key])
+            out._index[key] = dict(self._index[key])
+            out._codes[key] = array("i", self._codes_of(key)[index].tobytes())
         for key, values in self._numbers.items():
-            out._numbers[key] = array("d", np.asarray(values)[index].tolist())
-        out._inside = array("b", np.frombuffer(self._inside, dtype=np.int8)[index].tolist())
+            out._numbers[key] = array("d", np.asarray(values)[index].tobytes())
+        out._inside = array("b", np.frombuffer(self._inside, dtype=np.int8)[index].tobytes())
         return out
 
     def metrics(self, *keys: str) -> dict[tuple[str, ...], RunningMetrics]:
         """The metrics of the rows grouped by the values of the text columns ``keys``
         (e.g. ``"season", "loading"`` or ``"route_group"``), in sorted order."""
-        groups = list(zip(*(self._text[k] for k in keys), strict=True))
+        # each text's rank among its column's distinct texts: sorting the ranks sorts the texts
+        ranks = []
+        for key in keys:
+            values = self._values[key]
+            rank = np.empty(len(values), dtype=np.int64)
+            rank[np.argsort(np.array(values, dtype=object), kind="stable")] = np.arange(
+                len(values)
+            )
+            ranks.append(rank[self._codes_of(key)] if len(values) else np.zeros(0, np.int64))
+        order = np.lexsort(ranks[::-1]) if keys else np.arange(len(self))
         error, pit, crps = (self._numbers[k] for k in ("error_mps", "pit", "crps_mps"))
-        detector = self._text["detector_id"]
+        detector = self._values["detector_id"]
+        detector_codes = self._codes["detector_id"]
+        codes = [self._codes[k] for k in keys]
         out: dict[tuple[str, ...], RunningMetrics] = {}
-        for i in sorted(range(len(self)), key=groups.__getitem__):
-            out.setdefault(groups[i], RunningMetrics()).add(
-                error[i], bool(self._inside[i]), pit[i], crps[i], detector[i]
+        for i in order.tolist():
+            group = tuple(self._values[k][c[i]] for k, c in zip(keys, codes, strict=True))
+            out.setdefault(group, RunningMetrics()).add(
+                error[i], bool(self._inside[i]), pit[i], crps[i], detector[detector_codes[i]]
             )
         return out

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hump_predictor.checks import InputError
+from hump_predictor.physics import kernels
 from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import (
     DEFAULT_STEP_M,
@@ -164,11 +165,14 @@ def integrate_backward(
         found = np.searchsorted(np.asarray(wind_chainage_m), nodes[:-1], side="right") - 1
         wind_col = np.maximum(found, 0)
     w = (target**2).reshape(-1).astype(state_dtype)
-    for j in range(section.size - 1, -1, -1):
-        h = float(nodes[j] - nodes[j + 1])  # negative: from node j + 1 back to node j
-        a_sec, wind = a_rows[section[j]], winds[wind_col[j]]
-        a1 = acceleration(np.sqrt(w), a_sec, drag, wind)
-        w = np.maximum(_rk4(w, a1, h, a_sec, drag, wind), 0.0)
+    if kernels.enabled(state_dtype):  # the same loop, one pass a step
+        w = kernels.backward(w, nodes, section, a_rows, drag, winds, wind_col)
+    else:
+        for j in range(section.size - 1, -1, -1):
+            h = float(nodes[j] - nodes[j + 1])  # negative: from node j + 1 back to node j
+            a_sec, wind = a_rows[section[j]], winds[wind_col[j]]
+            a1 = acceleration(np.sqrt(w), a_sec, drag, wind)
+            w = np.maximum(_rk4(w, a1, h, a_sec, drag, wind), 0.0)
     speed: FloatArray = np.sqrt(w.astype(np.float64)).reshape(shape)
     return speed
 
@@ -213,6 +217,22 @@ def _integrate_to_own_ends(
     w = (target**2).reshape(-1).astype(state_dtype)
     # from the end back: h/16, h/16, h/8, h/4, h/2 (the common end's grading, reversed)
     shares = np.array([1.0 / _END_GRADING[-1]] + [1.0 / k for k in reversed(_END_GRADING)])
+    if kernels.enabled(state_dtype):  # the same loop in one pass a piece
+        starting_any = np.array(
+            [np.any((own_end > nodes[j]) & (own_end < nodes[j + 1])) for j in range(section.size)]
+        )
+        w = kernels.backward_own_ends(
+            w,
+            nodes,
+            section,
+            a_rows,
+            drag,
+            winds,
+            own_end,
+            starting_any,
+            shares.astype(state_dtype),
+        )
+        return np.sqrt(w.astype(np.float64)).reshape(target.shape if target.ndim == 2 else (n,))
     for j in range(section.size - 1, -1, -1):
         left, right = float(nodes[j]), float(nodes[j + 1])
         joined = own_end > left

@@ -36,6 +36,7 @@ from typing import Protocol
 import numpy as np
 
 from hump_predictor.checks import InputError, in_range
+from hump_predictor.physics import kernels
 from hump_predictor.physics.arrays import BoolArray, FloatArray, IndexArray, StateArray
 from hump_predictor.physics.inputs import MAX_SPEED_MPS, ModelLevel, SampleSet
 from hump_predictor.physics.profile import Profile
@@ -397,6 +398,7 @@ def integrate_distance(
     a_sec = a_static[current]
     out_col = 0
     all_moving = True
+    compiled = kernels.enabled(state_dtype)
     with np.errstate(invalid="ignore", divide="ignore"):
         for j in range(nodes.size - 1):
             h = float(nodes[j + 1] - nodes[j])
@@ -404,7 +406,12 @@ def integrate_distance(
                 current = section[j]
                 a_sec = a_static[current]
                 v, a1 = accel(w, a_sec)
-            w_new = _rk4(w, a1, h, a_sec, drag, wind)
+            if compiled:  # the same step in one pass; the refined samples are redone below
+                w_new, w_end_all, v_new, a_end, dt = kernels.forward_step(
+                    w, a1, v, h, a_sec, drag, wind, moving, all_moving
+                )
+            else:
+                w_new = _rk4(w, a1, h, a_sec, drag, wind)
             # a cut slowing to a crawl or a stop: sqrt(w) is not smooth there, so its step
             # is split so that each piece is short against the distance w takes to vanish
             idx = np.flatnonzero(moving & (REFINE_PER_SCALE * (w - w_new) > w_new))
@@ -428,10 +435,18 @@ def integrate_distance(
                     stop[idx] = np.where(still, stop[idx], stop_fine)
                     moving[idx] &= still
                     all_moving = False
-            if not all_moving:
-                w_new = np.where(moving, w_new, 0.0)
-            v_new, a_end = accel(w_new, a_sec)
-            dt = _step_time(h, w, w_new, v, v_new, a1, a_end)
+            if compiled:
+                w_new = w_end_all
+                if fine is not None:  # the refined samples' end states, as the numpy path's
+                    idx = fine[0]
+                    w_new[idx] = np.where(moving[idx], w_end, 0.0)
+                    v_new[idx] = np.sqrt(np.maximum(w_new[idx], 0.0))
+                    a_end[idx] = acceleration(v_new[idx], a_sec[idx], drag[idx], wind[idx])
+            else:
+                if not all_moving:
+                    w_new = np.where(moving, w_new, 0.0)
+                v_new, a_end = accel(w_new, a_sec)
+                dt = _step_time(h, w, w_new, v, v_new, a1, a_end)
             if fine is not None:
                 dt[fine[0]] = fine[1]
             t = t + dt if all_moving else np.where(moving, t + dt, t)

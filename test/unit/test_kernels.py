@@ -1,0 +1,192 @@
+"""The engine's compiled loops give the numpy path's results bit for bit, and the numpy
+path stays: for float64 states, without numba, or with HUMP_PREDICTOR_KERNELS=numpy."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+from hump_predictor.params.config import PredictorConfig
+from hump_predictor.params.declarations import defaults
+from hump_predictor.physics import kernels
+from hump_predictor.physics.backward import integrate_backward
+from hump_predictor.physics.dynamics import coefficients, integrate_distance
+from hump_predictor.physics.inputs import Loading, ModelLevel
+from hump_predictor.service.events import Occupancy, Release, WindSample
+from hump_predictor.service.predictor import Predictor
+from hump_predictor.service.routing import plan_cut
+from hump_predictor.uncertainty.distributions import TruncatedNormal, Uniform
+from hump_predictor.uncertainty.ensemble import EnsembleSpec, simulate
+from hump_predictor.uncertainty.wind_process import WindProcess
+
+T0 = 1_800_000_000.0
+N = 3000
+
+# make setup installs numba (requirements/dev.txt); a colcon build without it runs numpy only
+needs_numba = pytest.mark.skipif(
+    not kernels.enabled(np.float32), reason="numba is not installed: only the numpy path runs"
+)
+
+
+def _both(monkeypatch: pytest.MonkeyPatch, run: Callable[[], Any]) -> tuple[Any, Any]:
+    """``run()`` with the compiled loops, then with the numpy path."""
+    monkeypatch.delenv(kernels.ENVIRONMENT, raising=False)
+    assert kernels.enabled(np.float32)
+    compiled = run()
+    monkeypatch.setenv(kernels.ENVIRONMENT, "numpy")
+    assert not kernels.enabled(np.float32)
+    return compiled, run()
+
+
+def _config() -> PredictorConfig:
+    return PredictorConfig.from_parameters({**defaults(), "ensemble.samples": N})
+
+
+def _plan(config: PredictorConfig, track: str = "4", free_m: float = 400.0) -> Any:
+    return plan_cut(
+        config.yard.route(track), free_m, 5.0, config.decision.retarder_exit_speeds_mps
+    )
+
+
+def _spec(release: tuple[float, float] = (0.8, 1.6)) -> EnsembleSpec:
+    # wide enough that some cuts crawl and stop (refined steps, stops) and some tailwinds
+    # push (signed drag)
+    return EnsembleSpec(
+        release_speed_mps=Uniform(*release),
+        mass_kg=Uniform(20_000.0, 90_000.0),
+        resistance_permille=TruncatedNormal(1.8, 0.9, 0.2, 6.0),
+        wind_mps=TruncatedNormal(0.0, 5.0, -12.0, 12.0),
+    )
+
+
+@needs_numba
+def test_forward_runs_are_identical_with_stops_caps_and_a_wind_process(monkeypatch) -> None:
+    config = _config()
+    plan = _plan(config)
+    process = WindProcess(sigma_mps=1.5, time_scale_s=20.0)
+
+    def run() -> Any:
+        return simulate(
+            plan.profile,
+            _spec(),
+            N,
+            (3, 4),
+            speed_caps_mps=plan.speed_caps_mps,
+            wind_process=process,
+        )
+
+    (inputs_a, a), (inputs_b, b) = _both(monkeypatch, run)
+    np.testing.assert_array_equal(inputs_a.resistance_permille, inputs_b.resistance_permille)
+    assert 0 < int(np.isfinite(a.stop_chainage_m).sum()) < N  # some stop, most do not
+    for field in ("speed_mps", "time_s", "stop_chainage_m", "wind_mps"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+
+
+@needs_numba
+def test_forward_history_and_a_start_at_a_retarder_are_identical(monkeypatch) -> None:
+    config = _config()
+    plan = _plan(config)
+    inputs, _ = simulate(plan.profile, _spec(), N, (5, 6))
+    start = plan.route.retarders[1].chainage_m
+
+    def run() -> Any:
+        return integrate_distance(
+            plan.profile,
+            inputs,
+            keep_history=True,
+            start_chainage_m=start,
+            start_time_s=7.0,
+            speed_caps_mps=plan.speed_caps_mps,
+        )
+
+    a, b = _both(monkeypatch, run)
+    np.testing.assert_array_equal(a.speed_mps, b.speed_mps)
+    np.testing.assert_array_equal(a.history.speed_mps, b.history.speed_mps)
+    np.testing.assert_array_equal(a.history.time_s, b.history.time_s)
+
+
+@needs_numba
+def test_backward_limits_are_identical_to_common_and_own_ends_and_a_varying_wind(
+    monkeypatch,
+) -> None:
+    config = _config()
+    plan = _plan(config)
+    inputs, _ = simulate(plan.profile, _spec(), N, (7, 8))
+    coef = coefficients(plan.profile, inputs, ModelLevel.WIND, 9.81)
+    retarders = plan.route.retarders
+    targets = np.broadcast_to(np.array([1.6, 0.0])[:, None], (2, N))
+    offsets = np.random.default_rng(1).normal(0.0, 8.0, N)
+    wind_chainage = np.array([0.0, 200.0, 300.0])
+    wind = np.random.default_rng(2).normal(0.0, 4.0, (N, 3))
+
+    def run() -> list[np.ndarray]:
+        return [
+            integrate_backward(
+                plan.profile, coef, retarders[-1].chainage_m, plan.coupling_chainage_m, targets
+            ),
+            integrate_backward(
+                plan.profile,
+                coef,
+                retarders[-1].chainage_m,
+                plan.coupling_chainage_m,
+                targets,
+                end_offsets_m=offsets,
+            ),
+            integrate_backward(
+                plan.profile,
+                coef,
+                retarders[1].chainage_m,
+                retarders[2].chainage_m,
+                1.0,
+                wind_mps=wind,
+                wind_chainage_m=wind_chainage,
+            ),
+        ]
+
+    compiled, numpy_path = _both(monkeypatch, run)
+    for a, b in zip(compiled, numpy_path, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert (compiled[0] == 0).any() and (compiled[0] > 0.3).any()  # the clip and the climb
+
+
+@needs_numba
+def test_envelopes_with_advice_are_identical(monkeypatch) -> None:
+    def run() -> list[Any]:
+        predictor = Predictor(_config(), T0)
+        for i in range(30):
+            predictor.on_wind(WindSample(T0 + i, "a", 3.0, 90.0, math.nan), T0 + i)
+        predictor.on_occupancy(Occupancy(T0 + 40, "4", 400.0, 10), T0 + 40)
+        out = []
+        for k in range(4):
+            loading = (Loading.EMPTY, Loading.LOADED)[k % 2]
+            mass = (22_000.0, 68_000.0)[k % 2]
+            stamp = T0 + 60 + 60 * k
+            cut = Release(
+                stamp, f"C{k}", k + 1, 1.2, mass, 2, loading, destination_track=str(k + 3)
+            )
+            envelope = predictor.on_release(cut, cut.stamp_s).envelope
+            assert envelope is not None
+            out.append(envelope)
+        return out
+
+    compiled, numpy_path = _both(monkeypatch, run)
+    for a, b in zip(compiled, numpy_path, strict=True):
+        np.testing.assert_array_equal(a.speed_mps, b.speed_mps)
+        np.testing.assert_array_equal(a.time_s, b.time_s)
+        np.testing.assert_array_equal(a.advice.advice_mps, b.advice.advice_mps)
+        np.testing.assert_array_equal(a.advice.high_mps, b.advice.high_mps)
+
+
+def test_the_numpy_path_stays_for_float64_and_without_numba(monkeypatch) -> None:
+    monkeypatch.delenv(kernels.ENVIRONMENT, raising=False)
+    assert not kernels.enabled(np.float64)
+    monkeypatch.setattr(kernels, "_compiled", lambda: None)
+    assert not kernels.enabled(np.float32)
+    config = _config()
+    plan = _plan(config)
+    _, run = simulate(plan.profile, _spec(), 200, (9, 9))  # runs, on numpy alone
+    assert np.isfinite(run.speed_mps[:, 1]).all()
