@@ -1,5 +1,5 @@
-"""The engine's compiled loops give the numpy path's results bit for bit, and the numpy
-path stays: for float64 states, without numba, or with HUMP_PREDICTOR_KERNELS=numpy."""
+"""The engine's compiled loops (HUMP_PREDICTOR_KERNELS=numba) give the numpy path's results
+bit for bit, and the numpy path stays: by default, for float64 states, and without numba."""
 
 from __future__ import annotations
 
@@ -28,16 +28,16 @@ N = 3000
 
 # make setup installs numba (requirements/dev.txt); a colcon build without it runs numpy only
 needs_numba = pytest.mark.skipif(
-    not kernels.enabled(np.float32), reason="numba is not installed: only the numpy path runs"
+    kernels._compiled() is None, reason="numba is not installed: only the numpy path runs"
 )
 
 
 def _both(monkeypatch: pytest.MonkeyPatch, run: Callable[[], Any]) -> tuple[Any, Any]:
-    """``run()`` with the compiled loops, then with the numpy path."""
-    monkeypatch.delenv(kernels.ENVIRONMENT, raising=False)
+    """``run()`` with the compiled loops, then with the numpy path (the default)."""
+    monkeypatch.setenv(kernels.ENVIRONMENT, kernels.COMPILED)
     assert kernels.enabled(np.float32)
     compiled = run()
-    monkeypatch.setenv(kernels.ENVIRONMENT, "numpy")
+    monkeypatch.delenv(kernels.ENVIRONMENT)
     assert not kernels.enabled(np.float32)
     return compiled, run()
 
@@ -183,6 +183,8 @@ def test_envelopes_with_advice_are_identical(monkeypatch) -> None:
 
 def test_the_numpy_path_stays_for_float64_and_without_numba(monkeypatch) -> None:
     monkeypatch.delenv(kernels.ENVIRONMENT, raising=False)
+    assert not kernels.enabled(np.float32)  # the default
+    monkeypatch.setenv(kernels.ENVIRONMENT, kernels.COMPILED)
     assert not kernels.enabled(np.float64)
     monkeypatch.setattr(kernels, "_compiled", lambda: None)
     assert not kernels.enabled(np.float32)
