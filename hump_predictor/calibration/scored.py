@@ -138,18 +138,6 @@ class Scored:
     def _codes_of(self, key: str) -> np.ndarray:
         return np.frombuffer(self._codes[key], dtype=np.int32)
 
-    def select(self, index: np.ndarray) -> Scored:
-        """The rows at ``index`` (integer positions), in that order."""
-        out = Scored()
-        for key in TEXT:
-            out._values[key] = list(self._values[key])
-            out._index[key] = dict(self._index[key])
-            out._codes[key] = array("i", self._codes_of(key)[index].tobytes())
-        for key, values in self._numbers.items():
-            out._numbers[key] = array("d", np.asarray(values)[index].tobytes())
-        out._inside = array("b", np.frombuffer(self._inside, dtype=np.int8)[index].tobytes())
-        return out
-
     def metrics(self, *keys: str) -> dict[tuple[str, ...], RunningMetrics]:
         """The metrics of the rows grouped by the values of the text columns ``keys``
         (e.g. ``"season", "loading"`` or ``"route_group"``), in sorted order."""

@@ -64,8 +64,6 @@ def _calibrate(
     runs = [s for bag in per_bag for s in bag]
     split = coasting.split_runs(runs, args.split, args.calibration_fraction, args.seed)
     calib_keys, valid_keys = set(split.calibration_ids), set(split.validation_ids)
-    calib_count = sum(s.key in calib_keys for s in runs)
-    valid_count = sum(s.key in valid_keys for s in runs)
     # each bag's blind runs, scored bag by bag (one task each): no bag's events outlive it
     blind = [[s.index for s in bag if s.key in valid_keys] for bag in per_bag]
     calib = fleet.detail_bags(
@@ -108,7 +106,8 @@ def _calibrate(
             writer.writerows(scored.iter_rows())
     calibration_figures({key: scored.column(key) for key in PLOTTED_COLUMNS}, out)
     print(
-        f"{calib_count + valid_count} runs: {calib_count} calibrate, {valid_count} kept blind "
+        f"{len(runs)} runs: {len(split.calibration_ids)} calibrate, "
+        f"{len(split.validation_ids)} kept blind "
         f"(split by {split.by}, seed {split.seed}; recorded in the season files)"
     )
     print(" class f_eq: mean +/- its SE, true spread +/- its SE (identification noise removed)")

@@ -297,13 +297,7 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
             stamp_s, f"B{i}", i + 1, 0.8, 68_000.0, 1, Loading.LOADED, destination_track=track
         )
         predictor = Predictor(config, start_s=0.0)
-        fill = predictor.fill.estimate(track, stamp_s)
-        plan = plan_cut(
-            yard.route(track),
-            fill.free_length_m - fill.pending_length_m,
-            config.track.safety_margin_m,
-            config.decision.retarder_exit_speeds_mps,
-        )
+        plan = _release_plan(predictor, config, track, stamp_s)
         wind = predictor.wind.estimate(stamp_s)
         seed = (config.ensemble.seed, cut.sequence)
         start = time.perf_counter()
@@ -381,6 +375,20 @@ def route_envelope(samples: int = 10_000, repeat: int = 21) -> RouteFigures:
     }
 
 
+def _release_plan(
+    predictor: Predictor, config: PredictorConfig, track: str, stamp_s: float
+) -> CutPlan:
+    """The plan the service makes for a release to ``track`` at ``stamp_s`` [s]: its route
+    and the coupling point from ``predictor``'s track fill."""
+    fill = predictor.fill.estimate(track, stamp_s)
+    return plan_cut(
+        config.yard.route(track),
+        fill.free_length_m - fill.pending_length_m,
+        config.track.safety_margin_m,
+        config.decision.retarder_exit_speeds_mps,
+    )
+
+
 def advice_accuracy(samples: int = 10_000, reference_step_m: float = 0.25) -> AdviceAccuracy:
     """:class:`AdviceAccuracy` of a loaded cut's release on the longest route of the
     default yard, its samples coupling at their own offsets as in the service."""
@@ -409,13 +417,7 @@ def _limit_differences(
     for i in range(60 if measured_wind else 0):
         stamp_s = cut.stamp_s - 60.0 + i
         predictor.on_wind(WindSample(stamp_s, "a", 3.0, 90.0, float("nan")), stamp_s)
-    fill = predictor.fill.estimate(track, cut.stamp_s)
-    plan = plan_cut(
-        yard.route(track),
-        fill.free_length_m - fill.pending_length_m,
-        config.track.safety_margin_m,
-        dec.retarder_exit_speeds_mps,
-    )
+    plan = _release_plan(predictor, config, track, cut.stamp_s)
     seed = (config.ensemble.seed, cut.sequence)
     spec = predictor.spec_for(cut, predictor.wind.estimate(cut.stamp_s))
     inputs, _ = simulate(plan.profile, spec, samples, seed, speed_caps_mps=plan.speed_caps_mps)
@@ -559,8 +561,11 @@ def format_benchmarks(data: Benchmarks) -> str:
         f"advice: window limits of {accuracy['samples']:,} samples against float64 at 0.25 m, "
         "largest difference at >= 0.3 m/s:"
     )
-    for key, title in (("measured_wind", "measured wind"), ("fallback_wind", "fallback wind")):
-        values = zip(accuracy["retarders"], accuracy[key], strict=True)  # type: ignore[literal-required]
+    for title, limits in (
+        ("measured wind", accuracy["measured_wind"]),
+        ("fallback wind", accuracy["fallback_wind"]),
+    ):
+        values = zip(accuracy["retarders"], limits, strict=True)
         lines.append(f"  {title:14} " + ", ".join(f"{n} {v:.1e} m/s" for n, v in values))
     lines.append(
         "peak RSS of a 100,000-sample ensemble with rank correlations: "

@@ -44,8 +44,7 @@ def forward_step(
     v_new = np.empty(n, np.float32)
     a_end = np.empty(n, np.float32)
     dt = np.empty(n, np.float32)
-    hf, h2, h3 = F32(h), F32(2.0 * h), F32(h / 3.0)
-    h2t, h23 = F32(2.0 * h), F32((2.0 / 3.0) * h)
+    hf, h2, h3, h23 = F32(h), F32(2.0 * h), F32(h / 3.0), F32((2.0 / 3.0) * h)
     for i in range(n):
         x = rk4(w[i], a1[i], hf, h2, h3, a_s[i], d[i], u[i])
         w_rk4[i] = x
@@ -62,8 +61,8 @@ def forward_step(
         tau = (HALF * total_speed + v0) * inv
         tau = tau * HALF
         dw = y - w0
-        c1 = h2t * a0
-        c3 = h2t * (a0 + an) - TWO * dw
+        c1 = h2 * a0
+        c3 = h2 * (a0 + an) - TWO * dw
         c2 = dw - c1 - c3
         wm = c3 * tau
         wm = wm + c2
@@ -110,7 +109,6 @@ def backward_own_ends(
     shares: Any,
 ) -> Any:
     w = w0.copy()
-
     for j in range(section.size - 1, -1, -1):
         left, right = nodes[j], nodes[j + 1]
         pieces = shares.size if starting_any[j] else 1
@@ -121,7 +119,7 @@ def backward_own_ends(
             hi = F32(left - min(own_end[i], right))
             x = w[i]
             for p in range(pieces):
-                dh = hi * shares[p] if starting_any[j] else hi * ONE
+                dh = hi * shares[p] if starting_any[j] else hi  # the numpy path's h * 1.0
                 r = np.sqrt(x) - u[i]
                 a1 = a_row[i] - d[i] * r * abs(r)
                 y = rk4(x, a1, dh, TWO * dh, dh / THREE, a_row[i], d[i], u[i])

@@ -217,36 +217,29 @@ def _integrate_to_own_ends(
     w = (target**2).reshape(-1).astype(state_dtype)
     # from the end back: h/16, h/16, h/8, h/4, h/2 (the common end's grading, reversed)
     shares = np.array([1.0 / _END_GRADING[-1]] + [1.0 / k for k in reversed(_END_GRADING)])
-    if kernels.enabled(state_dtype):  # the same loop in one pass a piece
+    if kernels.enabled(state_dtype):  # the same loop, one pass a piece
         starting_any = np.array(
             [np.any((own_end > nodes[j]) & (own_end < nodes[j + 1])) for j in range(section.size)]
         )
+        shares_state = shares.astype(state_dtype)
         w = kernels.backward_own_ends(
-            w,
-            nodes,
-            section,
-            a_rows,
-            drag,
-            winds,
-            own_end,
-            starting_any,
-            shares.astype(state_dtype),
+            w, nodes, section, a_rows, drag, winds, own_end, starting_any, shares_state
         )
-        return np.sqrt(w.astype(np.float64)).reshape(target.shape if target.ndim == 2 else (n,))
-    for j in range(section.size - 1, -1, -1):
-        left, right = float(nodes[j]), float(nodes[j + 1])
-        joined = own_end > left
-        if not joined.any():
-            continue
-        a_sec = a_rows[section[j]]
-        h = np.where(joined, left - np.minimum(own_end, right), 0.0)  # <= 0: backwards
-        h = h.astype(state_dtype)
-        starting = joined & (own_end < right)
-        pieces = shares if starting.any() else np.array([1.0])
-        for share in pieces:  # graded towards each joining sample's end
-            dh = h * state_dtype(share)
-            a1 = acceleration(np.sqrt(w), a_sec, drag, winds)
-            w = np.where(joined, np.maximum(_rk4(w, a1, dh, a_sec, drag, winds), 0.0), w)
+    else:
+        for j in range(section.size - 1, -1, -1):
+            left, right = float(nodes[j]), float(nodes[j + 1])
+            joined = own_end > left
+            if not joined.any():
+                continue
+            a_sec = a_rows[section[j]]
+            h = np.where(joined, left - np.minimum(own_end, right), 0.0)  # <= 0: backwards
+            h = h.astype(state_dtype)
+            starting = joined & (own_end < right)
+            pieces = shares if starting.any() else np.array([1.0])
+            for share in pieces:  # graded towards each joining sample's end
+                dh = h * state_dtype(share)
+                a1 = acceleration(np.sqrt(w), a_sec, drag, winds)
+                w = np.where(joined, np.maximum(_rk4(w, a1, dh, a_sec, drag, winds), 0.0), w)
     speed: FloatArray = np.sqrt(w.astype(np.float64)).reshape(
         target.shape if target.ndim == 2 else (n,)
     )

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import os
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -40,18 +41,20 @@ def enabled(dtype: Any) -> bool:
 
 
 @functools.cache
-def _compiled() -> dict[str, Any] | None:
-    """The kernels (:mod:`~hump_predictor.physics._loops`), imported lazily: importing numba
-    costs a few tenths of a second, and a float64 run never needs it."""
+def _compiled() -> ModuleType | None:
+    """The kernels' module (:mod:`~hump_predictor.physics._loops`), imported lazily:
+    importing numba costs a few tenths of a second, and a float64 run never needs it."""
     try:
         from hump_predictor.physics import _loops
     except ImportError:
         return None
-    return {
-        "forward_step": _loops.forward_step,
-        "backward": _loops.backward,
-        "backward_own_ends": _loops.backward_own_ends,
-    }
+    return _loops
+
+
+def _loops() -> ModuleType:
+    loops = _compiled()
+    assert loops is not None  # the callers ask enabled() first
+    return loops
 
 
 def forward_step(
@@ -68,11 +71,9 @@ def forward_step(
     """One grid step of ``h`` [m] for every sample: the RK4 end w (before any stop is set),
     w with the stopped samples at 0, their speed and acceleration there and the step's time
     (:func:`~hump_predictor.physics.dynamics._step_time`); float32 arrays of shape (n,)."""
-    kernels = _compiled()
-    assert kernels is not None
-    out: tuple[StateArray, StateArray, StateArray, StateArray, StateArray] = kernels[
-        "forward_step"
-    ](w, a1, v, h, a_static, drag, wind, moving, all_moving)
+    out: tuple[StateArray, StateArray, StateArray, StateArray, StateArray] = _loops().forward_step(
+        w, a1, v, h, a_static, drag, wind, moving, all_moving
+    )
     return out
 
 
@@ -87,9 +88,7 @@ def backward(
 ) -> StateArray:
     """:func:`~hump_predictor.physics.backward.integrate_backward`'s loop: from the last node
     back to the first, RK4 and the clip at 0 on each interval; shape (m,)."""
-    kernels = _compiled()
-    assert kernels is not None
-    out: StateArray = kernels["backward"](w, nodes, section, a_rows, drag, winds, wind_col)
+    out: StateArray = _loops().backward(w, nodes, section, a_rows, drag, winds, wind_col)
     return out
 
 
@@ -106,9 +105,7 @@ def backward_own_ends(
 ) -> StateArray:
     """The loop of each sample ending at its own chainage (``own_end`` [m]); ``starting_any``
     per interval: some end lies in it, so every joined sample crosses it in ``shares``."""
-    kernels = _compiled()
-    assert kernels is not None
-    out: StateArray = kernels["backward_own_ends"](
+    out: StateArray = _loops().backward_own_ends(
         w, nodes, section, a_rows, drag, winds, own_end, starting_any, shares
     )
     return out

@@ -157,13 +157,8 @@ class Advisor:
         coupling_offsets_m: FloatArray | None = None,
         windows: bool = True,
     ) -> None:
-        if not windows and dec.advice_policy != "fixed":
-            raise InputError(
-                "decision.advice_policy",
-                dec.advice_policy,
-                "-",
-                "fixed, for advice without windows",
-            )
+        if not windows:
+            refuse_without_windows(dec)
         self._plan, self._dec, self._previous = plan, dec, previous
         self._offsets = coupling_offsets_m
         self._points = plan.route.retarders
@@ -322,9 +317,10 @@ class Advisor:
         for i in self._ahead:
             choice = self._choices[i]
             window = choice.window or self.windows.get(i)
-            feasible = window is not None and window.feasible
-            out["low_mps"][i] = window.low_mps if window is not None and feasible else math.nan
-            out["high_mps"][i] = window.high_mps if window is not None and feasible else math.nan
+            if window is not None and window.feasible:
+                out["low_mps"][i], out["high_mps"][i] = window.low_mps, window.high_mps
+            else:  # an empty window, or none computed: NaN at both ends
+                out["low_mps"][i] = out["high_mps"][i] = math.nan
             out["advice_mps"][i] = choice.advice_mps
             if choice.energy_j.size:
                 p50, p95 = percentiles(choice.energy_j[:, None], (50.0, 95.0))[:, 0]
@@ -362,6 +358,18 @@ class Advisor:
         for i in self._ahead:
             out[i] = self._choices[i].cannot_reach
         return out
+
+
+def refuse_without_windows(dec: DecisionConfig) -> None:
+    """Advice without windows is only ``decision.advice_policy`` ``fixed``'s, whose exit
+    speeds do not depend on them; raise InputError for any other policy."""
+    if dec.advice_policy != "fixed":
+        raise InputError(
+            "decision.advice_policy",
+            dec.advice_policy,
+            "-",
+            "fixed, for advice without exit-speed windows",
+        )
 
 
 def _order_statistic(

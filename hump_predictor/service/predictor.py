@@ -16,7 +16,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from hump_predictor.checks import InputError
 from hump_predictor.params.config import PredictorConfig
 from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import EnsembleRun, SpeedCap, integrate_distance
@@ -29,7 +28,7 @@ from hump_predictor.service.admission import (
     check_occupancy,
     check_release,
 )
-from hump_predictor.service.advice import Advisor
+from hump_predictor.service.advice import Advisor, refuse_without_windows
 from hump_predictor.service.coupling import MIN_CLEARANCE_M, CouplingError
 from hump_predictor.service.decisions import CatchUp, envelope_of
 from hump_predictor.service.diagnostics import (
@@ -187,13 +186,8 @@ class Predictor:
     """
 
     def __init__(self, config: PredictorConfig, start_s: float, windows: bool = True) -> None:
-        if not windows and config.decision.advice_policy != "fixed":
-            raise InputError(
-                "decision.advice_policy",
-                config.decision.advice_policy,
-                "-",
-                "fixed, for a predictor without exit-speed windows",
-            )
+        if not windows:  # at entry, not at the first release
+            refuse_without_windows(config.decision)
         self._config = config
         self._windows = windows
         self.wind = WindEstimator(config.wind, config.track_bearing_deg)

@@ -54,13 +54,11 @@ def test_a_partial_row_holds_nan_and_empty_texts() -> None:
     assert math.isnan(row["pit"]) and row["run"] == "" and row["detector_id"] == ""
 
 
-def test_extend_and_select_keep_the_order_and_repeated_texts_are_shared() -> None:
+def test_extend_keeps_the_order_and_repeated_texts_are_shared() -> None:
     rows = [_row(i) for i in range(30)]
     a, b = Scored(rows[:10]), Scored(rows[10:])
     a.extend(b)
     assert a.rows == rows
-    picked = a.select(np.array([29, 3, 3]))
-    assert picked.rows == [rows[29], rows[3], rows[3]]
     twice = Scored([{"run": "/".join(("day", "cut_1"))}, {"run": "/".join(("day", "cut_1"))}])
     first, second = twice.texts("run")
     assert first == second and first is second  # one key object for a run's readings
