@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from hump_predictor.checks import InputError
 from hump_predictor.physics import kernels
-from hump_predictor.physics.arrays import FloatArray
+from hump_predictor.physics.arrays import FloatArray, StateArray
 from hump_predictor.physics.dynamics import (
     DEFAULT_STEP_M,
     STATE_DTYPE,
@@ -152,7 +152,7 @@ def integrate_backward(
     nodes, section = backward_grid(profile, step_m, start_chainage_m, end_chainage_m)
     q = target.shape[0] if target.ndim == 2 else 1
     drag = np.tile(coef.drag, q).astype(state_dtype)
-    a_rows = np.ascontiguousarray(np.tile(coef.a_static, (q, 1)).T, dtype=state_dtype)
+    a_rows = _section_rows(coef, q, state_dtype)
     if wind_mps is None:
         winds = np.tile(coef.wind_mps, q)[None, :].astype(state_dtype)
         wind_col = np.zeros(section.size, dtype=np.intp)
@@ -168,11 +168,12 @@ def integrate_backward(
     if kernels.enabled(state_dtype):  # the same loop, one pass a step
         w = kernels.backward(w, nodes, section, a_rows, drag, winds, wind_col)
     else:
+        floor = np.zeros_like(w)  # maximum's vectorised loop: against an array, not 0
         for j in range(section.size - 1, -1, -1):
             h = float(nodes[j] - nodes[j + 1])  # negative: from node j + 1 back to node j
             a_sec, wind = a_rows[section[j]], winds[wind_col[j]]
             a1 = acceleration(np.sqrt(w), a_sec, drag, wind)
-            w = np.maximum(_rk4(w, a1, h, a_sec, drag, wind), 0.0)
+            w = np.maximum(_rk4(w, a1, h, a_sec, drag, wind), floor)
     speed: FloatArray = np.sqrt(w.astype(np.float64)).reshape(shape)
     return speed
 
@@ -212,7 +213,7 @@ def _integrate_to_own_ends(
     q = target.shape[0] if target.ndim == 2 else 1
     drag = np.tile(coef.drag, q).astype(state_dtype)
     winds = np.tile(coef.wind_mps, q).astype(state_dtype)
-    a_rows = np.ascontiguousarray(np.tile(coef.a_static, (q, 1)).T, dtype=state_dtype)
+    a_rows = _section_rows(coef, q, state_dtype)
     own_end = np.tile(ends, q)
     w = (target**2).reshape(-1).astype(state_dtype)
     # from the end back: h/16, h/16, h/8, h/4, h/2 (the common end's grading, reversed)
@@ -226,21 +227,34 @@ def _integrate_to_own_ends(
             w, nodes, section, a_rows, drag, winds, own_end, starting_any, shares_state
         )
     else:
+        floor = np.zeros_like(w)  # maximum's vectorised loop: against an array, not 0
         for j in range(section.size - 1, -1, -1):
             left, right = float(nodes[j]), float(nodes[j + 1])
             joined = own_end > left
             if not joined.any():
                 continue
             a_sec = a_rows[section[j]]
-            h = np.where(joined, left - np.minimum(own_end, right), 0.0)  # <= 0: backwards
-            h = h.astype(state_dtype)
             starting = joined & (own_end < right)
+            everyone = bool(joined.all())
+            h: StateArray | np.floating = state_dtype(left - right)  # <= 0: backwards
+            if not everyone or starting.any():  # each sample from its own end
+                h = np.where(joined, left - np.minimum(own_end, right), 0.0).astype(state_dtype)
             pieces = shares if starting.any() else np.array([1.0])
             for share in pieces:  # graded towards each joining sample's end
                 dh = h * state_dtype(share)
                 a1 = acceleration(np.sqrt(w), a_sec, drag, winds)
-                w = np.where(joined, np.maximum(_rk4(w, a1, dh, a_sec, drag, winds), 0.0), w)
+                step = np.maximum(_rk4(w, a1, dh, a_sec, drag, winds), floor)
+                w = step if everyone else np.where(joined, step, w)
     speed: FloatArray = np.sqrt(w.astype(np.float64)).reshape(
         target.shape if target.ndim == 2 else (n,)
     )
     return speed
+
+
+def _section_rows(coef: Coefficients, q: int, state_dtype: type[np.floating]) -> StateArray:
+    """``coef.a_static`` a row per section in the state's dtype, each row the n samples'
+    values q times over [m/s^2], shape (n_sections, q n): the row read for an interval."""
+    rows: StateArray = np.ascontiguousarray(
+        np.tile(np.asarray(coef.a_static.T, dtype=state_dtype), (1, q))
+    )
+    return rows

@@ -75,7 +75,8 @@ class Coefficients:
     Attributes
     ----------
     a_static : ndarray, shape (n, n_sections)
-        Gravity minus mechanical resistance per unit effective mass [m/s^2].
+        Gravity minus mechanical resistance per unit effective mass [m/s^2]; stored a row
+        per section (``a_static.T`` is C-contiguous), the layout the engines read.
     drag : ndarray, shape (n,)
         Aerodynamic coefficient d = rho C_D A / (2 m (1 + kappa)) [1/m].
     wind_mps : ndarray, shape (n,)
@@ -88,7 +89,11 @@ class Coefficients:
 
 
 def coefficients(
-    profile: Profile, samples: SampleSet, level: ModelLevel, gravity_mps2: float
+    profile: Profile,
+    samples: SampleSet,
+    level: ModelLevel,
+    gravity_mps2: float,
+    sections: IndexArray | None = None,
 ) -> Coefficients:
     """Reduce validated inputs to the coefficients of the force balance.
 
@@ -102,25 +107,27 @@ def coefficients(
         IDEAL drops resistance, rotating inertia and drag; CONSTANT drops drag.
     gravity_mps2 : float
         g [m/s^2].
+    sections : ndarray of int, optional
+        Only these sections' columns of ``a_static`` (in this order); default all.
 
     Returns
     -------
     Coefficients
-        ``a_static`` shape (n, n_sections), ``drag`` and ``wind_mps`` shape (n,).
+        ``a_static`` shape (n, n_sections) (or (n, len(sections))), ``drag`` and
+        ``wind_mps`` shape (n,).
     """
-    grade = profile.gradient_ratio[None, :] + samples.gradient_offset_permille[:, None] / 1000.0
+    chosen = slice(None) if sections is None else sections
+    # Computed a row per section, in place: the engines read a_static one section at a time,
+    # and each element's float64 operations are those of the (n, n_sections) formula.
+    rows = profile.gradient_ratio[chosen, None] + samples.gradient_offset_permille / 1000.0
     if level is ModelLevel.IDEAL:
         n = samples.size
-        return Coefficients(
-            a_static=gravity_mps2 * np.broadcast_to(grade, (n, grade.shape[1])).copy(),
-            drag=np.zeros(n),
-            wind_mps=np.zeros(n),
-        )
+        rows *= gravity_mps2
+        return Coefficients(a_static=rows.T, drag=np.zeros(n), wind_mps=np.zeros(n))
     inertia = 1.0 + samples.kappa
-    resistance = (
-        samples.resistance_permille[:, None] / 1000.0 + profile.extra_resistance_ratio[None, :]
-    )
-    a_static = gravity_mps2 * (grade - resistance) / inertia[:, None]
+    rows -= samples.resistance_permille / 1000.0 + profile.extra_resistance_ratio[chosen, None]
+    rows *= gravity_mps2
+    rows /= inertia
     if level is ModelLevel.CONSTANT:
         drag = np.zeros(samples.size)
     else:
@@ -131,7 +138,7 @@ def coefficients(
             * samples.frontal_area_m2
             / (samples.mass_kg * inertia)
         )
-    return Coefficients(a_static=a_static, drag=drag, wind_mps=samples.wind_mps.copy())
+    return Coefficients(a_static=rows.T, drag=drag, wind_mps=samples.wind_mps.copy())
 
 
 def acceleration(
@@ -157,7 +164,14 @@ def acceleration(
         faster than the cut pushes it, with no jump at v = u_w.
     """
     relative = speed_mps - wind_mps
-    return a_static - drag * relative * np.abs(relative)
+    if not isinstance(relative, np.ndarray):  # scalars
+        return a_static - drag * relative * np.abs(relative)
+    # the same operations in two temporaries rather than five: each new array costs time
+    term = drag * relative
+    term *= np.abs(relative, out=relative)
+    if term.dtype != getattr(a_static, "dtype", None) or term.shape != np.shape(a_static):
+        return a_static - term
+    return np.subtract(a_static, term, out=term)
 
 
 class WindPath(Protocol):
@@ -242,7 +256,11 @@ class EnsembleRun:
     @property
     def energy_j(self) -> FloatArray:
         """Translational kinetic energy 1/2 m v^2 at each chainage [J], shape (n, k)."""
-        return 0.5 * self.mass_kg[:, None] * self.speed_mps**2
+        energy: FloatArray = self.speed_mps**2
+        if energy.dtype != np.result_type(energy, self.mass_kg):  # the product's dtype
+            return 0.5 * self.mass_kg[:, None] * energy
+        energy *= 0.5 * self.mass_kg[:, None]  # in place: a second (n, k) array costs 10x
+        return energy
 
 
 def distance_grid(
@@ -360,15 +378,17 @@ def integrate_distance(
     ahead = profile.chainage_m > nodes[0]
     report = np.searchsorted(nodes, profile.chainage_m[ahead])
     n, k = samples.size, report.size
-    speed_out = np.full((n, k), np.nan)
-    time_out = np.full((n, k), np.nan)
+    skipped_cols = int((~ahead).sum())
+    # written in place, the columns at or before the start left NaN
+    speed_out = np.full((n, skipped_cols + k), np.nan)
+    time_out = np.full((n, skipped_cols + k), np.nan)
     stop = np.full(n, np.nan)
     moving = np.ones(n, dtype=bool)
     drag = coef.drag.astype(state_dtype)
     wind = coef.wind_mps.astype(state_dtype)
     if wind_path is not None:
         wind = np.asarray(wind_path.initial(), dtype=state_dtype)
-    wind_out = np.full((n, k), np.nan) if wind_path is not None else None
+    wind_out = np.full((n, skipped_cols + k), np.nan) if wind_path is not None else None
     a_static = np.ascontiguousarray(coef.a_static.T, dtype=state_dtype)  # a row per section
 
     def accel(w: StateArray, a_static: StateArray) -> tuple[StateArray, StateArray]:
@@ -377,7 +397,6 @@ def integrate_distance(
 
     w = (samples.release_speed_mps**2).astype(state_dtype)
     t = np.broadcast_to(np.asarray(start_time_s, dtype=float), (n,)).copy()
-    skipped_cols = int((~ahead).sum())
     caps: dict[int, SpeedCap] = {}  # output column -> exit speed [m/s] or its rule
     for index, cap in (speed_caps_mps or {}).items():
         limit = (
@@ -460,10 +479,11 @@ def integrate_distance(
                 if keep_history:
                     winds.append(wind)
             while out_col < k and report[out_col] == j + 1:
-                speed_out[:, out_col] = np.where(moving, v, np.nan)
-                time_out[:, out_col] = np.where(moving, t, np.nan)
+                col = skipped_cols + out_col
+                speed_out[:, col] = np.where(moving, v, np.nan)
+                time_out[:, col] = np.where(moving, t, np.nan)
                 if wind_out is not None:
-                    wind_out[:, out_col] = np.where(moving, wind, np.nan)
+                    wind_out[:, col] = np.where(moving, wind, np.nan)
                 if out_col in caps:
                     w = np.minimum(w, _exit_w(caps[out_col], np.where(moving, w, np.nan), t))
                     v, a1 = accel(w, a_sec)
@@ -478,11 +498,6 @@ def integrate_distance(
             acceleration_mps2=accs,
             wind_mps=np.stack(winds, axis=1) if winds else None,
         )
-    skipped = np.full((n, skipped_cols), np.nan)
-    speed_out = np.hstack((skipped, speed_out))
-    time_out = np.hstack((skipped, time_out))
-    if wind_out is not None:
-        wind_out = np.hstack((skipped, wind_out))
     return EnsembleRun(
         chainage_m=profile.chainage_m,
         speed_mps=speed_out,
@@ -508,7 +523,7 @@ def _exit_w(cap: SpeedCap, w: StateArray, time_s: FloatArray) -> StateArray:
 def _rk4(
     w: StateArray,
     a1: StateArray,
-    h: float | StateArray,
+    h: float | np.floating | StateArray,
     a_static: StateArray,
     drag: StateArray,
     wind: StateArray,
@@ -517,16 +532,35 @@ def _rk4(
 
     ``a1`` is the acceleration at the start [m/s^2]; stages clip w at 0.  ``a_static``
     [m/s^2], ``drag`` [1/m] and ``wind`` [m/s] as in :func:`acceleration`; arrays of
-    shape (n,), and ``h`` a scalar or shape (n,).  Returns w at the end, shape (n,).
+    shape (n,), and ``h`` a scalar (a Python float, or one of the state's dtype) or shape
+    (n,).  Returns w at the end, shape (n,).
     """
 
-    def accel(x: StateArray) -> StateArray:
-        return acceleration(np.sqrt(np.maximum(x, 0.0)), a_static, drag, wind)
+    # numpy's maximum takes its vectorised loop against an array, 3-4x faster than against
+    # the scalar 0 (the same values)
+    floor = np.zeros_like(w)
 
-    a2 = accel(w + h * a1)
-    a3 = accel(w + h * a2)
-    a4 = accel(w + 2.0 * h * a3)
-    return w + (h / 3.0) * (a1 + 2.0 * (a2 + a3) + a4)
+    def accel(x: StateArray) -> StateArray:  # x: the stage's own temporary, reused
+        return acceleration(np.sqrt(np.maximum(x, floor, out=x), out=x), a_static, drag, wind)
+
+    # w + h * a1 and so on, each stage in one temporary (the arrays share the state's dtype)
+    stage = h * a1
+    stage += w
+    a2 = accel(stage)
+    stage = h * a2
+    stage += w
+    a3 = accel(stage)
+    stage = (2.0 * h) * a3
+    stage += w
+    a4 = accel(stage)
+    total = a2  # a1 + 2.0 * (a2 + a3) + a4, in that order, in a2's array
+    total += a3
+    total *= 2.0
+    total += a1
+    total += a4
+    total *= h / 3.0
+    total += w
+    return total
 
 
 def _levels(w0: StateArray, w1: StateArray) -> IndexArray:

@@ -67,11 +67,12 @@ def shift_last_point(
             f"> {run.chainage_m[-2] - run.chainage_m[-1]:g}: no shifted point before the "
             "previous report point",
         )
-    coef = coefficients(profile, samples, ModelLevel.WIND, gravity_mps2)
-    # the section the last report point lies on (its end, if it is a boundary)
+    # the section the last report point lies on (its end, if it is a boundary): only its
+    # coefficients are needed
     bounds = profile.boundaries_m
     section = int(np.clip(np.searchsorted(bounds, run.chainage_m[-1]) - 1, 0, bounds.size - 2))
-    a_static = coef.a_static[:, section]
+    coef = coefficients(profile, samples, ModelLevel.WIND, gravity_mps2, np.array([section]))
+    a_static = coef.a_static[:, 0]
     wind = coef.wind_mps
     if run.wind_mps is not None:  # the wind each sample met there, where it arrived
         wind = np.where(np.isfinite(run.wind_mps[:, -1]), run.wind_mps[:, -1], wind)
@@ -81,8 +82,10 @@ def shift_last_point(
     arrived0 = np.isfinite(v0)
 
     def slope(w: FloatArray) -> FloatArray:  # dw/ds = 2 a(v) [1/s^2]
-        v = np.sqrt(np.maximum(w, 0.0))
-        return np.asarray(2.0 * acceleration(v, a_static, coef.drag, wind), dtype=np.float64)
+        v = np.maximum(w, 0.0)
+        rate = np.asarray(acceleration(np.sqrt(v, out=v), a_static, coef.drag, wind), np.float64)
+        rate *= 2.0
+        return rate
 
     # the samples that had stopped short start from their stop, at rest
     stop = np.where(arrived0, last_m, run.stop_chainage_m)
@@ -90,18 +93,20 @@ def shift_last_point(
     target = last_m + offsets
     reachable = arrived0 | (np.isfinite(stop) & (target <= stop))
     h = np.where(reachable, (target - stop) / _STEPS, 0.0)
-    w = start_w.copy()
+    half, forward, two_h = 0.5 * h, h > 0, 2.0 * np.abs(h)  # the same every step
+    w = start_w
+    root = np.sqrt(w)  # sqrt(w) at each step's start: the previous step's end
     dt = np.zeros(n)
     stalled = np.zeros(n, dtype=bool)
     stalled_at = np.full(n, np.nan)
     for step in range(_STEPS):
         k1 = slope(w)
-        k2 = slope(w + 0.5 * h * k1)
-        k3 = slope(w + 0.5 * h * k2)
+        k2 = slope(w + half * k1)
+        k3 = slope(w + half * k2)
         k4 = slope(w + h * k3)
         w_new = w + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
         # forwards the speed can reach 0 within the step: the sample stops there
-        ends = ~stalled & (h > 0) & (w_new <= 0.0)
+        ends = ~stalled & forward & (w_new <= 0.0)
         if ends.any():
             # w falls about linearly to 0 over the step: stop where it does
             share = np.clip(w[ends] / np.maximum(w[ends] - w_new[ends], 1e-12), 0.0, 1.0)
@@ -110,13 +115,14 @@ def shift_last_point(
         w_new = np.maximum(w_new, 0.0)
         # w is nearly linear in s over a step (drag is small at yard speeds), and for a
         # linear w the running time is exactly 2 h / (v0 + v1), even as v -> 0
-        v_sum = np.maximum(np.sqrt(w) + np.sqrt(w_new), _MIN_SPEED_MPS)
-        dt += np.where(stalled, 0.0, 2.0 * np.abs(h) / v_sum)
-        w = w_new
+        root_new = np.sqrt(w_new)
+        v_sum = np.maximum(root + root_new, _MIN_SPEED_MPS)
+        dt += np.where(stalled, 0.0, two_h / v_sum)
+        w, root = w_new, root_new
     arrived = reachable & ~stalled
-    speed = run.speed_mps.astype(float).copy()
-    time = run.time_s.astype(float).copy()
-    v_new = np.sqrt(w)
+    speed = run.speed_mps.astype(float)  # copies
+    time = run.time_s.astype(float)
+    v_new = root
     # a sample that had stopped short: its time at rest is not known, so its time at the
     # shifted point comes from its last report point, at the mean of the two speeds
     last_t, last_v, last_c = _last_reported(run)
@@ -136,7 +142,7 @@ def shift_last_point(
     new_stop = np.where(arrived, np.nan, new_stop)
     return replace(
         run,
-        speed_mps=speed.astype(run.speed_mps.dtype),
+        speed_mps=speed.astype(run.speed_mps.dtype, copy=False),
         time_s=time,
         arrived=arrived_cols,
         stop_chainage_m=new_stop,

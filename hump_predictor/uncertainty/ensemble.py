@@ -374,16 +374,16 @@ def summarise(
     along the route sample by sample and percentile by percentile, and they agree with
     the arrival probability.
     """
-    speed = np.where(run.arrived, run.speed_mps, 0.0)
-    energy = np.where(run.arrived, run.energy_j, 0.0)
     k = run.chainage_m.size
-    # A sample that stops short never passes the later chainages: its time there is +inf.
-    time = np.where(run.arrived, run.time_s, np.inf)
-    outputs = np.hstack((speed, energy, time))
     spearman = {}
     if inputs is None:
-        table = percentiles(outputs, percentiles_pct)
+        table = _selected_percentiles(_output_rows(run), percentiles_pct)
     else:
+        speed = np.where(run.arrived, run.speed_mps, 0.0)
+        energy = np.where(run.arrived, run.energy_j, 0.0)
+        # A sample that stops short never passes the later chainages: its time there is +inf.
+        time = np.where(run.arrived, run.time_s, np.inf)
+        outputs = np.hstack((speed, energy, time))
         # One sort of every input and output column serves the ranks and the percentiles.
         table_all, ordered = _ranked(inputs, outputs)
         table = sorted_percentiles(ordered, percentiles_pct)
@@ -407,14 +407,32 @@ def summarise(
     )
 
 
+def _output_rows(run: EnsembleRun) -> NDArray[np.float32]:
+    """Speed [m/s], energy [J] and time [s] of ``run`` at its k chainages as the float32 rows
+    :func:`percentiles` sorts, shape (3 k, n): 0 m/s, 0 J and +inf s where a sample did not
+    arrive (a time that never comes).  Cast straight into the rows, with no (n, 3 k) copies
+    in between: the same values as ``percentiles`` of the columns side by side."""
+    k, n = run.chainage_m.size, run.speed_mps.shape[0]
+    rows = np.empty((3 * k, n), dtype=np.float32)
+    missing = ~run.arrived.T
+    for i, (values, absent) in enumerate(
+        ((run.speed_mps, 0.0), (run.energy_j, 0.0), (run.time_s, np.inf))
+    ):
+        part = rows[i * k : (i + 1) * k]
+        np.copyto(part, values.T, casting="same_kind")
+        np.copyto(part, np.float32(absent), where=missing)
+    return rows
+
+
 def percentiles(values: FloatArray, percentiles_pct: Sequence[float]) -> FloatArray:
     """Linear-interpolation percentiles of each column over its entries that are not NaN.
 
-    ``numpy.nanpercentile(values, q, axis=0)`` (method "linear"), computed on one
-    float32 sort of the columns laid out as rows: sorting float32 is 2-3x faster, and
-    its rounding (6e-8 relative) is far below any spread it summarises.  ``+inf`` is an
-    entry larger than every number (a time that never comes): a percentile that falls
-    on it, or between a number and it, is ``+inf``.
+    ``numpy.nanpercentile(values, q, axis=0)`` (method "linear"), computed on the float32
+    columns laid out as rows, with the entries it interpolates between selected in place
+    (``numpy.partition``: exactly the entries a sort puts there, 1.2-2x faster than the
+    sort); float32 is 2-3x faster again, and its rounding (6e-8 relative) is far below
+    any spread it summarises.  ``+inf`` is an entry larger than every number (a time that
+    never comes): a percentile that falls on it, or between a number and it, is ``+inf``.
 
     Parameters
     ----------
@@ -428,9 +446,37 @@ def percentiles(values: FloatArray, percentiles_pct: Sequence[float]) -> FloatAr
     ndarray, shape (len(percentiles_pct), k)
         NaN for a column without entries.
     """
-    rows = np.ascontiguousarray(values.T, dtype=np.float32)
-    rows.sort(axis=1)  # +inf after every number, NaN last
+    return _selected_percentiles(np.ascontiguousarray(values.T, dtype=np.float32), percentiles_pct)
+
+
+def _selected_percentiles(
+    rows: NDArray[np.floating[Any]], percentiles_pct: Sequence[float]
+) -> FloatArray:
+    """:func:`percentiles` of columns laid out as rows, shape (k, n), which it reorders."""
+    count = rows.shape[1] - np.isnan(rows).sum(axis=1)
+    _, low, high = _positions(percentiles_pct, count)
+    for size in np.unique(count):  # rows with as many entries need the same positions
+        same = count == size
+        kth = np.unique(np.concatenate((low[:, same], high[:, same]), axis=None))
+        if same.all():
+            rows.partition(kth, axis=1)  # +inf after every number, NaN last, as a sort
+        else:
+            part = rows[same]
+            part.partition(kth, axis=1)
+            rows[same] = part
     return sorted_percentiles(rows, percentiles_pct)
+
+
+def _positions(
+    percentiles_pct: Sequence[float], count: NDArray[np.intp]
+) -> tuple[FloatArray, NDArray[np.intp], NDArray[np.intp]]:
+    """Where each percentile falls among each row's ``count`` ordered entries: its position
+    [-] and the entries below and above it, each shape (len(percentiles_pct), k)."""
+    q = np.asarray(percentiles_pct, dtype=float) / 100.0
+    position = q[:, None] * np.maximum(count - 1, 0)[None, :]
+    low = np.floor(position).astype(int)
+    high = np.minimum(low + 1, np.maximum(count - 1, 0))
+    return position, low, high
 
 
 def sorted_percentiles(
@@ -441,7 +487,8 @@ def sorted_percentiles(
     Parameters
     ----------
     rows : ndarray, shape (k, n)
-        Each row one column's entries in ascending order, +inf after every number, NaN last.
+        Each row one column's entries in ascending order, +inf after every number, NaN last
+        (or at least the entries at the positions read, as ``numpy.partition`` leaves them).
     percentiles_pct : sequence of float
         Percentiles [%], each in [0, 100].
 
@@ -449,11 +496,8 @@ def sorted_percentiles(
     -------
     ndarray, shape (len(percentiles_pct), k)
     """
-    q = np.asarray(percentiles_pct, dtype=float) / 100.0
     count = rows.shape[1] - np.isnan(rows).sum(axis=1)
-    position = q[:, None] * np.maximum(count - 1, 0)[None, :]
-    low = np.floor(position).astype(int)
-    high = np.minimum(low + 1, np.maximum(count - 1, 0))
+    position, low, high = _positions(percentiles_pct, count)
     at_low = np.take_along_axis(rows, low.T, axis=1).T.astype(float)
     at_high = np.take_along_axis(rows, high.T, axis=1).T.astype(float)
     fraction = position - low
