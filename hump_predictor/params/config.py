@@ -220,6 +220,8 @@ class TrackConfig:
         Age of an occupancy report after which the track's fill is stale [s].
     trim_after_s : float
         Time after a cut stops short until its gap is closed [s].
+    closed_below_m : float
+        Free length below which the yard sends no cut to a track [m].
     unknown_free_share : float
         Share of a track assumed free before any report [-].
     coupling_sigma_m : float
@@ -234,6 +236,7 @@ class TrackConfig:
     wagon_length_m: float
     stale_after_s: float
     trim_after_s: float
+    closed_below_m: float
     unknown_free_share: float
     coupling_sigma_m: float
     coupling_prior_readings: int
@@ -448,6 +451,7 @@ class PredictorConfig:
                 wagon_length_m=v.number("track.wagon_length_m"),
                 stale_after_s=v.number("track.stale_after_s"),
                 trim_after_s=v.number("track.trim_after_s"),
+                closed_below_m=v.number("track.closed_below_m"),
                 unknown_free_share=v.number("track.unknown_free_share"),
                 coupling_sigma_m=v.number("track.coupling_sigma_m"),
                 coupling_prior_readings=v.integer("track.coupling_prior_readings"),

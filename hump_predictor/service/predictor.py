@@ -47,6 +47,10 @@ from hump_predictor.uncertainty.distributions import Distribution, Fixed, Trunca
 from hump_predictor.uncertainty.ensemble import EnsembleSpec, simulate
 
 UPDATE_HISTORY = 16  # cuts whose ensembles are kept for the online update (~2 MB each)
+EMPTIED_SHARE = 0.5
+"""Share of the samples that couple on the emptied track when a release contradicts its
+track's estimate (:meth:`Predictor._emptied_m`) [-]: the node cannot tell a pull-out from an
+estimate that is off, so neither is taken for sure; either way the window needs both."""
 
 
 @dataclass(frozen=True)
@@ -360,17 +364,48 @@ class Predictor:
             air_density_kgpm3=Fixed(self._config.physics.air_density_kgpm3),
         )
 
-    def _plan(self, track: str, now_s: float) -> tuple[CutPlan, FillStatus]:
-        """The route and coupling point of a cut to ``track`` released at ``now_s``."""
+    def _plan(
+        self, track: str, now_s: float, length_m: float
+    ) -> tuple[CutPlan, FillStatus, float | None]:
+        """The route and coupling point of a cut of ``length_m`` [m] to ``track`` released at
+        ``now_s`` [s since the epoch], the fill's status, and the coupling chainage on the
+        track emptied since its last report when the release contradicts the estimate
+        (:meth:`_emptied_m`) [m], else None."""
         cfg = self._config
         fill = self.fill.estimate(track, now_s)
+        free_m = fill.free_length_m - fill.pending_length_m
         plan = plan_cut(
             self._routes[track],
-            fill.free_length_m - fill.pending_length_m,
+            free_m,
             cfg.track.safety_margin_m,
             cfg.decision.retarder_exit_speeds_mps,
         )
-        return plan, fill.status
+        emptied_m = self._emptied_m(track, free_m, fill.pending_length_m, length_m, fill.status)
+        return plan, FillStatus.STALE if emptied_m is not None else fill.status, emptied_m
+
+    def _emptied_m(
+        self, track: str, free_m: float, ahead_m: float, length_m: float, status: FillStatus
+    ) -> float | None:
+        """Where a cut of ``length_m`` [m] couples on ``track`` if the track was pulled out
+        since its last report [m], when its release contradicts the estimate; else None.
+
+        The yard sends a cut only to a track with room for it, and closes a track while its
+        free length is below ``track.closed_below_m``.  A cut released to a track whose
+        estimate leaves ``free_m`` [m] ahead of it, less than either, says the estimate is
+        out of date: the likeliest change a report has not shown yet is a pull-out, which
+        leaves the track's usable length free but for the ``ahead_m`` [m] of cuts on their
+        way ahead of this one.  A track never reported (UNKNOWN) has no estimate to
+        contradict.
+        """
+        if status is FillStatus.UNKNOWN or free_m >= max(
+            self._config.track.closed_below_m, length_m
+        ):
+            return None
+        route = self._routes[track]
+        usable_m = route.length_m - route.clearance_m
+        return route.coupling_chainage_m(
+            max(usable_m - ahead_m, 0.0), self._config.track.safety_margin_m
+        )
 
     def _predict(
         self, release: Release, wind: WindEstimate, predecessor: Passage | None, now_s: float
@@ -378,7 +413,8 @@ class Predictor:
         cfg = self._config
         spec = self.spec_for(release, wind)
         seed = (cfg.ensemble.seed, int(release.sequence))
-        plan, fill = self._plan(release.destination_track, now_s)
+        length_m = release.wagon_count * cfg.track.wagon_length_m
+        plan, fill, emptied_m = self._plan(release.destination_track, now_s, length_m)
         advisors: list[Advisor] = []
 
         offsets: list[tuple[FloatArray, FloatArray]] = []
@@ -388,7 +424,14 @@ class Predictor:
             # as the run reaches them
             due_s = release.stamp_s + self._roll_s.get(release.destination_track, 0.0)
             offsets.append(
-                self._coupling_offsets(plan, samples.size, (*seed, 7), release.cut_id, due_s=due_s)
+                self._coupling_offsets(
+                    plan,
+                    samples.size,
+                    (*seed, 7),
+                    release.cut_id,
+                    due_s=due_s,
+                    emptied_m=emptied_m,
+                )
             )
             advisors.append(
                 Advisor(
@@ -415,7 +458,6 @@ class Predictor:
             wind_process=wind.process,
         )
         run = self._spread_coupling(plan, inputs, run, offsets[0][0])
-        length_m = release.wagon_count * cfg.track.wagon_length_m
         passage = Passage(release.stamp_s, plan, run.time_s, run.speed_mps, length_m)
         gap_s, where = catch_up(
             predecessor, passage, cfg.yard, cfg.decision.switch_throw_time_s, seed
@@ -438,14 +480,17 @@ class Predictor:
         cut_id: str,
         shift_m: float = 0.0,
         due_s: float = -math.inf,
+        emptied_m: float | None = None,
     ) -> tuple[FloatArray, FloatArray]:
         """Each of ``n`` samples' coupling offset from ``plan``'s coupling point [m], within
         the track: about that point moved by ``shift_m`` [m] (a re-planned coupling point),
         the coupling error's draw (:class:`~hump_predictor.service.coupling.CouplingError`),
         or, in the share of samples where the cut ahead on the track stops short, that
         cut's rear (:meth:`TrackFill.shortfall_ahead_m`), unless the yard has closed its
-        gap by ``due_s`` [s since the epoch], when the cut is due to couple.  ``key`` seeds
-        the draws.
+        gap by ``due_s`` [s since the epoch], when the cut is due to couple.  With
+        ``emptied_m`` [m], the coupling chainage on the track pulled out since its last
+        report (:meth:`_emptied_m`), a share :data:`EMPTIED_SHARE` of the samples couple
+        there instead, with their own draw of the error.  ``key`` seeds the draws.
 
         Returns
         -------
@@ -467,6 +512,12 @@ class Predictor:
             short = ahead[rng.integers(0, ahead.size, n)]
             chained = short < 0.0
             offsets = np.where(chained, np.clip(short + offsets, low_m, high_m), offsets)
+        if emptied_m is not None:  # drawn last: the other draws stay as they were
+            emptied = rng.random(n) < EMPTIED_SHARE
+            moved_m = emptied_m - coupling_m - shift_m  # the emptied point from the plan's
+            error = self.coupling.offsets(n, rng, low_m - moved_m, high_m - moved_m)
+            offsets = np.where(emptied, moved_m + error, offsets)
+            chained &= ~emptied
         offsets = offsets + shift_m
         return offsets, np.where(chained, np.minimum(offsets, 0.0), 0.0)
 
@@ -487,6 +538,17 @@ class Predictor:
         floor_m = max(before_m, m.chainage_m) + MIN_CLEARANCE_M
         moved = abs(new.coupling_chainage_m - plan.coupling_chainage_m) > 1e-6
         return new if moved and new.coupling_chainage_m > floor_m else plan
+
+    def _emptied_after(self, release: Release, now_s: float) -> float | None:
+        """:meth:`_emptied_m` for ``release``, on its way, as its track's fill stands at
+        ``now_s`` [s since the epoch] (None when it is no longer expected there)."""
+        track = release.destination_track
+        free_m = self.fill.free_ahead_m(track, release.cut_id, now_s)
+        if free_m is None:
+            return None
+        fill = self.fill.estimate(track, now_s)
+        length_m = release.wagon_count * self._config.track.wagon_length_m
+        return self._emptied_m(track, free_m, fill.free_length_m - free_m, length_m, fill.status)
 
     def _spread_coupling(
         self, plan: CutPlan, samples: SampleSet, run: EnsembleRun, offsets: FloatArray
@@ -665,6 +727,7 @@ class Predictor:
             assert post is not None and run is not None  # no reason: an update was made
             plan = self._replan(kept.plan, record.release, m)
             shift_m = plan.coupling_chainage_m - kept.plan.coupling_chainage_m
+            emptied_m = self._emptied_after(record.release, m.stamp_s)
             offsets, chain_m = self._coupling_offsets(
                 kept.plan,
                 post.size,
@@ -672,6 +735,7 @@ class Predictor:
                 m.cut_id,
                 shift_m,
                 record.release.stamp_s + _coupling_time_s(record.envelope),
+                emptied_m,
             )
             run, advisor = self._readvise(kept, record.advice, post, run, m.chainage_m, offsets)
             run = self._spread_coupling(kept.plan, post, run, offsets)
@@ -681,7 +745,7 @@ class Predictor:
                 run,
                 plan,
                 record.catch_up,
-                kept.fill,
+                FillStatus.STALE if emptied_m is not None else kept.fill,
                 cfg,
                 advisor.advice(),
                 Status.UPDATED_FROM_MEASUREMENT | advisor.status(),

@@ -331,6 +331,7 @@ REACH: dict[str, Reach] = {
     "track.wagon_length_m": Reach(follower_coupling, 20.0),
     "track.stale_after_s": Reach(fill_flags, 50.0),
     "track.trim_after_s": Reach(follower_of_a_short_cut, 1.0),
+    "track.closed_below_m": Reach(fill_flags, 500.0),
     "track.unknown_free_share": Reach(release_envelope, 0.8),
     "track.coupling_sigma_m": Reach(release_envelope, 40.0),
     "track.coupling_prior_readings": Reach(envelope_after_couplings, 0),

@@ -328,3 +328,49 @@ def test_trim_after_s_reaches_the_track_fill() -> None:
         PredictorConfig.from_parameters({**defaults(), "track.trim_after_s": 60.0})
     )
     assert predictor.fill.trim_after_s == 60.0
+
+
+@pytest.mark.parametrize(
+    ("free_m", "closed_below_m", "contradicts"),
+    [(20.0, 0.0, True), (100.0, 60.0, False), (100.0, 150.0, True), (40.0, 60.0, True)],
+)
+def test_a_release_to_a_track_without_room_for_it_says_the_track_was_pulled_out(
+    free_m: float, closed_below_m: float, contradicts: bool
+) -> None:
+    """A 2-wagon cut (28 m) sent to a track the node has as ``free_m`` free: the yard sends
+    cuts only where they fit and closes a track below ``track.closed_below_m``, so an
+    estimate below either is out of date.  The envelope says TRACK_FILL_STALE and half the
+    samples couple on the emptied track (its usable length free), with the coupling error's
+    spread; a consistent estimate keeps every sample about the planned point."""
+    predictor = make(**{"track.closed_below_m": closed_below_m, "track.coupling_sigma_m": 5.0})
+    assert predictor.on_occupancy(Occupancy(T0 + 90, "3", free_m, 30), T0 + 95) is None
+    route = predictor.config.yard.route("3")
+    margin_m = predictor.config.track.safety_margin_m
+    envelope = predictor.on_release(release(1, "3"), T0 + 100).envelope
+    assert envelope is not None
+    assert bool(envelope.status & Status.TRACK_FILL_STALE) is contradicts
+    plan, _, emptied_m = predictor._plan("3", T0 + 100, 28.0)
+    offsets, chain_m = predictor._coupling_offsets(plan, 4000, (1, 2), "C9", emptied_m=emptied_m)
+    far = offsets > 60.0
+    if contradicts:
+        usable_m = route.length_m - route.clearance_m
+        assert emptied_m == pytest.approx(route.coupling_chainage_m(usable_m - 28.0, margin_m))
+        assert np.mean(far) == pytest.approx(0.5, abs=0.03)
+        spread = offsets[far] - (emptied_m - plan.coupling_chainage_m)
+        assert np.std(spread) == pytest.approx(5.0, rel=0.1)
+    else:
+        assert emptied_m is None and not far.any()
+    assert not chain_m[far].any()  # on the emptied track no sample couples on C1's rear
+
+
+def test_a_report_that_leaves_a_cut_on_its_way_no_room_makes_its_update_stale() -> None:
+    """A report after the release that leaves no room for the cut: its updated envelope
+    says TRACK_FILL_STALE, and half its samples couple on the emptied track."""
+    predictor = make()
+    predictor.on_occupancy(Occupancy(T0 + 90, "3", 400.0, 10), T0 + 95)
+    first = predictor.on_release(release(1, "3"), T0 + 100).envelope
+    assert first is not None and not first.status & Status.TRACK_FILL_STALE
+    assert predictor._emptied_after(release(1, "3"), T0 + 110) is None
+    predictor.on_occupancy(Occupancy(T0 + 110, "3", 10.0, 40), T0 + 110)
+    assert predictor._emptied_after(release(1, "3"), T0 + 111) is not None
+    assert predictor._emptied_after(release(2, "3"), T0 + 111) is None  # not on its way
