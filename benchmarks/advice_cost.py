@@ -55,7 +55,7 @@ def _time_track(
     )
     wind = predictor.wind.estimate(cut.stamp_s)
     spec = predictor.spec_for(cut, wind)
-    plan, _ = predictor._plan(track, cut.stamp_s)
+    plan, _, _ = predictor._plan(track, cut.stamp_s, cut.wagon_count * config.track.wagon_length_m)
     seed = (config.ensemble.seed, n + 1)
     step_m, gravity, process = config.ensemble.step_m, config.physics.gravity_mps2, wind.process
 

@@ -18,12 +18,14 @@ from __future__ import annotations
 import argparse
 import hashlib
 import hmac
+import operator
 import os
 import statistics
 import sys
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +51,14 @@ def release(sequence: int, stamp_s: float) -> Release:
     return Release(
         stamp_s, f"C{sequence}", sequence, 0.8, 68_000.0, 1, Loading.LOADED, destination_track="3"
     )
+
+
+def _hmac_tag(secret: bytes, data: bytes) -> bytes:
+    return hmac.new(secret, data, hashlib.sha256).digest()
+
+
+def _hmac_check(secret: bytes, data: bytes, tag: bytes) -> bool:
+    return hmac.compare_digest(_hmac_tag(secret, data), tag)
 
 
 def per_call_us(fn: Callable[[], object], n: int) -> float:
@@ -102,7 +112,7 @@ def node_latency_ms(authenticated: bool, releases: int, folder: Path) -> np.ndar
         cuts = []
         for _ in range(releases):
             cuts.append(probe.release())
-            client.spin_until(lambda c=cuts[-1]: c in probe.got, 10.0)
+            client.spin_until(partial(operator.contains, probe.got, cuts[-1]), 10.0)
             client.spin_for(0.02)
         refused = (
             0 if client.verifier is None else len(client.refused_envelopes)
@@ -145,6 +155,7 @@ def main() -> int:
     factory = message_factory()
     config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": 1000})
     envelope = Predictor(config, NOW).on_release(release(1, NOW), NOW).envelope
+    assert envelope is not None
     key = generate("yard", "k")
     secret = os.urandom(32)
     private: Ed25519PrivateKey = key.private_key
@@ -161,16 +172,11 @@ def main() -> int:
         data = canonical_bytes(msg, msgtype)
         signature = private.sign(data)
         tag = hmac.new(secret, data, hashlib.sha256).digest()
-        encode = per_call_us(lambda m=msg, t=msgtype: canonical_bytes(m, t), n)
-        ed_sign = per_call_us(lambda d=data: private.sign(d), n)
-        ed_verify = per_call_us(lambda d=data, s=signature: public.verify(s, d), n)
-        hm_sign = per_call_us(lambda d=data: hmac.new(secret, d, hashlib.sha256).digest(), n)
-        hm_verify = per_call_us(
-            lambda d=data, t=tag: hmac.compare_digest(
-                hmac.new(secret, d, hashlib.sha256).digest(), t
-            ),
-            n,
-        )
+        encode = per_call_us(partial(canonical_bytes, msg, msgtype), n)
+        ed_sign = per_call_us(partial(private.sign, data), n)
+        ed_verify = per_call_us(partial(public.verify, signature, data), n)
+        hm_sign = per_call_us(partial(_hmac_tag, secret, data), n)
+        hm_verify = per_call_us(partial(_hmac_check, secret, data, tag), n)
         print(
             f"{name:<10} {len(data):>6} {encode:>8.1f} {ed_sign:>13.1f} {ed_verify:>15.1f} "
             f"{hm_sign:>10.1f} {hm_verify:>12.1f}"

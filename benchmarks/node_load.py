@@ -17,10 +17,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import operator
 import os
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -81,7 +83,7 @@ def run(quick: bool) -> dict:
         cuts = []
         for _ in range(30 if quick else 200):
             cuts.append(probe.release())
-            client.spin_until(lambda c=cuts[-1]: c in probe.got, 5.0)
+            client.spin_until(partial(operator.contains, probe.got, cuts[-1]), 5.0)
             client.spin_for(0.02)
         out["latency"] = summary(probe.latencies_ms(cuts))
         # 2. sustained rate
