@@ -132,7 +132,7 @@ hump_predictor:
       stale_after_s: 900.0
       # Time after a cut stops short on its track until the yard closes the gap (the trimmer pushes it onto the standing wagons): a cut behind it couples on its rear only if it gets there before then; 86400 for a yard that leaves gaps open [s]. Range [1, 86400]. Default 300.0.
       trim_after_s: 300.0
-      # The yard closes a track to new cuts while its free length is below this (a full track waits for its pull-out): a cut released to a track whose estimate, less the cuts on their way ahead of it, leaves less than this or less than the cut's own length says the track was pulled out since its last report; half the samples then couple on the emptied track and the envelope is TRACK_FILL_STALE; 0 (the default) checks the cut's length only [m]. Range [0, 5000]. Default 0.0.
+      # The yard closes a track to new cuts while its free length is below this (a full track waits for its pull-out): a cut released to a track whose estimate, less the cuts on their way ahead of it, leaves less than this or less than the cut's own length says the track was pulled out since its last report: the envelope is TRACK_FILL_STALE and its windows must hold with half the samples coupling on the emptied track; 0 (the default) checks the cut's length only [m]. Range [0, 5000]. Default 0.0.
       closed_below_m: 0.0
       # Share of a track's length from its clearance point to its end assumed free while no occupancy report was ever received (TRACK_FILL_UNKNOWN) [-]. Range [0, 1]. Default 0.5.
       unknown_free_share: 0.5

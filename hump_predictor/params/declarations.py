@@ -595,9 +595,9 @@ def _static() -> list[ParameterSpec]:
             "The yard closes a track to new cuts while its free length is below this (a full "
             "track waits for its pull-out): a cut released to a track whose estimate, less "
             "the cuts on their way ahead of it, leaves less than this or less than the cut's "
-            "own length says the track was pulled out since its last report; half the "
-            "samples then couple on the emptied track and the envelope is TRACK_FILL_STALE; "
-            "0 (the default) checks the cut's length only",
+            "own length says the track was pulled out since its last report: the envelope "
+            "is TRACK_FILL_STALE and its windows must hold with half the samples coupling on "
+            "the emptied track; 0 (the default) checks the cut's length only",
             0.0,
             5000.0,
         ),

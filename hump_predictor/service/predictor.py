@@ -48,9 +48,11 @@ from hump_predictor.uncertainty.ensemble import EnsembleSpec, simulate
 
 UPDATE_HISTORY = 16  # cuts whose ensembles are kept for the online update (~2 MB each)
 EMPTIED_SHARE = 0.5
-"""Share of the samples that couple on the emptied track when a release contradicts its
-track's estimate (:meth:`Predictor._emptied_m`) [-]: the node cannot tell a pull-out from an
-estimate that is off, so neither is taken for sure; either way the window needs both."""
+"""Share of the samples whose windows are integrated back from the emptied track when a
+release contradicts its track's estimate (:meth:`Predictor._emptied_m`) [-]: the node cannot
+tell a pull-out from an estimate that is off, so the advice must hold for both.  The
+published band stays the estimate's, flagged TRACK_FILL_STALE: how often such a release
+follows a pull-out is the yard's, and a share taken for it would miscalibrate the band."""
 
 
 @dataclass(frozen=True)
@@ -423,15 +425,17 @@ class Predictor:
             # the windows need the drawn samples (and where each couples); the rules choose
             # as the run reaches them
             due_s = release.stamp_s + self._roll_s.get(release.destination_track, 0.0)
+            key = (*seed, 7)
             offsets.append(
-                self._coupling_offsets(
-                    plan,
-                    samples.size,
-                    (*seed, 7),
-                    release.cut_id,
-                    due_s=due_s,
-                    emptied_m=emptied_m,
-                )
+                self._coupling_offsets(plan, samples.size, key, release.cut_id, due_s=due_s)
+            )
+            # the windows must hold on the emptied track too; the band is the estimate's
+            windowed = (
+                offsets[0][0]
+                if emptied_m is None
+                else self._coupling_offsets(
+                    plan, samples.size, key, release.cut_id, due_s=due_s, emptied_m=emptied_m
+                )[0]
             )
             advisors.append(
                 Advisor(
@@ -441,7 +445,7 @@ class Predictor:
                     seed,
                     cfg.physics.gravity_mps2,
                     cfg.ensemble.step_m,
-                    coupling_offsets_m=offsets[0][0],
+                    coupling_offsets_m=windowed,
                     windows=self._windows,
                 )
             )
@@ -490,7 +494,9 @@ class Predictor:
         gap by ``due_s`` [s since the epoch], when the cut is due to couple.  With
         ``emptied_m`` [m], the coupling chainage on the track pulled out since its last
         report (:meth:`_emptied_m`), a share :data:`EMPTIED_SHARE` of the samples couple
-        there instead, with their own draw of the error.  ``key`` seeds the draws.
+        there instead, with their own draw of the error: the offsets the advice's windows
+        must hold for, while the band keeps the estimate's (flagged TRACK_FILL_STALE).
+        ``key`` seeds the draws.
 
         Returns
         -------
@@ -728,16 +734,19 @@ class Predictor:
             plan = self._replan(kept.plan, record.release, m)
             shift_m = plan.coupling_chainage_m - kept.plan.coupling_chainage_m
             emptied_m = self._emptied_after(record.release, m.stamp_s)
+            key = (*kept.seed, 7, round(m.chainage_m * 1000))
+            due_s = record.release.stamp_s + _coupling_time_s(record.envelope)
             offsets, chain_m = self._coupling_offsets(
-                kept.plan,
-                post.size,
-                (*kept.seed, 7, round(m.chainage_m * 1000)),
-                m.cut_id,
-                shift_m,
-                record.release.stamp_s + _coupling_time_s(record.envelope),
-                emptied_m,
+                kept.plan, post.size, key, m.cut_id, shift_m, due_s
             )
-            run, advisor = self._readvise(kept, record.advice, post, run, m.chainage_m, offsets)
+            windowed = (
+                offsets
+                if emptied_m is None
+                else self._coupling_offsets(
+                    kept.plan, post.size, key, m.cut_id, shift_m, due_s, emptied_m
+                )[0]
+            )
+            run, advisor = self._readvise(kept, record.advice, post, run, m.chainage_m, windowed)
             run = self._spread_coupling(kept.plan, post, run, offsets)
             envelope = envelope_of(
                 record.release,

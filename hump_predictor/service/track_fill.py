@@ -280,7 +280,9 @@ class TrackFill:
     def free_ahead_m(self, track: str, cut_id: str, now_s: float) -> float | None:
         """The free length [m] ``cut_id``, on its way to ``track``, finds there as of
         ``now_s`` [s since the epoch]: the estimate now, less the cuts still on their way
-        that are predicted to couple before it.  None when the cut is not expected there."""
+        that are predicted to couple before it, and without the cut itself where the
+        estimate already counts it as standing (past its P50 time, or confirmed, while a
+        reading still updates it).  None when the cut is not expected there."""
         own = self._tracks[track].arrivals.get(cut_id)
         if own is None:
             return None
@@ -289,7 +291,8 @@ class TrackFill:
             for k, a in self._tracks[track].arrivals.items()
             if k != cut_id and now_s < a.at_s < own.at_s
         )
-        return max(self.estimate(track, now_s).free_length_m - ahead, 0.0)
+        itself = own.length_m if own.at_s <= now_s else 0.0
+        return max(self.estimate(track, now_s).free_length_m + itself - ahead, 0.0)
 
     def estimate(self, track: str, now_s: float) -> FillEstimate:
         """The free length of ``track`` at ``now_s`` [s since the epoch]."""

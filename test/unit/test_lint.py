@@ -74,6 +74,8 @@ def strictly_checked(root: Path, config: Path) -> set[str]:
             (package / layer).mkdir()
             (package / layer / "__init__.py").write_text("")
             (package / layer / "m.py").write_text(untyped)
+    (root / "benchmarks").mkdir()  # the config's other files: here without a finding
+    (root / "benchmarks" / "probe.py").write_text("")
     proc = run([sys.executable, "-m", "mypy", "--config-file", str(config)], root)
     return set(re.findall(r"^hump_predictor/(\w+(?:\.py)?)\S*: error", proc.stdout, re.M))
 

@@ -374,3 +374,39 @@ def test_a_report_that_leaves_a_cut_on_its_way_no_room_makes_its_update_stale() 
     predictor.on_occupancy(Occupancy(T0 + 110, "3", 10.0, 40), T0 + 110)
     assert predictor._emptied_after(release(1, "3"), T0 + 111) is not None
     assert predictor._emptied_after(release(2, "3"), T0 + 111) is None  # not on its way
+
+
+def test_a_cut_on_its_way_does_not_find_itself_on_its_track() -> None:
+    """Past its P50 time the estimate counts a cut as standing; a later reading of it still
+    asks where it couples: the free length it finds does not count its own 40 m (nor, so,
+    contradict its release), while the track's estimate does."""
+    fill = TrackFill({"1": 800.0}, 0.5, 900.0)
+    fill.on_occupancy(Occupancy(T0, "1", 60.0, 10))
+    fill.expect("1", "C1", 40.0, T0 + 100.0)
+    assert fill.free_ahead_m("1", "C1", T0 + 50.0) == pytest.approx(60.0)
+    assert fill.estimate("1", T0 + 150.0).free_length_m == pytest.approx(20.0)
+    assert fill.free_ahead_m("1", "C1", T0 + 150.0) == pytest.approx(60.0)
+
+
+def test_a_contradicted_estimate_changes_the_windows_not_the_band() -> None:
+    """The same release and report (40 m free), once consistent and once contradicted
+    (``track.closed_below_m`` 30 and 60 m), at the fixed exit speeds (so that the speeds do not
+    follow the windows): the published speeds and times are the estimate's, identical; the
+    last retarder's window, which must hold on the emptied track too, is not."""
+    envelopes = []
+    for closed_below_m in (30.0, 60.0):
+        predictor = make(
+            **{"track.closed_below_m": closed_below_m, "decision.advice_policy": "fixed"}
+        )
+        predictor.on_occupancy(Occupancy(T0 + 90, "3", 40.0, 30), T0 + 95)
+        envelope = predictor.on_release(release(1, "3"), T0 + 100).envelope
+        assert envelope is not None
+        envelopes.append(envelope)
+    consistent, contradicted = envelopes
+    assert contradicted.status & Status.TRACK_FILL_STALE
+    assert not consistent.status & Status.TRACK_FILL_STALE
+    np.testing.assert_array_equal(consistent.speed_mps, contradicted.speed_mps)
+    np.testing.assert_array_equal(consistent.time_s, contradicted.time_s)
+    assert consistent.advice.low_mps[-1] < consistent.advice.high_mps[-1]  # a window
+    assert np.isnan(contradicted.advice.low_mps[-1])  # none that holds on the emptied track
+    assert contradicted.status & Status.NO_FEASIBLE_EXIT_SPEED
