@@ -559,12 +559,15 @@ def check_value(spec: ParameterSpec, value: object) -> ParameterValue:
             raise InputError(name, value, unit, "true or false")
         return value
     if kind is Kind.STR:
-        if not isinstance(value, str) or len(value) > MAX_STRING_LENGTH:
-            raise InputError(name, value, unit, "a string")
+        # a NUL ends a string in ROS (C): the node would hold less than it was given
+        if not isinstance(value, str) or len(value) > MAX_STRING_LENGTH or "\x00" in value:
+            raise InputError(name, value, unit, "a string without NUL characters")
         return value
     if kind is Kind.STR_ARRAY:
-        if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
-            raise InputError(name, value, unit, "a list of strings")
+        if not isinstance(value, list | tuple) or not all(
+            isinstance(v, str) and "\x00" not in v for v in value
+        ):
+            raise InputError(name, value, unit, "a list of strings without NUL characters")
         return [str(v) for v in value]
     if kind is Kind.INT:
         if isinstance(value, bool) or not isinstance(value, int):

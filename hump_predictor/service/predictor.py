@@ -550,11 +550,12 @@ class Predictor:
         ``now_s`` [s since the epoch] (None when it is no longer expected there)."""
         track = release.destination_track
         free_m = self.fill.free_ahead_m(track, release.cut_id, now_s)
-        if free_m is None:
+        ahead_m = self.fill.ahead_m(track, release.cut_id, now_s)
+        if free_m is None or ahead_m is None:
             return None
-        fill = self.fill.estimate(track, now_s)
+        status = self.fill.estimate(track, now_s).status
         length_m = release.wagon_count * self._config.track.wagon_length_m
-        return self._emptied_m(track, free_m, fill.free_length_m - free_m, length_m, fill.status)
+        return self._emptied_m(track, free_m, ahead_m, length_m, status)
 
     def _spread_coupling(
         self, plan: CutPlan, samples: SampleSet, run: EnsembleRun, offsets: FloatArray

@@ -116,8 +116,14 @@ def batches(draw) -> dict[str, object]:
 
 
 def coerced(name: str, value: object) -> object:
-    """What the node stores for an accepted value: an int given for a double is the double."""
+    """What the node stores for an accepted value: an int given for a double is the double,
+    and a string ends at its first NUL (rcl's strings are C strings: the node is given only
+    what comes before it)."""
     spec = TABLE[name]
+    if isinstance(value, str):
+        return value.split("\x00", 1)[0]
+    if spec.kind == "str[]" and isinstance(value, list | tuple):
+        return [v.split("\x00", 1)[0] if isinstance(v, str) else v for v in value]
     if spec.kind == "float" and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if spec.kind == "float[]" and all(isinstance(v, int) for v in value):
@@ -320,12 +326,16 @@ class NodeMachine(RuleBasedStateMachine):
         now = time.monotonic()
         return [c for c in sorted(self.yard.received) if now - self.yard.released_at[c] < 20.0]
 
-    @precondition(lambda self: bool(self.rolling()))
-    @rule(data=st.data())
-    def reroute(self, data) -> None:
+    # The draws of a rule never depend on the node (which cuts it has answered, how long
+    # ago): hypothesis replays a test case and must draw the same data; a pick by index
+    # among what there is keeps them fixed, and the rule does nothing when there is none.
+    @rule(pick=st.integers(0, 1_000))
+    def reroute(self, pick: int) -> None:
         """A cut still on its way, sent to another track."""
-        self.yard.release(reroute=data.draw(st.sampled_from(self.rolling())))
-        FIGURES["reroutes"] += 1
+        rolling = self.rolling()
+        if rolling:
+            self.yard.release(reroute=rolling[pick % len(rolling)])
+            FIGURES["reroutes"] += 1
 
     @rule(
         track=st.one_of(st.sampled_from(TRACKS), st.sampled_from(["", "99"])),
@@ -338,17 +348,14 @@ class NodeMachine(RuleBasedStateMachine):
         self.yard.client.spin_for(0.05)
         FIGURES["reports"] += 1
 
-    @precondition(lambda self: bool(self.yard.received))
-    @rule(speed=st.floats(0.0, 8.0), data=st.data())
-    def measurement(self, speed: float, data) -> None:
-        cut = data.draw(st.sampled_from(sorted(self.yard.received)[-5:]))
+    @rule(speed=st.floats(0.0, 8.0), pick=st.integers(0, 4), radar=st.integers(1, 3))
+    def measurement(self, speed: float, pick: int, radar: int) -> None:
+        latest = sorted(self.yard.received)[-5:]
+        if not latest:
+            return
+        cut = latest[pick % len(latest)]
         self.yard.client.measure_pub.publish(
-            to_message(
-                Measurement(
-                    time.time(), cut, f"radar_{data.draw(st.integers(1, 3))}", 130.0, speed
-                ),
-                MESSAGES,
-            )
+            to_message(Measurement(time.time(), cut, f"radar_{radar}", 130.0, speed), MESSAGES)
         )
         self.yard.client.spin_for(0.2)
 

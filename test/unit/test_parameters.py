@@ -158,6 +158,8 @@ def test_status_bits_equal_the_message_constants() -> None:
         ("wind.window_s", -1.0, "[1, 3600] s"),
         ("calibration.summer.empty_resistance_mean_permille", 0.0019, "given as a ratio"),
         ("calibration.seasons", "winter", "a list of strings"),
+        ("calibration.seasons", ["sum\x00mer"], "without NUL characters"),
+        ("calibration.summer.calibration_id", "cal\x00b", "without NUL characters"),
         ("autostart", 1, "true or false"),
     ],
 )

@@ -386,6 +386,10 @@ def test_a_cut_on_its_way_does_not_find_itself_on_its_track() -> None:
     assert fill.free_ahead_m("1", "C1", T0 + 50.0) == pytest.approx(60.0)
     assert fill.estimate("1", T0 + 150.0).free_length_m == pytest.approx(20.0)
     assert fill.free_ahead_m("1", "C1", T0 + 150.0) == pytest.approx(60.0)
+    fill.expect("1", "C2", 14.0, T0 + 200.0)
+    assert fill.ahead_m("1", "C2", T0 + 150.0) == 0.0  # C1 stands by then
+    assert fill.ahead_m("1", "C2", T0 + 50.0) == pytest.approx(40.0)
+    assert fill.ahead_m("1", "C3", T0 + 50.0) is None
 
 
 def test_a_contradicted_estimate_changes_the_windows_not_the_band() -> None:
