@@ -11,6 +11,7 @@ Times therefore increase along the route and agree with ``arrival_probability``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -52,6 +53,8 @@ from hump_predictor.uncertainty.wind_process import OrnsteinUhlenbeck, WindProce
 DEFAULT_CHUNK = 16_384  # samples integrated together; bounds memory for large ensembles
 WIND_STREAM = 0x57494E44  # seed suffix of the wind process's draws ("WIND")
 IMAN_CONOVER_ROUNDS = 4
+RANK_THREADS = 2  # threads that rank the columns of a large ensemble (this machine: 2 cores)
+THREADED_RANK_SAMPLES = 50_000  # ... at this many samples or more (measured: below, no gain)
 MAX_SAMPLES = 10_000_000
 
 # Field -> (unit, low, high) that every draw must respect.
@@ -552,9 +555,12 @@ def _ranked(inputs: SampleSet, output: FloatArray) -> tuple[dict[str, FloatArray
 def ranks(values: FloatArray, ordered: FloatArray | None = None) -> FloatArray:
     """Ranks of each column, ties averaged: ``scipy.stats.rankdata(values, axis=0)``.
 
-    All columns are argsorted in one call (laid out as rows, so each sort runs on
-    contiguous memory); a column without ties takes its ranks straight from its order,
-    one with ties gives each run of equal values the mean of its ranks.
+    Each column is laid out as a row (so its sort runs on contiguous memory) and ranked on
+    its own: a column without ties takes its ranks straight from its order, one with ties
+    gives each run of equal values the mean of its ranks.  Columns of at least
+    :data:`THREADED_RANK_SAMPLES` values are ranked on :data:`RANK_THREADS` threads (numpy's
+    sort releases the GIL; benchmarks/mc_speed.py measures the gain); each column's ranks
+    do not depend on which thread ranks it.
 
     Parameters
     ----------
@@ -570,17 +576,20 @@ def ranks(values: FloatArray, ordered: FloatArray | None = None) -> FloatArray:
     """
     rows = np.ascontiguousarray(np.asarray(values, dtype=float).T)
     n = rows.shape[1]
-    order = rows.argsort(axis=1)
     out = np.empty_like(rows)
     steps = np.arange(1.0, n + 1.0)
-    new = np.ones(n, dtype=bool)  # whether each sorted entry starts a run of equal values
-    for i, (row, index, dest) in enumerate(zip(rows, order, out, strict=True)):
+
+    def rank(i: int) -> None:
+        row, dest = rows[i], out[i]
+        index = row.argsort()
         values_sorted = row[index]
         if ordered is not None:
             ordered[i] = values_sorted
         if n and np.isnan(values_sorted[-1]):  # NaN sorts last
             dest[:] = np.nan
-            continue
+            return
+        new = np.empty(n, dtype=bool)  # whether each sorted entry starts a run of equal values
+        new[:1] = True
         np.not_equal(values_sorted[1:], values_sorted[:-1], out=new[1:])
         if new.all():
             dest[index] = steps
@@ -588,4 +597,11 @@ def ranks(values: FloatArray, ordered: FloatArray | None = None) -> FloatArray:
             starts = np.flatnonzero(new)
             ends = np.append(starts[1:], n)
             dest[index] = np.repeat((starts + 1 + ends) / 2, ends - starts)
+
+    if n >= THREADED_RANK_SAMPLES and rows.shape[0] > 1:
+        with ThreadPoolExecutor(RANK_THREADS) as pool:
+            list(pool.map(rank, range(rows.shape[0])))  # list(): re-raises a thread's error
+    else:
+        for i in range(rows.shape[0]):
+            rank(i)
     return out.T

@@ -4,6 +4,9 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+from unittest import mock
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -13,6 +16,7 @@ from helpers.profiles import examples
 from hump_predictor.physics.dynamics import EnsembleRun
 from hump_predictor.physics.inputs import SampleSet
 from hump_predictor.physics.profile import Profile
+from hump_predictor.uncertainty import ensemble
 from hump_predictor.uncertainty.ensemble import rank_correlations, ranks, summarise
 
 
@@ -48,6 +52,32 @@ def test_ranks_equal_scipy_rankdata(n: int, k: int, stalled: float, seed: int) -
     """Exactly scipy's average ranks, column by column, +inf and ties included."""
     values = _columns(np.random.default_rng(seed), n, k, stalled)
     np.testing.assert_array_equal(ranks(values), rankdata(values, axis=0))
+
+
+@settings(max_examples=examples(40), deadline=None)
+@given(st.integers(1, 300), st.integers(1, 5), st.floats(0.0, 1.0), st.integers(0, 2**32 - 1))
+def test_ranks_on_threads_equal_scipy_and_fill_the_sorted_rows(
+    n: int, k: int, stalled: float, seed: int
+) -> None:
+    """The threaded path (a large ensemble's) gives scipy's ranks and each column sorted (NaN
+    last, a column with a NaN ranked NaN), and it is the path taken."""
+    values = _columns(np.random.default_rng(seed), n, k, stalled)
+    values[n // 2, -1] = np.nan if seed % 2 else values[n // 2, -1]
+    pools: list[int] = []
+
+    def pool(threads: int) -> ThreadPoolExecutor:
+        pools.append(threads)
+        return ThreadPoolExecutor(threads)
+
+    ordered = np.empty((k + 1, n))
+    with (
+        mock.patch.object(ensemble, "THREADED_RANK_SAMPLES", 1),
+        mock.patch.object(ensemble, "ThreadPoolExecutor", pool),
+    ):
+        got = ranks(values, ordered)
+    np.testing.assert_array_equal(got, rankdata(values, axis=0))
+    np.testing.assert_array_equal(ordered, np.sort(values, axis=0).T)
+    assert pools == [ensemble.RANK_THREADS]
 
 
 def test_a_column_with_nan_ranks_nan_as_scipy() -> None:
