@@ -12,10 +12,19 @@ from typing import Any
 import numba
 import numpy as np
 
+from hump_predictor.physics.grading import (
+    REFINE_BACKWARD_SCALE,
+    REFINE_MAX_PIECES,
+    REFINE_PER_SCALE,
+)
+
 # no fast-math: no reassociation or fused multiply-add, so the numpy path's float32 results
 JIT = numba.njit(cache=True, fastmath=False, error_model="numpy", nogil=True)
 F32 = np.float32
 ZERO, HALF, ONE, TWO, THREE = F32(0.0), F32(0.5), F32(1.0), F32(2.0), F32(3.0)
+REFINE, MAX_PIECES = F32(REFINE_PER_SCALE), F32(REFINE_MAX_PIECES)
+BACKWARD = F32(REFINE_BACKWARD_SCALE)
+FROM_REST_LEVEL = int(np.log2(REFINE_MAX_PIECES))  # backward._FROM_REST_LEVEL
 
 
 @JIT
@@ -79,6 +88,27 @@ def forward_step(
 
 
 @JIT
+def refined(x: Any, y: Any, a1: Any, h: Any, a: Any, d: Any, u: Any) -> Any:
+    # backward._refined of one sample: y, the step of h back from x, redone in pieces
+    if not BACKWARD * (y - x) > x:
+        return y
+    level = FROM_REST_LEVEL  # dynamics._levels(y, x), the finest from rest
+    if x > ZERO:
+        need = np.ceil(REFINE * (y - x) / x)
+        pieces = TWO if need < TWO else (MAX_PIECES if need > MAX_PIECES else need)
+        level = 1
+        while F32(2**level) < pieces:
+            level += 1
+    z = x
+    for i in range(level + 1):
+        hs = F32(h * 0.5 ** (level - max(i - 1, 0)))
+        a_now = a1 if i == 0 else accel(z, a, d, u)
+        w2 = rk4(z, a_now, hs, TWO * hs, hs / THREE, a, d, u)
+        z = ZERO if w2 < ZERO else w2
+    return z
+
+
+@JIT
 def backward(
     w0: Any, nodes: Any, section: Any, a_rows: Any, d: Any, winds: Any, wind_col: Any
 ) -> Any:
@@ -92,7 +122,8 @@ def backward(
             r = np.sqrt(x) - u_row[i]
             a1 = a_row[i] - d[i] * r * abs(r)
             y = rk4(x, a1, hf, h2, h3, a_row[i], d[i], u_row[i])
-            w[i] = ZERO if y < ZERO else y
+            y = ZERO if y < ZERO else y
+            w[i] = refined(x, y, a1, h, a_row[i], d[i], u_row[i])
     return w
 
 
@@ -123,6 +154,7 @@ def backward_own_ends(
                 r = np.sqrt(x) - u[i]
                 a1 = a_row[i] - d[i] * r * abs(r)
                 y = rk4(x, a1, dh, TWO * dh, dh / THREE, a_row[i], d[i], u[i])
-                x = ZERO if y < ZERO else y
+                y = ZERO if y < ZERO else y
+                x = refined(x, y, a1, dh, a_row[i], d[i], u[i])
             w[i] = x
     return w

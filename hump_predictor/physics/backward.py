@@ -27,14 +27,18 @@ from hump_predictor.physics.dynamics import (
     DEFAULT_STEP_M,
     STATE_DTYPE,
     Coefficients,
+    _levels,
     _rk4,
     acceleration,
     distance_grid,
 )
+from hump_predictor.physics.grading import REFINE_BACKWARD_SCALE, REFINE_MAX_PIECES
 from hump_predictor.physics.profile import Profile
 
 # Pieces towards the target end, as the engine grades the start of a run: h/2, ..., h/16.
 _END_GRADING = (2, 4, 8, 16)
+# A refined step from rest (w = 0 at its later end) is as fine as the engine refines at all.
+_FROM_REST_LEVEL = int(np.log2(REFINE_MAX_PIECES))
 
 
 def backward_grid(
@@ -173,7 +177,9 @@ def integrate_backward(
             h = float(nodes[j] - nodes[j + 1])  # negative: from node j + 1 back to node j
             a_sec, wind = a_rows[section[j]], winds[wind_col[j]]
             a1 = acceleration(np.sqrt(w), a_sec, drag, wind)
-            w = np.maximum(_rk4(w, a1, h, a_sec, drag, wind), floor)
+            w = _refined(
+                w, np.maximum(_rk4(w, a1, h, a_sec, drag, wind), floor), a1, h, a_sec, drag, wind
+            )
     speed: FloatArray = np.sqrt(w.astype(np.float64)).reshape(shape)
     return speed
 
@@ -244,11 +250,56 @@ def _integrate_to_own_ends(
                 dh = h * state_dtype(share)
                 a1 = acceleration(np.sqrt(w), a_sec, drag, winds)
                 step = np.maximum(_rk4(w, a1, dh, a_sec, drag, winds), floor)
+                step = _refined(w, step, a1, dh, a_sec, drag, winds, joined)
                 w = step if everyone else np.where(joined, step, w)
     speed: FloatArray = np.sqrt(w.astype(np.float64)).reshape(
         target.shape if target.ndim == 2 else (n,)
     )
     return speed
+
+
+def _refined(
+    w: StateArray,
+    w_step: StateArray,
+    a1: StateArray,
+    h: float | np.floating | StateArray,
+    a_static: StateArray,
+    drag: StateArray,
+    wind: StateArray,
+    joined: NDArray[np.bool_] | None = None,
+) -> StateArray:
+    """``w_step``, the backward step of ``h`` [m] (< 0) from ``w`` [m^2/s^2], redone in
+    graded pieces for the samples that crawl in it, as the forward engine refines them.
+
+    Forwards, such a cut's w falls from ``w_step`` to ``w`` over the step, fast against
+    ``w`` (``REFINE_BACKWARD_SCALE * (w_step - w) > w``: sqrt(w) is not smooth near 0); it is
+    redone from the step's later end in the forward engine's pieces, reversed: h/2**L,
+    h/2**L, h/2**(L-1), ..., h/2, with L from
+    :func:`~hump_predictor.physics.dynamics._levels` (the finest where w = 0 at the later
+    end: a cut that just gets there), w clipped at 0 after each.  ``a1`` is
+    the acceleration at ``w`` [m/s^2]; ``a_static`` [m/s^2], ``drag`` [1/m], ``wind`` [m/s]
+    and ``joined`` (the samples in the run; default all) shape (m,); ``h`` a scalar or
+    shape (m,).  Returns w at the step's earlier end, shape (m,).
+    """
+    crawling = REFINE_BACKWARD_SCALE * (w_step - w) > w
+    if joined is not None:
+        crawling &= joined
+    idx = np.flatnonzero(crawling)
+    if not idx.size:
+        return w_step
+    levels = _levels(w_step[idx], w[idx])
+    levels[w[idx] <= 0.0] = _FROM_REST_LEVEL  # from w = 0: sqrt(w) least smooth
+    h_idx = np.broadcast_to(np.asarray(h), w.shape)[idx].astype(np.float64)
+    x, a_i, d_i, u_i = w[idx], a_static[idx], drag[idx], wind[idx]
+    first, floor = a1[idx], np.zeros_like(w[idx])
+    for i in range(int(levels.max()) + 1):
+        active = levels >= i  # L + 1 pieces
+        hs = (h_idx * 0.5 ** (levels - max(i - 1, 0))).astype(w.dtype)
+        a_now = first if i == 0 else acceleration(np.sqrt(x), a_i, d_i, u_i)
+        x = np.where(active, np.maximum(_rk4(x, a_now, hs, a_i, d_i, u_i), floor), x)
+    out = w_step.copy()
+    out[idx] = x
+    return out
 
 
 def _section_rows(coef: Coefficients, q: int, state_dtype: type[np.floating]) -> StateArray:

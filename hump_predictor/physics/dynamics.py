@@ -38,6 +38,7 @@ import numpy as np
 from hump_predictor.checks import InputError, in_range
 from hump_predictor.physics import kernels
 from hump_predictor.physics.arrays import BoolArray, FloatArray, IndexArray, StateArray
+from hump_predictor.physics.grading import REFINE_MAX_PIECES, REFINE_PER_SCALE
 from hump_predictor.physics.inputs import MAX_SPEED_MPS, ModelLevel, SampleSet
 from hump_predictor.physics.profile import Profile
 
@@ -47,14 +48,6 @@ DEFAULT_STEP_M = 20.0
 # ufuncs run 1.5-3x faster on float32.  Times are summed in float64.  A fine-step
 # reference needs float64: over 1,000+ steps float32 rounding accumulates to ~1e-4 m/s.
 STATE_DTYPE = np.float32
-# A slowing cut's step is refined as finely as REFINE_PER_SCALE equal pieces per distance
-# over which its w = v^2 would fall to zero at the step's mean rate (at most
-# REFINE_MAX_PIECES), in pieces that halve towards the step's end: near a stop the drag
-# term is not smooth in w, and v = sqrt(w) amplifies the errors of w.  Measured over
-# 10,000-sample ensembles on the default yard (benchmark): <= 5e-5 m/s for cuts moving at
-# >= 0.3 m/s; <= 4e-4 m/s for slower crawlers.
-REFINE_PER_SCALE = 2.0
-REFINE_MAX_PIECES = 16
 DEFAULT_DT_S = 0.01
 DEFAULT_MAX_TIME_S = 3600.0
 # The first steps after release are graded, h_max / 2**k, so the drag term,

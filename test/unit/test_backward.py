@@ -239,3 +239,31 @@ def test_each_sample_ending_at_its_own_coupling_point(target_mps: float) -> None
             1.5,
             end_offsets_m=np.full(offsets.size, start - plan.coupling_chainage_m - 1.0),
         )
+
+
+def test_a_cut_that_crawls_within_a_step_meets_the_converged_reference(monkeypatch) -> None:
+    """An adverse section the cuts climb nearly to a stop, then a falling one: the limit
+    that just reaches the end is the speed that just gets over the climb (w = 0 at its top),
+    and sqrt(w) is not smooth there.  Where, forwards, w falls to a fraction of itself in a
+    step (or to 0), the backward step is refined as the forward engine's, and every limit of
+    a sample moving at >= 0.3 m/s is within the issue's 1e-4 m/s of a float64 run at 0.25 m.
+    Without the refinement it is 2e-3 (the test can fail)."""
+    from hump_predictor.physics import backward
+
+    profile = Profile.from_arrays([40.0, 40.0, 60.0], [0.0, -12.0, 8.0], ["s", "e"], [10.0, 140.0])
+    samples = _samples(4_000, seed=11)
+    coef = coefficients(profile, samples, ModelLevel.WIND, G)
+    target = np.broadcast_to(np.array([[1.5], [0.0]]), (2, samples.size))
+
+    def worst() -> float:
+        engine = integrate_backward(profile, coef, 10.0, 140.0, target, step_m=20.0)
+        reference = integrate_backward(
+            profile, coef, 10.0, 140.0, target, step_m=0.25, state_dtype=np.float64
+        )
+        moving = reference >= 0.3
+        assert moving.sum() > 1_000
+        return float(np.max(np.abs(engine - reference)[moving]))
+
+    assert worst() <= 1e-4
+    monkeypatch.setattr(backward, "REFINE_BACKWARD_SCALE", 0.0)  # never refine
+    assert worst() > 1e-4
