@@ -13,7 +13,7 @@ import numba
 import numpy as np
 
 from hump_predictor.physics.grading import (
-    REFINE_BACKWARD_SCALE,
+    REFINE_BACKWARD_RATIO,
     REFINE_MAX_PIECES,
     REFINE_PER_SCALE,
 )
@@ -23,7 +23,7 @@ JIT = numba.njit(cache=True, fastmath=False, error_model="numpy", nogil=True)
 F32 = np.float32
 ZERO, HALF, ONE, TWO, THREE = F32(0.0), F32(0.5), F32(1.0), F32(2.0), F32(3.0)
 REFINE, MAX_PIECES = F32(REFINE_PER_SCALE), F32(REFINE_MAX_PIECES)
-BACKWARD = F32(REFINE_BACKWARD_SCALE)
+BACKWARD = F32(REFINE_BACKWARD_RATIO)
 FROM_REST_LEVEL = int(np.log2(REFINE_MAX_PIECES))  # backward._FROM_REST_LEVEL
 
 
@@ -90,7 +90,7 @@ def forward_step(
 @JIT
 def refined(x: Any, y: Any, a1: Any, h: Any, a: Any, d: Any, u: Any) -> Any:
     # backward._refined of one sample: y, the step of h back from x, redone in pieces
-    if not BACKWARD * (y - x) > x:
+    if not y > BACKWARD * x:
         return y
     level = FROM_REST_LEVEL  # dynamics._levels(y, x), the finest from rest
     if x > ZERO:

@@ -32,7 +32,7 @@ from hump_predictor.physics.dynamics import (
     acceleration,
     distance_grid,
 )
-from hump_predictor.physics.grading import REFINE_BACKWARD_SCALE, REFINE_MAX_PIECES
+from hump_predictor.physics.grading import REFINE_BACKWARD_RATIO, REFINE_MAX_PIECES
 from hump_predictor.physics.profile import Profile
 
 # Pieces towards the target end, as the engine grades the start of a run: h/2, ..., h/16.
@@ -272,7 +272,7 @@ def _refined(
     graded pieces for the samples that crawl in it, as the forward engine refines them.
 
     Forwards, such a cut's w falls from ``w_step`` to ``w`` over the step, fast against
-    ``w`` (``REFINE_BACKWARD_SCALE * (w_step - w) > w``: sqrt(w) is not smooth near 0); it is
+    ``w`` (``w_step > REFINE_BACKWARD_RATIO * w``: sqrt(w) is not smooth near 0); it is
     redone from the step's later end in the forward engine's pieces, reversed: h/2**L,
     h/2**L, h/2**(L-1), ..., h/2, with L from
     :func:`~hump_predictor.physics.dynamics._levels` (the finest where w = 0 at the later
@@ -281,7 +281,7 @@ def _refined(
     and ``joined`` (the samples in the run; default all) shape (m,); ``h`` a scalar or
     shape (m,).  Returns w at the step's earlier end, shape (m,).
     """
-    crawling = REFINE_BACKWARD_SCALE * (w_step - w) > w
+    crawling = w_step > REFINE_BACKWARD_RATIO * w
     if joined is not None:
         crawling &= joined
     idx = np.flatnonzero(crawling)
@@ -297,9 +297,8 @@ def _refined(
         hs = (h_idx * 0.5 ** (levels - max(i - 1, 0))).astype(w.dtype)
         a_now = first if i == 0 else acceleration(np.sqrt(x), a_i, d_i, u_i)
         x = np.where(active, np.maximum(_rk4(x, a_now, hs, a_i, d_i, u_i), floor), x)
-    out = w_step.copy()
-    out[idx] = x
-    return out
+    w_step[idx] = x  # w_step is the caller's own new array
+    return w_step
 
 
 def _section_rows(coef: Coefficients, q: int, state_dtype: type[np.floating]) -> StateArray:

@@ -13,9 +13,10 @@ Units: w = v^2 [m^2/s^2]; the constants are dimensionless.
 # >= 0.3 m/s; <= 4e-4 m/s for slower crawlers.
 REFINE_PER_SCALE = 2.0
 REFINE_MAX_PIECES = 16
-# The backward integration (physics.backward) refines a step where, forwards, w falls by more
-# than 1 / REFINE_BACKWARD_SCALE times its value at the step's end, in the same pieces, and
-# a step from rest (w = 0 at its end) at the finest level: 0.5 refines 0.7 % of the advice's
+# The backward integration (physics.backward) refines a step where, forwards, w falls to less
+# than 1 / REFINE_BACKWARD_RATIO of itself (w at the step's start > REFINE_BACKWARD_RATIO
+# times w at its end: one multiply and one compare a sample), in the same pieces, and a step
+# from rest (w = 0 at its end) at the finest level: 3 refines 0.7 % of the advice's
 # sample-steps and brings its window limits with the fallback wind from 8e-4 to 3e-5 m/s of
-# the converged reference (2.0, the forward rule, refines 4.6 % for the same accuracy).
-REFINE_BACKWARD_SCALE = 0.5
+# the converged reference (the forward rule, 1.5, refines 4.6 % for the same accuracy).
+REFINE_BACKWARD_RATIO = 3.0

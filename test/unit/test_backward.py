@@ -265,5 +265,5 @@ def test_a_cut_that_crawls_within_a_step_meets_the_converged_reference(monkeypat
         return float(np.max(np.abs(engine - reference)[moving]))
 
     assert worst() <= 1e-4
-    monkeypatch.setattr(backward, "REFINE_BACKWARD_SCALE", 0.0)  # never refine
+    monkeypatch.setattr(backward, "_refined", lambda w, w_step, *args: w_step)  # none
     assert worst() > 1e-4
