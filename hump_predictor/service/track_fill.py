@@ -283,23 +283,28 @@ class TrackFill:
         that are predicted to couple before it, and without the cut itself where the
         estimate already counts it as standing (past its P50 time, or confirmed, while a
         reading still updates it).  None when the cut is not expected there."""
-        own = self._tracks[track].arrivals.get(cut_id)
-        ahead = self.ahead_m(track, cut_id, now_s)
-        if own is None or ahead is None:
+        state = self._tracks[track]
+        own = state.arrivals.get(cut_id)
+        if own is None:
             return None
         itself = own.length_m if own.at_s <= now_s else 0.0
+        ahead = self._ahead_m(state, cut_id, own, now_s)
         return max(self.estimate(track, now_s).free_length_m + itself - ahead, 0.0)
 
     def ahead_m(self, track: str, cut_id: str, now_s: float) -> float | None:
         """The length [m] of the cuts still on their way to ``track`` as of ``now_s`` [s
         since the epoch] that are predicted to couple before ``cut_id``; None when that cut
         is not expected there."""
-        own = self._tracks[track].arrivals.get(cut_id)
-        if own is None:
-            return None
+        state = self._tracks[track]
+        own = state.arrivals.get(cut_id)
+        return None if own is None else self._ahead_m(state, cut_id, own, now_s)
+
+    @staticmethod
+    def _ahead_m(state: _Track, cut_id: str, own: _Arrival, now_s: float) -> float:
+        """:meth:`ahead_m` of the cut ``cut_id`` expected as ``own`` on ``state``'s track."""
         return sum(
             a.length_m
-            for k, a in self._tracks[track].arrivals.items()
+            for k, a in state.arrivals.items()
             if k != cut_id and now_s < a.at_s < own.at_s
         )
 
