@@ -490,7 +490,8 @@ class Predictor:
         the track: about that point moved by ``shift_m`` [m] (a re-planned coupling point),
         the coupling error's draw (:class:`~hump_predictor.service.coupling.CouplingError`),
         or, in the share of samples where the cut ahead on the track stops short, that
-        cut's rear (:meth:`TrackFill.shortfall_ahead_m`), unless the yard has closed its
+        cut's rear (:meth:`TrackFill.shortfall_ahead_m`, from the point it was measured
+        from: :meth:`TrackFill.chain_frame_m`), unless the yard has closed its
         gap by ``due_s`` [s since the epoch], when the cut is due to couple.  With
         ``emptied_m`` [m], the coupling chainage on the track pulled out since its last
         report (:meth:`_emptied_m`), a share :data:`EMPTIED_SHARE` of the samples couple
@@ -517,7 +518,11 @@ class Predictor:
         if ahead is not None and ahead.size and np.any(ahead < 0.0):
             short = ahead[rng.integers(0, ahead.size, n)]
             chained = short < 0.0
-            offsets = np.where(chained, np.clip(short + offsets, low_m, high_m), offsets)
+            # the cut ahead's shortfall is measured from its own coupling point: a report
+            # since its release moves this plan, not where that cut stops
+            frame_m = self.fill.chain_frame_m(plan.route.track, cut_id)
+            moved_m = frame_m - coupling_m - shift_m if math.isfinite(frame_m) else 0.0
+            offsets = np.where(chained, np.clip(moved_m + short + offsets, low_m, high_m), offsets)
         if emptied_m is not None:  # drawn last: the other draws stay as they were
             emptied = rng.random(n) < EMPTIED_SHARE
             moved_m = emptied_m - coupling_m - shift_m  # the emptied point from the plan's
@@ -604,6 +609,7 @@ class Predictor:
             release.stamp_s + _coupling_time_s(envelope),
             _shortfall_m(kept.run, kept.plan, kept.chain_m) if kept is not None else None,
             release.stamp_s + _stand_time_s(kept.run) if kept is not None else None,
+            float(kept.run.chainage_m[-1]) if kept is not None else math.nan,
         )
 
     # -- track occupancy -------------------------------------------------------------------
@@ -777,6 +783,7 @@ class Predictor:
             m.cut_id,
             _shortfall_m(run, kept.plan, chain_m),
             record.release.stamp_s + _stand_time_s(run),
+            float(run.chainage_m[-1]),
         )
         return envelope, posterior
 

@@ -83,6 +83,8 @@ class _Arrival:
     # when the yard closes that gap (and the gap of a short cut it coupled onto) [s since
     # the epoch]: a cut coupling later finds it pushed onto the standing wagons
     short_until_s: float = math.inf
+    # the coupling chainage the shortfall is measured from [m]; NaN: not known
+    coupling_m: float = math.nan
 
 
 @dataclass
@@ -185,18 +187,21 @@ class TrackFill:
         coupling_s: float,
         shortfall_m: FloatArray | None = None,
         stand_by_s: float | None = None,
+        coupling_m: float = math.nan,
     ) -> None:
         """A cut is predicted to couple on ``track`` at ``coupling_s`` [s since the epoch].
 
         ``length_m`` is its length [m]; ``shortfall_m`` where its samples stop short of its
-        coupling point [m] (see :meth:`set_shortfall`); ``stand_by_s`` when it stands in
-        nearly all its samples [s since the epoch] (default ``coupling_s``).  A cut already
-        expected elsewhere (re-routed) is moved to this track.
+        coupling point, ``coupling_m`` [m] (see :meth:`set_shortfall`); ``stand_by_s`` when
+        it stands in nearly all its samples [s since the epoch] (default ``coupling_s``).  A
+        cut already expected elsewhere (re-routed) is moved to this track.
         """
         self.forget(cut_id)
         state = self._tracks[track]
         stand_by = coupling_s if stand_by_s is None else max(stand_by_s, coupling_s)
-        state.arrivals[cut_id] = _Arrival(length_m, coupling_s, stand_by, shortfall_m)
+        state.arrivals[cut_id] = _Arrival(
+            length_m, coupling_s, stand_by, shortfall_m, coupling_m=coupling_m
+        )
         self._close_gaps(track, cut_id)
         if len(state.arrivals) > MAX_ARRIVALS:
             oldest = min(state.arrivals, key=lambda k: state.arrivals[k].at_s)
@@ -214,17 +219,24 @@ class TrackFill:
                 arrival.shortfall_m = None
 
     def set_shortfall(
-        self, cut_id: str, shortfall_m: FloatArray | None, stand_by_s: float | None = None
+        self,
+        cut_id: str,
+        shortfall_m: FloatArray | None,
+        stand_by_s: float | None = None,
+        coupling_m: float | None = None,
     ) -> None:
         """Where an expected cut's samples stop short of its coupling point [m]: negative
         for those that stop short on its track (its rear is that much nearer, and the next
         cut couples there), 0 for those that couple; shape (k,), an updated ensemble's.
         ``stand_by_s``, when given, is when it stands in nearly all its samples [s since the
-        epoch], from the same ensemble."""
+        epoch], from the same ensemble; ``coupling_m``, when given, the coupling chainage
+        [m] the shortfall is measured from (a re-planned one)."""
         for state in self._tracks.values():
             arrival = state.arrivals.get(cut_id)
             if arrival is not None:
                 arrival.shortfall_m = shortfall_m
+                if coupling_m is not None:
+                    arrival.coupling_m = coupling_m
                 if stand_by_s is not None:
                     arrival.stand_by_s = max(stand_by_s, arrival.at_s)
         for track, state in self._tracks.items():
@@ -254,6 +266,14 @@ class TrackFill:
         if ahead is None or at_s >= ahead[1].short_until_s:
             return None
         return ahead[1].shortfall_m
+
+    def chain_frame_m(self, track: str, cut_id: str) -> float:
+        """Where ``cut_id`` couples on ``track`` when the last cut it couples onto
+        (:meth:`cut_ahead`) couples at the point its shortfall is measured from [m]: that
+        point less the cut's length.  A shortfall sample adds to this chainage, whatever
+        report has come since.  NaN when not known (no cut ahead, or no point recorded)."""
+        ahead = self._ahead(track, cut_id)
+        return ahead[1].coupling_m - ahead[1].length_m if ahead is not None else math.nan
 
     def cut_ahead(self, track: str, cut_id: str) -> str | None:
         """The last cut ``cut_id`` couples onto on ``track``: the latest expected before it

@@ -234,3 +234,37 @@ def test_a_coupling_error_the_chain_drew_already_is_not_kept_twice() -> None:
         assert p.on_measurement(m2, T0 + 220.0).rejected is None
         kept.append(p.coupling.readings)
     assert kept == [0, 2]
+
+
+def _chained_coupling_m(report_free_m: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """C1 (slow) and C2 to track 3 with 600 m free, and between their releases, optionally,
+    a report of ``report_free_m`` that C1 is not in yet; returns where each of C2's samples
+    couples [m] and whether it couples on C1's rear."""
+    p = Predictor(track_config(), T0)
+    assert p.on_occupancy(Occupancy(T0 - 1.0, "3", 600.0, 4), T0 - 1.0) is None
+    assert p.on_release(release(1, T0, speed_mps=0.6), T0).envelope is not None
+    if report_free_m is not None:
+        assert p.on_occupancy(Occupancy(T0 + 10.0, "3", report_free_m, 5), T0 + 10.0) is None
+    assert p.on_release(release(2, T0 + 20.0), T0 + 20.0).envelope is not None
+    kept = p._ensembles["C2"]
+    chained = kept.chain_m < 0.0
+    offsets, _ = p._coupling_offsets(
+        kept.plan, kept.chain_m.size, (p._config.ensemble.seed, 2, 7), "C2"
+    )
+    return kept.plan.coupling_chainage_m + offsets, chained
+
+
+def test_a_report_between_two_releases_moves_the_next_plan_not_where_the_cut_ahead_stops() -> None:
+    """A report 30 m emptier than the estimate, before C1 stands, moves C2's planned coupling
+    point 30 m on; where C1 stops short it stays where C1's own samples put it.  So C2's
+    samples that couple on C1's rear do so at the same chainages with or without the report
+    (C1's shortfall is measured from C1's coupling point, not from C2's plan), and only the
+    others move by the report's 30 m."""
+    before, chained_before = _chained_coupling_m(None)
+    after, chained_after = _chained_coupling_m(630.0)
+    # a sample on C1's rear beyond C2's plan counts as chained only with a negative offset
+    chained, free = chained_before & chained_after, ~chained_before & ~chained_after
+    assert (chained | free).mean() > 0.99
+    assert 0.05 < chained.mean() < 0.95
+    np.testing.assert_allclose(after[chained], before[chained], atol=1e-6)
+    np.testing.assert_allclose(after[free], before[free] + 30.0, atol=1e-6)

@@ -414,3 +414,20 @@ def test_a_contradicted_estimate_changes_the_windows_not_the_band() -> None:
     assert consistent.advice.low_mps[-1] < consistent.advice.high_mps[-1]  # a window
     assert np.isnan(contradicted.advice.low_mps[-1])  # none that holds on the emptied track
     assert contradicted.status & Status.NO_FEASIBLE_EXIT_SPEED
+
+
+def test_the_chain_frame_is_the_cut_aheads_coupling_point_less_its_length() -> None:
+    """C2 couples where C1's shortfall is measured from less C1's length: C1's coupling
+    point as expected, then as a re-planned update sets it; NaN with no cut ahead or no
+    point recorded."""
+    fill = TrackFill({"1": 800.0}, 0.5, 900.0)
+    assert math.isnan(fill.chain_frame_m("1", "C2"))
+    fill.expect("1", "C1", 40.0, T0 + 100.0, shortfall_m=np.array([-30.0]), coupling_m=700.0)
+    fill.expect("1", "C2", 20.0, T0 + 200.0)
+    assert fill.chain_frame_m("1", "C2") == pytest.approx(660.0)
+    fill.set_shortfall("C1", np.array([-10.0]), coupling_m=650.0)
+    assert fill.chain_frame_m("1", "C2") == pytest.approx(610.0)
+    fill.set_shortfall("C1", np.array([-5.0]))  # no point given: it stays
+    assert fill.chain_frame_m("1", "C2") == pytest.approx(610.0)
+    fill.expect("1", "C3", 20.0, T0 + 300.0)  # after C2, which recorded no point
+    assert math.isnan(fill.chain_frame_m("1", "C3"))
