@@ -14,6 +14,7 @@ import numpy as np
 
 from hump_predictor.physics.grading import (
     REFINE_BACKWARD_RATIO,
+    REFINE_FROM_REST_LEVEL,
     REFINE_MAX_PIECES,
     REFINE_PER_SCALE,
 )
@@ -24,7 +25,6 @@ F32 = np.float32
 ZERO, HALF, ONE, TWO, THREE = F32(0.0), F32(0.5), F32(1.0), F32(2.0), F32(3.0)
 REFINE, MAX_PIECES = F32(REFINE_PER_SCALE), F32(REFINE_MAX_PIECES)
 BACKWARD = F32(REFINE_BACKWARD_RATIO)
-FROM_REST_LEVEL = int(np.log2(REFINE_MAX_PIECES))  # backward._FROM_REST_LEVEL
 
 
 @JIT
@@ -92,7 +92,7 @@ def refined(x: Any, y: Any, a1: Any, h: Any, a: Any, d: Any, u: Any) -> Any:
     # backward._refined of one sample: y, the step of h back from x, redone in pieces
     if not y > BACKWARD * x:
         return y
-    level = FROM_REST_LEVEL  # dynamics._levels(y, x), the finest from rest
+    level = REFINE_FROM_REST_LEVEL  # dynamics._levels(y, x), the finest from rest
     if x > ZERO:
         need = np.ceil(REFINE * (y - x) / x)
         pieces = TWO if need < TWO else (MAX_PIECES if need > MAX_PIECES else need)

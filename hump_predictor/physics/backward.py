@@ -32,13 +32,11 @@ from hump_predictor.physics.dynamics import (
     acceleration,
     distance_grid,
 )
-from hump_predictor.physics.grading import REFINE_BACKWARD_RATIO, REFINE_MAX_PIECES
+from hump_predictor.physics.grading import REFINE_BACKWARD_RATIO, REFINE_FROM_REST_LEVEL
 from hump_predictor.physics.profile import Profile
 
 # Pieces towards the target end, as the engine grades the start of a run: h/2, ..., h/16.
 _END_GRADING = (2, 4, 8, 16)
-# A refined step from rest (w = 0 at its later end) is as fine as the engine refines at all.
-_FROM_REST_LEVEL = int(np.log2(REFINE_MAX_PIECES))
 
 
 def backward_grid(
@@ -288,10 +286,10 @@ def _refined(
     if not idx.size:
         return w_step
     levels = _levels(w_step[idx], w[idx])
-    levels[w[idx] <= 0.0] = _FROM_REST_LEVEL  # from w = 0: sqrt(w) least smooth
+    levels[w[idx] <= 0.0] = REFINE_FROM_REST_LEVEL  # from w = 0: sqrt(w) least smooth
     h_idx = np.broadcast_to(np.asarray(h), w.shape)[idx].astype(np.float64)
     x, a_i, d_i, u_i = w[idx], a_static[idx], drag[idx], wind[idx]
-    first, floor = a1[idx], np.zeros_like(w[idx])
+    first, floor = a1[idx], np.zeros(idx.size, dtype=w.dtype)
     for i in range(int(levels.max()) + 1):
         active = levels >= i  # L + 1 pieces
         hs = (h_idx * 0.5 ** (levels - max(i - 1, 0))).astype(w.dtype)

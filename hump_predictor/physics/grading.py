@@ -5,6 +5,8 @@ compiled loops (:mod:`~hump_predictor.physics._loops`), which must agree bit for
 Units: w = v^2 [m^2/s^2]; the constants are dimensionless.
 """
 
+import math
+
 # A slowing cut's step is refined as finely as REFINE_PER_SCALE equal pieces per distance
 # over which its w = v^2 would fall to zero at the step's mean rate (at most
 # REFINE_MAX_PIECES), in pieces that halve towards the step's end: near a stop the drag
@@ -20,3 +22,5 @@ REFINE_MAX_PIECES = 16
 # sample-steps and brings its window limits with the fallback wind from 8e-4 to 3e-5 m/s of
 # the converged reference (the forward rule, 1.5, refines 4.6 % for the same accuracy).
 REFINE_BACKWARD_RATIO = 3.0
+# ... a step from rest at the finest level: 2**L = REFINE_MAX_PIECES pieces at its end.
+REFINE_FROM_REST_LEVEL = int(math.log2(REFINE_MAX_PIECES))
