@@ -538,7 +538,7 @@ class Predictor:
         now show them); ``plan`` itself when that point has not moved, or would lie before
         the reading or the route's last fixed point."""
         cfg = self._config
-        free_m = self.fill.free_ahead_m(release.destination_track, release.cut_id, m.stamp_s)
+        free_m = self.fill.free_ahead_m(release.destination_track, release.cut_id)
         if free_m is None:
             return plan
         new = plan_cut(
@@ -554,7 +554,7 @@ class Predictor:
         """:meth:`_emptied_m` for ``release``, on its way, as its track's fill stands at
         ``now_s`` [s since the epoch] (None when it is no longer expected there)."""
         track = release.destination_track
-        free_m = self.fill.free_ahead_m(track, release.cut_id, now_s)
+        free_m = self.fill.free_ahead_m(track, release.cut_id)
         ahead_m = self.fill.ahead_m(track, release.cut_id, now_s)
         if free_m is None or ahead_m is None:
             return None
@@ -610,6 +610,7 @@ class Predictor:
             _shortfall_m(kept.run, kept.plan, kept.chain_m) if kept is not None else None,
             release.stamp_s + _stand_time_s(kept.run) if kept is not None else None,
             float(kept.run.chainage_m[-1]) if kept is not None else math.nan,
+            release.stamp_s,
         )
 
     # -- track occupancy -------------------------------------------------------------------

@@ -20,6 +20,11 @@ rear where its samples stop short.  Counted twice, a cut standing short would pu
 cut's coupling point its gap too near, and that cut would couple farther and slower than
 its band said.
 
+Cuts reach a track in the order they were released: none overtakes another on the way (a
+faster one catches up and couples behind).  So the cut a cut couples onto, and the free
+length it finds, follow that order, not the predicted coupling times: a slow cut predicted
+to couple after a faster one released behind it is still ahead of it.
+
 A cut that stopped short does not stand there for ever: the yard closes the gap
 (``trim_after_s`` after it stood, the trimmer pushes it onto the standing wagons; counted
 from its P95 stand time).  A cut due to couple after that finds no gap.
@@ -85,6 +90,8 @@ class _Arrival:
     short_until_s: float = math.inf
     # the coupling chainage the shortfall is measured from [m]; NaN: not known
     coupling_m: float = math.nan
+    # the order cuts reach the track: release stamp [s since the epoch], then expectation
+    order: tuple[float, int] = (-math.inf, 0)
 
 
 @dataclass
@@ -129,6 +136,7 @@ class TrackFill:
         trim_after_s: float = math.inf,
     ) -> None:
         self._tracks = {name: _Track(length) for name, length in usable_length_m.items()}
+        self._expected = 0  # expectations so far: the order of cuts released together
         self.unknown_free_share = unknown_free_share
         self.stale_after_s = stale_after_s
         self.trim_after_s = trim_after_s
@@ -161,7 +169,7 @@ class TrackFill:
     @staticmethod
     def _shown(state: _Track, kept: dict[str, _Arrival], report: Occupancy) -> set[str]:
         """The cuts of ``kept`` (not yet sure to stand) that ``report`` shows all the same:
-        taken in their order of arrival, once predicted to stand (P50) by its stamp, while
+        taken in the order they reach the track, once predicted to stand (P50) by its stamp, while
         the report is fuller than the estimate without them by at least half a cut's
         length.  Each one shown takes its length off that excess, and its gap (where it
         stopped short) up to its samples' largest."""
@@ -169,7 +177,7 @@ class TrackFill:
         sure = sum(a.length_m for k, a in state.arrivals.items() if k not in kept)
         excess = state.report.free_length_m - state.folded_m - sure - report.free_length_m
         shown: set[str] = set()
-        for cut_id, arrival in sorted(kept.items(), key=lambda item: item[1].at_s):
+        for cut_id, arrival in sorted(kept.items(), key=lambda item: item[1].order):
             if arrival.at_s > report.stamp_s or excess < 0.5 * arrival.length_m:
                 break
             shown.add(cut_id)
@@ -188,19 +196,30 @@ class TrackFill:
         shortfall_m: FloatArray | None = None,
         stand_by_s: float | None = None,
         coupling_m: float = math.nan,
+        released_s: float | None = None,
     ) -> None:
         """A cut is predicted to couple on ``track`` at ``coupling_s`` [s since the epoch].
 
         ``length_m`` is its length [m]; ``shortfall_m`` where its samples stop short of its
         coupling point, ``coupling_m`` [m] (see :meth:`set_shortfall`); ``stand_by_s`` when
-        it stands in nearly all its samples [s since the epoch] (default ``coupling_s``).  A
-        cut already expected elsewhere (re-routed) is moved to this track.
+        it stands in nearly all its samples [s since the epoch] (default ``coupling_s``);
+        ``released_s`` its release stamp [s since the epoch], which orders the cuts on the
+        track (default: after every cut expected so far).  A cut already expected elsewhere
+        (re-routed) is moved to this track.
         """
         self.forget(cut_id)
         state = self._tracks[track]
         stand_by = coupling_s if stand_by_s is None else max(stand_by_s, coupling_s)
+        if released_s is None:
+            released_s = max((a.order[0] for a in state.arrivals.values()), default=-math.inf)
+        self._expected += 1
         state.arrivals[cut_id] = _Arrival(
-            length_m, coupling_s, stand_by, shortfall_m, coupling_m=coupling_m
+            length_m,
+            coupling_s,
+            stand_by,
+            shortfall_m,
+            coupling_m=coupling_m,
+            order=(released_s, self._expected),
         )
         self._close_gaps(track, cut_id)
         if len(state.arrivals) > MAX_ARRIVALS:
@@ -276,9 +295,9 @@ class TrackFill:
         return ahead[1].coupling_m - ahead[1].length_m if ahead is not None else math.nan
 
     def cut_ahead(self, track: str, cut_id: str) -> str | None:
-        """The last cut ``cut_id`` couples onto on ``track``: the latest expected before it
-        (since the last report, which shows the cuts that stood before it), or the latest of
-        all when ``cut_id`` is not expected yet; None when there is none."""
+        """The last cut ``cut_id`` couples onto on ``track``: the latest released before it
+        of those expected since the last report (which shows the cuts that stood before it),
+        or the latest of all when ``cut_id`` is not expected yet; None when there is none."""
         ahead = self._ahead(track, cut_id)
         return ahead[0] if ahead is not None else None
 
@@ -288,33 +307,32 @@ class TrackFill:
         ahead = [
             (k, a)
             for k, a in arrivals.items()
-            if k != cut_id and (own is None or a.at_s < own.at_s)
+            if k != cut_id and (own is None or a.order < own.order)
         ]
-        return max(ahead, key=lambda item: item[1].at_s) if ahead else None
+        return max(ahead, key=lambda item: item[1].order) if ahead else None
 
     def forget(self, cut_id: str) -> None:
         """Drop a cut's expected arrival (re-routed elsewhere)."""
         for state in self._tracks.values():
             state.arrivals.pop(cut_id, None)
 
-    def free_ahead_m(self, track: str, cut_id: str, now_s: float) -> float | None:
-        """The free length [m] ``cut_id``, on its way to ``track``, finds there as of
-        ``now_s`` [s since the epoch]: the estimate now, less the cuts still on their way
-        that are predicted to couple before it, and without the cut itself where the
-        estimate already counts it as standing (past its P50 time, or confirmed, while a
-        reading still updates it).  None when the cut is not expected there."""
+    def free_ahead_m(self, track: str, cut_id: str) -> float | None:
+        """The free length [m] ``cut_id``, on its way to ``track``, finds there: the last
+        report's (or the assumed one's), less every cut released before it that the report
+        does not show, standing or on its way, and never less the cut itself (which the
+        estimate counts as standing past its P50 time, while a reading still updates it).
+        None when the cut is not expected there."""
         state = self._tracks[track]
         own = state.arrivals.get(cut_id)
         if own is None:
             return None
-        itself = own.length_m if own.at_s <= now_s else 0.0
-        ahead = self._ahead_m(state, cut_id, own, now_s)
-        return max(self.estimate(track, now_s).free_length_m + itself - ahead, 0.0)
+        ahead = sum(a.length_m for a in state.arrivals.values() if a.order < own.order)
+        return max(self._reported_m(state) - state.folded_m - ahead, 0.0)
 
     def ahead_m(self, track: str, cut_id: str, now_s: float) -> float | None:
         """The length [m] of the cuts still on their way to ``track`` as of ``now_s`` [s
-        since the epoch] that are predicted to couple before ``cut_id``; None when that cut
-        is not expected there."""
+        since the epoch] (before their P50 coupling time) that were released before
+        ``cut_id``; None when that cut is not expected there."""
         state = self._tracks[track]
         own = state.arrivals.get(cut_id)
         return None if own is None else self._ahead_m(state, cut_id, own, now_s)
@@ -323,25 +341,26 @@ class TrackFill:
     def _ahead_m(state: _Track, cut_id: str, own: _Arrival, now_s: float) -> float:
         """:meth:`ahead_m` of the cut ``cut_id`` expected as ``own`` on ``state``'s track."""
         return sum(
-            a.length_m
-            for k, a in state.arrivals.items()
-            if k != cut_id and now_s < a.at_s < own.at_s
+            a.length_m for a in state.arrivals.values() if a.order < own.order and now_s < a.at_s
         )
 
     def estimate(self, track: str, now_s: float) -> FillEstimate:
         """The free length of ``track`` at ``now_s`` [s since the epoch]."""
         state = self._tracks[track]
+        base = self._reported_m(state)
         if state.report is None:
-            base, status, age = (
-                self.unknown_free_share * state.usable_length_m,
-                FillStatus.UNKNOWN,
-                math.inf,
-            )
+            status, age = FillStatus.UNKNOWN, math.inf
         else:
             age = now_s - state.report.stamp_s
-            base = state.report.free_length_m
             status = FillStatus.STALE if age > self.stale_after_s else FillStatus.OK
         standing = [a for a in state.arrivals.values() if a.at_s <= now_s]
         pending = [a for a in state.arrivals.values() if a.at_s > now_s]
         free = max(base - state.folded_m - sum(a.length_m for a in standing), 0.0)
         return FillEstimate(free, status, age, len(pending), sum(a.length_m for a in pending))
+
+    def _reported_m(self, state: _Track) -> float:
+        """The free length of ``state``'s track as its last report gave it, or as assumed
+        without one [m]."""
+        if state.report is None:
+            return self.unknown_free_share * state.usable_length_m
+        return state.report.free_length_m

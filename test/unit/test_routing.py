@@ -383,9 +383,9 @@ def test_a_cut_on_its_way_does_not_find_itself_on_its_track() -> None:
     fill = TrackFill({"1": 800.0}, 0.5, 900.0)
     fill.on_occupancy(Occupancy(T0, "1", 60.0, 10))
     fill.expect("1", "C1", 40.0, T0 + 100.0)
-    assert fill.free_ahead_m("1", "C1", T0 + 50.0) == pytest.approx(60.0)
+    assert fill.free_ahead_m("1", "C1") == pytest.approx(60.0)
     assert fill.estimate("1", T0 + 150.0).free_length_m == pytest.approx(20.0)
-    assert fill.free_ahead_m("1", "C1", T0 + 150.0) == pytest.approx(60.0)
+    assert fill.free_ahead_m("1", "C1") == pytest.approx(60.0)
     fill.expect("1", "C2", 14.0, T0 + 200.0)
     assert fill.ahead_m("1", "C2", T0 + 150.0) == 0.0  # C1 stands by then
     assert fill.ahead_m("1", "C2", T0 + 50.0) == pytest.approx(40.0)
@@ -431,3 +431,29 @@ def test_the_chain_frame_is_the_cut_aheads_coupling_point_less_its_length() -> N
     assert fill.chain_frame_m("1", "C2") == pytest.approx(610.0)
     fill.expect("1", "C3", 20.0, T0 + 300.0)  # after C2, which recorded no point
     assert math.isnan(fill.chain_frame_m("1", "C3"))
+
+
+def test_cuts_reach_a_track_in_release_order_whatever_their_predicted_times() -> None:
+    """C1, released first, creeps (P50 coupling at 900 s); C2, released 40 s after it, is
+    predicted to couple at 200 s.  C2 cannot pass C1 on the way: it couples on C1's rear
+    (where C1 may stop short), and finds C1's 40 m off the report's free length; C1 couples
+    on nothing expected and does not lose C2's 20 m.  A cut released later still couples
+    on C2."""
+    fill = TrackFill({"1": 800.0}, 0.5, 900.0)
+    fill.on_occupancy(Occupancy(T0, "1", 300.0, 10))
+    short = np.array([-50.0, 0.0])
+    fill.expect(
+        "1", "C1", 40.0, T0 + 900.0, shortfall_m=short, coupling_m=500.0, released_s=T0 + 10.0
+    )
+    fill.expect("1", "C2", 20.0, T0 + 200.0, released_s=T0 + 50.0)
+    assert fill.cut_ahead("1", "C2") == "C1" and fill.cut_ahead("1", "C1") is None
+    assert fill.shortfall_ahead_m("1", "C2") is short
+    assert fill.chain_frame_m("1", "C2") == pytest.approx(460.0)
+    assert fill.free_ahead_m("1", "C1") == pytest.approx(300.0)
+    assert fill.free_ahead_m("1", "C2") == pytest.approx(260.0)
+    assert fill.ahead_m("1", "C2", T0 + 300.0) == pytest.approx(40.0)  # C1 still on its way
+    assert fill.ahead_m("1", "C1", T0 + 300.0) == 0.0
+    assert fill.cut_ahead("1", "C3") == "C2"
+    # a re-routed cut keeps its place: expected again with its own release stamp
+    fill.expect("1", "C1", 40.0, T0 + 900.0, released_s=T0 + 10.0)
+    assert fill.cut_ahead("1", "C2") == "C1" and fill.cut_ahead("1", "C3") == "C2"
