@@ -457,3 +457,18 @@ def test_cuts_reach_a_track_in_release_order_whatever_their_predicted_times() ->
     # a re-routed cut keeps its place: expected again with its own release stamp
     fill.expect("1", "C1", 40.0, T0 + 900.0, released_s=T0 + 10.0)
     assert fill.cut_ahead("1", "C2") == "C1" and fill.cut_ahead("1", "C3") == "C2"
+
+
+def test_a_release_received_late_still_reaches_its_track_first() -> None:
+    """C1 was released 20 s before C2 to the same track, but its message came after C2's:
+    on the track C1 is ahead of C2 all the same.  C2 couples on C1's rear and finds C1's
+    length off the report's free length; C1 finds the whole of it."""
+    predictor = make()
+    assert predictor.on_occupancy(Occupancy(T0 + 90, "3", 600.0, 4), T0 + 95) is None
+    assert predictor.on_release(release(2, "3", T0 + 120, "C2"), T0 + 120.5).envelope
+    assert predictor.on_release(release(1, "3", T0 + 100, "C1"), T0 + 121).envelope
+    fill = predictor.fill
+    assert fill.cut_ahead("3", "C2") == "C1" and fill.cut_ahead("3", "C1") is None
+    length_m = release(1, "3").wagon_count * predictor._config.track.wagon_length_m
+    assert fill.free_ahead_m("3", "C1") == pytest.approx(600.0)
+    assert fill.free_ahead_m("3", "C2") == pytest.approx(600.0 - length_m)
