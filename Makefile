@@ -51,6 +51,8 @@ lint: setup
 	@status=0; \
 	echo "== ruff check"; $(VENV)/bin/ruff check . || status=1; \
 	echo "== ruff format --check"; $(VENV)/bin/ruff format --check . || status=1; \
+	echo "== clang-format"; $(VENV)/bin/clang-format --dry-run -Werror \
+		hump_predictor/physics/_kernels.c || status=1; \
 	echo "== mypy"; $(VENV)/bin/mypy || status=1; \
 	echo "== lint-imports"; $(VENV)/bin/lint-imports --no-logo || status=1; \
 	exit $$status

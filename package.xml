@@ -27,8 +27,9 @@
   <exec_depend>python3-websockets</exec_depend>
   <!-- No rosdep key exists for starlette (dashboard), dask and distributed (fleet calibration)
        or playwright (browser tests): pip install them (setup.py extras_require, pinned in
-       requirements/dev.txt). numba (the engine's compiled loops) is optional: without it the
-       engine runs its numpy path, with the same results; pip install it (extra "fast"). -->
+       requirements/dev.txt). The engine's compiled loops (physics/_kernels.c) are built with
+       the package by setup.py where a C compiler is found; without them the engine runs its
+       numpy path, with the same results. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -2,14 +2,26 @@
 
 import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = "hump_predictor"
+
+# The engine's compiled loops (hump_predictor/physics/kernels.py loads them with ctypes):
+# plain C, no Python API.  No fused multiply-add and no reassociation, so that they give the
+# numpy path's float32 results bit for bit; optional, so that a machine without a C compiler
+# still installs the package and runs the numpy path.
+KERNELS = Extension(
+    PACKAGE + ".physics._kernels",
+    sources=[PACKAGE + "/physics/_kernels.c"],
+    extra_compile_args=["-O3", "-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math"],
+    optional=True,
+)
 
 setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
+    ext_modules=[KERNELS],
     # the embedded yards (the default yard and the single route as a one-track yard)
     package_data={PACKAGE: ["physics/yards/*.yaml", "dashboard/static/*"]},
     data_files=[
@@ -23,10 +35,9 @@ setup(
     extras_require={
         "dashboard": ["starlette", "uvicorn", "websockets"],
         "fleet": ["dask", "distributed"],
-        "fast": ["numba"],
         "test": ["playwright"],
     },
-    zip_safe=True,
+    zip_safe=False,  # ctypes loads the compiled loops from a file
     maintainer="hump_predictor maintainers",
     maintainer_email="maintainers@hump-predictor.invalid",
     description="Decision support for railway hump yards (ROS 2 Jazzy, rclpy)",

@@ -4,9 +4,8 @@ One predictor per path on the node's defaults (10,000 samples, the advice on eve
 a measured steady wind of 3 m/s across the track); releases of loaded and empty cuts to each
 track in turn, each release predicted by both paths one after the other
 (``HUMP_PREDICTOR_KERNELS`` switched between them, so both see the same machine load), the
-envelopes compared bit for bit.  Also the first envelope of a fresh process each way (numba's
-import and its cache, or its compile with an empty cache) and the peak RSS after importing
-numba.  Figures are printed, never asserted: the machine is shared.
+envelopes compared bit for bit.  Also the first envelope of a fresh process each way, imports
+included, and its peak RSS.  Figures are printed, never asserted: the machine is shared.
 
 Usage: python benchmarks/kernels_ab.py [--samples 10000] [--releases 24]
 """
@@ -14,13 +13,11 @@ Usage: python benchmarks/kernels_ab.py [--samples 10000] [--releases 24]
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import os
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -58,10 +55,11 @@ def _predictor(samples: int) -> Predictor:
     return predictor
 
 
-def _first(mode: str, cache: str | None) -> tuple[float, float]:
+COMPILED = "c"  # any value but kernels.NUMPY: the compiled loops
+
+
+def _first(mode: str) -> tuple[float, float]:
     env = {**os.environ, kernels.ENVIRONMENT: mode}
-    if cache is not None:
-        env["NUMBA_CACHE_DIR"] = cache
     out = subprocess.run(
         [sys.executable, "-c", FIRST], env=env, check=True, capture_output=True, text=True
     ).stdout.split()
@@ -73,17 +71,14 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=10_000)
     parser.add_argument("--releases", type=int, default=24)
     args = parser.parse_args()
-    if importlib.util.find_spec("numba") is None:  # without importing it here (see below)
-        raise SystemExit("numba is not installed: nothing to compare")
+    if not kernels.enabled(np.float32):
+        raise SystemExit("the compiled loops are not built (make setup): nothing to compare")
     # first, while this process is small: a child's peak RSS counts its parent's at the fork
-    with tempfile.TemporaryDirectory() as cache:
-        cold = _first(kernels.COMPILED, cache)
-        warm = _first(kernels.COMPILED, cache)
-    plain = _first("numpy", None)
-    paths = {"numpy": _predictor(args.samples), kernels.COMPILED: _predictor(args.samples)}
+    compiled_first, plain = _first(COMPILED), _first(kernels.NUMPY)
+    paths = {kernels.NUMPY: _predictor(args.samples), COMPILED: _predictor(args.samples)}
     times: dict[str, list[float]] = {mode: [] for mode in paths}
     identical = True
-    for k in range(args.releases + 2):  # the first two warm both paths (and numba's cache)
+    for k in range(args.releases + 2):  # the first two warm both paths
         loading = (Loading.LOADED, Loading.EMPTY)[k % 2]
         mass = (68_000.0, 22_000.0)[k % 2]
         stamp = T0 + 100.0 + 60.0 * k
@@ -97,7 +92,7 @@ def main() -> None:
             envelopes[mode] = predictor.on_release(cut, stamp).envelope
             if k >= 2:
                 times[mode].append(time.perf_counter() - start)
-        a, b = envelopes["numpy"], envelopes[kernels.COMPILED]
+        a, b = envelopes[kernels.NUMPY], envelopes[COMPILED]
         identical &= a is not None and b is not None and np.array_equal(a.speed_mps, b.speed_mps)
     os.environ.pop(kernels.ENVIRONMENT)
     median = {mode: statistics.median(t) * 1e3 for mode, t in times.items()}
@@ -108,13 +103,13 @@ def main() -> None:
     for mode, value in median.items():
         print(f"  {mode:6} {value:7.1f} ms (p90 {np.percentile(times[mode], 90) * 1e3:.1f})")
     print(
-        f"  numpy / numba: {median['numpy'] / median[kernels.COMPILED]:.2f}; "
+        f"  numpy / compiled: {median[kernels.NUMPY] / median[COMPILED]:.2f}; "
         f"envelopes identical: {identical}"
     )
     print(
         "first envelope of a fresh process (imports included) and its peak RSS: "
-        f"numpy {plain[0]:.2f} s, {plain[1]:.0f} MB; numba compiling {cold[0]:.2f} s, "
-        f"{cold[1]:.0f} MB; numba from its cache {warm[0]:.2f} s, {warm[1]:.0f} MB"
+        f"numpy {plain[0]:.2f} s, {plain[1]:.0f} MB; compiled {compiled_first[0]:.2f} s, "
+        f"{compiled_first[1]:.0f} MB"
     )
 
 

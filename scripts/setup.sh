@@ -191,8 +191,9 @@ fi
 
 # ---------------------------------------------------------------- 7. hump_predictor (editable)
 STEP="install hump_predictor (editable)"
-h_pkg="$(printf '%s %s' "$(hash_files "$ROOT/setup.py" "$ROOT/setup.cfg" "$ROOT/package.xml")" \
-    "$h_build" | sha)"
+# the compiled loops are built here too: their C source is part of the hash
+h_pkg="$(printf '%s %s' "$(hash_files "$ROOT/setup.py" "$ROOT/setup.cfg" "$ROOT/package.xml" \
+    "$ROOT/hump_predictor/physics/_kernels.c")" "$h_build" | sha)"
 if ! stamp_is editable "$h_pkg"; then
     stamp_clear editable
     say "installing hump_predictor in editable mode"

@@ -431,7 +431,7 @@ def integrate_distance(
             if idx.size:
                 # one call for every refinement level; each sample's sub-steps use only its
                 # own values and level, so a sample's result never depends on its batch
-                w_end, dt_fine, stop_fine, still = _sub_steps(
+                w_end, dt_fine, stop_fine, still = (kernels.sub_steps if compiled else _sub_steps)(
                     w[idx],
                     a1[idx],
                     h,

@@ -1,6 +1,7 @@
 """How finely the engine refines the steps of a cut that crawls: shared by the numpy paths
 (:mod:`~hump_predictor.physics.dynamics`, :mod:`~hump_predictor.physics.backward`) and the
-compiled loops (:mod:`~hump_predictor.physics._loops`), which must agree bit for bit.
+compiled loops (``_kernels.c``, :mod:`~hump_predictor.physics.kernels` passes them in), which
+must agree bit for bit.
 
 Units: w = v^2 [m^2/s^2]; the constants are dimensionless.
 """

@@ -1,17 +1,17 @@
-"""Compiled loops of the engine (numba), bit for bit the numpy path's float32 arithmetic.
+"""Compiled loops of the engine (C), bit for bit the numpy path's float32 arithmetic.
 
 The numpy path of the engine makes one pass over all samples for every operation of an RK4
-step: about thirty passes a step.  These kernels make one pass, each sample's step in
-registers, with the same float32 operations in the same order (no fast-math, so no
-reassociation and no fused multiply-add): the results are identical to the numpy path's,
-which the tests check bit for bit.
+step: about thirty passes a step.  These loops (``_kernels.c``, built with the package and
+loaded with :mod:`ctypes`) make one pass, each sample's step in registers, with the same
+float32 operations in the same order (no fused multiply-add, no reassociation): the results
+are identical to the numpy path's, which the tests check bit for bit.  The sample loops
+vectorise (AVX2 where the CPU has it, picked when the library loads).
 
-They are **opt-in**: ``HUMP_PREDICTOR_KERNELS=numba`` in the environment, with numba
-installed (``requirements/dev.txt`` pins it; extra ``fast``), for float32 states.  Measured
-here: the engine twice as fast, but importing numba adds about 125 MB to a process's RSS and
-0.3-0.6 s to its start (2 s once, when it compiles into its cache beside ``_loops.py``), which
-would take a 100,000-sample ensemble with advice over its 300 MB budget.  The numpy path is
-the default, the reference and the fallback.
+They run by default for float32 states.  ``HUMP_PREDICTOR_KERNELS=numpy`` in the
+environment asks for the numpy path, which is also what runs for float64 states (the
+references) and where the library was not built (a build without a C compiler): the numpy
+path is the reference and the fallback.  The library adds no measurable memory or start-up
+time (tens of kilobytes, loaded once).
 
 Units as in :mod:`~hump_predictor.physics.dynamics`: w = v^2 [m^2/s^2], accelerations
 [m/s^2], drag [1/m], wind [m/s], steps [m], times [s].
@@ -19,42 +19,91 @@ Units as in :mod:`~hump_predictor.physics.dynamics`: w = v^2 [m^2/s^2], accelera
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import os
-from types import ModuleType
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from hump_predictor.physics.arrays import BoolArray, FloatArray, IndexArray, StateArray
+from hump_predictor.physics.grading import (
+    REFINE_BACKWARD_RATIO,
+    REFINE_FROM_REST_LEVEL,
+    REFINE_MAX_PIECES,
+    REFINE_PER_SCALE,
+)
 
-ENVIRONMENT = "HUMP_PREDICTOR_KERNELS"  # "numba": use the compiled loops
-COMPILED = "numba"
+ENVIRONMENT = "HUMP_PREDICTOR_KERNELS"  # "numpy": the numpy path even where the loops exist
+NUMPY = "numpy"
+LIBRARY = "_kernels"  # the shared library's name in this folder: _kernels<suffix>.so
+
+# argument types: contiguous arrays of each dtype (ctypes checks them), and an int64 count
+_F32: Any = np.ctypeslib.ndpointer(np.float32, flags="C_CONTIGUOUS")
+_F64: Any = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+_I64: Any = np.ctypeslib.ndpointer(np.int64, flags="C_CONTIGUOUS")
+_U8: Any = np.ctypeslib.ndpointer(np.uint8, flags="C_CONTIGUOUS")
+_N: Any = ctypes.c_int64
+
+
+class _Grading(ctypes.Structure):
+    """:mod:`~hump_predictor.physics.grading`'s constants, as the loops read them."""
+
+    _fields_ = (
+        ("per_scale", ctypes.c_float),
+        ("max_pieces", ctypes.c_float),
+        ("backward_ratio", ctypes.c_float),
+        ("from_rest_level", ctypes.c_int64),
+    )
+
+
+_GRADING = _Grading(
+    REFINE_PER_SCALE, REFINE_MAX_PIECES, REFINE_BACKWARD_RATIO, REFINE_FROM_REST_LEVEL
+)
 
 
 def enabled(dtype: Any) -> bool:
-    """Whether the compiled loops integrate a state of ``dtype``: float32, asked for by
-    ``HUMP_PREDICTOR_KERNELS=numba``, and numba installed."""
-    if np.dtype(dtype) != np.float32 or os.environ.get(ENVIRONMENT, "") != COMPILED:
+    """Whether the compiled loops integrate a state of ``dtype``: float32, the library
+    built, and the numpy path not asked for (``HUMP_PREDICTOR_KERNELS=numpy``)."""
+    if np.dtype(dtype) != np.float32 or os.environ.get(ENVIRONMENT, "") == NUMPY:
         return False
-    return _compiled() is not None
+    return _library() is not None
 
 
 @functools.cache
-def _compiled() -> ModuleType | None:
-    """The kernels' module (:mod:`~hump_predictor.physics._loops`), imported lazily:
-    importing numba costs a few tenths of a second, and a float64 run never needs it."""
-    try:
-        from hump_predictor.physics import _loops
-    except ImportError:
+def _library() -> ctypes.CDLL | None:
+    """The loops' shared library, loaded once; None where it was not built."""
+    found = sorted(Path(__file__).parent.glob(f"{LIBRARY}*.so"))
+    if not found:
         return None
-    return _loops
+    lib = ctypes.CDLL(str(found[0]))
+    lib.hp_forward_step.restype = None
+    lib.hp_forward_step.argtypes = (
+        [_N] + [_F32] * 3 + [ctypes.c_double] + [_F32] * 3 + [_U8, _N] + [_F32] * 5
+    )
+    lib.hp_sub_steps.restype = None
+    lib.hp_sub_steps.argtypes = (
+        [_N, _F32, _F32, ctypes.c_double] + [_F32] * 3 + [ctypes.c_double, _I64]
+        + [_F32, _F32, _F64, _U8]
+    )  # fmt: skip
+    lib.hp_backward.restype = _N
+    lib.hp_backward.argtypes = [_N, _F32, _N, _F64, _I64, _F32, _F32, _F32, _I64, _Grading]
+    lib.hp_backward_own_ends.restype = _N
+    lib.hp_backward_own_ends.argtypes = [
+        _N, _F32, _N, _F64, _I64, _F32, _F32, _F32, _F64, _U8, _N, _F32, _Grading
+    ]  # fmt: skip
+    return lib
 
 
-def _loops() -> ModuleType:
-    loops = _compiled()
-    assert loops is not None  # the callers ask enabled() first
-    return loops
+def _loops() -> ctypes.CDLL:
+    lib = _library()
+    assert lib is not None  # the callers ask enabled() first
+    return lib
+
+
+def _c(array: Any, dtype: Any) -> Any:
+    return np.ascontiguousarray(array, dtype=dtype)
 
 
 def forward_step(
@@ -71,10 +120,57 @@ def forward_step(
     """One grid step of ``h`` [m] for every sample: the RK4 end w (before any stop is set),
     w with the stopped samples at 0, their speed and acceleration there and the step's time
     (:func:`~hump_predictor.physics.dynamics._step_time`); float32 arrays of shape (n,)."""
-    out: tuple[StateArray, StateArray, StateArray, StateArray, StateArray] = _loops().forward_step(
-        w, a1, v, h, a_static, drag, wind, moving, all_moving
+    n = w.size
+    out = tuple(np.empty(n, np.float32) for _ in range(5))
+    _loops().hp_forward_step(
+        n,
+        _c(w, np.float32),
+        _c(a1, np.float32),
+        _c(v, np.float32),
+        float(h),
+        _c(a_static, np.float32),
+        _c(drag, np.float32),
+        _c(wind, np.float32),
+        _c(moving, np.bool_).view(np.uint8),
+        int(bool(all_moving)),
+        *out,
     )
-    return out
+    return out  # type: ignore[return-value]
+
+
+def sub_steps(
+    w: StateArray,
+    a1: StateArray,
+    h: float,
+    a_static: StateArray,
+    drag: StateArray,
+    wind: StateArray,
+    start_m: float,
+    levels: IndexArray,
+) -> tuple[StateArray, StateArray, StateArray, BoolArray]:
+    """:func:`~hump_predictor.physics.dynamics._sub_steps`: the samples crossing one grid step
+    of ``h`` [m] from ``start_m`` [m] in graded pieces, at their refinement ``levels``; the
+    end w, time taken, stop chainage [m] (NaN if none) and whether still moving, shape (m,)."""
+    m = w.size
+    w_end, dt = np.empty(m, np.float32), np.empty(m, np.float32)
+    stop = np.empty(m, np.float64)  # as the numpy path's: a float64 chainage
+    moving = np.empty(m, np.uint8)
+    _loops().hp_sub_steps(
+        m,
+        _c(w, np.float32),
+        _c(a1, np.float32),
+        float(h),
+        _c(a_static, np.float32),
+        _c(drag, np.float32),
+        _c(wind, np.float32),
+        float(start_m),
+        _c(levels, np.int64),
+        w_end,
+        dt,
+        stop,
+        moving,
+    )
+    return w_end, dt, stop, moving.view(np.bool_)
 
 
 def backward(
@@ -87,8 +183,23 @@ def backward(
     wind_col: IndexArray,
 ) -> StateArray:
     """:func:`~hump_predictor.physics.backward.integrate_backward`'s loop: from the last node
-    back to the first, RK4 and the clip at 0 on each interval; shape (m,)."""
-    out: StateArray = _loops().backward(w, nodes, section, a_rows, drag, winds, wind_col)
+    back to the first, RK4 and the clip at 0 on each interval, the crawling samples refined;
+    shape (m,)."""
+    out = np.array(w, dtype=np.float32)  # integrated in place
+    status = _loops().hp_backward(
+        out.size,
+        out,
+        section.size,
+        _c(nodes, np.float64),
+        _c(section, np.int64),
+        _c(a_rows, np.float32),
+        _c(drag, np.float32),
+        _c(winds, np.float32),
+        _c(wind_col, np.int64),
+        _GRADING,
+    )
+    if status != 0:
+        raise MemoryError("the compiled backward loop could not allocate its work array")
     return out
 
 
@@ -105,7 +216,22 @@ def backward_own_ends(
 ) -> StateArray:
     """The loop of each sample ending at its own chainage (``own_end`` [m]); ``starting_any``
     per interval: some end lies in it, so every joined sample crosses it in ``shares``."""
-    out: StateArray = _loops().backward_own_ends(
-        w, nodes, section, a_rows, drag, winds, own_end, starting_any, shares
+    out = np.array(w, dtype=np.float32)
+    status = _loops().hp_backward_own_ends(
+        out.size,
+        out,
+        section.size,
+        _c(nodes, np.float64),
+        _c(section, np.int64),
+        _c(a_rows, np.float32),
+        _c(drag, np.float32),
+        _c(winds, np.float32),
+        _c(own_end, np.float64),
+        _c(starting_any, np.bool_).view(np.uint8),
+        shares.size,
+        _c(shares, np.float32),
+        _GRADING,
     )
+    if status != 0:
+        raise MemoryError("the compiled backward loop could not allocate its work array")
     return out

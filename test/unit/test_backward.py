@@ -248,7 +248,7 @@ def test_a_cut_that_crawls_within_a_step_meets_the_converged_reference(monkeypat
     step (or to 0), the backward step is refined as the forward engine's, and every limit of
     a sample moving at >= 0.3 m/s is within the issue's 1e-4 m/s of a float64 run at 0.25 m.
     Without the refinement it is 2e-3 (the test can fail)."""
-    from hump_predictor.physics import backward
+    from hump_predictor.physics import backward, kernels
 
     profile = Profile.from_arrays([40.0, 40.0, 60.0], [0.0, -12.0, 8.0], ["s", "e"], [10.0, 140.0])
     samples = _samples(4_000, seed=11)
@@ -265,5 +265,7 @@ def test_a_cut_that_crawls_within_a_step_meets_the_converged_reference(monkeypat
         return float(np.max(np.abs(engine - reference)[moving]))
 
     assert worst() <= 1e-4
+    # without the refinement, on the numpy path (the compiled loops give its results)
+    monkeypatch.setenv(kernels.ENVIRONMENT, kernels.NUMPY)
     monkeypatch.setattr(backward, "_refined", lambda w, w_step, *args: w_step)  # none
     assert worst() > 1e-4

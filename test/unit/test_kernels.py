@@ -1,5 +1,6 @@
-"""The engine's compiled loops (HUMP_PREDICTOR_KERNELS=numba) give the numpy path's results
-bit for bit, and the numpy path stays: by default, for float64 states, and without numba."""
+"""The engine's compiled loops (C, the default for float32 states) give the numpy path's
+results bit for bit, and the numpy path stays: asked for (HUMP_PREDICTOR_KERNELS=numpy), for
+float64 states, and without the library."""
 
 from __future__ import annotations
 
@@ -26,18 +27,13 @@ from hump_predictor.uncertainty.wind_process import WindProcess
 T0 = 1_800_000_000.0
 N = 3000
 
-# make setup installs numba (requirements/dev.txt); a colcon build without it runs numpy only
-needs_numba = pytest.mark.skipif(
-    kernels._compiled() is None, reason="numba is not installed: only the numpy path runs"
-)
-
 
 def _both(monkeypatch: pytest.MonkeyPatch, run: Callable[[], Any]) -> tuple[Any, Any]:
-    """``run()`` with the compiled loops, then with the numpy path (the default)."""
-    monkeypatch.setenv(kernels.ENVIRONMENT, kernels.COMPILED)
-    assert kernels.enabled(np.float32)
+    """``run()`` with the compiled loops (the default), then with the numpy path."""
+    monkeypatch.delenv(kernels.ENVIRONMENT, raising=False)
+    assert kernels.enabled(np.float32)  # make setup builds them: a missing build fails here
     compiled = run()
-    monkeypatch.delenv(kernels.ENVIRONMENT)
+    monkeypatch.setenv(kernels.ENVIRONMENT, kernels.NUMPY)
     assert not kernels.enabled(np.float32)
     return compiled, run()
 
@@ -63,7 +59,6 @@ def _spec(release: tuple[float, float] = (0.8, 1.6)) -> EnsembleSpec:
     )
 
 
-@needs_numba
 def test_forward_runs_are_identical_with_stops_caps_and_a_wind_process(monkeypatch) -> None:
     config = _config()
     plan = _plan(config)
@@ -86,7 +81,6 @@ def test_forward_runs_are_identical_with_stops_caps_and_a_wind_process(monkeypat
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
 
 
-@needs_numba
 def test_forward_history_and_a_start_at_a_retarder_are_identical(monkeypatch) -> None:
     config = _config()
     plan = _plan(config)
@@ -109,7 +103,6 @@ def test_forward_history_and_a_start_at_a_retarder_are_identical(monkeypatch) ->
     np.testing.assert_array_equal(a.history.time_s, b.history.time_s)
 
 
-@needs_numba
 def test_backward_limits_are_identical_to_common_and_own_ends_and_a_varying_wind(
     monkeypatch,
 ) -> None:
@@ -153,7 +146,6 @@ def test_backward_limits_are_identical_to_common_and_own_ends_and_a_varying_wind
     assert (compiled[0] == 0).any() and (compiled[0] > 0.3).any()  # the clip and the climb
 
 
-@needs_numba
 def test_envelopes_with_advice_are_identical(monkeypatch) -> None:
     def run() -> list[Any]:
         predictor = Predictor(_config(), T0)
@@ -181,12 +173,11 @@ def test_envelopes_with_advice_are_identical(monkeypatch) -> None:
         np.testing.assert_array_equal(a.advice.high_mps, b.advice.high_mps)
 
 
-def test_the_numpy_path_stays_for_float64_and_without_numba(monkeypatch) -> None:
+def test_the_numpy_path_stays_for_float64_and_without_the_library(monkeypatch) -> None:
     monkeypatch.delenv(kernels.ENVIRONMENT, raising=False)
-    assert not kernels.enabled(np.float32)  # the default
-    monkeypatch.setenv(kernels.ENVIRONMENT, kernels.COMPILED)
+    assert kernels.enabled(np.float32)  # the default
     assert not kernels.enabled(np.float64)
-    monkeypatch.setattr(kernels, "_compiled", lambda: None)
+    monkeypatch.setattr(kernels, "_library", lambda: None)
     assert not kernels.enabled(np.float32)
     config = _config()
     plan = _plan(config)

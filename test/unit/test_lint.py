@@ -1,5 +1,6 @@
 """The static checks, so that `make test` and `make test-fast` run them: ruff (lint and
-format, settings in ruff.toml), mypy (mypy.ini) and the import contracts (.importlinter).
+format, settings in ruff.toml), clang-format on the C loops (.clang-format), mypy (mypy.ini)
+and the import contracts (.importlinter).
 
 The contracts are also run on a copy of the package's skeleton with planted violations, so a
 contract that stopped checking anything would fail here too.
@@ -47,6 +48,14 @@ def test_ruff_format() -> None:
     require("ruff")
     proc = run([sys.executable, "-m", "ruff", "format", "--no-cache", "--check", "."])
     assert proc.returncode == 0, f"ruff format --check failed:\n{proc.stdout}\n{proc.stderr}"
+
+
+def test_clang_format() -> None:
+    """The compiled loops' C source as clang-format lays it out (.clang-format)."""
+    require("clang_format")
+    tool = Path(sys.executable).with_name("clang-format")
+    proc = run([str(tool), "--dry-run", "-Werror", str(PKG / "physics" / "_kernels.c")])
+    assert proc.returncode == 0, f"clang-format --dry-run failed:\n{proc.stdout}\n{proc.stderr}"
 
 
 def test_mypy() -> None:

@@ -50,10 +50,8 @@ IMPORT_TO_ROSDEP = {
 # Imports that rosdistro's rosdep/python.yaml has no key for (checked 2026-12: no dask,
 # distributed, starlette or playwright entry, not even a -pip one). They come from the pinned
 # requirements/dev.txt; package.xml names them in a comment and setup.py's extras_require
-# declares them, so a colcon/rosdep user knows to pip-install them.  numba is optional at run
-# time (hump_predictor.physics.kernels: without it the engine runs its numpy path, with the
-# same results), so it is an extra too, not an exec_depend.
-PIP_ONLY = {"dask", "distributed", "starlette", "playwright", "numba"}
+# declares them, so a colcon/rosdep user knows to pip-install them.
+PIP_ONLY = {"dask", "distributed", "starlette", "playwright"}
 
 # Our own top-level packages/modules, never dependencies.
 OWN = (

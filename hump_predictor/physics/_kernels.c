@@ -1,0 +1,299 @@
+/* The compiled loops of hump_predictor.physics.kernels: the numpy path's float32 arithmetic,
+ * operation for operation, in one pass over the samples.
+ *
+ * Built with -O3 -ffp-contract=off -fno-math-errno -fno-trapping-math: no fused multiply-add
+ * and no reassociation (the last two only let a loop compute both sides of a select), so every
+ * float32 result is the numpy path's bit for bit (the tests check it); sqrtf, fabsf and the
+ * comparisons are exact in IEEE arithmetic, and the sample loops vectorise.  Loaded with ctypes:
+ * plain C, no Python API.
+ *
+ * Units as in hump_predictor.physics.dynamics: w = v^2 [m^2/s^2], accelerations [m/s^2],
+ * drag [1/m], wind [m/s], steps [m], times [s].
+ */
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* hump_predictor.physics.grading: REFINE_PER_SCALE, REFINE_MAX_PIECES,
+ * REFINE_BACKWARD_RATIO, REFINE_FROM_REST_LEVEL (passed in, declared once there) */
+typedef struct {
+    float per_scale;
+    float max_pieces;
+    float backward_ratio;
+    int64_t from_rest_level;
+} grading_t;
+
+/* each exported loop also compiled for AVX2, picked at load time where the CPU has it */
+#define CLONES __attribute__((target_clones("avx2", "default")))
+
+static inline float clip0(float x) { return x < 0.0f ? 0.0f : x; } /* NaN stays NaN */
+
+/* x where mask is all ones, +0 where it is zero: a select the loops vectorise */
+static inline float kept(float x, uint32_t mask) {
+    uint32_t bits;
+    memcpy(&bits, &x, sizeof bits);
+    bits &= mask;
+    memcpy(&x, &bits, sizeof x);
+    return x;
+}
+
+static inline float accel(float x, float a, float d, float u) {
+    float r = sqrtf(clip0(x)) - u;
+    return a - d * r * fabsf(r);
+}
+
+static inline float rk4(float w, float a1, float hf, float h2, float h3, float a, float d,
+                        float u) {
+    float a2 = accel(w + hf * a1, a, d, u);
+    float a3 = accel(w + hf * a2, a, d, u);
+    float a4 = accel(w + h2 * a3, a, d, u);
+    return w + h3 * (a1 + 2.0f * (a2 + a3) + a4);
+}
+
+/* dynamics._step_time over a step of h: h2 = float32(2 h), h23 = float32(2 h / 3) as the
+ * numpy path rounds them; from w0, v0, a0 to w1, v1, a1 */
+static inline float step_time(float h2, float h23, float w0, float w1, float v0, float v1,
+                              float a0, float a1) {
+    float total_speed = v0 + v1;
+    float inv = 1.0f / total_speed;
+    float tau = (0.5f * total_speed + v0) * inv;
+    tau = tau * 0.5f;
+    float dw = w1 - w0;
+    float c1 = h2 * a0;
+    float c3 = h2 * (a0 + a1) - 2.0f * dw;
+    float c2 = dw - c1 - c3;
+    float wm = c3 * tau; /* Horner: w0 + tau (c1 + tau (c2 + tau c3)) */
+    wm = wm + c2;
+    wm = wm * tau;
+    wm = wm + c1;
+    wm = wm * tau;
+    wm = wm + w0;
+    wm = wm < 1e-30f ? 1e-30f : wm;
+    wm = sqrtf(wm);
+    float total = 1.0f / wm;
+    total = total + inv;
+    return total * h23;
+}
+
+/* 2^-k as a float, k in [0, 126]: built from its exponent bits, so the loops vectorise */
+static inline float pow2neg(int32_t k) {
+    uint32_t bits = (uint32_t)(127 - k) << 23;
+    float out;
+    memcpy(&out, &bits, sizeof out);
+    return out;
+}
+
+#define BATCH 256 /* refined samples gathered at a time */
+
+/* backward._refined of the samples idx (count): out[i], the step of hf[i * hstride] back from
+ * w[i], redone in the forward engine's pieces reversed (h/2^L, h/2^L, h/2^(L-1), ..., h/2),
+ * L from dynamics._levels(out[i], w[i]), the finest from rest; w clipped at 0 after each.
+ * The samples are gathered in batches and advanced together, each one's pieces its own, so
+ * that the loops vectorise; hs = hf 2^-k is the numpy path's float32(h 0.5^k) exactly. */
+static void refine(int64_t count, const int64_t *restrict idx, const float *restrict w,
+                   float *restrict out, const float *restrict hf, int64_t hstride,
+                   const float *restrict a, const float *restrict d, const float *restrict u,
+                   const grading_t *g) {
+    float x[BATCH], z[BATCH], hs0[BATCH], aa[BATCH], dd[BATCH], uu[BATCH], a1[BATCH];
+    int32_t level[BATCH];
+    int32_t finest = 0;
+    while ((float)(1 << finest) < g->max_pieces)
+        finest++;
+    for (int64_t s = 0; s < count; s += BATCH) {
+        const int64_t c = count - s < BATCH ? count - s : BATCH;
+        int32_t deepest = 0;
+        for (int64_t j = 0; j < c; j++) {
+            const int64_t i = idx[s + j];
+            x[j] = w[i];
+            aa[j] = a[i];
+            dd[j] = d[i];
+            uu[j] = u[i];
+            hs0[j] = hf[i * hstride];
+            float need = ceilf(g->per_scale * (out[i] - x[j]) / x[j]);
+            float pieces = need < 2.0f ? 2.0f : (need > g->max_pieces ? g->max_pieces : need);
+            int32_t l = 1; /* the least l with 2^l >= pieces */
+            for (int32_t k = 1; k < finest; k++)
+                l += pieces > (float)(1 << k);
+            level[j] = x[j] > 0.0f ? l : (int32_t)g->from_rest_level;
+            deepest = level[j] > deepest ? level[j] : deepest;
+            z[j] = x[j];
+            float r = sqrtf(x[j]) - uu[j];
+            a1[j] = aa[j] - dd[j] * r * fabsf(r);
+        }
+        for (int32_t p = 0; p <= deepest; p++) {
+            for (int64_t j = 0; j < c; j++) {
+                float hs = hs0[j] * pow2neg(level[j] - (p - 1 > 0 ? p - 1 : 0));
+                float a_now = p == 0 ? a1[j] : accel(z[j], aa[j], dd[j], uu[j]);
+                float zn = clip0(rk4(z[j], a_now, hs, 2.0f * hs, hs / 3.0f, aa[j], dd[j], uu[j]));
+                z[j] = p <= level[j] ? zn : z[j];
+            }
+        }
+        for (int64_t j = 0; j < c; j++)
+            out[idx[s + j]] = z[j];
+    }
+}
+
+CLONES void hp_forward_step(int64_t n, const float *restrict w, const float *restrict a1,
+                            const float *restrict v, double h, const float *restrict a_s,
+                            const float *restrict d, const float *restrict u,
+                            const uint8_t *restrict moving, int64_t all_moving,
+                            float *restrict w_rk4, float *restrict w_new, float *restrict v_new,
+                            float *restrict a_end, float *restrict dt) {
+    const float hf = (float)h, h2 = (float)(2.0 * h), h3 = (float)(h / 3.0);
+    const float h23 = (float)((2.0 / 3.0) * h);
+    const uint32_t every = all_moving ? 0xFFFFFFFFu : 0u;
+    for (int64_t i = 0; i < n; i++) {
+        float x = rk4(w[i], a1[i], hf, h2, h3, a_s[i], d[i], u[i]);
+        w_rk4[i] = x;
+        float y = kept(x, every | (0u - (uint32_t)moving[i])); /* 0 where stopped */
+        w_new[i] = y;
+        float vn = sqrtf(clip0(y));
+        float r = vn - u[i];
+        float an = a_s[i] - d[i] * r * fabsf(r);
+        v_new[i] = vn;
+        a_end[i] = an;
+        dt[i] = step_time(h2, h23, w[i], y, v[i], vn, a1[i], an);
+    }
+}
+
+/* dynamics._sub_steps: samples crossing one grid step of h from start_m in graded pieces,
+ * sample i at level L = levels[i] taking h/2, h/4, ..., h/2^L, h/2^L (held once its pieces
+ * are done, or once it stops).  In: w, a1 (its acceleration), a_s, d, u, levels (m,).  Out:
+ * w_end (0 where it stopped), dt (time taken, until the stop), stop (where it stopped [m],
+ * float64, NaN if it did not), moving (1 if still moving).  Few samples: one at a time. */
+CLONES void hp_sub_steps(int64_t m, const float *restrict w0, const float *restrict a10, double h,
+                         const float *restrict a_s, const float *restrict d,
+                         const float *restrict u, double start_m, const int64_t *restrict levels,
+                         float *restrict w_end, float *restrict dt_out, double *restrict stop_out,
+                         uint8_t *restrict moving_out) {
+    const float third = 2.0f / 3.0f; /* the numpy path's (2.0 / 3.0) * h, h a float32 array */
+    for (int64_t i = 0; i < m; i++) {
+        const int64_t pieces = levels[i] + 1;
+        const float a = a_s[i], dd = d[i], uu = u[i];
+        float w = w0[i], a1 = a10[i], v = sqrtf(w0[i]);
+        float dt = 0.0f;
+        double stop = NAN;
+        int moving = 1;
+        for (int64_t k = 0; k < pieces && moving; k++) {
+            const float hs = (float)(pieces - 1 > k ? ldexp(h, (int)-(k + 1)) : ldexp(h, (int)-k));
+            float w_new = rk4(w, a1, hs, 2.0f * hs, hs / 3.0f, a, dd, uu);
+            if (w_new <= 0.0f) { /* it stops within this piece */
+                float frac = w / (w - w_new);
+                frac = frac < 0.0f ? 0.0f : (frac > 1.0f ? 1.0f : frac);
+                /* as numpy: the chainage in float64, the piece's share of it in float32 */
+                stop = (start_m + h * (1.0 - ldexp(1.0, (int)-k))) + (double)(frac * hs);
+                moving = 0;
+                w = 0.0f; /* held at rest: no more time */
+                break;
+            }
+            float v_new = sqrtf(w_new);
+            float r = v_new - uu;
+            float a_end = a - dd * r * fabsf(r);
+            dt = dt + step_time(2.0f * hs, third * hs, w, w_new, v, v_new, a1, a_end);
+            w = w_new;
+            v = v_new;
+            a1 = a_end;
+        }
+        w_end[i] = w;
+        dt_out[i] = dt;
+        stop_out[i] = stop;
+        moving_out[i] = (uint8_t)moving;
+    }
+}
+
+/* One backward step of every sample from w into out (RK4 and the clip at 0), then the samples
+ * that crawl in it (out > ratio w) refined; idx: room for m indices. */
+static void step_back(int64_t m, const float *restrict w, float *restrict out, double h,
+                      const float *restrict a, const float *restrict d, const float *restrict u,
+                      int64_t *restrict idx, const grading_t *g) {
+    const float hf = (float)h, h2 = (float)(2.0 * h), h3 = (float)(h / 3.0);
+    for (int64_t i = 0; i < m; i++) {
+        float x = w[i];
+        float r = sqrtf(x) - u[i];
+        float a1 = a[i] - d[i] * r * fabsf(r);
+        out[i] = clip0(rk4(x, a1, hf, h2, h3, a[i], d[i], u[i]));
+    }
+    int64_t count = 0;
+    for (int64_t i = 0; i < m; i++)
+        if (out[i] > g->backward_ratio * w[i])
+            idx[count++] = i;
+    refine(count, idx, w, out, &hf, 0, a, d, u, g);
+}
+
+/* backward.integrate_backward's loop: from the last node back to the first.  w (m,) is
+ * integrated in place; a_rows (sections, m), winds (wind columns, m). */
+CLONES int64_t hp_backward(int64_t m, float *restrict w, int64_t intervals,
+                           const double *restrict nodes, const int64_t *restrict section,
+                           const float *restrict a_rows, const float *restrict d,
+                           const float *restrict winds, const int64_t *restrict wind_col,
+                           grading_t g) {
+    float *tmp = malloc((size_t)m * sizeof(float));
+    int64_t *idx = malloc((size_t)m * sizeof(int64_t));
+    if (tmp == NULL || idx == NULL) {
+        free(tmp);
+        free(idx);
+        return -1;
+    }
+    for (int64_t j = intervals - 1; j >= 0; j--) {
+        double h = nodes[j] - nodes[j + 1];
+        step_back(m, w, tmp, h, a_rows + section[j] * m, d, winds + wind_col[j] * m, idx, &g);
+        memcpy(w, tmp, (size_t)m * sizeof(float));
+    }
+    free(tmp);
+    free(idx);
+    return 0;
+}
+
+/* backward._integrate_to_own_ends's loop: sample i joins at the interval holding own_end[i];
+ * in an interval where any sample's end lies (starting_any), every joined sample crosses it in
+ * the pieces shares (k,) of its own part, else in one step. */
+CLONES int64_t hp_backward_own_ends(int64_t m, float *restrict w, int64_t intervals,
+                                    const double *restrict nodes, const int64_t *restrict section,
+                                    const float *restrict a_rows, const float *restrict d,
+                                    const float *restrict u, const double *restrict own_end,
+                                    const uint8_t *restrict starting_any, int64_t k,
+                                    const float *restrict shares, grading_t g) {
+    float *hi = malloc((size_t)m * sizeof(float));
+    float *dh = malloc((size_t)m * sizeof(float));
+    float *tmp = malloc((size_t)m * sizeof(float));
+    int64_t *idx = malloc((size_t)m * sizeof(int64_t));
+    if (hi == NULL || dh == NULL || tmp == NULL || idx == NULL) {
+        free(hi);
+        free(dh);
+        free(tmp);
+        free(idx);
+        return -1;
+    }
+    for (int64_t j = intervals - 1; j >= 0; j--) {
+        double left = nodes[j], right = nodes[j + 1];
+        const float *a = a_rows + section[j] * m;
+        int64_t pieces = starting_any[j] ? k : 1;
+        for (int64_t i = 0; i < m; i++) {
+            double end = own_end[i] < right ? own_end[i] : right;
+            hi[i] = (float)(left - end);
+        }
+        for (int64_t p = 0; p < pieces; p++) {
+            const float share = starting_any[j] ? shares[p] : 1.0f; /* the numpy path's h * 1 */
+            for (int64_t i = 0; i < m; i++) { /* every sample; only the joined ones are kept */
+                dh[i] = hi[i] * share;
+                float x = w[i];
+                float r = sqrtf(x) - u[i];
+                float a1 = a[i] - d[i] * r * fabsf(r);
+                tmp[i] = clip0(rk4(x, a1, dh[i], 2.0f * dh[i], dh[i] / 3.0f, a[i], d[i], u[i]));
+            }
+            int64_t count = 0; /* the joined samples that crawl, redone */
+            for (int64_t i = 0; i < m; i++)
+                if (own_end[i] > left && tmp[i] > g.backward_ratio * w[i])
+                    idx[count++] = i;
+            refine(count, idx, w, tmp, dh, 1, a, d, u, &g);
+            for (int64_t i = 0; i < m; i++)
+                w[i] = own_end[i] > left ? tmp[i] : w[i];
+        }
+    }
+    free(hi);
+    free(dh);
+    free(tmp);
+    free(idx);
+    return 0;
+}
