@@ -38,13 +38,13 @@ from hump_predictor.physics.grading import (
 ENVIRONMENT = "HUMP_PREDICTOR_KERNELS"  # "numpy": the numpy path even where the loops exist
 NUMPY = "numpy"
 LIBRARY = "_kernels"  # the shared library's name in this folder: _kernels<suffix>.so
+F32 = np.float32  # the state's dtype in the loops
 
-# argument types: contiguous arrays of each dtype (ctypes checks them), and an int64 count
-_F32: Any = np.ctypeslib.ndpointer(np.float32, flags="C_CONTIGUOUS")
-_F64: Any = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
-_I64: Any = np.ctypeslib.ndpointer(np.int64, flags="C_CONTIGUOUS")
-_U8: Any = np.ctypeslib.ndpointer(np.uint8, flags="C_CONTIGUOUS")
+# argument types: an array's address (``_call`` makes it C-contiguous in the loop's dtype
+# and keeps it alive), an int64 count, a float64 scalar
+_P: Any = ctypes.c_void_p
 _N: Any = ctypes.c_int64
+_D: Any = ctypes.c_double
 
 
 class _Grading(ctypes.Structure):
@@ -79,31 +79,33 @@ def _library() -> ctypes.CDLL | None:
         return None
     lib = ctypes.CDLL(str(found[0]))
     lib.hp_forward_step.restype = None
-    lib.hp_forward_step.argtypes = (
-        [_N] + [_F32] * 3 + [ctypes.c_double] + [_F32] * 3 + [_U8, _N] + [_F32] * 5
-    )
+    lib.hp_forward_step.argtypes = [_N, _P, _P, _P, _D, _P, _P, _P, _P, _N] + [_P] * 5
     lib.hp_sub_steps.restype = None
-    lib.hp_sub_steps.argtypes = (
-        [_N, _F32, _F32, ctypes.c_double] + [_F32] * 3 + [ctypes.c_double, _I64]
-        + [_F32, _F32, _F64, _U8]
-    )  # fmt: skip
+    lib.hp_sub_steps.argtypes = [_N, _P, _P, _D, _P, _P, _P, _D, _P, _P, _P, _P, _P]
     lib.hp_backward.restype = _N
-    lib.hp_backward.argtypes = [_N, _F32, _N, _F64, _I64, _F32, _F32, _F32, _I64, _Grading]
+    lib.hp_backward.argtypes = [_N, _P, _N, _P, _P, _P, _P, _P, _P, _Grading]
     lib.hp_backward_own_ends.restype = _N
-    lib.hp_backward_own_ends.argtypes = [
-        _N, _F32, _N, _F64, _I64, _F32, _F32, _F32, _F64, _U8, _N, _F32, _Grading
-    ]  # fmt: skip
+    lib.hp_backward_own_ends.argtypes = [_N, _P, _N] + [_P] * 7 + [_N, _P, _Grading]
     return lib
 
 
-def _loops() -> ctypes.CDLL:
+def _call(function: str, *args: Any) -> Any:
+    """The library's ``function`` called on ``args``: an ``(array, dtype)`` pair passes the
+    address of the array made C-contiguous in that dtype, an array (an output, allocated so)
+    its own address, anything else itself.  The arrays stay alive until the call returns."""
     lib = _library()
     assert lib is not None  # the callers ask enabled() first
-    return lib
-
-
-def _c(array: Any, dtype: Any) -> Any:
-    return np.ascontiguousarray(array, dtype=dtype)
+    kept: list[Any] = []  # alive until the call returns
+    passed = []
+    for arg in args:
+        if isinstance(arg, tuple):
+            arg = np.ascontiguousarray(arg[0], dtype=arg[1])
+        if isinstance(arg, np.ndarray):
+            assert arg.flags.c_contiguous
+            kept.append(arg)
+            arg = arg.ctypes.data
+        passed.append(arg)
+    return getattr(lib, function)(*passed)
 
 
 def forward_step(
@@ -121,17 +123,18 @@ def forward_step(
     w with the stopped samples at 0, their speed and acceleration there and the step's time
     (:func:`~hump_predictor.physics.dynamics._step_time`); float32 arrays of shape (n,)."""
     n = w.size
-    out = tuple(np.empty(n, np.float32) for _ in range(5))
-    _loops().hp_forward_step(
+    out = tuple(np.empty(n, F32) for _ in range(5))
+    _call(
+        "hp_forward_step",
         n,
-        _c(w, np.float32),
-        _c(a1, np.float32),
-        _c(v, np.float32),
+        (w, F32),
+        (a1, F32),
+        (v, F32),
         float(h),
-        _c(a_static, np.float32),
-        _c(drag, np.float32),
-        _c(wind, np.float32),
-        _c(moving, np.bool_).view(np.uint8),
+        (a_static, F32),
+        (drag, F32),
+        (wind, F32),
+        (moving, np.bool_),
         int(bool(all_moving)),
         *out,
     )
@@ -152,19 +155,20 @@ def sub_steps(
     of ``h`` [m] from ``start_m`` [m] in graded pieces, at their refinement ``levels``; the
     end w, time taken, stop chainage [m] (NaN if none) and whether still moving, shape (m,)."""
     m = w.size
-    w_end, dt = np.empty(m, np.float32), np.empty(m, np.float32)
+    w_end, dt = np.empty(m, F32), np.empty(m, F32)
     stop = np.empty(m, np.float64)  # as the numpy path's: a float64 chainage
     moving = np.empty(m, np.uint8)
-    _loops().hp_sub_steps(
+    _call(
+        "hp_sub_steps",
         m,
-        _c(w, np.float32),
-        _c(a1, np.float32),
+        (w, F32),
+        (a1, F32),
         float(h),
-        _c(a_static, np.float32),
-        _c(drag, np.float32),
-        _c(wind, np.float32),
+        (a_static, F32),
+        (drag, F32),
+        (wind, F32),
         float(start_m),
-        _c(levels, np.int64),
+        (levels, np.int64),
         w_end,
         dt,
         stop,
@@ -185,22 +189,18 @@ def backward(
     """:func:`~hump_predictor.physics.backward.integrate_backward`'s loop: from the last node
     back to the first, RK4 and the clip at 0 on each interval, the crawling samples refined;
     shape (m,)."""
-    out = np.array(w, dtype=np.float32)  # integrated in place
-    status = _loops().hp_backward(
-        out.size,
-        out,
-        section.size,
-        _c(nodes, np.float64),
-        _c(section, np.int64),
-        _c(a_rows, np.float32),
-        _c(drag, np.float32),
-        _c(winds, np.float32),
-        _c(wind_col, np.int64),
+    out = np.array(w, dtype=F32)  # integrated in place
+    common = (out.size, out, section.size, (nodes, np.float64), (section, np.int64))
+    status = _call(
+        "hp_backward",
+        *common,
+        (a_rows, F32),
+        (drag, F32),
+        (winds, F32),
+        (wind_col, np.int64),
         _GRADING,
     )
-    if status != 0:
-        raise MemoryError("the compiled backward loop could not allocate its work array")
-    return out
+    return _checked(status, out)
 
 
 def backward_own_ends(
@@ -216,22 +216,26 @@ def backward_own_ends(
 ) -> StateArray:
     """The loop of each sample ending at its own chainage (``own_end`` [m]); ``starting_any``
     per interval: some end lies in it, so every joined sample crosses it in ``shares``."""
-    out = np.array(w, dtype=np.float32)
-    status = _loops().hp_backward_own_ends(
-        out.size,
-        out,
-        section.size,
-        _c(nodes, np.float64),
-        _c(section, np.int64),
-        _c(a_rows, np.float32),
-        _c(drag, np.float32),
-        _c(winds, np.float32),
-        _c(own_end, np.float64),
-        _c(starting_any, np.bool_).view(np.uint8),
+    out = np.array(w, dtype=F32)  # integrated in place
+    common = (out.size, out, section.size, (nodes, np.float64), (section, np.int64))
+    status = _call(
+        "hp_backward_own_ends",
+        *common,
+        (a_rows, F32),
+        (drag, F32),
+        (winds, F32),
+        (own_end, np.float64),
+        (starting_any, np.bool_),
         shares.size,
-        _c(shares, np.float32),
+        (shares, F32),
         _GRADING,
     )
+    return _checked(status, out)
+
+
+def _checked(status: int, out: StateArray) -> StateArray:
+    """``out``, once a backward loop returned ``status`` 0 (non-zero: it could not allocate
+    its work arrays)."""
     if status != 0:
-        raise MemoryError("the compiled backward loop could not allocate its work array")
+        raise MemoryError("the compiled backward loop could not allocate its work arrays")
     return out
