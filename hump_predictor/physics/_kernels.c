@@ -134,72 +134,100 @@ static void refine(int64_t count, const int64_t *restrict idx, const float *rest
     }
 }
 
-CLONES void hp_forward_step(int64_t n, const float *restrict w, const float *restrict a1,
-                            const float *restrict v, double h, const float *restrict a_s,
-                            const float *restrict d, const float *restrict u,
-                            const uint8_t *restrict moving, int64_t all_moving,
-                            float *restrict w_rk4, float *restrict w_new, float *restrict v_new,
-                            float *restrict a_end, float *restrict dt) {
+/* dynamics._levels of one sample whose w falls from w0 to w1 in a step: the least L >= 1
+ * with 2^L >= clip(ceil(per_scale (w0 - w1) / w1), 2, max_pieces); 2 for a stop (w1 <= 0) */
+static inline int64_t forward_level(float w0, float w1, const grading_t *g) {
+    if (w1 <= 0.0f)
+        return 2;
+    float need = ceilf(g->per_scale * (w0 - w1) / w1);
+    float pieces = need < 2.0f ? 2.0f : (need > g->max_pieces ? g->max_pieces : need);
+    int64_t level = 1;
+    while ((float)(1 << level) < pieces)
+        level++;
+    return level;
+}
+
+/* dynamics._sub_steps of one sample: one grid step of h from start_m in graded pieces
+ * h/2, h/4, ..., h/2^L, h/2^L from w, a1 (a, dd, uu as in accel).  Sets w (0 where it
+ * stopped), v, a1 at the end, the time taken (until the stop) and, for a stop, where it
+ * stopped [m] (float64, as the numpy path's) and moving = 0. */
+static void sub_steps(float *w, float *v, float *a1, float *dt, double h, float a, float dd,
+                      float uu, double start_m, int64_t level, double *stop, uint8_t *moving) {
+    const float third = 2.0f / 3.0f; /* the numpy path's (2.0 / 3.0) * h, h a float32 array */
+    const int64_t pieces = level + 1;
+    float x = *w, vx = sqrtf(*w), ax = *a1, time = 0.0f;
+    for (int64_t k = 0; k < pieces; k++) {
+        const float hs = (float)(pieces - 1 > k ? ldexp(h, (int)-(k + 1)) : ldexp(h, (int)-k));
+        float x_new = rk4(x, ax, hs, 2.0f * hs, hs / 3.0f, a, dd, uu);
+        if (x_new <= 0.0f) { /* it stops within this piece */
+            float frac = x / (x - x_new);
+            frac = frac < 0.0f ? 0.0f : (frac > 1.0f ? 1.0f : frac);
+            /* as numpy: the chainage in float64, the piece's share of it in float32 */
+            *stop = (start_m + h * (1.0 - ldexp(1.0, (int)-k))) + (double)(frac * hs);
+            *moving = 0;
+            *w = 0.0f;
+            *v = 0.0f;
+            *a1 = accel(0.0f, a, dd, uu);
+            *dt = time;
+            return;
+        }
+        float v_new = sqrtf(x_new);
+        float r = v_new - uu;
+        float a_end = a - dd * r * fabsf(r);
+        time = time + step_time(2.0f * hs, third * hs, x, x_new, vx, v_new, ax, a_end);
+        x = x_new;
+        vx = v_new;
+        ax = a_end;
+    }
+    *w = x;
+    *v = sqrtf(clip0(x));
+    *a1 = accel(x, a, dd, uu);
+    *dt = time;
+}
+
+/* One grid step of h from start_m for every sample (dynamics.integrate_distance's loop body):
+ * w, v, a1 at the start (n,); the stopped samples (moving 0) held at rest.  A cut slowing to a
+ * crawl or a stop (per_scale (w - w_rk4) > w_rk4) crosses the step in graded pieces instead.
+ * Writes w, v, a1 at the end and the step's time dt; for the samples that stop in it, stop
+ * [m] and moving = 0; t_out = t_in + dt where still moving, else t_in [s].  Returns the count
+ * of samples that stopped in the step.  x_rk4: room for n. */
+CLONES int64_t hp_forward_step(int64_t n, const float *restrict w, const float *restrict a1,
+                               const float *restrict v, double h, double start_m,
+                               const float *restrict a_s, const float *restrict d,
+                               const float *restrict u, uint8_t *restrict moving,
+                               const double *restrict t_in, double *restrict t_out,
+                               double *restrict stop, float *restrict w_out, float *restrict v_out,
+                               float *restrict a_out, float *restrict dt_out,
+                               float *restrict x_rk4, grading_t g) {
     const float hf = (float)h, h2 = (float)(2.0 * h), h3 = (float)(h / 3.0);
     const float h23 = (float)((2.0 / 3.0) * h);
-    const uint32_t every = all_moving ? 0xFFFFFFFFu : 0u;
-    for (int64_t i = 0; i < n; i++) {
+    for (int64_t i = 0; i < n; i++) { /* every sample in one step: vectorised */
         float x = rk4(w[i], a1[i], hf, h2, h3, a_s[i], d[i], u[i]);
-        w_rk4[i] = x;
-        float y = kept(x, every | (0u - (uint32_t)moving[i])); /* 0 where stopped */
-        w_new[i] = y;
+        x_rk4[i] = x;
+        float y = kept(x, 0u - (uint32_t)moving[i]); /* 0 where stopped */
         float vn = sqrtf(clip0(y));
         float r = vn - u[i];
         float an = a_s[i] - d[i] * r * fabsf(r);
-        v_new[i] = vn;
-        a_end[i] = an;
-        dt[i] = step_time(h2, h23, w[i], y, v[i], vn, a1[i], an);
+        w_out[i] = y;
+        v_out[i] = vn;
+        a_out[i] = an;
+        dt_out[i] = step_time(h2, h23, w[i], y, v[i], vn, a1[i], an);
     }
-}
-
-/* dynamics._sub_steps: samples crossing one grid step of h from start_m in graded pieces,
- * sample i at level L = levels[i] taking h/2, h/4, ..., h/2^L, h/2^L (held once its pieces
- * are done, or once it stops).  In: w, a1 (its acceleration), a_s, d, u, levels (m,).  Out:
- * w_end (0 where it stopped), dt (time taken, until the stop), stop (where it stopped [m],
- * float64, NaN if it did not), moving (1 if still moving).  Few samples: one at a time. */
-CLONES void hp_sub_steps(int64_t m, const float *restrict w0, const float *restrict a10, double h,
-                         const float *restrict a_s, const float *restrict d,
-                         const float *restrict u, double start_m, const int64_t *restrict levels,
-                         float *restrict w_end, float *restrict dt_out, double *restrict stop_out,
-                         uint8_t *restrict moving_out) {
-    const float third = 2.0f / 3.0f; /* the numpy path's (2.0 / 3.0) * h, h a float32 array */
-    for (int64_t i = 0; i < m; i++) {
-        const int64_t pieces = levels[i] + 1;
-        const float a = a_s[i], dd = d[i], uu = u[i];
-        float w = w0[i], a1 = a10[i], v = sqrtf(w0[i]);
-        float dt = 0.0f;
-        double stop = NAN;
-        int moving = 1;
-        for (int64_t k = 0; k < pieces && moving; k++) {
-            const float hs = (float)(pieces - 1 > k ? ldexp(h, (int)-(k + 1)) : ldexp(h, (int)-k));
-            float w_new = rk4(w, a1, hs, 2.0f * hs, hs / 3.0f, a, dd, uu);
-            if (w_new <= 0.0f) { /* it stops within this piece */
-                float frac = w / (w - w_new);
-                frac = frac < 0.0f ? 0.0f : (frac > 1.0f ? 1.0f : frac);
-                /* as numpy: the chainage in float64, the piece's share of it in float32 */
-                stop = (start_m + h * (1.0 - ldexp(1.0, (int)-k))) + (double)(frac * hs);
-                moving = 0;
-                w = 0.0f; /* held at rest: no more time */
-                break;
-            }
-            float v_new = sqrtf(w_new);
-            float r = v_new - uu;
-            float a_end = a - dd * r * fabsf(r);
-            dt = dt + step_time(2.0f * hs, third * hs, w, w_new, v, v_new, a1, a_end);
-            w = w_new;
-            v = v_new;
-            a1 = a_end;
+    int64_t stopped = 0;
+    for (int64_t i = 0; i < n; i++) { /* the few that crawl, one at a time */
+        if (moving[i] && g.per_scale * (w[i] - x_rk4[i]) > x_rk4[i]) {
+            float wi = w[i], vi = v[i], ai = a1[i];
+            sub_steps(&wi, &vi, &ai, &dt_out[i], h, a_s[i], d[i], u[i], start_m,
+                      forward_level(w[i], x_rk4[i], &g), &stop[i], &moving[i]);
+            w_out[i] = wi;
+            v_out[i] = vi;
+            a_out[i] = ai;
+            stopped += !moving[i];
         }
-        w_end[i] = w;
-        dt_out[i] = dt;
-        stop_out[i] = stop;
-        moving_out[i] = (uint8_t)moving;
     }
+    for (int64_t i = 0; i < n; i++)
+        t_out[i] = moving[i] ? t_in[i] + (double)dt_out[i] : t_in[i];
+    return stopped;
 }
 
 /* One backward step of every sample from w into out (RK4 and the clip at 0), then the samples

@@ -418,50 +418,15 @@ def integrate_distance(
                 current = section[j]
                 a_sec = a_static[current]
                 v, a1 = accel(w, a_sec)
-            if compiled:  # the same step in one pass; the refined samples are redone below
-                w_new, w_end_all, v_new, a_end, dt = kernels.forward_step(
-                    w, a1, v, h, a_sec, drag, wind, moving, all_moving
+            if compiled:  # the same step, the refined samples' too, in one call
+                w_new, v_new, a_end, dt, t, stopped = kernels.forward_step(
+                    w, a1, v, h, nodes[j], a_sec, drag, wind, moving, t, stop
                 )
+                all_moving = all_moving and not stopped
             else:
-                w_new = _rk4(w, a1, h, a_sec, drag, wind)
-            # a cut slowing to a crawl or a stop: sqrt(w) is not smooth there, so its step
-            # is split so that each piece is short against the distance w takes to vanish
-            idx = np.flatnonzero(moving & (REFINE_PER_SCALE * (w - w_new) > w_new))
-            fine: tuple[IndexArray, StateArray] | None = None  # refined samples, their dt
-            if idx.size:
-                # one call for every refinement level; each sample's sub-steps use only its
-                # own values and level, so a sample's result never depends on its batch
-                w_end, dt_fine, stop_fine, still = (kernels.sub_steps if compiled else _sub_steps)(
-                    w[idx],
-                    a1[idx],
-                    h,
-                    a_sec[idx],
-                    drag[idx],
-                    wind[idx],
-                    nodes[j],
-                    _levels(w[idx], w_new[idx]),
+                w_new, v_new, a_end, dt, t, all_moving = _step(
+                    w, a1, v, h, nodes[j], a_sec, drag, wind, moving, t, stop, all_moving
                 )
-                w_new[idx] = w_end
-                fine = (idx, dt_fine)
-                if not still.all():
-                    stop[idx] = np.where(still, stop[idx], stop_fine)
-                    moving[idx] &= still
-                    all_moving = False
-            if compiled:
-                w_new = w_end_all
-                if fine is not None:  # the refined samples' end states, as the numpy path's
-                    idx = fine[0]
-                    w_new[idx] = np.where(moving[idx], w_end, 0.0)
-                    v_new[idx] = np.sqrt(np.maximum(w_new[idx], 0.0))
-                    a_end[idx] = acceleration(v_new[idx], a_sec[idx], drag[idx], wind[idx])
-            else:
-                if not all_moving:
-                    w_new = np.where(moving, w_new, 0.0)
-                v_new, a_end = accel(w_new, a_sec)
-                dt = _step_time(h, w, w_new, v, v_new, a1, a_end)
-            if fine is not None:
-                dt[fine[0]] = fine[1]
-            t = t + dt if all_moving else np.where(moving, t + dt, t)
             w, v, a1 = w_new, v_new, a_end
             if keep_history:
                 hist.append((t.copy(), v, a_end))
@@ -501,6 +466,60 @@ def integrate_distance(
         history=history,
         wind_mps=wind_out,
     )
+
+
+def _step(
+    w: StateArray,
+    a1: StateArray,
+    v: StateArray,
+    h: float,
+    start_m: float,
+    a_sec: StateArray,
+    drag: StateArray,
+    wind: StateArray,
+    moving: BoolArray,
+    t: FloatArray,
+    stop: FloatArray,
+    all_moving: bool,
+) -> tuple[StateArray, StateArray, StateArray, StateArray, FloatArray, bool]:
+    """One grid step of ``h`` [m] from ``start_m`` [m] for every sample: w [m^2/s^2], v [m/s]
+    and a [m/s^2] at its end, its time [s], the time since release ``t`` [s] after it (where
+    still moving), and whether every sample still moves; ``moving`` and ``stop`` [m] are
+    updated in place for the samples that stop in it.  The numpy path of
+    :func:`~hump_predictor.physics.kernels.forward_step`."""
+    w_new = _rk4(w, a1, h, a_sec, drag, wind)
+    # a cut slowing to a crawl or a stop: sqrt(w) is not smooth there, so its step is split
+    # so that each piece is short against the distance w takes to vanish
+    idx = np.flatnonzero(moving & (REFINE_PER_SCALE * (w - w_new) > w_new))
+    fine: tuple[IndexArray, StateArray] | None = None  # refined samples, their dt
+    if idx.size:
+        # one call for every refinement level; each sample's sub-steps use only its own
+        # values and level, so a sample's result never depends on its batch
+        w_end, dt_fine, stop_fine, still = _sub_steps(
+            w[idx],
+            a1[idx],
+            h,
+            a_sec[idx],
+            drag[idx],
+            wind[idx],
+            start_m,
+            _levels(w[idx], w_new[idx]),
+        )
+        w_new[idx] = w_end
+        fine = (idx, dt_fine)
+        if not still.all():
+            stop[idx] = np.where(still, stop[idx], stop_fine)
+            moving[idx] &= still
+            all_moving = False
+    if not all_moving:
+        w_new = np.where(moving, w_new, 0.0)
+    v_new = np.sqrt(np.maximum(w_new, 0.0))
+    a_end = acceleration(v_new, a_sec, drag, wind)
+    dt = _step_time(h, w, w_new, v, v_new, a1, a_end)
+    if fine is not None:
+        dt[fine[0]] = fine[1]
+    t = t + dt if all_moving else np.where(moving, t + dt, t)
+    return w_new, v_new, a_end, dt, t, all_moving
 
 
 def _exit_w(cap: SpeedCap, w: StateArray, time_s: FloatArray) -> StateArray:

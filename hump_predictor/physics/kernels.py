@@ -78,10 +78,8 @@ def _library() -> ctypes.CDLL | None:
     if not found:
         return None
     lib = ctypes.CDLL(str(found[0]))
-    lib.hp_forward_step.restype = None
-    lib.hp_forward_step.argtypes = [_N, _P, _P, _P, _D, _P, _P, _P, _P, _N] + [_P] * 5
-    lib.hp_sub_steps.restype = None
-    lib.hp_sub_steps.argtypes = [_N, _P, _P, _D, _P, _P, _P, _D, _P, _P, _P, _P, _P]
+    lib.hp_forward_step.restype = _N
+    lib.hp_forward_step.argtypes = [_N, _P, _P, _P, _D, _D] + [_P] * 12 + [_Grading]
     lib.hp_backward.restype = _N
     lib.hp_backward.argtypes = [_N, _P, _N, _P, _P, _P, _P, _P, _P, _Grading]
     lib.hp_backward_own_ends.restype = _N
@@ -113,68 +111,47 @@ def forward_step(
     a1: StateArray,
     v: StateArray,
     h: float,
+    start_m: float,
     a_static: StateArray,
     drag: StateArray,
     wind: StateArray,
     moving: BoolArray,
-    all_moving: bool,
-) -> tuple[StateArray, StateArray, StateArray, StateArray, StateArray]:
-    """One grid step of ``h`` [m] for every sample: the RK4 end w (before any stop is set),
-    w with the stopped samples at 0, their speed and acceleration there and the step's time
-    (:func:`~hump_predictor.physics.dynamics._step_time`); float32 arrays of shape (n,)."""
+    t: FloatArray,
+    stop: FloatArray,
+) -> tuple[StateArray, StateArray, StateArray, StateArray, FloatArray, int]:
+    """:func:`~hump_predictor.physics.dynamics._step`: one grid step of ``h`` [m] from
+    ``start_m`` [m] for every sample, the crawling ones in graded pieces.  Returns w, v and
+    a at its end, its time [s], the time since release after it (where still moving) [s] and
+    how many samples stopped in it; ``moving`` and ``stop`` [m] (float64) are updated in place.
+    Float32 states of shape (n,)."""
     n = w.size
-    out = tuple(np.empty(n, F32) for _ in range(5))
-    _call(
+    if moving.dtype != np.bool_ or stop.dtype != np.float64:
+        raise TypeError("forward_step: moving must be bool and stop float64, updated in place")
+    w_new, v_new, a_end, dt, x_rk4 = (np.empty(n, F32) for _ in range(5))
+    t_new = np.empty(n, np.float64)
+    stopped: int = _call(
         "hp_forward_step",
         n,
         (w, F32),
         (a1, F32),
         (v, F32),
         float(h),
-        (a_static, F32),
-        (drag, F32),
-        (wind, F32),
-        (moving, np.bool_),
-        int(bool(all_moving)),
-        *out,
-    )
-    return out  # type: ignore[return-value]
-
-
-def sub_steps(
-    w: StateArray,
-    a1: StateArray,
-    h: float,
-    a_static: StateArray,
-    drag: StateArray,
-    wind: StateArray,
-    start_m: float,
-    levels: IndexArray,
-) -> tuple[StateArray, StateArray, StateArray, BoolArray]:
-    """:func:`~hump_predictor.physics.dynamics._sub_steps`: the samples crossing one grid step
-    of ``h`` [m] from ``start_m`` [m] in graded pieces, at their refinement ``levels``; the
-    end w, time taken, stop chainage [m] (NaN if none) and whether still moving, shape (m,)."""
-    m = w.size
-    w_end, dt = np.empty(m, F32), np.empty(m, F32)
-    stop = np.empty(m, np.float64)  # as the numpy path's: a float64 chainage
-    moving = np.empty(m, np.uint8)
-    _call(
-        "hp_sub_steps",
-        m,
-        (w, F32),
-        (a1, F32),
-        float(h),
-        (a_static, F32),
-        (drag, F32),
-        (wind, F32),
         float(start_m),
-        (levels, np.int64),
-        w_end,
-        dt,
-        stop,
+        (a_static, F32),
+        (drag, F32),
+        (wind, F32),
         moving,
+        (t, np.float64),
+        t_new,
+        stop,
+        w_new,
+        v_new,
+        a_end,
+        dt,
+        x_rk4,
+        _GRADING,
     )
-    return w_end, dt, stop, moving.view(np.bool_)
+    return w_new, v_new, a_end, dt, t_new, stopped
 
 
 def backward(
