@@ -25,7 +25,7 @@ typedef struct {
 } grading_t;
 
 /* each exported loop also compiled for AVX2, picked at load time where the CPU has it */
-#define CLONES __attribute__((target_clones("avx2", "default")))
+#define CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 
 static inline float clip0(float x) { return x < 0.0f ? 0.0f : x; } /* NaN stays NaN */
 
