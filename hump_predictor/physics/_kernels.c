@@ -230,6 +230,56 @@ CLONES int64_t hp_forward_step(int64_t n, const float *restrict w, const float *
     return stopped;
 }
 
+/* -- shift.shift_last_point's roll over each sample's own offset (float64) -------------- */
+
+static inline double slope64(double w, double a, double d, double u) { /* dw/ds = 2 a(v) */
+    double r = sqrt(w < 0.0 ? 0.0 : w) - u;
+    double rate = a - d * r * fabs(r);
+    return rate * 2.0;
+}
+
+/* Each sample rolled from w0 over steps RK4 steps of h [m] (its offset / steps, negative
+ * backwards) from stop [m]: w and sqrt(w) at the end, the running time (2 h / (v0 + v1) a
+ * step, at least min_speed in the sum), and for a sample whose w reaches 0 forwards, where
+ * (stalled, stalled_at); its time stops there.  As the numpy path, operation for operation. */
+void hp_shift_roll(int64_t n, int64_t steps, double min_speed, const double *restrict w0,
+                   const double *restrict h, const double *restrict stop, const double *restrict a,
+                   const double *restrict d, const double *restrict u, double *restrict w_out,
+                   double *restrict root_out, double *restrict dt_out,
+                   uint8_t *restrict stalled_out, double *restrict stalled_at) {
+    for (int64_t i = 0; i < n; i++) {
+        const double hi = h[i], half = 0.5 * hi, two_h = 2.0 * fabs(hi);
+        double w = w0[i], root = sqrt(w0[i]), dt = 0.0, at = NAN;
+        int stalled = 0;
+        for (int64_t step = 0; step < steps; step++) {
+            double k1 = slope64(w, a[i], d[i], u[i]);
+            double k2 = slope64(w + half * k1, a[i], d[i], u[i]);
+            double k3 = slope64(w + half * k2, a[i], d[i], u[i]);
+            double k4 = slope64(w + hi * k3, a[i], d[i], u[i]);
+            double w_new = w + hi * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0;
+            if (!stalled && hi > 0.0 && w_new <= 0.0) { /* it stops within the step */
+                double gap = w - w_new;
+                double share = w / (gap < 1e-12 ? 1e-12 : gap);
+                share = share < 0.0 ? 0.0 : (share > 1.0 ? 1.0 : share);
+                at = stop[i] + hi * ((double)step + share);
+                stalled = 1;
+            }
+            w_new = w_new < 0.0 ? 0.0 : w_new;
+            double root_new = sqrt(w_new);
+            double v_sum = root + root_new;
+            v_sum = v_sum < min_speed ? min_speed : v_sum;
+            dt = dt + (stalled ? 0.0 : two_h / v_sum);
+            w = w_new;
+            root = root_new;
+        }
+        w_out[i] = w;
+        root_out[i] = root;
+        dt_out[i] = dt;
+        stalled_out[i] = (uint8_t)stalled;
+        stalled_at[i] = at;
+    }
+}
+
 /* One backward step of every sample from w into out (RK4 and the clip at 0), then the samples
  * that crawl in it (out > ratio w) refined; idx: room for m indices. */
 static void step_back(int64_t m, const float *restrict w, float *restrict out, double h,

@@ -63,12 +63,16 @@ _GRADING = _Grading(
 )
 
 
+def available() -> bool:
+    """Whether the compiled loops run: the library built, and the numpy path not asked for
+    (``HUMP_PREDICTOR_KERNELS=numpy``)."""
+    return os.environ.get(ENVIRONMENT, "") != NUMPY and _library() is not None
+
+
 def enabled(dtype: Any) -> bool:
-    """Whether the compiled loops integrate a state of ``dtype``: float32, the library
-    built, and the numpy path not asked for (``HUMP_PREDICTOR_KERNELS=numpy``)."""
-    if np.dtype(dtype) != np.float32 or os.environ.get(ENVIRONMENT, "") == NUMPY:
-        return False
-    return _library() is not None
+    """Whether the compiled loops integrate a state of ``dtype``: float32 (the engine's
+    float64 references stay numpy) and :func:`available`."""
+    return np.dtype(dtype) == np.float32 and available()
 
 
 @functools.cache
@@ -80,6 +84,8 @@ def _library() -> ctypes.CDLL | None:
     lib = ctypes.CDLL(str(found[0]))
     lib.hp_forward_step.restype = _N
     lib.hp_forward_step.argtypes = [_N, _P, _P, _P, _D, _D] + [_P] * 12 + [_Grading]
+    lib.hp_shift_roll.restype = None
+    lib.hp_shift_roll.argtypes = [_N, _N, _D] + [_P] * 11
     lib.hp_backward.restype = _N
     lib.hp_backward.argtypes = [_N, _P, _N, _P, _P, _P, _P, _P, _P, _Grading]
     lib.hp_backward_own_ends.restype = _N
@@ -152,6 +158,43 @@ def forward_step(
         _GRADING,
     )
     return w_new, v_new, a_end, dt, t_new, stopped
+
+
+def shift_roll(
+    w: FloatArray,
+    h: FloatArray,
+    stop: FloatArray,
+    a_static: FloatArray,
+    drag: FloatArray,
+    wind: FloatArray,
+    steps: int,
+    min_speed_mps: float,
+) -> tuple[FloatArray, FloatArray, BoolArray, FloatArray]:
+    """:func:`~hump_predictor.physics.shift.shift_last_point`'s roll: each sample from ``w``
+    [m^2/s^2] at ``stop`` [m] over ``steps`` RK4 steps of ``h`` [m] in float64; returns its
+    speed at the end [m/s], the running time [s], whether it stalled forwards and where [m]."""
+    n = w.size
+    w_end, root, dt, at = (np.empty(n, np.float64) for _ in range(4))
+    stalled = np.empty(n, np.bool_)
+    f64 = np.float64
+    _call(
+        "hp_shift_roll",
+        n,
+        steps,
+        float(min_speed_mps),
+        (w, f64),
+        (h, f64),
+        (stop, f64),
+        (a_static, f64),
+        (drag, f64),
+        (wind, f64),
+        w_end,
+        root,
+        dt,
+        stalled,
+        at,
+    )
+    return root, dt, stalled, at
 
 
 def backward(

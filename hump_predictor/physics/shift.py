@@ -12,12 +12,14 @@ arrives where its shifted point lies before its stop.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 
 from hump_predictor.checks import InputError
-from hump_predictor.physics.arrays import FloatArray
+from hump_predictor.physics import kernels
+from hump_predictor.physics.arrays import BoolArray, FloatArray
 from hump_predictor.physics.dynamics import EnsembleRun, acceleration, coefficients
 from hump_predictor.physics.inputs import ModelLevel, SampleSet
 from hump_predictor.physics.profile import Profile
@@ -93,32 +95,12 @@ def shift_last_point(
     target = last_m + offsets
     reachable = arrived0 | (np.isfinite(stop) & (target <= stop))
     h = np.where(reachable, (target - stop) / _STEPS, 0.0)
-    half, forward, two_h = 0.5 * h, h > 0, 2.0 * np.abs(h)  # the same every step
-    w = start_w
-    root = np.sqrt(w)  # sqrt(w) at each step's start: the previous step's end
-    dt = np.zeros(n)
-    stalled = np.zeros(n, dtype=bool)
-    stalled_at = np.full(n, np.nan)
-    for step in range(_STEPS):
-        k1 = slope(w)
-        k2 = slope(w + half * k1)
-        k3 = slope(w + half * k2)
-        k4 = slope(w + h * k3)
-        w_new = w + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
-        # forwards the speed can reach 0 within the step: the sample stops there
-        ends = ~stalled & forward & (w_new <= 0.0)
-        if ends.any():
-            # w falls about linearly to 0 over the step: stop where it does
-            share = np.clip(w[ends] / np.maximum(w[ends] - w_new[ends], 1e-12), 0.0, 1.0)
-            stalled_at[ends] = stop[ends] + h[ends] * (step + share)
-            stalled |= ends
-        w_new = np.maximum(w_new, 0.0)
-        # w is nearly linear in s over a step (drag is small at yard speeds), and for a
-        # linear w the running time is exactly 2 h / (v0 + v1), even as v -> 0
-        root_new = np.sqrt(w_new)
-        v_sum = np.maximum(root + root_new, _MIN_SPEED_MPS)
-        dt += np.where(stalled, 0.0, two_h / v_sum)
-        w, root = w_new, root_new
+    if kernels.available():  # the same roll, bit for bit, one pass a sample
+        root, dt, stalled, stalled_at = kernels.shift_roll(
+            start_w, h, stop, a_static, coef.drag, wind, _STEPS, _MIN_SPEED_MPS
+        )
+    else:
+        root, dt, stalled, stalled_at = _roll(start_w, h, stop, slope)
     arrived = reachable & ~stalled
     speed = run.speed_mps.astype(float)  # copies
     time = run.time_s.astype(float)
@@ -147,6 +129,47 @@ def shift_last_point(
         arrived=arrived_cols,
         stop_chainage_m=new_stop,
     )
+
+
+def _roll(
+    start_w: FloatArray,
+    h: FloatArray,
+    stop: FloatArray,
+    slope: Callable[[FloatArray], FloatArray],
+) -> tuple[FloatArray, FloatArray, BoolArray, FloatArray]:
+    """Each sample rolled from ``start_w`` [m^2/s^2] at ``stop`` [m] over _STEPS RK4 steps of
+    ``h`` [m] (negative: backwards), ``slope`` giving dw/ds [1/s^2]: its speed at the end,
+    the running time [s], and whether (and where [m]) a sample's w reached 0 forwards, which
+    stops its time there.  The numpy path of :func:`~hump_predictor.physics.kernels.shift_roll`.
+    """
+    n = start_w.size
+    half, forward, two_h = 0.5 * h, h > 0, 2.0 * np.abs(h)  # the same every step
+    w = start_w
+    root = np.sqrt(w)  # sqrt(w) at each step's start: the previous step's end
+    dt = np.zeros(n)
+    stalled = np.zeros(n, dtype=bool)
+    stalled_at = np.full(n, np.nan)
+    for step in range(_STEPS):
+        k1 = slope(w)
+        k2 = slope(w + half * k1)
+        k3 = slope(w + half * k2)
+        k4 = slope(w + h * k3)
+        w_new = w + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+        # forwards the speed can reach 0 within the step: the sample stops there
+        ends = ~stalled & forward & (w_new <= 0.0)
+        if ends.any():
+            # w falls about linearly to 0 over the step: stop where it does
+            share = np.clip(w[ends] / np.maximum(w[ends] - w_new[ends], 1e-12), 0.0, 1.0)
+            stalled_at[ends] = stop[ends] + h[ends] * (step + share)
+            stalled |= ends
+        w_new = np.maximum(w_new, 0.0)
+        # w is nearly linear in s over a step (drag is small at yard speeds), and for a
+        # linear w the running time is exactly 2 h / (v0 + v1), even as v -> 0
+        root_new = np.sqrt(w_new)
+        v_sum = np.maximum(root + root_new, _MIN_SPEED_MPS)
+        dt += np.where(stalled, 0.0, two_h / v_sum)
+        w, root = w_new, root_new
+    return root, dt, stalled, stalled_at
 
 
 def _last_reported(run: EnsembleRun) -> tuple[FloatArray, FloatArray, FloatArray]:

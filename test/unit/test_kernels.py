@@ -17,6 +17,7 @@ from hump_predictor.physics import kernels
 from hump_predictor.physics.backward import integrate_backward
 from hump_predictor.physics.dynamics import coefficients, integrate_distance
 from hump_predictor.physics.inputs import Loading, ModelLevel
+from hump_predictor.physics.shift import shift_last_point
 from hump_predictor.service.events import Occupancy, Release, WindSample
 from hump_predictor.service.predictor import Predictor
 from hump_predictor.service.routing import plan_cut
@@ -171,6 +172,25 @@ def test_envelopes_with_advice_are_identical(monkeypatch) -> None:
         np.testing.assert_array_equal(a.time_s, b.time_s)
         np.testing.assert_array_equal(a.advice.advice_mps, b.advice.advice_mps)
         np.testing.assert_array_equal(a.advice.high_mps, b.advice.high_mps)
+
+
+def test_a_shifted_coupling_point_is_identical_with_stalls_both_ways(monkeypatch) -> None:
+    """shift_last_point's float64 roll: samples moved on (some stall before their point, some
+    that had stopped short reach a nearer one) and back, with a tailwind and a headwind."""
+    config = _config()
+    plan = _plan(config)
+    inputs, run = simulate(plan.profile, _spec(), N, (7, 8))
+    offsets = np.random.default_rng(5).uniform(-60.0, 80.0, N)
+
+    def shifted() -> Any:
+        return shift_last_point(run, plan.profile, inputs, offsets, 9.81)
+
+    compiled, numpy_path = _both(monkeypatch, shifted)
+    for field in ("speed_mps", "time_s", "arrived", "stop_chainage_m"):
+        np.testing.assert_array_equal(getattr(compiled, field), getattr(numpy_path, field))
+    newly = np.isfinite(compiled.stop_chainage_m) & run.arrived[:, -1]  # stalled in the roll
+    assert newly.any() and compiled.arrived[:, -1].any()
+    assert (~run.arrived[:, -1] & compiled.arrived[:, -1]).any()  # a nearer point reached
 
 
 def test_the_numpy_path_stays_for_float64_and_without_the_library(monkeypatch) -> None:
