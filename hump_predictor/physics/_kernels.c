@@ -300,10 +300,11 @@ static void step_back(int64_t m, const float *restrict w, float *restrict out, d
 }
 
 /* backward.integrate_backward's loop: from the last node back to the first.  w (m,) is
- * integrated in place; a_rows (sections, m), winds (wind columns, m). */
+ * integrated in place; a_rows (sections, m) and winds (wind columns, m), each row stride
+ * entries after the one before (the m samples may be a share of a row). */
 CLONES int64_t hp_backward(int64_t m, float *restrict w, int64_t intervals,
                            const double *restrict nodes, const int64_t *restrict section,
-                           const float *restrict a_rows, const float *restrict d,
+                           const float *restrict a_rows, int64_t stride, const float *restrict d,
                            const float *restrict winds, const int64_t *restrict wind_col,
                            grading_t g) {
     float *tmp = malloc((size_t)m * sizeof(float));
@@ -315,7 +316,8 @@ CLONES int64_t hp_backward(int64_t m, float *restrict w, int64_t intervals,
     }
     for (int64_t j = intervals - 1; j >= 0; j--) {
         double h = nodes[j] - nodes[j + 1];
-        step_back(m, w, tmp, h, a_rows + section[j] * m, d, winds + wind_col[j] * m, idx, &g);
+        step_back(m, w, tmp, h, a_rows + section[j] * stride, d, winds + wind_col[j] * stride, idx,
+                  &g);
         memcpy(w, tmp, (size_t)m * sizeof(float));
     }
     free(tmp);
@@ -325,11 +327,12 @@ CLONES int64_t hp_backward(int64_t m, float *restrict w, int64_t intervals,
 
 /* backward._integrate_to_own_ends's loop: sample i joins at the interval holding own_end[i];
  * in an interval where any sample's end lies (starting_any), every joined sample crosses it in
- * the pieces shares (k,) of its own part, else in one step. */
+ * the pieces shares (k,) of its own part, else in one step.  a_rows as in hp_backward. */
 CLONES int64_t hp_backward_own_ends(int64_t m, float *restrict w, int64_t intervals,
                                     const double *restrict nodes, const int64_t *restrict section,
-                                    const float *restrict a_rows, const float *restrict d,
-                                    const float *restrict u, const double *restrict own_end,
+                                    const float *restrict a_rows, int64_t stride,
+                                    const float *restrict d, const float *restrict u,
+                                    const double *restrict own_end,
                                     const uint8_t *restrict starting_any, int64_t k,
                                     const float *restrict shares, grading_t g) {
     float *hi = malloc((size_t)m * sizeof(float));
@@ -345,7 +348,7 @@ CLONES int64_t hp_backward_own_ends(int64_t m, float *restrict w, int64_t interv
     }
     for (int64_t j = intervals - 1; j >= 0; j--) {
         double left = nodes[j], right = nodes[j + 1];
-        const float *a = a_rows + section[j] * m;
+        const float *a = a_rows + section[j] * stride;
         int64_t pieces = starting_any[j] ? k : 1;
         for (int64_t i = 0; i < m; i++) {
             double end = own_end[i] < right ? own_end[i] : right;

@@ -168,7 +168,7 @@ def integrate_backward(
         wind_col = np.maximum(found, 0)
     w = (target**2).reshape(-1).astype(state_dtype)
     if kernels.enabled(state_dtype):  # the same loop, one pass a step
-        w = kernels.backward(w, nodes, section, a_rows, drag, winds, wind_col)
+        w = kernels.backward(w, nodes, section, a_rows, drag, winds, wind_col, blocks=q)
     else:
         floor = np.zeros_like(w)  # maximum's vectorised loop: against an array, not 0
         for j in range(section.size - 1, -1, -1):
@@ -228,7 +228,7 @@ def _integrate_to_own_ends(
         )
         shares_state = shares.astype(state_dtype)
         w = kernels.backward_own_ends(
-            w, nodes, section, a_rows, drag, winds, own_end, starting_any, shares_state
+            w, nodes, section, a_rows, drag, winds, own_end, starting_any, shares_state, q
         )
     else:
         floor = np.zeros_like(w)  # maximum's vectorised loop: against an array, not 0

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from hump_predictor.physics import threads
 from hump_predictor.physics.arrays import BoolArray, FloatArray, IndexArray, StateArray
 from hump_predictor.physics.grading import (
     REFINE_BACKWARD_RATIO,
@@ -87,9 +88,11 @@ def _library() -> ctypes.CDLL | None:
     lib.hp_shift_roll.restype = None
     lib.hp_shift_roll.argtypes = [_N, _N, _D] + [_P] * 11
     lib.hp_backward.restype = _N
-    lib.hp_backward.argtypes = [_N, _P, _N, _P, _P, _P, _P, _P, _P, _Grading]
+    lib.hp_backward.argtypes = [_N, _P, _N, _P, _P, _P, _N, _P, _P, _P, _Grading]
     lib.hp_backward_own_ends.restype = _N
-    lib.hp_backward_own_ends.argtypes = [_N, _P, _N] + [_P] * 7 + [_N, _P, _Grading]
+    lib.hp_backward_own_ends.argtypes = (
+        [_N, _P, _N, _P, _P, _P, _N] + [_P] * 4 + [_N, _P, _Grading]
+    )
     return lib
 
 
@@ -176,24 +179,20 @@ def shift_roll(
     n = w.size
     w_end, root, dt, at = (np.empty(n, np.float64) for _ in range(4))
     stalled = np.empty(n, np.bool_)
-    f64 = np.float64
-    _call(
-        "hp_shift_roll",
-        n,
-        steps,
-        float(min_speed_mps),
-        (w, f64),
-        (h, f64),
-        (stop, f64),
-        (a_static, f64),
-        (drag, f64),
-        (wind, f64),
-        w_end,
-        root,
-        dt,
-        stalled,
-        at,
-    )
+    inputs = [np.ascontiguousarray(x, np.float64) for x in (w, h, stop, a_static, drag, wind)]
+
+    def share(lo: int, hi: int) -> None:
+        outputs = (w_end, root, dt, stalled, at)
+        _call(
+            "hp_shift_roll",
+            hi - lo,
+            steps,
+            float(min_speed_mps),
+            *(x[lo:hi] for x in inputs),
+            *(x[lo:hi] for x in outputs),
+        )
+
+    threads.split(share, n, 4 * n * steps)  # four slopes a step
     return root, dt, stalled, at
 
 
@@ -205,21 +204,36 @@ def backward(
     drag: StateArray,
     winds: StateArray,
     wind_col: IndexArray,
+    blocks: int = 1,
 ) -> StateArray:
     """:func:`~hump_predictor.physics.backward.integrate_backward`'s loop: from the last node
     back to the first, RK4 and the clip at 0 on each interval, the crawling samples refined;
-    shape (m,)."""
+    shape (m,).  The samples in two shares on two threads (:mod:`threads`), half of each of
+    the ``blocks`` targets stacked in ``w`` to each."""
     out = np.array(w, dtype=F32)  # integrated in place
-    common = (out.size, out, section.size, (nodes, np.float64), (section, np.int64))
-    status = _call(
-        "hp_backward",
-        *common,
-        (a_rows, F32),
-        (drag, F32),
-        (winds, F32),
-        (wind_col, np.int64),
-        _GRADING,
-    )
+    rows, wind_rows = np.ascontiguousarray(a_rows, F32), np.ascontiguousarray(winds, F32)
+    d, m = np.ascontiguousarray(drag, F32), out.size
+    fixed = ((nodes, np.float64), (section, np.int64))
+    status: list[int] = []
+
+    def share(lo: int, hi: int) -> None:
+        status.append(
+            _call(
+                "hp_backward",
+                hi - lo,
+                out[lo:hi],
+                section.size,
+                *fixed,
+                rows.ctypes.data + lo * rows.itemsize,  # this share of every row
+                m,
+                d[lo:hi],
+                wind_rows.ctypes.data + lo * wind_rows.itemsize,
+                (wind_col, np.int64),
+                _GRADING,
+            )
+        )
+
+    threads.split(share, m, m * section.size, blocks)
     return _checked(status, out)
 
 
@@ -233,29 +247,45 @@ def backward_own_ends(
     own_end: FloatArray,
     starting_any: BoolArray,
     shares: StateArray,
+    blocks: int = 1,
 ) -> StateArray:
     """The loop of each sample ending at its own chainage (``own_end`` [m]); ``starting_any``
-    per interval: some end lies in it, so every joined sample crosses it in ``shares``."""
+    per interval: some end lies in it, so every joined sample crosses it in ``shares``.  The
+    samples in two shares on two threads, as :func:`backward`'s."""
     out = np.array(w, dtype=F32)  # integrated in place
-    common = (out.size, out, section.size, (nodes, np.float64), (section, np.int64))
-    status = _call(
-        "hp_backward_own_ends",
-        *common,
-        (a_rows, F32),
-        (drag, F32),
-        (winds, F32),
-        (own_end, np.float64),
-        (starting_any, np.bool_),
-        shares.size,
-        (shares, F32),
-        _GRADING,
-    )
+    rows, m = np.ascontiguousarray(a_rows, F32), out.size
+    d, u = np.ascontiguousarray(drag, F32), np.ascontiguousarray(winds, F32)
+    ends = np.ascontiguousarray(own_end, np.float64)
+    fixed = ((nodes, np.float64), (section, np.int64))
+    status: list[int] = []
+
+    def share(lo: int, hi: int) -> None:
+        status.append(
+            _call(
+                "hp_backward_own_ends",
+                hi - lo,
+                out[lo:hi],
+                section.size,
+                *fixed,
+                rows.ctypes.data + lo * rows.itemsize,
+                m,
+                d[lo:hi],
+                u[lo:hi],
+                ends[lo:hi],
+                (starting_any, np.bool_),
+                shares.size,
+                (shares, F32),
+                _GRADING,
+            )
+        )
+
+    threads.split(share, m, m * section.size, blocks)
     return _checked(status, out)
 
 
-def _checked(status: int, out: StateArray) -> StateArray:
-    """``out``, once a backward loop returned ``status`` 0 (non-zero: it could not allocate
-    its work arrays)."""
-    if status != 0:
+def _checked(status: list[int], out: StateArray) -> StateArray:
+    """``out``, once every share of a backward loop returned 0 (non-zero: it could not
+    allocate its work arrays)."""
+    if any(status):
         raise MemoryError("the compiled backward loop could not allocate its work arrays")
     return out

@@ -11,7 +11,6 @@ Times therefore increase along the route and agree with ``arrival_probability``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -19,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hump_predictor.checks import InputError, in_range
+from hump_predictor.physics import threads
 from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import (
     DEFAULT_STEP_M,
@@ -53,8 +53,7 @@ from hump_predictor.uncertainty.wind_process import OrnsteinUhlenbeck, WindProce
 DEFAULT_CHUNK = 16_384  # samples integrated together; bounds memory for large ensembles
 WIND_STREAM = 0x57494E44  # seed suffix of the wind process's draws ("WIND")
 IMAN_CONOVER_ROUNDS = 4
-RANK_THREADS = 2  # threads that rank the columns of a large ensemble (this machine: 2 cores)
-THREADED_RANK_SAMPLES = 50_000  # ... at this many samples or more (measured: below, no gain)
+THREADED_RANK_SAMPLES = 50_000  # ranks on two threads from this many samples (below: no gain)
 MAX_SAMPLES = 10_000_000
 
 # Field -> (unit, low, high) that every draw must respect.
@@ -461,11 +460,13 @@ def _selected_percentiles(
     for size in np.unique(count):  # rows with as many entries need the same positions
         same = count == size
         kth = np.unique(np.concatenate((low[:, same], high[:, same]), axis=None))
-        if same.all():
-            rows.partition(kth, axis=1)  # +inf after every number, NaN last, as a sort
-        else:
-            part = rows[same]
-            part.partition(kth, axis=1)
+        part = rows if same.all() else rows[same]
+
+        def select(lo: int, hi: int, part: NDArray[Any] = part, kth: Any = kth) -> None:
+            part[lo:hi].partition(kth, axis=1)  # +inf after every number, NaN last, as a sort
+
+        threads.split(select, part.shape[0], part.size)  # each row on its own
+        if part is not rows:
             rows[same] = part
     return sorted_percentiles(rows, percentiles_pct)
 
@@ -558,9 +559,10 @@ def ranks(values: FloatArray, ordered: FloatArray | None = None) -> FloatArray:
     Each column is laid out as a row (so its sort runs on contiguous memory) and ranked on
     its own: a column without ties takes its ranks straight from its order, one with ties
     gives each run of equal values the mean of its ranks.  Columns of at least
-    :data:`THREADED_RANK_SAMPLES` values are ranked on :data:`RANK_THREADS` threads (numpy's
-    sort releases the GIL; benchmarks/mc_speed.py measures the gain); each column's ranks
-    do not depend on which thread ranks it.
+    :data:`THREADED_RANK_SAMPLES` values are ranked on two threads
+    (:func:`~hump_predictor.physics.threads.split`: numpy's sort releases the GIL;
+    benchmarks/mc_speed.py measures the gain); each column's ranks do not depend on which
+    thread ranks it.
 
     Parameters
     ----------
@@ -598,10 +600,12 @@ def ranks(values: FloatArray, ordered: FloatArray | None = None) -> FloatArray:
             ends = np.append(starts[1:], n)
             dest[index] = np.repeat((starts + 1 + ends) / 2, ends - starts)
 
-    if n >= THREADED_RANK_SAMPLES and rows.shape[0] > 1:
-        with ThreadPoolExecutor(RANK_THREADS) as pool:
-            list(pool.map(rank, range(rows.shape[0])))  # list(): re-raises a thread's error
-    else:
-        for i in range(rows.shape[0]):
+    def rank_rows(lo: int, hi: int) -> None:
+        for i in range(lo, hi):
             rank(i)
+
+    if n >= THREADED_RANK_SAMPLES:  # two threads (measured: below this, no gain)
+        threads.split(rank_rows, rows.shape[0], rows.size)
+    else:
+        rank_rows(0, rows.shape[0])
     return out.T

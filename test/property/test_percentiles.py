@@ -4,12 +4,16 @@ each column that are not NaN, +inf counted as beyond every number."""
 from __future__ import annotations
 
 import warnings
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+from unittest import mock
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from helpers.profiles import examples
+from hump_predictor.physics import threads
 from hump_predictor.uncertainty.ensemble import percentiles
 
 
@@ -32,3 +36,35 @@ def test_percentiles_equal_numpy_nanpercentile(n: int, k: int, missing: float, s
     np.testing.assert_array_equal(np.isposinf(got), np.isposinf(expected))
     finite = np.isfinite(expected)
     np.testing.assert_allclose(got[finite], expected[finite], rtol=3e-7, atol=0)
+
+
+@settings(max_examples=examples(30), deadline=None)
+@given(st.integers(1, 400), st.integers(2, 6), st.floats(0.0, 0.9), st.integers(0, 2**32 - 1))
+def test_percentiles_split_over_two_threads_are_the_same(
+    n: int, k: int, missing: float, seed: int
+) -> None:
+    """Rows handed in halves to the helper thread (as an envelope's are): the same values as
+    in one thread, bit for bit, and the helper did take a share."""
+    rng = np.random.default_rng(seed)
+    values = rng.gamma(2.0, 3.0, (n, k))
+    values[rng.random((n, k)) < missing] = np.nan
+    values[rng.random((n, k)) < 0.05] = np.inf
+    q = [5.0, 50.0, 95.0]
+    alone = percentiles(values, q)
+    handed: list[object] = []
+    helper = ThreadPoolExecutor(1)
+
+    class Counting:
+        def submit(self, work: Any, *args: Any) -> Any:
+            handed.append(work)
+            return helper.submit(work, *args)
+
+    with (
+        mock.patch.object(threads, "SPLIT_MIN_ENTRIES", 1),
+        mock.patch.object(threads, "_helper", Counting),
+    ):
+        split = percentiles(values, q)
+    np.testing.assert_array_equal(split, alone)
+    # columns with as many entries are partitioned together: two or more are split
+    groups = np.unique((~np.isnan(values)).sum(axis=0), return_counts=True)[1]
+    assert len(handed) == int((groups >= 2).sum())

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 from unittest import mock
 
 import numpy as np
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 from scipy.stats import rankdata, spearmanr
 
 from helpers.profiles import examples
+from hump_predictor.physics import threads
 from hump_predictor.physics.dynamics import EnsembleRun
 from hump_predictor.physics.inputs import SampleSet
 from hump_predictor.physics.profile import Profile
@@ -63,21 +65,24 @@ def test_ranks_on_threads_equal_scipy_and_fill_the_sorted_rows(
     last, a column with a NaN ranked NaN), and it is the path taken."""
     values = _columns(np.random.default_rng(seed), n, k, stalled)
     values[n // 2, -1] = np.nan if seed % 2 else values[n // 2, -1]
-    pools: list[int] = []
+    handed: list[object] = []  # the shares the helper thread ranked
+    helper = ThreadPoolExecutor(1)
 
-    def pool(threads: int) -> ThreadPoolExecutor:
-        pools.append(threads)
-        return ThreadPoolExecutor(threads)
+    class Counting:
+        def submit(self, work: Any, *args: Any) -> Any:
+            handed.append(work)
+            return helper.submit(work, *args)
 
     ordered = np.empty((k + 1, n))
     with (
         mock.patch.object(ensemble, "THREADED_RANK_SAMPLES", 1),
-        mock.patch.object(ensemble, "ThreadPoolExecutor", pool),
+        mock.patch.object(threads, "SPLIT_MIN_ENTRIES", 1),
+        mock.patch.object(threads, "_helper", Counting),
     ):
         got = ranks(values, ordered)
     np.testing.assert_array_equal(got, rankdata(values, axis=0))
     np.testing.assert_array_equal(ordered, np.sort(values, axis=0).T)
-    assert pools == [ensemble.RANK_THREADS]
+    assert len(handed) == 1  # the helper ranked a share of the columns
 
 
 def test_a_column_with_nan_ranks_nan_as_scipy() -> None:
