@@ -29,13 +29,14 @@ typedef struct {
 
 static inline float clip0(float x) { return x < 0.0f ? 0.0f : x; } /* NaN stays NaN */
 
-/* x where mask is all ones, +0 where it is zero: a select the loops vectorise */
-static inline float kept(float x, uint32_t mask) {
-    uint32_t bits;
-    memcpy(&bits, &x, sizeof bits);
-    bits &= mask;
-    memcpy(&x, &bits, sizeof x);
-    return x;
+/* a where mask is all ones, b where it is zero, bit for bit: a select the loops vectorise */
+static inline float pick(float a, float b, uint32_t mask) {
+    uint32_t x, y;
+    memcpy(&x, &a, sizeof x);
+    memcpy(&y, &b, sizeof y);
+    x = (x & mask) | (y & ~mask);
+    memcpy(&a, &x, sizeof a);
+    return a;
 }
 
 static inline float accel(float x, float a, float d, float u) {
@@ -147,42 +148,83 @@ static inline int64_t forward_level(float w0, float w1, const grading_t *g) {
     return level;
 }
 
-/* dynamics._sub_steps of one sample: one grid step of h from start_m in graded pieces
- * h/2, h/4, ..., h/2^L, h/2^L from w, a1 (a, dd, uu as in accel).  Sets w (0 where it
- * stopped), v, a1 at the end, the time taken (until the stop) and, for a stop, where it
- * stopped [m] (float64, as the numpy path's) and moving = 0. */
-static void sub_steps(float *w, float *v, float *a1, float *dt, double h, float a, float dd,
-                      float uu, double start_m, int64_t level, double *stop, uint8_t *moving) {
+/* dynamics._sub_steps of the crawling samples idx (count): each crosses the grid step of h from
+ * start_m in graded pieces h/2, h/4, ..., h/2^L, h/2^L from w, v, a1, L from its w_rk4
+ * (forward_level).  Gathered in batches and advanced together, each sample's pieces its own,
+ * so that the loops vectorise; hs = float32(h) 2^-e is the numpy path's float32(h 0.5^e)
+ * exactly.  Writes w_out (0 where it stopped), v_out, a_out at the end and dt_out (the time
+ * taken, until the stop); for a stop, stop [m] (float64, as the numpy path's) and moving = 0.
+ * Returns the count of samples that stopped. */
+static int64_t sub_steps(int64_t count, const int64_t *restrict idx, const float *restrict w,
+                         const float *restrict a1, const float *restrict w_rk4, double h,
+                         double start_m, const float *restrict a_s, const float *restrict d,
+                         const float *restrict u, uint8_t *restrict moving, double *restrict stop,
+                         float *restrict w_out, float *restrict v_out, float *restrict a_out,
+                         float *restrict dt_out, const grading_t *g) {
     const float third = 2.0f / 3.0f; /* the numpy path's (2.0 / 3.0) * h, h a float32 array */
-    const int64_t pieces = level + 1;
-    float x = *w, vx = sqrtf(*w), ax = *a1, time = 0.0f;
-    for (int64_t k = 0; k < pieces; k++) {
-        const float hs = (float)(pieces - 1 > k ? ldexp(h, (int)-(k + 1)) : ldexp(h, (int)-k));
-        float x_new = rk4(x, ax, hs, 2.0f * hs, hs / 3.0f, a, dd, uu);
-        if (x_new <= 0.0f) { /* it stops within this piece */
-            float frac = x / (x - x_new);
-            frac = frac < 0.0f ? 0.0f : (frac > 1.0f ? 1.0f : frac);
-            /* as numpy: the chainage in float64, the piece's share of it in float32 */
-            *stop = (start_m + h * (1.0 - ldexp(1.0, (int)-k))) + (double)(frac * hs);
-            *moving = 0;
-            *w = 0.0f;
-            *v = 0.0f;
-            *a1 = accel(0.0f, a, dd, uu);
-            *dt = time;
-            return;
+    const float hf = (float)h;
+    float x[BATCH], vx[BATCH], ax[BATCH], time[BATCH], xn[BATCH], aa[BATCH], dd[BATCH], uu[BATCH];
+    int32_t pieces[BATCH];
+    int32_t alive[BATCH]; /* int32, as wide as the floats: the selects vectorise */
+    int64_t stopped = 0;
+    for (int64_t s = 0; s < count; s += BATCH) {
+        const int64_t c = count - s < BATCH ? count - s : BATCH;
+        int32_t most = 0;
+        for (int64_t j = 0; j < c; j++) {
+            const int64_t i = idx[s + j];
+            x[j] = w[i];
+            vx[j] = sqrtf(w[i]); /* as the numpy path: from w, not the step's v */
+            ax[j] = a1[i];
+            aa[j] = a_s[i];
+            dd[j] = d[i];
+            uu[j] = u[i];
+            time[j] = 0.0f;
+            pieces[j] = (int32_t)forward_level(w[i], w_rk4[i], g) + 1;
+            alive[j] = 1;
+            most = pieces[j] > most ? pieces[j] : most;
         }
-        float v_new = sqrtf(x_new);
-        float r = v_new - uu;
-        float a_end = a - dd * r * fabsf(r);
-        time = time + step_time(2.0f * hs, third * hs, x, x_new, vx, v_new, ax, a_end);
-        x = x_new;
-        vx = v_new;
-        ax = a_end;
+        for (int32_t k = 0; k < most; k++) {
+            for (int64_t j = 0; j < c; j++) {
+                const float hs = hf * pow2neg(pieces[j] - 1 > k ? k + 1 : k);
+                xn[j] = rk4(x[j], ax[j], hs, 2.0f * hs, hs / 3.0f, aa[j], dd[j], uu[j]);
+            }
+            for (int64_t j = 0; j < c; j++) { /* a stop within this piece: rare */
+                if (alive[j] && k < pieces[j] && xn[j] <= 0.0f) {
+                    const float hs = hf * pow2neg(pieces[j] - 1 > k ? k + 1 : k);
+                    float frac = x[j] / (x[j] - xn[j]);
+                    frac = frac < 0.0f ? 0.0f : (frac > 1.0f ? 1.0f : frac);
+                    /* as numpy: the chainage in float64, the piece's share of it in float32 */
+                    stop[idx[s + j]] =
+                        (start_m + h * (1.0 - ldexp(1.0, -k))) + (double)(frac * hs);
+                    alive[j] = 0;
+                    x[j] = 0.0f;
+                    stopped++;
+                }
+            }
+            for (int64_t j = 0; j < c; j++) {
+                const float hs = hf * pow2neg(pieces[j] - 1 > k ? k + 1 : k);
+                const float vn = sqrtf(clip0(xn[j]));
+                const float r = vn - uu[j];
+                const float an = aa[j] - dd[j] * r * fabsf(r);
+                const float st =
+                    step_time(2.0f * hs, third * hs, x[j], xn[j], vx[j], vn, ax[j], an);
+                const uint32_t active = 0u - (uint32_t)(alive[j] & (k < pieces[j]));
+                time[j] = pick(time[j] + st, time[j], active);
+                x[j] = pick(xn[j], x[j], active);
+                vx[j] = pick(vn, vx[j], active);
+                ax[j] = pick(an, ax[j], active);
+            }
+        }
+        for (int64_t j = 0; j < c; j++) {
+            const int64_t i = idx[s + j];
+            w_out[i] = x[j];
+            v_out[i] = sqrtf(clip0(x[j]));
+            a_out[i] = accel(x[j], aa[j], dd[j], uu[j]);
+            dt_out[i] = time[j];
+            moving[i] = (uint8_t)alive[j];
+        }
     }
-    *w = x;
-    *v = sqrtf(clip0(x));
-    *a1 = accel(x, a, dd, uu);
-    *dt = time;
+    return stopped;
 }
 
 /* One grid step of h from start_m for every sample (dynamics.integrate_distance's loop body):
@@ -190,7 +232,7 @@ static void sub_steps(float *w, float *v, float *a1, float *dt, double h, float 
  * crawl or a stop (per_scale (w - w_rk4) > w_rk4) crosses the step in graded pieces instead.
  * Writes w, v, a1 at the end and the step's time dt; for the samples that stop in it, stop
  * [m] and moving = 0; t_out = t_in + dt where still moving, else t_in [s].  Returns the count
- * of samples that stopped in the step.  x_rk4: room for n. */
+ * of samples that stopped in the step.  x_rk4, idx: room for n. */
 CLONES int64_t hp_forward_step(int64_t n, const float *restrict w, const float *restrict a1,
                                const float *restrict v, double h, double start_m,
                                const float *restrict a_s, const float *restrict d,
@@ -198,13 +240,13 @@ CLONES int64_t hp_forward_step(int64_t n, const float *restrict w, const float *
                                const double *restrict t_in, double *restrict t_out,
                                double *restrict stop, float *restrict w_out, float *restrict v_out,
                                float *restrict a_out, float *restrict dt_out,
-                               float *restrict x_rk4, grading_t g) {
+                               float *restrict x_rk4, int64_t *restrict idx, grading_t g) {
     const float hf = (float)h, h2 = (float)(2.0 * h), h3 = (float)(h / 3.0);
     const float h23 = (float)((2.0 / 3.0) * h);
     for (int64_t i = 0; i < n; i++) { /* every sample in one step: vectorised */
         float x = rk4(w[i], a1[i], hf, h2, h3, a_s[i], d[i], u[i]);
         x_rk4[i] = x;
-        float y = kept(x, 0u - (uint32_t)moving[i]); /* 0 where stopped */
+        float y = pick(x, 0.0f, 0u - (uint32_t)moving[i]); /* 0 where stopped */
         float vn = sqrtf(clip0(y));
         float r = vn - u[i];
         float an = a_s[i] - d[i] * r * fabsf(r);
@@ -213,18 +255,12 @@ CLONES int64_t hp_forward_step(int64_t n, const float *restrict w, const float *
         a_out[i] = an;
         dt_out[i] = step_time(h2, h23, w[i], y, v[i], vn, a1[i], an);
     }
-    int64_t stopped = 0;
-    for (int64_t i = 0; i < n; i++) { /* the few that crawl, one at a time */
-        if (moving[i] && g.per_scale * (w[i] - x_rk4[i]) > x_rk4[i]) {
-            float wi = w[i], vi = v[i], ai = a1[i];
-            sub_steps(&wi, &vi, &ai, &dt_out[i], h, a_s[i], d[i], u[i], start_m,
-                      forward_level(w[i], x_rk4[i], &g), &stop[i], &moving[i]);
-            w_out[i] = wi;
-            v_out[i] = vi;
-            a_out[i] = ai;
-            stopped += !moving[i];
-        }
-    }
+    int64_t count = 0; /* the few that crawl, refined together */
+    for (int64_t i = 0; i < n; i++)
+        if (moving[i] && g.per_scale * (w[i] - x_rk4[i]) > x_rk4[i])
+            idx[count++] = i;
+    const int64_t stopped = sub_steps(count, idx, w, a1, x_rk4, h, start_m, a_s, d, u, moving,
+                                      stop, w_out, v_out, a_out, dt_out, &g);
     for (int64_t i = 0; i < n; i++)
         t_out[i] = moving[i] ? t_in[i] + (double)dt_out[i] : t_in[i];
     return stopped;

@@ -84,7 +84,7 @@ def _library() -> ctypes.CDLL | None:
         return None
     lib = ctypes.CDLL(str(found[0]))
     lib.hp_forward_step.restype = _N
-    lib.hp_forward_step.argtypes = [_N, _P, _P, _P, _D, _D] + [_P] * 12 + [_Grading]
+    lib.hp_forward_step.argtypes = [_N, _P, _P, _P, _D, _D] + [_P] * 13 + [_Grading]
     lib.hp_shift_roll.restype = None
     lib.hp_shift_roll.argtypes = [_N, _N, _D] + [_P] * 11
     lib.hp_backward.restype = _N
@@ -158,6 +158,7 @@ def forward_step(
         a_end,
         dt,
         x_rk4,
+        np.empty(n, np.int64),  # the crawling samples' indices
         _GRADING,
     )
     return w_new, v_new, a_end, dt, t_new, stopped
