@@ -1,11 +1,13 @@
-"""Compiled loops of the engine (C), bit for bit the numpy path's float32 arithmetic.
+"""Compiled loops of the engine (C), bit for bit the numpy path's arithmetic.
 
 The numpy path of the engine makes one pass over all samples for every operation of an RK4
 step: about thirty passes a step.  These loops (``_kernels.c``, built with the package and
 loaded with :mod:`ctypes`) make one pass, each sample's step in registers, with the same
-float32 operations in the same order (no fused multiply-add, no reassociation): the results
-are identical to the numpy path's, which the tests check bit for bit.  The sample loops
-vectorise (AVX2 where the CPU has it, picked when the library loads).
+float32 (and, for the coupling-point roll, float64) operations in the same order (no fused
+multiply-add, no reassociation): the results are identical to the numpy path's, which the
+tests check bit for bit.  The sample loops vectorise (AVX-512 or AVX2 where the CPU has it,
+picked when the library loads); the longer calls run in two shares of samples on two
+threads (:mod:`~hump_predictor.physics.threads`).
 
 They run by default for float32 states.  ``HUMP_PREDICTOR_KERNELS=numpy`` in the
 environment asks for the numpy path, which is also what runs for float64 states (the
