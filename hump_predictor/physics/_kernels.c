@@ -1,5 +1,6 @@
-/* The compiled loops of hump_predictor.physics.kernels: the numpy path's float32 arithmetic,
- * operation for operation, in one pass over the samples.
+/* The compiled loops of hump_predictor.physics.kernels: the numpy path's float32 arithmetic
+ * (float64 for the coupling-point roll), operation for operation, in one pass over the
+ * samples.
  *
  * Built with -O3 -ffp-contract=off -fno-math-errno -fno-trapping-math: no fused multiply-add
  * and no reassociation (the last two only let a loop compute both sides of a select), so every
@@ -24,7 +25,8 @@ typedef struct {
     int64_t from_rest_level;
 } grading_t;
 
-/* each exported loop also compiled for AVX2, picked at load time where the CPU has it */
+/* each exported loop also compiled for AVX-512 and AVX2, picked at load time where the CPU
+ * has them */
 #define CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 
 static inline float clip0(float x) { return x < 0.0f ? 0.0f : x; } /* NaN stays NaN */
