@@ -647,7 +647,9 @@ def _sub_steps(
         stopped = active & (w_new <= 0.0)
         if stopped.any():
             frac = np.clip(w / (w - w_new), 0.0, 1.0)
-            stop = np.where(stopped, start_m + h * (1.0 - 0.5**i) + frac * hs, stop)
+            # the chainage in float64 (as the compiled loop's), the piece's share in float32
+            at_m = np.float64(start_m + h * (1.0 - 0.5**i))
+            stop = np.where(stopped, at_m + frac * hs, stop)
             moving &= ~stopped
             active &= ~stopped
         w_new = np.where(active, w_new, np.where(stopped, 0.0, w))
