@@ -89,9 +89,22 @@ static inline float pow2neg(int32_t k) {
 
 #define BATCH 256 /* refined samples gathered at a time */
 
+/* dynamics._levels of one sample whose w falls from w0 to w1 in a step: the least L >= 1
+ * with 2^L >= clip(ceil(per_scale (w0 - w1) / w1), 2, max_pieces); 2 for a stop (w1 <= 0) */
+static inline int32_t level_of(float w0, float w1, const grading_t *g) {
+    if (w1 <= 0.0f)
+        return 2;
+    float need = ceilf(g->per_scale * (w0 - w1) / w1);
+    float pieces = need < 2.0f ? 2.0f : (need > g->max_pieces ? g->max_pieces : need);
+    int32_t level = 1;
+    while ((float)(1 << level) < pieces)
+        level++;
+    return level;
+}
+
 /* backward._refined of the samples idx (count): out[i], the step of hf[i * hstride] back from
  * w[i], redone in the forward engine's pieces reversed (h/2^L, h/2^L, h/2^(L-1), ..., h/2),
- * L from dynamics._levels(out[i], w[i]), the finest from rest; w clipped at 0 after each.
+ * L = level_of(out[i], w[i]), the finest from rest; w clipped at 0 after each.
  * The samples are gathered in batches and advanced together, each one's pieces its own, so
  * that the loops vectorise; hs = hf 2^-k is the numpy path's float32(h 0.5^k) exactly. */
 static void refine(int64_t count, const int64_t *restrict idx, const float *restrict w,
@@ -100,9 +113,6 @@ static void refine(int64_t count, const int64_t *restrict idx, const float *rest
                    const grading_t *g) {
     float x[BATCH], z[BATCH], hs0[BATCH], aa[BATCH], dd[BATCH], uu[BATCH], a1[BATCH];
     int32_t level[BATCH];
-    int32_t finest = 0;
-    while ((float)(1 << finest) < g->max_pieces)
-        finest++;
     for (int64_t s = 0; s < count; s += BATCH) {
         const int64_t c = count - s < BATCH ? count - s : BATCH;
         int32_t deepest = 0;
@@ -113,12 +123,8 @@ static void refine(int64_t count, const int64_t *restrict idx, const float *rest
             dd[j] = d[i];
             uu[j] = u[i];
             hs0[j] = hf[i * hstride];
-            float need = ceilf(g->per_scale * (out[i] - x[j]) / x[j]);
-            float pieces = need < 2.0f ? 2.0f : (need > g->max_pieces ? g->max_pieces : need);
-            int32_t l = 1; /* the least l with 2^l >= pieces */
-            for (int32_t k = 1; k < finest; k++)
-                l += pieces > (float)(1 << k);
-            level[j] = x[j] > 0.0f ? l : (int32_t)g->from_rest_level;
+            /* the forward engine's level from out[i] to w[i]; the finest from rest */
+            level[j] = x[j] > 0.0f ? level_of(out[i], x[j], g) : (int32_t)g->from_rest_level;
             deepest = level[j] > deepest ? level[j] : deepest;
             z[j] = x[j];
             float r = sqrtf(x[j]) - uu[j];
@@ -137,22 +143,9 @@ static void refine(int64_t count, const int64_t *restrict idx, const float *rest
     }
 }
 
-/* dynamics._levels of one sample whose w falls from w0 to w1 in a step: the least L >= 1
- * with 2^L >= clip(ceil(per_scale (w0 - w1) / w1), 2, max_pieces); 2 for a stop (w1 <= 0) */
-static inline int64_t forward_level(float w0, float w1, const grading_t *g) {
-    if (w1 <= 0.0f)
-        return 2;
-    float need = ceilf(g->per_scale * (w0 - w1) / w1);
-    float pieces = need < 2.0f ? 2.0f : (need > g->max_pieces ? g->max_pieces : need);
-    int64_t level = 1;
-    while ((float)(1 << level) < pieces)
-        level++;
-    return level;
-}
-
 /* dynamics._sub_steps of the crawling samples idx (count): each crosses the grid step of h from
  * start_m in graded pieces h/2, h/4, ..., h/2^L, h/2^L from w, v, a1, L from its w_rk4
- * (forward_level).  Gathered in batches and advanced together, each sample's pieces its own,
+ * (level_of).  Gathered in batches and advanced together, each sample's pieces its own,
  * so that the loops vectorise; hs = float32(h) 2^-e is the numpy path's float32(h 0.5^e)
  * exactly.  Writes w_out (0 where it stopped), v_out, a_out at the end and dt_out (the time
  * taken, until the stop); for a stop, stop [m] (float64, as the numpy path's) and moving = 0.
@@ -181,7 +174,7 @@ static int64_t sub_steps(int64_t count, const int64_t *restrict idx, const float
             dd[j] = d[i];
             uu[j] = u[i];
             time[j] = 0.0f;
-            pieces[j] = (int32_t)forward_level(w[i], w_rk4[i], g) + 1;
+            pieces[j] = level_of(w[i], w_rk4[i], g) + 1;
             alive[j] = 1;
             most = pieces[j] > most ? pieces[j] : most;
         }
@@ -277,14 +270,14 @@ static inline double slope64(double w, double a, double d, double u) { /* dw/ds 
 }
 
 /* Each sample rolled from w0 over steps RK4 steps of h [m] (its offset / steps, negative
- * backwards) from stop [m]: w and sqrt(w) at the end, the running time (2 h / (v0 + v1) a
+ * backwards) from stop [m]: sqrt(w) at the end, the running time (2 h / (v0 + v1) a
  * step, at least min_speed in the sum), and for a sample whose w reaches 0 forwards, where
  * (stalled, stalled_at); its time stops there.  As the numpy path, operation for operation. */
 void hp_shift_roll(int64_t n, int64_t steps, double min_speed, const double *restrict w0,
                    const double *restrict h, const double *restrict stop, const double *restrict a,
-                   const double *restrict d, const double *restrict u, double *restrict w_out,
-                   double *restrict root_out, double *restrict dt_out,
-                   uint8_t *restrict stalled_out, double *restrict stalled_at) {
+                   const double *restrict d, const double *restrict u, double *restrict root_out,
+                   double *restrict dt_out, uint8_t *restrict stalled_out,
+                   double *restrict stalled_at) {
     for (int64_t i = 0; i < n; i++) {
         const double hi = h[i], half = 0.5 * hi, two_h = 2.0 * fabs(hi);
         double w = w0[i], root = sqrt(w0[i]), dt = 0.0, at = NAN;
@@ -310,7 +303,6 @@ void hp_shift_roll(int64_t n, int64_t steps, double min_speed, const double *res
             w = w_new;
             root = root_new;
         }
-        w_out[i] = w;
         root_out[i] = root;
         dt_out[i] = dt;
         stalled_out[i] = (uint8_t)stalled;

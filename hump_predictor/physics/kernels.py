@@ -88,7 +88,7 @@ def _library() -> ctypes.CDLL | None:
     lib.hp_forward_step.restype = _N
     lib.hp_forward_step.argtypes = [_N, _P, _P, _P, _D, _D] + [_P] * 13 + [_Grading]
     lib.hp_shift_roll.restype = None
-    lib.hp_shift_roll.argtypes = [_N, _N, _D] + [_P] * 11
+    lib.hp_shift_roll.argtypes = [_N, _N, _D] + [_P] * 10
     lib.hp_backward.restype = _N
     lib.hp_backward.argtypes = [_N, _P, _N, _P, _P, _P, _N, _P, _P, _P, _Grading]
     lib.hp_backward_own_ends.restype = _N
@@ -180,12 +180,12 @@ def shift_roll(
     [m^2/s^2] at ``stop`` [m] over ``steps`` RK4 steps of ``h`` [m] in float64; returns its
     speed at the end [m/s], the running time [s], whether it stalled forwards and where [m]."""
     n = w.size
-    w_end, root, dt, at = (np.empty(n, np.float64) for _ in range(4))
+    root, dt, at = (np.empty(n, np.float64) for _ in range(3))
     stalled = np.empty(n, np.bool_)
     inputs = [np.ascontiguousarray(x, np.float64) for x in (w, h, stop, a_static, drag, wind)]
 
     def share(lo: int, hi: int) -> None:
-        outputs = (w_end, root, dt, stalled, at)
+        outputs = (root, dt, stalled, at)
         _call(
             "hp_shift_roll",
             hi - lo,

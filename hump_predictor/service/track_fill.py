@@ -169,8 +169,8 @@ class TrackFill:
     @staticmethod
     def _shown(state: _Track, kept: dict[str, _Arrival], report: Occupancy) -> set[str]:
         """The cuts of ``kept`` (not yet sure to stand) that ``report`` shows all the same:
-        taken in the order they reach the track, once predicted to stand (P50) by its stamp, while
-        the report is fuller than the estimate without them by at least half a cut's
+        taken in the order they reach the track, once predicted to stand (P50) by its stamp,
+        while the report is fuller than the estimate without them by at least half a cut's
         length.  Each one shown takes its length off that excess, and its gap (where it
         stopped short) up to its samples' largest."""
         assert state.report is not None
