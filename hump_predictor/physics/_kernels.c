@@ -228,14 +228,14 @@ static int64_t sub_steps(int64_t count, const int64_t *restrict idx, const float
  * Writes w, v, a1 at the end and the step's time dt; for the samples that stop in it, stop
  * [m] and moving = 0; t_out = t_in + dt where still moving, else t_in [s].  Returns the count
  * of samples that stopped in the step.  x_rk4, idx: room for n. */
-CLONES int64_t hp_forward_step(int64_t n, const float *restrict w, const float *restrict a1,
+static inline int64_t step_all(int64_t n, const float *restrict w, const float *restrict a1,
                                const float *restrict v, double h, double start_m,
                                const float *restrict a_s, const float *restrict d,
                                const float *restrict u, uint8_t *restrict moving,
                                const double *restrict t_in, double *restrict t_out,
                                double *restrict stop, float *restrict w_out, float *restrict v_out,
                                float *restrict a_out, float *restrict dt_out,
-                               float *restrict x_rk4, int64_t *restrict idx, grading_t g) {
+                               float *restrict x_rk4, int64_t *restrict idx, const grading_t *g) {
     const float hf = (float)h, h2 = (float)(2.0 * h), h3 = (float)(h / 3.0);
     const float h23 = (float)((2.0 / 3.0) * h);
     for (int64_t i = 0; i < n; i++) { /* every sample in one step: vectorised */
@@ -252,12 +252,149 @@ CLONES int64_t hp_forward_step(int64_t n, const float *restrict w, const float *
     }
     int64_t count = 0; /* the few that crawl, refined together */
     for (int64_t i = 0; i < n; i++)
-        if (moving[i] && g.per_scale * (w[i] - x_rk4[i]) > x_rk4[i])
+        if (moving[i] && g->per_scale * (w[i] - x_rk4[i]) > x_rk4[i])
             idx[count++] = i;
     const int64_t stopped = sub_steps(count, idx, w, a1, x_rk4, h, start_m, a_s, d, u, moving,
-                                      stop, w_out, v_out, a_out, dt_out, &g);
+                                      stop, w_out, v_out, a_out, dt_out, g);
     for (int64_t i = 0; i < n; i++)
         t_out[i] = moving[i] ? t_in[i] + (double)dt_out[i] : t_in[i];
+    return stopped;
+}
+
+/* step_all as one call (dynamics.integrate_distance's step for a wind path of its own) */
+CLONES int64_t hp_forward_step(int64_t n, const float *restrict w, const float *restrict a1,
+                               const float *restrict v, double h, double start_m,
+                               const float *restrict a_s, const float *restrict d,
+                               const float *restrict u, uint8_t *restrict moving,
+                               const double *restrict t_in, double *restrict t_out,
+                               double *restrict stop, float *restrict w_out, float *restrict v_out,
+                               float *restrict a_out, float *restrict dt_out,
+                               float *restrict x_rk4, int64_t *restrict idx, grading_t g) {
+    return step_all(n, w, a1, v, h, start_m, a_s, d, u, moving, t_in, t_out, stop, w_out, v_out,
+                    a_out, dt_out, x_rk4, idx, &g);
+}
+
+/* exponential.exp_nonpositive, operation for operation: exp(x) for x <= 0 (x below
+ * EXP_FLOOR taken as EXP_FLOOR), by x = k ln2 + r, |r| <= ln2 / 2, a degree-13 Taylor
+ * polynomial of r in Horner form and the exponent bits of 2^k */
+#define EXP_FLOOR (-700.0)
+#define EXP_BIAS (1023.0 + 4503599627370496.0) /* 1023 + 2^52 */
+static inline double exp_nonpositive(double x) {
+    const double inv_ln2 = 1.4426950408889634, ln2_hi = 6.93147180369123816490e-01,
+                 ln2_lo = 1.90821492927058770002e-10; /* hi: k ln2_hi exact for |k| < 2^20 */
+    x = x < EXP_FLOOR ? EXP_FLOOR : x;
+    double k = rint(x * inv_ln2);
+    double r = x - k * ln2_hi;
+    r = r - k * ln2_lo;
+    double p = 1.0 / 6227020800.0; /* 1/13! ... 1/0! */
+    p = p * r + 1.0 / 479001600.0;
+    p = p * r + 1.0 / 39916800.0;
+    p = p * r + 1.0 / 3628800.0;
+    p = p * r + 1.0 / 362880.0;
+    p = p * r + 1.0 / 40320.0;
+    p = p * r + 1.0 / 5040.0;
+    p = p * r + 1.0 / 720.0;
+    p = p * r + 1.0 / 120.0;
+    p = p * r + 1.0 / 24.0;
+    p = p * r + 1.0 / 6.0;
+    p = p * r + 0.5;
+    p = p * r + 1.0;
+    p = p * r + 1.0;
+    double biased = k + EXP_BIAS; /* its low mantissa bits hold k + 1023 exactly */
+    uint64_t bits;
+    memcpy(&bits, &biased, sizeof bits);
+    bits = bits << 52; /* k + 1023 into the exponent field: 2^k */
+    double scale;
+    memcpy(&scale, &bits, sizeof scale);
+    return p * scale;
+}
+
+/* exponential.exp_nonpositive over n values (the numpy path's reference, and its tests) */
+CLONES void hp_exp_nonpositive(int64_t n, const double *restrict x, double *restrict out) {
+    for (int64_t i = 0; i < n; i++)
+        out[i] = exp_nonpositive(x[i]);
+}
+
+/* dynamics.integrate_distance's loop over the steps first .. last - 1 (grid nodes, sections),
+ * for every sample, in place: w, v, a1 (float32), t [s], moving, stop [m] and, for a wind
+ * process (base != NULL), the wind u [m/s], advanced after each step as
+ * OrnsteinUhlenbeck.advance (z: the step's standard normals, a row of z_stride per step from
+ * the first), a1 then recomputed with it.  A step entering a new section recomputes a1 from
+ * its a_rows row (current: the section the state's a1 is of).  After each step but the last,
+ * the output columns whose node (col_node, cols of them) it reached are written, one row of
+ * out_stride per sample: speed and time (NaN where stopped), and the wind (wind_out, where
+ * not NULL).  Returns the count of samples that stopped, -1 where it could not allocate. */
+CLONES int64_t hp_forward_run(int64_t n, int64_t first, int64_t last, const double *restrict nodes,
+                              const int64_t *restrict section, const float *restrict a_rows,
+                              int64_t stride, const float *restrict d, float *restrict u,
+                              float *restrict w, float *restrict v, float *restrict a1,
+                              uint8_t *restrict moving, double *restrict t, double *restrict stop,
+                              int64_t current, const int64_t *restrict col_node, int64_t cols,
+                              int64_t out_stride, double *restrict speed_out,
+                              double *restrict time_out, double *restrict wind_out,
+                              const double *restrict base, const double *restrict z,
+                              int64_t z_stride, double sigma, double tau, grading_t g) {
+    float *buf = malloc((size_t)n * 6 * sizeof(float));
+    double *t2 = malloc((size_t)n * sizeof(double));
+    int64_t *idx = malloc((size_t)n * sizeof(int64_t));
+    if (buf == NULL || t2 == NULL || idx == NULL) {
+        free(buf);
+        free(t2);
+        free(idx);
+        return -1;
+    }
+    float *wa = w, *va = v, *aa = a1, *wb = buf, *vb = buf + n, *ab = buf + 2 * n;
+    float *dt = buf + 3 * n, *x_rk4 = buf + 4 * n;
+    double *ta = t, *tb = t2;
+    int64_t stopped = 0, col = 0;
+    const float *a_sec = a_rows + current * stride;
+    for (int64_t j = first; j < last; j++) {
+        if (section[j] != current) { /* a new section: the acceleration of its slope */
+            current = section[j];
+            a_sec = a_rows + current * stride;
+            for (int64_t i = 0; i < n; i++) {
+                float r = va[i] - u[i];
+                aa[i] = a_sec[i] - d[i] * r * fabsf(r);
+            }
+        }
+        stopped += step_all(n, wa, aa, va, nodes[j + 1] - nodes[j], nodes[j], a_sec, d, u, moving,
+                            ta, tb, stop, wb, vb, ab, dt, x_rk4, idx, &g);
+        float *sw = wa, *sv = va, *sa = aa;
+        double *st = ta;
+        wa = wb, va = vb, aa = ab, ta = tb;
+        wb = sw, vb = sv, ab = sa, tb = st;
+        if (base != NULL) { /* the next step's wind, after this step's time; then a1 with it */
+            const double *zj = z + (j - first) * z_stride;
+            for (int64_t i = 0; i < n; i++) {
+                const double step_s = (double)dt[i]; /* read always: the loop vectorises */
+                double taken = moving[i] ? step_s : 0.0;
+                double decay = exp_nonpositive(-taken / tau);
+                double kick = sigma * sqrt(1.0 - decay * decay);
+                double wind = base[i] + ((double)u[i] - base[i]) * decay + kick * zj[i];
+                u[i] = (float)wind;
+                float r = va[i] - u[i];
+                aa[i] = a_sec[i] - d[i] * r * fabsf(r);
+            }
+        }
+        if (j + 1 < last) /* the last node's columns are the caller's (its caps) */
+            for (; col < cols && col_node[col] == j + 1; col++)
+                for (int64_t i = 0; i < n; i++) {
+                    const int64_t at = i * out_stride + col;
+                    speed_out[at] = moving[i] ? (double)va[i] : NAN;
+                    time_out[at] = moving[i] ? ta[i] : NAN;
+                    if (wind_out != NULL)
+                        wind_out[at] = moving[i] ? (double)u[i] : NAN;
+                }
+    }
+    if (wa != w) { /* the state ended in the work arrays */
+        memcpy(w, wa, (size_t)n * sizeof(float));
+        memcpy(v, va, (size_t)n * sizeof(float));
+        memcpy(a1, aa, (size_t)n * sizeof(float));
+        memcpy(t, ta, (size_t)n * sizeof(double));
+    }
+    free(buf);
+    free(t2);
+    free(idx);
     return stopped;
 }
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -185,6 +185,24 @@ class WindPath(Protocol):
         release reached [s] and ``dt_s`` the step's time [s] (0 for a stopped sample), all
         shape (n,).
         """
+        ...
+
+
+@runtime_checkable
+class OUPath(WindPath, Protocol):
+    """A wind path that is an Ornstein-Uhlenbeck process around each sample's mean
+    (:class:`~hump_predictor.uncertainty.wind_process.OrnsteinUhlenbeck`): the compiled run
+    advances it itself, with the normals :meth:`advance` would draw, and the same
+    arithmetic (its decay from :func:`~hump_predictor.physics.exponential.exp_nonpositive`).
+    """
+
+    base_mps: FloatArray  # each sample's mean wind [m/s], shape (n,)
+    sigma_mps: float  # the fluctuation's standard deviation [m/s]
+    time_scale_s: float  # its integral time scale [s]
+
+    def normals(self, steps: int) -> FloatArray:
+        """The standard normals of the next ``steps`` calls of :meth:`advance`, shape
+        (steps, n), drawn from the same stream in the same order."""
         ...
 
 
@@ -411,8 +429,51 @@ def integrate_distance(
     out_col = 0
     all_moving = True
     compiled = kernels.enabled(state_dtype)
+
+    def columns(
+        node: int, col: int, w: StateArray, v: StateArray, a1: StateArray
+    ) -> tuple[int, StateArray, StateArray, StateArray]:
+        # the report columns at grid node ``node`` from ``col`` on, written; at a retarder,
+        # the cut leaves at its exit speed (the time, wind and section are the loop's now)
+        while col < k and report[col] == node:
+            out = skipped_cols + col
+            speed_out[:, out] = np.where(moving, v, np.nan)
+            time_out[:, out] = np.where(moving, t, np.nan)
+            if wind_out is not None:
+                wind_out[:, out] = np.where(moving, wind, np.nan)
+            if col in caps:
+                w = np.minimum(w, _exit_w(caps[col], np.where(moving, w, np.nan), t))
+                v, a1 = accel(w, a_sec)
+            col += 1
+        return col, w, v, a1
+
+    # the compiled run takes whole stretches between retarders; a wind path of another kind,
+    # or a history, steps here
+    whole = compiled and not keep_history and (wind_path is None or isinstance(wind_path, OUPath))
+    ends = sorted({int(report[c]) for c in caps} | {nodes.size - 1}) if whole else []
+    j0 = 0
     with np.errstate(invalid="ignore", divide="ignore"):
-        for j in range(nodes.size - 1):
+        for end in ends:  # each stretch in one call, then its last node's columns here
+            state = kernels.RunState(w, v, a1, wind, t, moving, stop)
+            outputs = kernels.RunOutputs(
+                speed_out, time_out, wind_out, skipped_cols + out_col, report[out_col:]
+            )
+            ou = None
+            if isinstance(wind_path, OUPath):
+                ou = kernels.OUSteps(
+                    np.asarray(wind_path.base_mps, dtype=np.float64),
+                    float(wind_path.sigma_mps),
+                    float(wind_path.time_scale_s),
+                    wind_path.normals(end - j0),
+                )
+            kernels.forward_run(
+                state, j0, end, nodes, section, a_static, current, drag, outputs, ou
+            )
+            current = section[end - 1]
+            a_sec = a_static[current]
+            out_col, w, v, a1 = columns(end, int(np.searchsorted(report, end)), w, v, a1)
+            j0 = end
+        for j in range(nodes.size - 1) if not whole else ():
             h = float(nodes[j + 1] - nodes[j])
             if section[j] != current:
                 current = section[j]
@@ -436,16 +497,7 @@ def integrate_distance(
                 v, a1 = accel(w, a_sec)
                 if keep_history:
                     winds.append(wind)
-            while out_col < k and report[out_col] == j + 1:
-                col = skipped_cols + out_col
-                speed_out[:, col] = np.where(moving, v, np.nan)
-                time_out[:, col] = np.where(moving, t, np.nan)
-                if wind_out is not None:
-                    wind_out[:, col] = np.where(moving, wind, np.nan)
-                if out_col in caps:
-                    w = np.minimum(w, _exit_w(caps[out_col], np.where(moving, w, np.nan), t))
-                    v, a1 = accel(w, a_sec)
-                out_col += 1
+            out_col, w, v, a1 = columns(j + 1, out_col, w, v, a1)
     history = None
     if keep_history:
         times, speeds, accs = (np.stack(col, axis=1) for col in zip(*hist, strict=True))

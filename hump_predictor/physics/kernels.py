@@ -24,6 +24,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -87,6 +88,12 @@ def _library() -> ctypes.CDLL | None:
     lib = ctypes.CDLL(str(found[0]))
     lib.hp_forward_step.restype = _N
     lib.hp_forward_step.argtypes = [_N, _P, _P, _P, _D, _D] + [_P] * 13 + [_Grading]
+    lib.hp_forward_run.restype = _N
+    lib.hp_forward_run.argtypes = (
+        [_N, _N, _N, _P, _P, _P, _N, _P] + [_P] * 7 + [_N, _P, _N, _N] + [_P] * 5 + [_N, _D, _D]
+    ) + [_Grading]
+    lib.hp_exp_nonpositive.restype = None
+    lib.hp_exp_nonpositive.argtypes = [_N, _P, _P]
     lib.hp_shift_roll.restype = None
     lib.hp_shift_roll.argtypes = [_N, _N, _D] + [_P] * 10
     lib.hp_backward.restype = _N
@@ -164,6 +171,123 @@ def forward_step(
         _GRADING,
     )
     return w_new, v_new, a_end, dt, t_new, stopped
+
+
+@dataclass
+class RunState:
+    """The samples' state that :func:`forward_run` advances in place, shape (n,) each:
+    w [m^2/s^2], v [m/s], a1 [m/s^2] (float32), the wind u [m/s] (float32), the time since
+    release t [s], moving, and where each stopped, stop [m] (float64, NaN while moving)."""
+
+    w: StateArray
+    v: StateArray
+    a1: StateArray
+    wind: StateArray
+    t: FloatArray
+    moving: BoolArray
+    stop: FloatArray
+
+
+@dataclass(frozen=True)
+class RunOutputs:
+    """Where :func:`forward_run` writes the report columns it passes: ``speed``, ``time`` and
+    ``wind`` (or None), shape (n, columns) float64, C-contiguous; ``first`` the first
+    column it may write and ``col_node`` (float64 grid node indices, one per column from
+    ``first``) where each lies."""
+
+    speed: FloatArray
+    time: FloatArray
+    wind: FloatArray | None
+    first: int
+    col_node: IndexArray
+
+
+@dataclass(frozen=True)
+class OUSteps:
+    """A wind process advanced in the run (:class:`~hump_predictor.physics.dynamics.OUPath`):
+    each sample's mean ``base`` [m/s] (n,), ``sigma`` [m/s], time scale ``tau`` [s] and
+    ``z``, one row of n standard normals per step (steps, n)."""
+
+    base: FloatArray
+    sigma: float
+    tau: float
+    z: FloatArray
+
+
+def forward_run(
+    state: RunState,
+    first: int,
+    last: int,
+    nodes: FloatArray,
+    section: IndexArray,
+    a_rows: StateArray,
+    current: int,
+    drag: StateArray,
+    outputs: RunOutputs,
+    ou: OUSteps | None,
+) -> int:
+    """:func:`~hump_predictor.physics.dynamics.integrate_distance`'s steps ``first`` ..
+    ``last`` - 1 in one call per share of samples: each step as :func:`forward_step`, then
+    (with ``ou``) the wind advanced as the process's ``advance`` and a1 with it; a step into
+    a new section recomputes a1 from its row of ``a_rows`` (sections, n) [m/s^2]
+    (``current``: the section ``state.a1`` is of).  After every step but the last, the
+    columns of ``outputs`` whose node it reached are written; the last node's columns are
+    the caller's (its caps).  ``state`` is advanced in place; returns how many samples
+    stopped.  Two shares of samples on two threads (:mod:`threads`)."""
+    n = state.w.size
+    rows = np.ascontiguousarray(a_rows, F32)
+    d = np.ascontiguousarray(drag, F32)
+    fixed = ((nodes, np.float64), (section, np.int64))
+    cols = (outputs.col_node, np.int64)
+    stride = int(outputs.speed.shape[1])
+    status: list[int] = []
+
+    def at(array: Any, lo: int, column: int = 0) -> int:
+        return int(array.ctypes.data) + (lo * stride + column) * int(array.itemsize)
+
+    def share(lo: int, hi: int) -> None:
+        status.append(
+            _call(
+                "hp_forward_run",
+                hi - lo,
+                first,
+                last,
+                *fixed,
+                rows.ctypes.data + lo * rows.itemsize,
+                n,
+                d[lo:hi],
+                *(x[lo:hi] for x in (state.wind, state.w, state.v, state.a1, state.moving)),
+                state.t[lo:hi],
+                state.stop[lo:hi],
+                current,
+                cols,
+                outputs.col_node.size,
+                stride,
+                at(outputs.speed, lo, outputs.first),
+                at(outputs.time, lo, outputs.first),
+                None if outputs.wind is None else at(outputs.wind, lo, outputs.first),
+                None if ou is None else ou.base[lo:hi],
+                None if ou is None else ou.z.ctypes.data + lo * ou.z.itemsize,
+                n,
+                0.0 if ou is None else ou.sigma,
+                1.0 if ou is None else ou.tau,
+                _GRADING,
+            )
+        )
+
+    threads.split(share, n, n * max(last - first, 1))
+    if any(s < 0 for s in status):
+        raise MemoryError("the compiled forward run could not allocate its work arrays")
+    return sum(status)
+
+
+def exp_nonpositive(x: FloatArray) -> FloatArray:
+    """The compiled :func:`~hump_predictor.physics.exponential.exp_nonpositive` [-] of
+    ``x`` [-] (float64, shape (m,)): the run's wind decay, for the tests."""
+    values = np.ascontiguousarray(x, np.float64)
+    out = np.empty_like(values)
+    _call("hp_exp_nonpositive", values.size, values, out)
+    return out
 
 
 def shift_roll(

@@ -22,6 +22,7 @@ import numpy as np
 
 from hump_predictor.checks import InputError, in_range
 from hump_predictor.physics.arrays import FloatArray
+from hump_predictor.physics.exponential import exp_nonpositive
 
 MAX_TIME_SCALE_S = 3600.0
 
@@ -108,17 +109,27 @@ class OrnsteinUhlenbeck:
         """The wind over the first step [m/s], shape (n,)."""
         return self.start_mps
 
+    def normals(self, steps: int) -> FloatArray:
+        """The standard normals of the next ``steps`` calls of :meth:`advance`, shape
+        (steps, n): the same stream, in the same order (the compiled run's)."""
+        return self.rng.standard_normal((steps, *self.base_mps.shape))
+
     def advance(self, wind_mps: FloatArray, time_s: FloatArray, dt_s: FloatArray) -> FloatArray:
         """The exact OU transition over each sample's ``dt_s`` [s]; returns [m/s], shape (n,).
 
         ``time_s`` is not needed: the process is stationary.  A step of 0 s keeps the wind.
         """
-        decay = np.exp(-np.asarray(dt_s, dtype=float) / self.time_scale_s)
+        decay = exp_nonpositive(-np.asarray(dt_s, dtype=float) / self.time_scale_s)
         kick = self.sigma_mps * np.sqrt(1.0 - decay**2)
         z = self.rng.standard_normal(self.base_mps.shape)
         return (
             self.base_mps + (np.asarray(wind_mps, dtype=float) - self.base_mps) * decay + kick * z
         )
+
+
+# a fitted standard deviation at most this share of the series' largest magnitude is
+# round-off, not wind: 64 float64 epsilons (1.4e-14)
+ROUND_OFF = 64 * float(np.finfo(np.float64).eps)
 
 
 @dataclass(frozen=True)
@@ -160,7 +171,8 @@ def fit_series(values_mps: FloatArray, period_s: float, max_time_scale_s: float)
     Returns
     -------
     SeriesFit
-        sigma 0 and tau ``period_s`` for fewer than 3 samples or a constant series.
+        sigma 0 and tau ``period_s`` for fewer than 3 samples or a series constant to
+        round-off (its standard deviation at most ROUND_OFF times its largest magnitude).
     """
     x = np.asarray(values_mps, dtype=float)
     period = in_range("period_s", period_s, "s", 0.0, MAX_TIME_SCALE_S, low_open=True)
@@ -169,7 +181,8 @@ def fit_series(values_mps: FloatArray, period_s: float, max_time_scale_s: float)
         return SeriesFit(0.0, period, int(x.size))
     d = x - x.mean()
     var = float(d @ d) / x.size
-    if var <= 0.0:
+    # a series constant to round-off (x - mean leaves ~1e-16 of it) has no fluctuation
+    if var <= (ROUND_OFF * float(np.max(np.abs(x)))) ** 2:
         return SeriesFit(0.0, period, int(x.size))
     rho = float(d[1:] @ d[:-1]) / (x.size * var)
     tau = longest if rho >= math.exp(-period / longest) else -period / math.log(max(rho, 1e-9))

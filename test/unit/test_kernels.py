@@ -4,6 +4,7 @@ float64 states, and without the library."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from typing import Any
@@ -16,6 +17,7 @@ from hump_predictor.params.declarations import defaults
 from hump_predictor.physics import kernels
 from hump_predictor.physics.backward import integrate_backward
 from hump_predictor.physics.dynamics import coefficients, integrate_distance
+from hump_predictor.physics.exponential import exp_nonpositive
 from hump_predictor.physics.inputs import Loading, ModelLevel
 from hump_predictor.physics.shift import shift_last_point
 from hump_predictor.service.events import Occupancy, Release, WindSample
@@ -203,3 +205,49 @@ def test_the_numpy_path_stays_for_float64_and_without_the_library(monkeypatch) -
     plan = _plan(config)
     _, run = simulate(plan.profile, _spec(), 200, (9, 9))  # runs, on numpy alone
     assert np.isfinite(run.speed_mps[:, 1]).all()
+
+
+def test_a_wind_process_run_takes_one_call_per_stretch_between_retarders(monkeypatch) -> None:
+    """With a wind process (or none), the compiled run crosses each stretch between
+    retarders in one call, never step by step; a wind path of another kind steps here."""
+    monkeypatch.delenv(kernels.ENVIRONMENT, raising=False)
+    config = _config()
+    plan = _plan(config)
+    inputs, _ = simulate(plan.profile, _spec(), N, (3, 4))
+    calls: list[tuple[int, int]] = []
+    run_whole = kernels.forward_run
+
+    def counted(state: Any, first: int, last: int, *args: Any) -> int:
+        calls.append((first, last))
+        return run_whole(state, first, last, *args)
+
+    def refused(*args: Any) -> Any:
+        raise AssertionError("stepped one grid step at a time")
+
+    monkeypatch.setattr(kernels, "forward_run", counted)
+    monkeypatch.setattr(kernels, "forward_step", refused)
+    path = WindProcess(1.5, 20.0).path(inputs.wind_mps, np.random.default_rng(1))
+    run = integrate_distance(
+        plan.profile, inputs, speed_caps_mps=plan.speed_caps_mps, wind_path=path
+    )
+    assert len(calls) == len(plan.speed_caps_mps) + 1  # a stretch before each, and the last
+    assert calls[0][0] == 0 and all(a[1] == b[0] for a, b in itertools.pairwise(calls))
+    assert np.isfinite(run.speed_mps[:, -1]).any()
+
+    class Gusts:  # a wind path that is not an OU process: the step-by-step loop
+        def initial(self) -> Any:
+            return inputs.wind_mps
+
+        def advance(self, wind: Any, time_s: Any, dt_s: Any) -> Any:
+            return wind + 0.1
+
+    with pytest.raises(AssertionError, match="one grid step"):
+        integrate_distance(plan.profile, inputs, wind_path=Gusts())
+
+
+def test_the_wind_decay_is_the_same_number_compiled_and_in_numpy() -> None:
+    x = -np.concatenate(
+        [np.random.default_rng(2).exponential(2.0, 20_000), [0.0, 1e-300, 0.5 * math.log(2)]]
+    )
+    x = np.concatenate([x, [-0.0, -699.9, -700.0, -800.0, math.nan]])
+    np.testing.assert_array_equal(kernels.exp_nonpositive(x), exp_nonpositive(x))

@@ -151,6 +151,14 @@ def test_wind_process_refuses_bad_parameters() -> None:
 def test_fit_series_edge_cases() -> None:
     assert fit_series(np.array([1.0, 2.0]), 1.0, 120.0).sigma_mps == 0.0
     assert fit_series(np.full(50, 3.0), 1.0, 120.0).sigma_mps == 0.0
+    # a constant series whose mean leaves round-off (var ~1e-30 m^2/s^2): no fluctuation,
+    # so no wind path (the node fed a steady wind must not pay for one of 1e-15 m/s)
+    steady = np.full(30, -3.7)
+    assert float(np.var(steady)) > 0.0
+    assert fit_series(steady, 1.0, 120.0).sigma_mps == 0.0
+    # a real fluctuation however small stays one
+    tiny = -3.7 + 1e-6 * np.random.default_rng(1).standard_normal(30)
+    assert fit_series(tiny, 1.0, 120.0).sigma_mps == pytest.approx(np.std(tiny))
     white = np.random.default_rng(0).standard_normal(5000)
     fit = fit_series(white, 1.0, 120.0)
     assert fit.time_scale_s == pytest.approx(1.0)  # the shortest the samples resolve
