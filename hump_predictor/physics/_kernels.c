@@ -545,3 +545,149 @@ CLONES int64_t hp_backward_own_ends(int64_t m, float *restrict w, int64_t interv
     free(idx);
     return 0;
 }
+
+/* -- order statistics: the values a sort puts at given positions (NaN last) ------------ */
+
+#define DIGIT_BITS 11
+#define DIGITS (1 << DIGIT_BITS)
+#define SMALL 48 /* a bucket this small is sorted outright */
+#define NAN_KEY UINT64_MAX
+
+/* an unsigned key in the values' order: the sign bit flipped for numbers >= 0, every bit for
+ * negative ones (so -0 sorts just before +0); every NaN the largest key */
+static inline uint64_t key64(double x) {
+    uint64_t u;
+    memcpy(&u, &x, sizeof u);
+    if (x != x)
+        return NAN_KEY;
+    return (u >> 63) ? ~u : (u | 0x8000000000000000ull);
+}
+
+static inline double value64(uint64_t k) {
+    if (k == NAN_KEY)
+        return NAN;
+    uint64_t u = (k >> 63) ? (k & 0x7fffffffffffffffull) : ~k;
+    double x;
+    memcpy(&x, &u, sizeof x);
+    return x;
+}
+
+/* float32 keys in the top half of a uint64 (the bottom half 0), the same order */
+static inline uint64_t key32(float x) {
+    uint32_t u;
+    memcpy(&u, &x, sizeof u);
+    if (x != x)
+        return NAN_KEY;
+    u = (u >> 31) ? ~u : (u | 0x80000000u);
+    return (uint64_t)u << 32;
+}
+
+static inline float value32(uint64_t k) {
+    if (k == NAN_KEY)
+        return NAN;
+    uint32_t u = (uint32_t)(k >> 32);
+    u = (u >> 31) ? (u & 0x7fffffffu) : ~u;
+    float x;
+    memcpy(&x, &u, sizeof x);
+    return x;
+}
+
+/* out[j] = the key at ascending position ranks[j] of keys[0 .. n) (ranks ascending, < n),
+ * most significant digit first: a histogram of the digit at shift, then only the buckets
+ * holding a rank, each on to the next digit; work: room for 6 n keys */
+static void select_keys(const uint64_t *keys, int64_t n, const int64_t *ranks, int64_t m,
+                        uint64_t *out, int shift, uint64_t *work) {
+    if (n <= SMALL || shift < 0) { /* sorted outright (or every key equal) */
+        uint64_t small[SMALL];
+        if (n > SMALL) { /* every key equal: no digit left */
+            for (int64_t j = 0; j < m; j++)
+                out[j] = keys[0];
+            return;
+        }
+        for (int64_t i = 0; i < n; i++) {
+            uint64_t x = keys[i];
+            int64_t p = i;
+            while (p > 0 && small[p - 1] > x) {
+                small[p] = small[p - 1];
+                p--;
+            }
+            small[p] = x;
+        }
+        for (int64_t j = 0; j < m; j++)
+            out[j] = small[ranks[j]];
+        return;
+    }
+    int64_t count[DIGITS];
+    memset(count, 0, sizeof count);
+    for (int64_t i = 0; i < n; i++)
+        count[(keys[i] >> shift) & (DIGITS - 1)]++;
+    const int next = shift >= DIGIT_BITS ? shift - DIGIT_BITS : (shift > 0 ? 0 : -1);
+    int64_t below = 0, bin = 0, j = 0;
+    while (j < m) {
+        while (below + count[bin] <= ranks[j]) /* the bin holding position ranks[j] */
+            below += count[bin++];
+        int64_t group = 0, rel[64];
+        while (j + group < m && ranks[j + group] < below + count[bin] && group < 64) {
+            rel[group] = ranks[j + group] - below;
+            group++;
+        }
+        if (count[bin] == n) { /* every key in this bin: the next digit, no copy */
+            select_keys(keys, n, rel, group, out + j, next, work);
+        } else {
+            int64_t size = 0;
+            for (int64_t i = 0; i < n; i++) {
+                const uint64_t x = keys[i];
+                work[size] = x;
+                size += (int64_t)(((x >> shift) & (DIGITS - 1)) == (uint64_t)bin);
+            }
+            select_keys(work, size, rel, group, out + j, next, work + size);
+        }
+        j += group;
+    }
+}
+
+/* Row r of rows (count of them, n float32 entries each, the next row stride entries on)
+ * gives out[r m + j] = its entry at ascending position ranks[r m + j] (NaN last, ranks of a
+ * row ascending and < n).  Returns -1 where it could not allocate, else 0. */
+int64_t hp_select_rows_f32(int64_t count, int64_t n, const float *restrict rows, int64_t stride,
+                           const int64_t *restrict ranks, int64_t m, float *restrict out) {
+    uint64_t *keys = malloc((size_t)n * 7 * sizeof(uint64_t) + 64);
+    uint64_t *found = malloc((size_t)(m > 0 ? m : 1) * sizeof(uint64_t));
+    if (keys == NULL || found == NULL) {
+        free(keys);
+        free(found);
+        return -1;
+    }
+    for (int64_t r = 0; r < count; r++) {
+        const float *row = rows + r * stride;
+        for (int64_t i = 0; i < n; i++)
+            keys[i] = key32(row[i]);
+        select_keys(keys, n, ranks + r * m, m, found, 64 - DIGIT_BITS, keys + n);
+        for (int64_t j = 0; j < m; j++)
+            out[r * m + j] = value32(found[j]);
+    }
+    free(keys);
+    free(found);
+    return 0;
+}
+
+/* values (n float64) at the ascending positions ranks (m, ascending, < n) into out, NaN
+ * last.  Returns -1 where it could not allocate, else 0. */
+int64_t hp_select_f64(int64_t n, const double *restrict values, const int64_t *restrict ranks,
+                      int64_t m, double *restrict out) {
+    uint64_t *keys = malloc((size_t)n * 7 * sizeof(uint64_t) + 64);
+    uint64_t *found = malloc((size_t)(m > 0 ? m : 1) * sizeof(uint64_t));
+    if (keys == NULL || found == NULL) {
+        free(keys);
+        free(found);
+        return -1;
+    }
+    for (int64_t i = 0; i < n; i++)
+        keys[i] = key64(values[i]);
+    select_keys(keys, n, ranks, m, found, 64 - DIGIT_BITS, keys + n);
+    for (int64_t j = 0; j < m; j++)
+        out[j] = value64(found[j]);
+    free(keys);
+    free(found);
+    return 0;
+}

@@ -223,9 +223,11 @@ def _integrate_to_own_ends(
     # from the end back: h/16, h/16, h/8, h/4, h/2 (the common end's grading, reversed)
     shares = np.array([1.0 / _END_GRADING[-1]] + [1.0 / k for k in reversed(_END_GRADING)])
     if kernels.enabled(state_dtype):  # the same loop, one pass a piece
-        starting_any = np.array(
-            [np.any((own_end > nodes[j]) & (own_end < nodes[j + 1])) for j in range(section.size)]
-        )
+        # the intervals some sample's end lies strictly inside: nodes[j] < end < nodes[j + 1]
+        above = np.searchsorted(nodes, ends)  # nodes[above - 1] < end <= nodes[above]
+        inside = nodes[np.minimum(above, nodes.size - 1)] != ends
+        starting_any = np.zeros(section.size, dtype=np.bool_)
+        starting_any[above[inside] - 1] = True
         shares_state = shares.astype(state_dtype)
         w = kernels.backward_own_ends(
             w, nodes, section, a_rows, drag, winds, own_end, starting_any, shares_state, q

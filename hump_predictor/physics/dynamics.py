@@ -28,7 +28,6 @@ Methods
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -311,14 +310,18 @@ def distance_grid(
     breaks = breaks[breaks <= profile.chainage_m[-1]]
     breaks = np.concatenate(([start], breaks[breaks > start]))
     graded = start + np.cumsum([step / k for k in _START_GRADING])
-    nodes = [start]
-    for left, right in itertools.pairwise(breaks):
-        if left == start:
-            nodes.extend(graded[graded < right - 1e-9 * step].tolist())
-            left = nodes[-1]
-        count = max(1, int(np.ceil((right - left) / step - 1e-9)))
-        nodes.extend(np.linspace(left, right, count + 1)[1:].tolist())
-    grid = np.asarray(nodes)
+    head = graded[graded < breaks[1] - 1e-9 * step]  # the graded steps off the start
+    lefts, rights = breaks[:-1].copy(), breaks[1:]
+    if head.size:
+        lefts[0] = head[-1]
+    # each piece in equal steps of at most h: numpy.linspace(left, right, count + 1)[1:] of
+    # every piece at once, with its arithmetic (i * (delta / count) + left, the end exact)
+    counts = np.maximum(np.ceil((rights - lefts) / step - 1e-9).astype(np.intp), 1)
+    ends = np.cumsum(counts)
+    i = (np.arange(ends[-1]) - np.repeat(ends - counts, counts) + 1).astype(np.float64)
+    body = i * np.repeat((rights - lefts) / counts, counts) + np.repeat(lefts, counts)
+    body[ends - 1] = rights
+    grid = np.concatenate(([start], head, body))
     midpoints = 0.5 * (grid[:-1] + grid[1:])
     return grid, profile.section_index(midpoints)
 

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from hump_predictor.physics import threads
 from hump_predictor.physics.arrays import BoolArray, FloatArray, IndexArray, StateArray
@@ -94,6 +95,10 @@ def _library() -> ctypes.CDLL | None:
     ) + [_Grading]
     lib.hp_exp_nonpositive.restype = None
     lib.hp_exp_nonpositive.argtypes = [_N, _P, _P]
+    lib.hp_select_rows_f32.restype = _N
+    lib.hp_select_rows_f32.argtypes = [_N, _N, _P, _N, _P, _N, _P]
+    lib.hp_select_f64.restype = _N
+    lib.hp_select_f64.argtypes = [_N, _P, _P, _N, _P]
     lib.hp_shift_roll.restype = None
     lib.hp_shift_roll.argtypes = [_N, _N, _D] + [_P] * 10
     lib.hp_backward.restype = _N
@@ -287,6 +292,47 @@ def exp_nonpositive(x: FloatArray) -> FloatArray:
     values = np.ascontiguousarray(x, np.float64)
     out = np.empty_like(values)
     _call("hp_exp_nonpositive", values.size, values, out)
+    return out
+
+
+def select_rows(rows: NDArray[np.float32], ranks: IndexArray) -> NDArray[np.float32]:
+    """The entries of each float32 row (k, n) that an ascending sort (NaN last) puts at its
+    ``ranks`` (k, m), ascending and < n; shape (k, m).  Rows in two shares on two threads."""
+    values = np.ascontiguousarray(rows, F32)
+    at = np.ascontiguousarray(ranks, np.int64)
+    k, n = values.shape
+    m = at.shape[1]
+    out = np.empty((k, m), F32)
+    status: list[int] = []
+
+    def share(lo: int, hi: int) -> None:
+        status.append(
+            _call(
+                "hp_select_rows_f32",
+                hi - lo,
+                n,
+                values[lo:hi],
+                n,
+                at[lo:hi],
+                m,
+                out[lo:hi],
+            )
+        )
+
+    threads.split(share, k, k * n)
+    if any(status):
+        raise MemoryError("the compiled selection could not allocate its work arrays")
+    return out
+
+
+def select(values: FloatArray, ranks: IndexArray) -> FloatArray:
+    """The float64 entries (n,) that an ascending sort (NaN last) puts at ``ranks`` (m,),
+    ascending and < n; shape (m,)."""
+    x = np.ascontiguousarray(values, np.float64)
+    at = np.ascontiguousarray(ranks, np.int64)
+    out = np.empty(at.size, np.float64)
+    if _call("hp_select_f64", x.size, x, at, at.size, out):
+        raise MemoryError("the compiled selection could not allocate its work arrays")
     return out
 
 

@@ -56,6 +56,7 @@ from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.backward import integrate_backward
 from hump_predictor.physics.dynamics import DEFAULT_STEP_M, SpeedCap, coefficients
 from hump_predictor.physics.inputs import ModelLevel, SampleSet
+from hump_predictor.physics.order import select
 from hump_predictor.physics.yard import BrakingPosition, Route
 from hump_predictor.service.envelope import RetarderAdvice, Status
 from hump_predictor.service.routing import CutPlan
@@ -385,7 +386,7 @@ def _order_statistic(
         return -math.inf
     if k >= values.size:
         return math.inf
-    return float(np.partition(values, k)[k])
+    return float(select(values, np.array([k]))[0])
 
 
 def feq_precision_before_retarders(

@@ -41,6 +41,7 @@ from hump_predictor.physics.inputs import (
     ModelLevel,
     SampleSet,
 )
+from hump_predictor.physics.order import select_rows
 from hump_predictor.physics.profile import Profile
 from hump_predictor.uncertainty.distributions import (
     Distribution,
@@ -430,10 +431,10 @@ def percentiles(values: FloatArray, percentiles_pct: Sequence[float]) -> FloatAr
     """Linear-interpolation percentiles of each column over its entries that are not NaN.
 
     ``numpy.nanpercentile(values, q, axis=0)`` (method "linear"), computed on the float32
-    columns laid out as rows, with the entries it interpolates between selected in place
-    (``numpy.partition``: exactly the entries a sort puts there, 1.2-2x faster than the
-    sort); float32 is 2-3x faster again, and its rounding (6e-8 relative) is far below
-    any spread it summarises.  ``+inf`` is an entry larger than every number (a time that
+    columns laid out as rows, with the entries it interpolates between selected
+    (:mod:`~hump_predictor.physics.order`: exactly the entries a sort puts there, without
+    the sort); float32 halves the work, and its rounding (6e-8 relative) is far below any
+    spread it summarises.  ``+inf`` is an entry larger than every number (a time that
     never comes): a percentile that falls on it, or between a number and it, is ``+inf``.
 
     Parameters
@@ -454,21 +455,18 @@ def percentiles(values: FloatArray, percentiles_pct: Sequence[float]) -> FloatAr
 def _selected_percentiles(
     rows: NDArray[np.floating[Any]], percentiles_pct: Sequence[float]
 ) -> FloatArray:
-    """:func:`percentiles` of columns laid out as rows, shape (k, n), which it reorders."""
+    """:func:`percentiles` of columns laid out as rows, shape (k, n): the two entries each
+    percentile falls between, selected (:func:`~hump_predictor.physics.order.select_rows`),
+    then interpolated."""
     count = rows.shape[1] - np.isnan(rows).sum(axis=1)
-    _, low, high = _positions(percentiles_pct, count)
-    for size in np.unique(count):  # rows with as many entries need the same positions
-        same = count == size
-        kth = np.unique(np.concatenate((low[:, same], high[:, same]), axis=None))
-        part = rows if same.all() else rows[same]
-
-        def select(lo: int, hi: int, part: NDArray[Any] = part, kth: Any = kth) -> None:
-            part[lo:hi].partition(kth, axis=1)  # +inf after every number, NaN last, as a sort
-
-        threads.split(select, part.shape[0], part.size)  # each row on its own
-        if part is not rows:
-            rows[same] = part
-    return sorted_percentiles(rows, percentiles_pct)
+    position, low, high = _positions(percentiles_pct, count)
+    wanted = np.concatenate((low, high)).T  # (k, 2 p): each row's positions, any order
+    order = np.argsort(wanted, axis=1, kind="stable")
+    found = select_rows(rows, np.take_along_axis(wanted, order, axis=1))
+    values = np.empty_like(found)
+    np.put_along_axis(values, order, found, axis=1)
+    p = low.shape[0]
+    return _interpolated(values[:, :p].T, values[:, p:].T, position, low, count)
 
 
 def _positions(
@@ -491,8 +489,7 @@ def sorted_percentiles(
     Parameters
     ----------
     rows : ndarray, shape (k, n)
-        Each row one column's entries in ascending order, +inf after every number, NaN last
-        (or at least the entries at the positions read, as ``numpy.partition`` leaves them).
+        Each row one column's entries in ascending order, +inf after every number, NaN last.
     percentiles_pct : sequence of float
         Percentiles [%], each in [0, 100].
 
@@ -502,13 +499,26 @@ def sorted_percentiles(
     """
     count = rows.shape[1] - np.isnan(rows).sum(axis=1)
     position, low, high = _positions(percentiles_pct, count)
-    at_low = np.take_along_axis(rows, low.T, axis=1).T.astype(float)
-    at_high = np.take_along_axis(rows, high.T, axis=1).T.astype(float)
+    at_low = np.take_along_axis(rows, low.T, axis=1).T
+    at_high = np.take_along_axis(rows, high.T, axis=1).T
+    return _interpolated(at_low, at_high, position, low, count)
+
+
+def _interpolated(
+    at_low: NDArray[np.floating[Any]],
+    at_high: NDArray[np.floating[Any]],
+    position: FloatArray,
+    low: NDArray[np.intp],
+    count: NDArray[np.intp],
+) -> FloatArray:
+    """The percentiles between the entries ``at_low`` and ``at_high`` at ``position``
+    (each (p, k)), NaN for a row without entries (``count`` 0); +inf on or beyond +inf."""
+    below, above = at_low.astype(float), at_high.astype(float)
     fraction = position - low
     with np.errstate(invalid="ignore"):  # inf - inf and 0 * inf, resolved just below
-        out = at_low + fraction * (at_high - at_low)
-    out = np.where(np.isposinf(at_high) & (fraction == 0), at_low, out)
-    out[np.isposinf(at_low)] = np.inf
+        out = below + fraction * (above - below)
+    out = np.where(np.isposinf(above) & (fraction == 0), below, out)
+    out[np.isposinf(below)] = np.inf
     out[:, count == 0] = np.nan
     return out
 

@@ -65,6 +65,5 @@ def test_percentiles_split_over_two_threads_are_the_same(
     ):
         split = percentiles(values, q)
     np.testing.assert_array_equal(split, alone)
-    # columns with as many entries are partitioned together: two or more are split
-    groups = np.unique((~np.isnan(values)).sum(axis=0), return_counts=True)[1]
-    assert len(handed) == int((groups >= 2).sum())
+    # the k >= 2 rows in two shares, one of them the helper's
+    assert len(handed) == 1

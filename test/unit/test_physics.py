@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -102,3 +104,47 @@ def test_a_retarder_caps_one_cut_and_the_paper_method_refuses_caps() -> None:
     assert capped[1].speed_mps < free[1].speed_mps
     with pytest.raises(InputError, match="method"):
         simulate(Scenario(), profile, method=Method.PAPER, speed_caps_mps={0: 2.0})
+
+
+def _grid_piece_by_piece(profile: Profile, step: float, start: float) -> np.ndarray:
+    """distance_grid's nodes as numpy.linspace gives them, one piece at a time."""
+    breaks = np.union1d(profile.boundaries_m, profile.chainage_m)
+    breaks = breaks[breaks <= profile.chainage_m[-1]]
+    breaks = np.concatenate(([start], breaks[breaks > start]))
+    graded = start + np.cumsum([step / k for k in (16, 8, 4, 2)])
+    nodes = [start]
+    for left, right in itertools.pairwise(breaks):
+        if left == start:
+            nodes.extend(graded[graded < right - 1e-9 * step].tolist())
+            left = nodes[-1]
+        count = max(1, int(np.ceil((right - left) / step - 1e-9)))
+        nodes.extend(np.linspace(left, right, count + 1)[1:].tolist())
+    return np.asarray(nodes)
+
+
+def test_the_grid_is_linspace_of_every_piece_bit_for_bit() -> None:
+    from hump_predictor.params.config import PredictorConfig
+    from hump_predictor.params.declarations import defaults
+    from hump_predictor.physics.dynamics import distance_grid
+    from hump_predictor.service.routing import plan_cut
+
+    config = PredictorConfig.from_parameters(defaults())
+    rng = np.random.default_rng(3)
+    profiles = [paper_profile()] + [
+        plan_cut(
+            config.yard.route(t), 300.0, 5.0, config.decision.retarder_exit_speeds_mps
+        ).profile
+        for t in config.yard.tracks
+    ]
+    checked = 0
+    for profile in profiles:
+        last = float(profile.chainage_m[-1])
+        at_break = float(profile.chainage_m[-2]) if profile.chainage_m.size > 1 else last / 2
+        for start in [0.0, *rng.uniform(0.0, last - 1.0, 6), at_break]:
+            for step in (20.0, 7.3, 2.5, 0.25):
+                nodes, section = distance_grid(profile, step, start)
+                np.testing.assert_array_equal(nodes, _grid_piece_by_piece(profile, step, start))
+                assert section.size == nodes.size - 1 and np.all(np.diff(nodes) > 0)
+                assert np.diff(nodes).max() <= step * (1 + 1e-12)
+                checked += 1
+    assert checked == len(profiles) * 8 * 4
