@@ -409,42 +409,50 @@ static inline double slope64(double w, double a, double d, double u) { /* dw/ds 
 /* Each sample rolled from w0 over steps RK4 steps of h [m] (its offset / steps, negative
  * backwards) from stop [m]: sqrt(w) at the end, the running time (2 h / (v0 + v1) a
  * step, at least min_speed in the sum), and for a sample whose w reaches 0 forwards, where
- * (stalled, stalled_at); its time stops there.  As the numpy path, operation for operation. */
-void hp_shift_roll(int64_t n, int64_t steps, double min_speed, const double *restrict w0,
-                   const double *restrict h, const double *restrict stop, const double *restrict a,
-                   const double *restrict d, const double *restrict u, double *restrict root_out,
-                   double *restrict dt_out, uint8_t *restrict stalled_out,
-                   double *restrict stalled_at) {
+ * (stalled, stalled_at); its time stops there.  As the numpy path, operation for operation,
+ * every sample in each step (the loop vectorises).  Returns -1 where it could not allocate. */
+CLONES int64_t hp_shift_roll(int64_t n, int64_t steps, double min_speed, const double *restrict w0,
+                             const double *restrict h, const double *restrict stop,
+                             const double *restrict a, const double *restrict d,
+                             const double *restrict u, double *restrict root, double *restrict dt,
+                             uint8_t *restrict stalled, double *restrict at) {
+    double *w = malloc((size_t)(n > 0 ? n : 1) * sizeof(double));
+    if (w == NULL)
+        return -1;
     for (int64_t i = 0; i < n; i++) {
-        const double hi = h[i], half = 0.5 * hi, two_h = 2.0 * fabs(hi);
-        double w = w0[i], root = sqrt(w0[i]), dt = 0.0, at = NAN;
-        int stalled = 0;
-        for (int64_t step = 0; step < steps; step++) {
-            double k1 = slope64(w, a[i], d[i], u[i]);
-            double k2 = slope64(w + half * k1, a[i], d[i], u[i]);
-            double k3 = slope64(w + half * k2, a[i], d[i], u[i]);
-            double k4 = slope64(w + hi * k3, a[i], d[i], u[i]);
-            double w_new = w + hi * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0;
-            if (!stalled && hi > 0.0 && w_new <= 0.0) { /* it stops within the step */
-                double gap = w - w_new;
-                double share = w / (gap < 1e-12 ? 1e-12 : gap);
-                share = share < 0.0 ? 0.0 : (share > 1.0 ? 1.0 : share);
-                at = stop[i] + hi * ((double)step + share);
-                stalled = 1;
-            }
+        w[i] = w0[i];
+        root[i] = sqrt(w0[i]);
+        dt[i] = 0.0;
+        at[i] = NAN;
+        stalled[i] = 0;
+    }
+    for (int64_t step = 0; step < steps; step++) {
+        for (int64_t i = 0; i < n; i++) {
+            const double hi = h[i], half = 0.5 * hi, two_h = 2.0 * fabs(hi), x = w[i];
+            double k1 = slope64(x, a[i], d[i], u[i]);
+            double k2 = slope64(x + half * k1, a[i], d[i], u[i]);
+            double k3 = slope64(x + half * k2, a[i], d[i], u[i]);
+            double k4 = slope64(x + hi * k3, a[i], d[i], u[i]);
+            double w_new = x + hi * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0;
+            /* it stops within the step: where w falls to 0 about linearly */
+            const int ends = !stalled[i] & (hi > 0.0) & (w_new <= 0.0);
+            double gap = x - w_new;
+            double share = x / (gap < 1e-12 ? 1e-12 : gap);
+            share = share < 0.0 ? 0.0 : (share > 1.0 ? 1.0 : share);
+            const double where = stop[i] + hi * ((double)step + share);
+            at[i] = ends ? where : at[i];
+            stalled[i] = (uint8_t)(stalled[i] | ends);
             w_new = w_new < 0.0 ? 0.0 : w_new;
             double root_new = sqrt(w_new);
-            double v_sum = root + root_new;
+            double v_sum = root[i] + root_new;
             v_sum = v_sum < min_speed ? min_speed : v_sum;
-            dt = dt + (stalled ? 0.0 : two_h / v_sum);
-            w = w_new;
-            root = root_new;
+            dt[i] = dt[i] + (stalled[i] ? 0.0 : two_h / v_sum);
+            w[i] = w_new;
+            root[i] = root_new;
         }
-        root_out[i] = root;
-        dt_out[i] = dt;
-        stalled_out[i] = (uint8_t)stalled;
-        stalled_at[i] = at;
     }
+    free(w);
+    return 0;
 }
 
 /* One backward step of every sample from w into out (RK4 and the clip at 0), then the samples

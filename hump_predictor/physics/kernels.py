@@ -99,7 +99,7 @@ def _library() -> ctypes.CDLL | None:
     lib.hp_select_rows_f32.argtypes = [_N, _N, _P, _N, _P, _N, _P]
     lib.hp_select_f64.restype = _N
     lib.hp_select_f64.argtypes = [_N, _P, _P, _N, _P]
-    lib.hp_shift_roll.restype = None
+    lib.hp_shift_roll.restype = _N
     lib.hp_shift_roll.argtypes = [_N, _N, _D] + [_P] * 10
     lib.hp_backward.restype = _N
     lib.hp_backward.argtypes = [_N, _P, _N, _P, _P, _P, _N, _P, _P, _P, _Grading]
@@ -354,18 +354,24 @@ def shift_roll(
     stalled = np.empty(n, np.bool_)
     inputs = [np.ascontiguousarray(x, np.float64) for x in (w, h, stop, a_static, drag, wind)]
 
+    status: list[int] = []
+
     def share(lo: int, hi: int) -> None:
         outputs = (root, dt, stalled, at)
-        _call(
-            "hp_shift_roll",
-            hi - lo,
-            steps,
-            float(min_speed_mps),
-            *(x[lo:hi] for x in inputs),
-            *(x[lo:hi] for x in outputs),
+        status.append(
+            _call(
+                "hp_shift_roll",
+                hi - lo,
+                steps,
+                float(min_speed_mps),
+                *(x[lo:hi] for x in inputs),
+                *(x[lo:hi] for x in outputs),
+            )
         )
 
     threads.split(share, n, 4 * n * steps)  # four slopes a step
+    if any(status):
+        raise MemoryError("the compiled coupling-point roll could not allocate its work array")
     return root, dt, stalled, at
 
 

@@ -177,8 +177,13 @@ def _last_reported(run: EnsembleRun) -> tuple[FloatArray, FloatArray, FloatArray
     reached before the last one, each shape (n,) (NaN where it reached none)."""
     t = run.time_s[:, :-1]
     finite = np.isfinite(t)
-    anywhere = finite.any(axis=1)
-    last = np.where(anywhere, finite.shape[1] - 1 - np.argmax(finite[:, ::-1], axis=1), 0)
+    # a sample passes a run of report points from the first after the start, until it stops
+    # (or the end): its last is that run's first (the first any sample reached) + its count
+    first = next((c for c in range(t.shape[1]) if finite[:, c].any()), 0)
+    # a row count as a float32 product: numpy's reductions along short rows are slow
+    count = (finite.astype(np.float32) @ np.ones(t.shape[1], np.float32)).astype(np.intp)
+    anywhere = count > 0
+    last = np.where(anywhere, first + count - 1, 0)
     rows = np.arange(t.shape[0])
     nan = np.full(t.shape[0], np.nan)
     return (
