@@ -502,56 +502,97 @@ CLONES int64_t hp_backward(int64_t m, float *restrict w, int64_t intervals,
 
 /* backward._integrate_to_own_ends's loop: sample i joins at the interval holding own_end[i];
  * in an interval where any sample's end lies (starting_any), every joined sample crosses it in
- * the pieces shares (k,) of its own part, else in one step.  a_rows as in hp_backward. */
+ * the pieces shares (k,) of its own part, else in one step.  a_rows as in hp_backward, of
+ * sections rows.  The samples are first ordered by the interval they join at, the latest
+ * first (a counting sort), so that each interval runs over the joined ones only: a prefix. */
 CLONES int64_t hp_backward_own_ends(int64_t m, float *restrict w, int64_t intervals,
                                     const double *restrict nodes, const int64_t *restrict section,
-                                    const float *restrict a_rows, int64_t stride,
+                                    const float *restrict a_rows, int64_t stride, int64_t sections,
                                     const float *restrict d, const float *restrict u,
                                     const double *restrict own_end,
                                     const uint8_t *restrict starting_any, int64_t k,
                                     const float *restrict shares, grading_t g) {
-    float *hi = malloc((size_t)m * sizeof(float));
-    float *dh = malloc((size_t)m * sizeof(float));
-    float *tmp = malloc((size_t)m * sizeof(float));
+    float *work = malloc((size_t)m * 6 * sizeof(float));
+    double *ends = malloc((size_t)m * sizeof(double));
     int64_t *idx = malloc((size_t)m * sizeof(int64_t));
-    if (hi == NULL || dh == NULL || tmp == NULL || idx == NULL) {
-        free(hi);
-        free(dh);
-        free(tmp);
-        free(idx);
+    int64_t *order = malloc((size_t)m * sizeof(int64_t));
+    int64_t *join = malloc((size_t)(m + intervals + 1) * sizeof(int64_t));
+    float **rows = calloc((size_t)sections, sizeof(float *)); /* each used row, reordered */
+    if (work == NULL || ends == NULL || idx == NULL || order == NULL || join == NULL ||
+        rows == NULL) {
+        free(work), free(ends), free(idx), free(order), free(join), free(rows);
         return -1;
     }
+    float *wp = work, *dp = work + m, *up = work + 2 * m, *hi = work + 3 * m;
+    float *dh = work + 4 * m, *tmp = work + 5 * m;
+    int64_t *place = join + m; /* where each interval's joiners start in the order */
+    for (int64_t j = 0; j <= intervals; j++)
+        place[j] = 0;
+    for (int64_t i = 0; i < m; i++) { /* the interval holding the end: nodes[j] < end */
+        int64_t j = intervals - 1;
+        while (j > 0 && nodes[j] >= own_end[i])
+            j--;
+        join[i] = j;
+        place[j]++;
+    }
+    int64_t next = 0; /* a counting sort: the latest interval's joiners first */
     for (int64_t j = intervals - 1; j >= 0; j--) {
+        const int64_t size = place[j];
+        place[j] = next;
+        next += size;
+    }
+    for (int64_t i = 0; i < m; i++)
+        order[place[join[i]]++] = i;
+    for (int64_t i = 0; i < m; i++) {
+        const int64_t o = order[i];
+        wp[i] = w[o], dp[i] = d[o], up[i] = u[o], ends[i] = own_end[o];
+    }
+    int64_t status = 0, mj = 0;
+    for (int64_t j = intervals - 1; j >= 0; j--) {
+        while (mj < m && ends[mj] > nodes[j]) /* the joined prefix grows going back */
+            mj++;
         double left = nodes[j], right = nodes[j + 1];
-        const float *a = a_rows + section[j] * stride;
+        const int64_t sec = section[j];
+        if (rows[sec] == NULL) { /* this section's accelerations, reordered once */
+            rows[sec] = malloc((size_t)m * sizeof(float));
+            if (rows[sec] == NULL) {
+                status = -1;
+                break;
+            }
+            const float *row = a_rows + sec * stride;
+            for (int64_t i = 0; i < m; i++)
+                rows[sec][i] = row[order[i]];
+        }
+        const float *a = rows[sec];
         int64_t pieces = starting_any[j] ? k : 1;
-        for (int64_t i = 0; i < m; i++) {
-            double end = own_end[i] < right ? own_end[i] : right;
+        for (int64_t i = 0; i < mj; i++) {
+            double end = ends[i] < right ? ends[i] : right;
             hi[i] = (float)(left - end);
         }
         for (int64_t p = 0; p < pieces; p++) {
             const float share = starting_any[j] ? shares[p] : 1.0f; /* the numpy path's h * 1 */
-            for (int64_t i = 0; i < m; i++) { /* every sample; only the joined ones are kept */
+            for (int64_t i = 0; i < mj; i++) {
                 dh[i] = hi[i] * share;
-                float x = w[i];
-                float r = sqrtf(x) - u[i];
-                float a1 = a[i] - d[i] * r * fabsf(r);
-                tmp[i] = clip0(rk4(x, a1, dh[i], 2.0f * dh[i], dh[i] / 3.0f, a[i], d[i], u[i]));
+                float x = wp[i];
+                float r = sqrtf(x) - up[i];
+                float a1 = a[i] - dp[i] * r * fabsf(r);
+                tmp[i] = clip0(rk4(x, a1, dh[i], 2.0f * dh[i], dh[i] / 3.0f, a[i], dp[i], up[i]));
             }
             int64_t count = 0; /* the joined samples that crawl, redone */
-            for (int64_t i = 0; i < m; i++)
-                if (own_end[i] > left && tmp[i] > g.backward_ratio * w[i])
+            for (int64_t i = 0; i < mj; i++)
+                if (tmp[i] > g.backward_ratio * wp[i])
                     idx[count++] = i;
-            refine(count, idx, w, tmp, dh, 1, a, d, u, &g);
-            for (int64_t i = 0; i < m; i++)
-                w[i] = own_end[i] > left ? tmp[i] : w[i];
+            refine(count, idx, wp, tmp, dh, 1, a, dp, up, &g);
+            for (int64_t i = 0; i < mj; i++)
+                wp[i] = tmp[i];
         }
     }
-    free(hi);
-    free(dh);
-    free(tmp);
-    free(idx);
-    return 0;
+    for (int64_t i = 0; i < m; i++)
+        w[order[i]] = wp[i];
+    for (int64_t s = 0; s < sections; s++)
+        free(rows[s]);
+    free(work), free(ends), free(idx), free(order), free(join), free(rows);
+    return status;
 }
 
 /* -- order statistics: the values a sort puts at given positions (NaN last) ------------ */

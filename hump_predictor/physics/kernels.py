@@ -105,7 +105,7 @@ def _library() -> ctypes.CDLL | None:
     lib.hp_backward.argtypes = [_N, _P, _N, _P, _P, _P, _N, _P, _P, _P, _Grading]
     lib.hp_backward_own_ends.restype = _N
     lib.hp_backward_own_ends.argtypes = (
-        [_N, _P, _N, _P, _P, _P, _N] + [_P] * 4 + [_N, _P, _Grading]
+        [_N, _P, _N, _P, _P, _P, _N, _N] + [_P] * 4 + [_N, _P, _Grading]
     )
     return lib
 
@@ -448,6 +448,7 @@ def backward_own_ends(
                 *fixed,
                 rows.ctypes.data + lo * rows.itemsize,
                 m,
+                rows.shape[0],
                 d[lo:hi],
                 u[lo:hi],
                 ends[lo:hi],

@@ -318,8 +318,9 @@ class Gamma(_ByMoments):
         return values
 
     def support(self) -> tuple[float, float]:
-        dist = stats.gamma(self.shape, scale=self.scale)
-        return (0.0, float(dist.ppf(1 - TAIL)))
+        # scipy.stats.gamma's ppf, its arithmetic (gammaincinv * scale + loc), without
+        # freezing a distribution (a millisecond per release)
+        return (0.0, float(special.gammaincinv(self.shape, 1 - TAIL) * self.scale + 0.0))
 
 
 @dataclass(frozen=True)

@@ -114,3 +114,14 @@ def test_design_rule_priors() -> None:
     assert design_rule_category(90_000).label == "60-72 t"
     prior = design_rule_category(50_000).distribution
     assert (prior.mean, prior.std) == (1.40, 0.50)
+
+
+def test_gamma_support_is_scipys_tail_quantile() -> None:
+    from scipy import stats
+
+    from hump_predictor.uncertainty.distributions import TAIL
+
+    for mean, std in ((2.5, 1.0), (0.3, 2.0), (40.0, 0.5), (1.0, 1.0)):
+        dist = Gamma(mean, std)
+        expected = float(stats.gamma(dist.shape, scale=dist.scale).ppf(1 - TAIL))
+        assert dist.support() == (0.0, expected)

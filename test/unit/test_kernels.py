@@ -116,6 +116,9 @@ def test_backward_limits_are_identical_to_common_and_own_ends_and_a_varying_wind
     retarders = plan.route.retarders
     targets = np.broadcast_to(np.array([1.6, 0.0])[:, None], (2, N))
     offsets = np.random.default_rng(1).normal(0.0, 8.0, N)
+    # and ends all along the stretch (a track filling up): samples join interval by interval
+    stretch = plan.coupling_chainage_m - retarders[-1].chainage_m
+    spread = np.random.default_rng(3).uniform(-0.97 * stretch, 0.0, N)
     wind_chainage = np.array([0.0, 200.0, 300.0])
     wind = np.random.default_rng(2).normal(0.0, 4.0, (N, 3))
 
@@ -131,6 +134,14 @@ def test_backward_limits_are_identical_to_common_and_own_ends_and_a_varying_wind
                 plan.coupling_chainage_m,
                 targets,
                 end_offsets_m=offsets,
+            ),
+            integrate_backward(
+                plan.profile,
+                coef,
+                retarders[-1].chainage_m,
+                plan.coupling_chainage_m,
+                targets,
+                end_offsets_m=spread,
             ),
             integrate_backward(
                 plan.profile,
