@@ -19,7 +19,7 @@ import numpy as np
 
 from hump_predictor.checks import InputError
 from hump_predictor.physics import kernels
-from hump_predictor.physics.arrays import BoolArray, FloatArray
+from hump_predictor.physics.arrays import BoolArray, FloatArray, IndexArray
 from hump_predictor.physics.dynamics import EnsembleRun, acceleration, coefficients
 from hump_predictor.physics.inputs import ModelLevel, SampleSet
 from hump_predictor.physics.profile import Profile
@@ -176,14 +176,7 @@ def _last_reported(run: EnsembleRun) -> tuple[FloatArray, FloatArray, FloatArray
     """Each sample's time [s], speed [m/s] and chainage [m] at the last report point it
     reached before the last one, each shape (n,) (NaN where it reached none)."""
     t = run.time_s[:, :-1]
-    finite = np.isfinite(t)
-    # a sample passes a run of report points from the first after the start, until it stops
-    # (or the end): its last is that run's first (the first any sample reached) + its count
-    first = next((c for c in range(t.shape[1]) if finite[:, c].any()), 0)
-    # a row count as a float32 product: numpy's reductions along short rows are slow
-    count = (finite.astype(np.float32) @ np.ones(t.shape[1], np.float32)).astype(np.intp)
-    anywhere = count > 0
-    last = np.where(anywhere, first + count - 1, 0)
+    anywhere, last = last_passed(np.isfinite(t))
     rows = np.arange(t.shape[0])
     nan = np.full(t.shape[0], np.nan)
     return (
@@ -191,3 +184,18 @@ def _last_reported(run: EnsembleRun) -> tuple[FloatArray, FloatArray, FloatArray
         np.where(anywhere, run.speed_mps[rows, last].astype(float), nan),
         np.where(anywhere, run.chainage_m[last], nan),
     )
+
+
+def last_passed(passed: BoolArray) -> tuple[BoolArray, IndexArray]:
+    """Each sample's last report point passed: ``passed`` (n, k), True where a sample passed
+    a point, gives whether it passed any, shape (n,), and the index of the last (0 where
+    none), shape (n,).
+
+    A sample passes a run of report points, from the first after its start until it stops
+    (or the end): its last is that run's first (the first any sample passed) + its count.
+    """
+    first = next((c for c in range(passed.shape[1]) if passed[:, c].any()), 0)
+    # the counts as a float32 product: numpy's reductions along short rows are slow
+    count = (passed.astype(np.float32) @ np.ones(passed.shape[1], np.float32)).astype(np.intp)
+    anywhere = count > 0
+    return anywhere, np.where(anywhere, first + count - 1, 0)

@@ -27,7 +27,7 @@ from __future__ import annotations
 import enum
 import itertools
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from hump_predictor.checks import InputError, finite, in_range, permille, read_yaml
@@ -282,6 +282,10 @@ class Yard:
 
     name: str
     sections: tuple[YardSection, ...]
+    # each track's compiled route, filled as asked for (not part of the yard's value)
+    _routes: dict[str, Route] = field(
+        default_factory=dict, init=False, repr=False, compare=False, hash=False
+    )
 
     @property
     def tracks(self) -> tuple[str, ...]:
@@ -289,11 +293,15 @@ class Yard:
         return tuple(s.track for s in self.sections if s.track is not None)
 
     def route(self, track: str) -> Route:
-        """The route to ``track`` (an InputError naming the known tracks if there is none)."""
-        by_track = {s.track: s for s in self.sections if s.track is not None}
-        if track not in by_track:
-            raise InputError("destination_track", track, "-", f"one of {list(self.tracks)}")
-        return _route(self, by_track[track])
+        """The route to ``track`` (an InputError naming the known tracks if there is none);
+        compiled once per track (routes are immutable)."""
+        found = self._routes.get(track)
+        if found is None:
+            by_track = {s.track: s for s in self.sections if s.track is not None}
+            if track not in by_track:
+                raise InputError("destination_track", track, "-", f"one of {list(self.tracks)}")
+            found = self._routes[track] = _route(self, by_track[track])
+        return found
 
     def parting_switch(self, track_a: str, track_b: str) -> RoutePoint | None:
         """The switch where the routes to two tracks part; None for the same track.

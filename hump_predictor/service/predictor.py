@@ -20,7 +20,7 @@ from hump_predictor.params.config import PredictorConfig
 from hump_predictor.physics.arrays import FloatArray
 from hump_predictor.physics.dynamics import EnsembleRun, SpeedCap, integrate_distance
 from hump_predictor.physics.inputs import MIN_MASS_KG, Loading, SampleSet
-from hump_predictor.physics.shift import shift_last_point
+from hump_predictor.physics.shift import last_passed, shift_last_point
 from hump_predictor.physics.yard import COUPLING_POINT, BrakingPosition, Route
 from hump_predictor.service.admission import (
     Refusal,
@@ -933,7 +933,7 @@ def _stand_time_s(run: EnsembleRun) -> float:
     :data:`SLOWEST_CREEP_MPS`)."""
     speed, times = np.asarray(run.speed_mps, dtype=float), np.asarray(run.time_s, dtype=float)
     passed = np.isfinite(speed)
-    last = np.where(passed.any(axis=1), passed.shape[1] - 1 - np.argmax(passed[:, ::-1], 1), 0)
+    _, last = last_passed(passed)
     rows = np.arange(speed.shape[0])
     v, t = speed[rows, last], times[rows, last]
     chainage = np.asarray(run.chainage_m, dtype=float)[last]

@@ -108,3 +108,19 @@ def test_a_backward_shift_stays_after_the_previous_report_point() -> None:
     # would put it at the moved point before it passed the previous one
     assert np.all(moved.time_s[both, -1] > base.time_s[both, -2])
     assert np.all(moved.time_s[both, -1] <= base.time_s[both, -1])
+
+
+def test_the_last_point_passed_is_the_end_of_each_samples_run() -> None:
+    from hump_predictor.physics.shift import last_passed
+
+    rng = np.random.default_rng(8)
+    n, k, start = 500, 9, 2  # the first two points lie at or before the start
+    count = rng.integers(0, k - start + 1, n)
+    passed = np.zeros((n, k), dtype=bool)
+    for i, c in enumerate(count):
+        passed[i, start : start + c] = True
+    anywhere, last = last_passed(passed)
+    reference = k - 1 - np.argmax(passed[:, ::-1], axis=1)  # the last True of each row
+    assert (count == 0).any() and (count == k - start).any()
+    np.testing.assert_array_equal(anywhere, count > 0)
+    np.testing.assert_array_equal(last, np.where(count > 0, reference, 0))

@@ -177,3 +177,19 @@ def test_from_file_refuses_a_file_without_a_yard(tmp_path: Path) -> None:
         Yard.from_file(path)
     with pytest.raises(InputError, match="destination_track"):
         Yard.from_mapping(_raw()).route("99")
+
+
+def test_a_route_is_compiled_once_and_is_the_yards_value() -> None:
+    from hump_predictor.params.config import PredictorConfig
+    from hump_predictor.params.declarations import defaults
+    from hump_predictor.physics.yard import Yard
+
+    yard = PredictorConfig.from_parameters(defaults()).yard
+    again = Yard(yard.name, yard.sections)  # the same yard, nothing compiled yet
+    for track in yard.tracks:
+        route = yard.route(track)
+        assert yard.route(track) is route  # compiled once
+        assert again.route(track) == route
+    assert again == yard and hash(again) == hash(yard)  # the cache is no part of the value
+    with pytest.raises(InputError, match="destination_track"):
+        yard.route("no such track")
