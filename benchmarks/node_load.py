@@ -116,17 +116,20 @@ def run(quick: bool) -> dict:
         cuts = []
         t0 = time.perf_counter()
         for k in range(burst):
-            while time.perf_counter() < t0 + k / burst:
-                pass
+            # paced by sleeping, not by spinning: a busy sender would take one of the two
+            # cores from the node it measures (a yard's release sender is another machine)
+            time.sleep(max(t0 + k / burst - time.perf_counter(), 0.0))
             if k % 10 == 9:
                 probe.release(valid=False)
                 invalid += 1
                 continue
             cuts.append(probe.release())
+        sent_over_s = time.perf_counter() - t0
         client.spin_until(lambda: all(c in probe.got for c in cuts), 30.0)
         out["burst"] = {
             "sent": burst,
             "within_s": 1.0,
+            "sent_over_s": sent_over_s,
             "invalid": burst - len(cuts),
             "answered": int(sum(c in probe.got for c in cuts)),
             **summary(probe.latencies_ms(cuts)),
@@ -172,7 +175,9 @@ def main() -> None:
         f"p99 {sus['p99_ms']:.1f} ms, last 10 % p50 {sus['last_10pct_p50_ms']:.1f} ms"
     )
     print(
-        f"burst {bur['sent']} in {bur['within_s']:.0f} s: {bur['answered']}/"
+        f"burst {bur['sent']} in {bur['within_s']:.0f} s (sent over {bur['sent_over_s']:.2f} s, "
+        "paced by sleeping): "
+        f"{bur['answered']}/"
         f"{bur['sent'] - bur['invalid']} valid answered ({bur['invalid']} invalid), "
         f"p50 {bur['p50_ms']:.0f} ms, max {bur['max_ms']:.0f} ms"
     )

@@ -174,6 +174,7 @@ class Advisor:
             for i in self._ahead
         }
         self._limits: dict[int, tuple[FloatArray, FloatArray]] = {}
+        self._capacity_w: dict[int, FloatArray] = {}  # 2 E / m_eff per retarder [m^2/s^2]
         self.windows = self._windows(inputs, gravity_mps2, step_m) if windows else {}
         self._choices = {i: _Choice() for i in self._ahead}
 
@@ -234,13 +235,7 @@ class Advisor:
         limit_high, limit_low = self._limits[i]
         e = self.control_error_mps[i]
         n = entry_mps.size
-        floor = np.sqrt(
-            np.maximum(
-                entry_mps**2
-                - 2.0 * dec.retarder_energy_capacity_j[position] / self._effective_mass,
-                0.0,
-            )
-        )
+        floor = self._braked_floor(i, entry_mps)
         over = floor > limit_high  # too fast for the capacity: overspeeds at any advice
         short = entry_mps < limit_low  # too slow already: stops short at any advice
         high = _order_statistic(
@@ -253,6 +248,15 @@ class Advisor:
             max(low + EDGE_MARGIN_MPS, dec.retarder_min_exit_speed_mps[position]),
             min(high - EDGE_MARGIN_MPS, dec.retarder_max_exit_speed_mps[position]),
         )
+
+    def _braked_floor(self, i: int, entry_mps: FloatArray) -> FloatArray:
+        """The slowest exit [m/s] retarder ``i``'s energy capacity allows from ``entry_mps``
+        [m/s], shape (n,): sqrt(max(v^2 - 2 E / m_eff, 0)); 2 E / m_eff kept per retarder."""
+        capacity = self._capacity_w.get(i)
+        if capacity is None:
+            energy = self._dec.retarder_energy_capacity_j[self._position(i)]
+            capacity = self._capacity_w[i] = 2.0 * energy / self._effective_mass
+        return np.sqrt(np.maximum(entry_mps**2 - capacity, 0.0))
 
     def _targets(self, window: Window, position: BrakingPosition) -> tuple[float, float]:
         """The lower and upper end [m/s] a retarder at ``position`` works to: its window's,
@@ -274,7 +278,6 @@ class Advisor:
 
     def _rule(self, i: int) -> SpeedCap:
         dec, position = self._dec, self._position(i)
-        capacity = dec.retarder_energy_capacity_j[position]
 
         def rule(entry_mps: FloatArray, time_s: FloatArray) -> FloatArray:
             del time_s  # the spacing at parting switches is checked by the catch-up
@@ -291,11 +294,11 @@ class Advisor:
                     target = {"highest": high, "middle": 0.5 * (low + high), "lowest": low}[
                         dec.advice_policy
                     ]
-                    reached = float(np.quantile(entry, dec.max_cannot_reach_probability))
+                    reached = _linear_quantile(entry, dec.max_cannot_reach_probability)
                     advice = max(low, min(target, reached))
             aimed = np.maximum(advice + self.control_error_mps[i], 0.0)
             # a retarder removes at most its capacity; it never accelerates a cut
-            floor = np.sqrt(np.maximum(entry**2 - 2.0 * capacity / self._effective_mass, 0.0))
+            floor = self._braked_floor(i, entry)
             exit_mps = np.minimum(entry, np.maximum(aimed, floor))
             choice = self._choices[i]
             choice.window = window
@@ -371,6 +374,15 @@ def refuse_without_windows(dec: DecisionConfig) -> None:
             "-",
             "fixed, for advice without exit-speed windows",
         )
+
+
+def _linear_quantile(values: FloatArray, share: float) -> float:
+    """The quantile ``share`` of ``values`` (m,) by linear interpolation between the order
+    statistics at ``share`` (m - 1) (numpy.quantile's default, "linear"), any unit."""
+    position = share * (values.size - 1)
+    low = math.floor(position)
+    pair = select(values, np.array([low, min(low + 1, values.size - 1)]))
+    return float(pair[0] + (position - low) * (pair[1] - pair[0]))
 
 
 def _order_statistic(

@@ -299,3 +299,15 @@ def test_fixed_exit_speeds_without_windows_predict_the_same_speeds() -> None:
         Predictor(_config(), T0, windows=False)
     with pytest.raises(InputError, match=r"decision\.advice_policy"):
         Advisor(plan, inputs, _config().decision, (5,), windows=False)
+
+
+def test_the_entry_quantile_is_numpys_linear_quantile() -> None:
+    from hump_predictor.service.advice import _linear_quantile
+
+    rng = np.random.default_rng(6)
+    for n in (1, 2, 3, 10, 9_999, 10_000):
+        values = rng.gamma(3.0, 1.0, n)
+        values[: n // 5] = 0.0  # stalled samples tie at 0 m/s
+        for share in (0.0, 0.01, 0.05, 0.5, 0.95, 1.0):
+            expected = float(np.quantile(values, share))
+            assert _linear_quantile(values, share) == pytest.approx(expected, rel=1e-14, abs=0)
