@@ -453,7 +453,7 @@ def integrate_distance(
     # the compiled run takes whole stretches between retarders; a wind path of another kind,
     # or a history, steps here
     whole = compiled and not keep_history and (wind_path is None or isinstance(wind_path, OUPath))
-    ends = sorted({int(report[c]) for c in caps} | {nodes.size - 1}) if whole else []
+    ends = sorted({int(report[c]) for c in caps if c < k} | {nodes.size - 1}) if whole else []
     j0 = 0
     with np.errstate(invalid="ignore", divide="ignore"):
         for end in ends:  # each stretch in one call, then its last node's columns here

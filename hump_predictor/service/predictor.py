@@ -723,6 +723,8 @@ class Predictor:
         kept = self._ensembles.get(record.release.cut_id)
         if not cfg.update.enabled or kept is None:
             return None, None
+        # the re-advice runs on from the first retarder ahead: the update's run stops there
+        ahead = [r.chainage_m for r in kept.plan.route.retarders if r.chainage_m > m.chainage_m]
         try:
             post, run, posterior, reason = update(
                 cfg,
@@ -734,6 +736,7 @@ class Predictor:
                 cfg.update.detector_sigma_mps,
                 kept.posterior or (kept.inputs, kept.run),
                 kept.wind.process,
+                until_chainage_m=ahead[0] if ahead else None,
             )
             if reason:
                 self.counters[f"update_skipped.{reason}"] += 1

@@ -115,6 +115,7 @@ def update(
     detector_sigma_mps: float,
     release_run: tuple[SampleSet, EnsembleRun] | None = None,
     wind_process: WindProcess | None = None,
+    until_chainage_m: float | None = None,
 ) -> tuple[SampleSet | None, EnsembleRun | None, Posterior | None, str | None]:
     """The posterior ensemble of one cut after one measured speed.
 
@@ -138,6 +139,10 @@ def update(
     wind_process : WindProcess, optional
         The wind's fluctuation the release-time ensemble was run with; the onward run
         continues it.  None: a constant wind per sample.
+    until_chainage_m : float, optional
+        The onward run stops at the first report chainage at or beyond this [m] (the
+        caller runs on from there itself: the re-advice from the next retarder); the later
+        columns are NaN.  None: to the last report chainage.
 
     Returns
     -------
@@ -214,8 +219,13 @@ def update(
         path = wind_process.path(
             np.asarray(post.wind_mps, dtype=float), rng, np.nan_to_num(start_wind)
         )
+    reach = profile  # as far as the onward run goes
+    if until_chainage_m is not None and until_chainage_m < profile.chainage_m[-1]:
+        last = int(np.searchsorted(profile.chainage_m, until_chainage_m))
+        if profile.chainage_m[last] > c:  # something to integrate up to it
+            reach = Profile(profile.sections, profile.chainages[: last + 1])
     onward = integrate_distance(
-        profile,
+        reach,
         replace(post, release_speed_mps=start_speed),
         gravity_mps2=gravity,
         step_m=step,
@@ -224,6 +234,8 @@ def update(
         speed_caps_mps=plan.speed_caps_mps,
         wind_path=path,
     )
+    if reach is not profile:  # the columns beyond, not integrated: NaN
+        onward = _padded(onward, profile)
     keep = [j for j, name in enumerate(aug.chainage_names) if not (inserted and j == det)]
     behind = profile.chainage_m <= c
     old = run.speed_mps[picked][:, keep]
@@ -247,6 +259,24 @@ def update(
         wind_mps=winds,
     )
     return post, merged, posterior, None
+
+
+def _padded(run: EnsembleRun, profile: Profile) -> EnsembleRun:
+    """``run`` over the first report chainages of ``profile``, with NaN (not arrived) at the
+    rest."""
+    extra = profile.chainage_m.size - run.chainage_m.size
+
+    def pad(values: FloatArray) -> FloatArray:
+        return np.hstack((values, np.full((values.shape[0], extra), np.nan)))
+
+    return replace(
+        run,
+        chainage_m=profile.chainage_m,
+        speed_mps=pad(run.speed_mps),
+        time_s=pad(run.time_s),
+        arrived=np.hstack((run.arrived, np.zeros((run.arrived.shape[0], extra), dtype=bool))),
+        wind_mps=None if run.wind_mps is None else pad(run.wind_mps),
+    )
 
 
 def tempered_weights(z: FloatArray, min_effective: float) -> tuple[FloatArray, float]:

@@ -19,6 +19,7 @@ from hump_predictor.service.update import (
     MIN_EFFECTIVE_SHARE,
     systematic_resample,
     tempered_weights,
+    update,
     with_detector,
 )
 from hump_predictor.synthetic.generator import generate_stream
@@ -233,3 +234,46 @@ def test_an_early_or_late_detector_clock_still_gives_an_updated_envelope(
     times = outcome.updated.time_s[1]
     assert times[k] == pytest.approx(clock_share * predicted_s, rel=0.05)
     assert np.all(np.diff(times[np.isfinite(times)]) > 0)
+
+
+def test_an_update_run_that_stops_at_the_next_retarder_is_the_full_runs_beginning() -> None:
+    """The re-advice runs on from the first retarder ahead, so the update's own run may stop
+    there: the same values up to it, NaN (not arrived) beyond."""
+    config = PredictorConfig.from_parameters({**defaults(), "ensemble.samples": 2000})
+    predictor = Predictor(config, START)
+    for i in range(30):
+        predictor.on_wind(WindSample(START + 70 + i, "a", 3.0, 60.0, 5.0), START + 70 + i)
+    release = Release(
+        START + 100, "C1", 1, 1.1, 60_000.0, 1, Loading.LOADED, destination_track="5"
+    )
+    envelope = predictor.on_release(release, START + 100).envelope
+    assert envelope is not None
+    kept = predictor._ensembles["C1"]
+    names = list(envelope.chainage_name)
+    k = names.index("switch_1")
+    retarder = next(r for r in kept.plan.route.retarders if r.chainage_m > envelope.chainage_m[k])
+    stamp = START + 100 + envelope.time_s[1, k]
+    reading = Measurement(stamp, "C1", "det", envelope.chainage_m[k], envelope.speed_mps[1, k])
+
+    def run(until: float | None) -> tuple:
+        return update(
+            config,
+            kept.plan,
+            release,
+            kept.spec,
+            kept.seed,
+            reading,
+            config.update.detector_sigma_mps,
+            (kept.inputs, kept.run),
+            kept.wind.process,
+            until_chainage_m=until,
+        )
+
+    (post_a, full, _, _), (post_b, short, _, _) = run(None), run(retarder.chainage_m)
+    np.testing.assert_array_equal(post_a.resistance_permille, post_b.resistance_permille)
+    j = names.index(retarder.name)
+    np.testing.assert_array_equal(short.speed_mps[:, : j + 1], full.speed_mps[:, : j + 1])
+    np.testing.assert_array_equal(short.time_s[:, : j + 1], full.time_s[:, : j + 1])
+    assert np.isnan(short.speed_mps[:, j + 1 :]).all() and not short.arrived[:, j + 1 :].any()
+    assert np.isfinite(full.speed_mps[:, j + 1 :]).any()
+    assert short.speed_mps.shape == full.speed_mps.shape
