@@ -116,9 +116,10 @@ def run(quick: bool) -> dict:
         cuts = []
         t0 = time.perf_counter()
         for k in range(burst):
-            # paced by sleeping, not by spinning: a busy sender would take one of the two
-            # cores from the node it measures (a yard's release sender is another machine)
-            time.sleep(max(t0 + k / burst - time.perf_counter(), 0.0))
+            # paced by waiting on the probe's executor, which takes each envelope as it comes
+            # (its receive time is the one measured); not by spinning a core the node needs
+            while (wait := t0 + k / burst - time.perf_counter()) > 0:
+                client.executor.spin_once(timeout_sec=min(wait, 0.002))
             if k % 10 == 9:
                 probe.release(valid=False)
                 invalid += 1
@@ -176,7 +177,7 @@ def main() -> None:
     )
     print(
         f"burst {bur['sent']} in {bur['within_s']:.0f} s (sent over {bur['sent_over_s']:.2f} s, "
-        "paced by sleeping): "
+        "envelopes taken as they come): "
         f"{bur['answered']}/"
         f"{bur['sent'] - bur['invalid']} valid answered ({bur['invalid']} invalid), "
         f"p50 {bur['p50_ms']:.0f} ms, max {bur['max_ms']:.0f} ms"
