@@ -153,23 +153,33 @@ def integrate_backward(
         )
     nodes, section = backward_grid(profile, step_m, start_chainage_m, end_chainage_m)
     q = target.shape[0] if target.ndim == 2 else 1
-    drag = np.tile(coef.drag, q).astype(state_dtype)
-    a_rows = _section_rows(coef, q, state_dtype)
     if wind_mps is None:
-        winds = np.tile(coef.wind_mps, q)[None, :].astype(state_dtype)
+        sample_winds = np.asarray(coef.wind_mps, dtype=np.float64)[None, :]  # (1, n)
         wind_col = np.zeros(section.size, dtype=np.intp)
     else:
         if wind_chainage_m is None or wind_mps.shape != (n, np.size(wind_chainage_m)):
             raise InputError(
                 "wind_mps", np.shape(wind_mps), "m/s", "shape (n, k) with wind_chainage_m (k,)"
             )
-        winds = np.tile(np.asarray(wind_mps, dtype=np.float64), (q, 1)).T.astype(state_dtype)
+        sample_winds = np.asarray(wind_mps, dtype=np.float64).T  # (k, n)
         found = np.searchsorted(np.asarray(wind_chainage_m), nodes[:-1], side="right") - 1
         wind_col = np.maximum(found, 0)
     w = (target**2).reshape(-1).astype(state_dtype)
-    if kernels.enabled(state_dtype):  # the same loop, one pass a step
-        w = kernels.backward(w, nodes, section, a_rows, drag, winds, wind_col, blocks=q)
-    else:
+    if kernels.enabled(state_dtype):  # the same loop, one pass a step, each target's block
+        w = kernels.backward(
+            w,
+            nodes,
+            section,
+            _section_rows(coef, 1, state_dtype),
+            coef.drag,
+            sample_winds,
+            wind_col,
+            blocks=q,
+        )
+    else:  # the q targets' samples stacked: every per-sample array q times over
+        drag = np.tile(coef.drag, q).astype(state_dtype)
+        a_rows = _section_rows(coef, q, state_dtype)
+        winds = np.tile(sample_winds, (1, q)).astype(state_dtype)
         floor = np.zeros_like(w)  # maximum's vectorised loop: against an array, not 0
         for j in range(section.size - 1, -1, -1):
             h = float(nodes[j] - nodes[j + 1])  # negative: from node j + 1 back to node j
@@ -215,24 +225,32 @@ def _integrate_to_own_ends(
     nodes = np.concatenate((inside, beyond, [furthest]))
     section = np.asarray(profile.section_index(0.5 * (nodes[:-1] + nodes[1:])), dtype=np.intp)
     q = target.shape[0] if target.ndim == 2 else 1
-    drag = np.tile(coef.drag, q).astype(state_dtype)
-    winds = np.tile(coef.wind_mps, q).astype(state_dtype)
-    a_rows = _section_rows(coef, q, state_dtype)
-    own_end = np.tile(ends, q)
     w = (target**2).reshape(-1).astype(state_dtype)
     # from the end back: h/16, h/16, h/8, h/4, h/2 (the common end's grading, reversed)
     shares = np.array([1.0 / _END_GRADING[-1]] + [1.0 / k for k in reversed(_END_GRADING)])
-    if kernels.enabled(state_dtype):  # the same loop, one pass a piece
+    if kernels.enabled(state_dtype):  # the same loop, one pass a piece, each target's block
         # the intervals some sample's end lies strictly inside: nodes[j] < end < nodes[j + 1]
         above = np.searchsorted(nodes, ends)  # nodes[above - 1] < end <= nodes[above]
         inside = nodes[np.minimum(above, nodes.size - 1)] != ends
         starting_any = np.zeros(section.size, dtype=np.bool_)
         starting_any[above[inside] - 1] = True
-        shares_state = shares.astype(state_dtype)
         w = kernels.backward_own_ends(
-            w, nodes, section, a_rows, drag, winds, own_end, starting_any, shares_state, q
+            w,
+            nodes,
+            section,
+            _section_rows(coef, 1, state_dtype),
+            coef.drag,
+            coef.wind_mps,
+            ends,
+            starting_any,
+            shares.astype(state_dtype),
+            q,
         )
-    else:
+    else:  # the q targets' samples stacked: every per-sample array q times over
+        drag = np.tile(coef.drag, q).astype(state_dtype)
+        winds = np.tile(coef.wind_mps, q).astype(state_dtype)
+        a_rows = _section_rows(coef, q, state_dtype)
+        own_end = np.tile(ends, q)
         floor = np.zeros_like(w)  # maximum's vectorised loop: against an array, not 0
         for j in range(section.size - 1, -1, -1):
             left, right = float(nodes[j]), float(nodes[j + 1])

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -108,6 +108,31 @@ def coefficients(
         ``a_static`` shape (n, n_sections) (or (n, len(sections))), ``drag`` and
         ``wind_mps`` shape (n,).
     """
+    # a pure function of its arguments, asked for again by the advice, the run and the
+    # shift of one ensemble: kept with the samples (a new sample set, a new memo), for the
+    # same profile object; the arrays kept are read-only, so no caller can change them
+    key = (level, float(gravity_mps2), None if sections is None else tuple(np.ravel(sections)))
+    memo: dict[Any, tuple[Profile, Coefficients]] = samples.__dict__.setdefault(
+        "_coefficients", {}
+    )
+    kept = memo.get(key)
+    if kept is not None and kept[0] is profile:
+        return kept[1]
+    coef = _coefficients(profile, samples, level, gravity_mps2, sections)
+    for array in (coef.a_static, coef.drag, coef.wind_mps):
+        array.flags.writeable = False
+    memo[key] = (profile, coef)
+    return coef
+
+
+def _coefficients(
+    profile: Profile,
+    samples: SampleSet,
+    level: ModelLevel,
+    gravity_mps2: float,
+    sections: IndexArray | None,
+) -> Coefficients:
+    """:func:`coefficients`, computed."""
     chosen = slice(None) if sections is None else sections
     # Computed a row per section, in place: the engines read a_static one section at a time,
     # and each element's float64 operations are those of the (n, n_sections) formula.

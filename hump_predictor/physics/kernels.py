@@ -386,16 +386,18 @@ def backward(
     blocks: int = 1,
 ) -> StateArray:
     """:func:`~hump_predictor.physics.backward.integrate_backward`'s loop: from the last node
-    back to the first, RK4 and the clip at 0 on each interval, the crawling samples refined;
-    shape (m,).  The samples in two shares on two threads (:mod:`threads`), half of each of
-    the ``blocks`` targets stacked in ``w`` to each."""
+    back to the first, RK4 and the clip at 0 on each interval, the crawling samples refined.
+    ``w`` (m,): ``blocks`` targets of the same n samples stacked, m = blocks n; ``a_rows``
+    (sections, n), ``drag`` (n,) and ``winds`` (wind columns, n) are the samples' own, read
+    for every block.  The samples in two shares on two threads (:mod:`threads`), half of each
+    block to each."""
     out = np.array(w, dtype=F32)  # integrated in place
     rows, wind_rows = np.ascontiguousarray(a_rows, F32), np.ascontiguousarray(winds, F32)
-    d, m = np.ascontiguousarray(drag, F32), out.size
+    d, n = np.ascontiguousarray(drag, F32), rows.shape[1]
     fixed = ((nodes, np.float64), (section, np.int64))
     status: list[int] = []
 
-    def share(lo: int, hi: int) -> None:
+    def piece(lo: int, hi: int, at: int) -> None:  # stacked lo..hi, sample at..at + hi - lo
         status.append(
             _call(
                 "hp_backward",
@@ -403,16 +405,18 @@ def backward(
                 out[lo:hi],
                 section.size,
                 *fixed,
-                rows.ctypes.data + lo * rows.itemsize,  # this share of every row
-                m,
-                d[lo:hi],
-                wind_rows.ctypes.data + lo * wind_rows.itemsize,
+                rows.ctypes.data + at * rows.itemsize,  # these samples of every row
+                n,
+                d[at : at + hi - lo],
+                wind_rows.ctypes.data + at * wind_rows.itemsize,
                 (wind_col, np.int64),
                 _GRADING,
             )
         )
 
-    threads.split(share, m, m * section.size, blocks)
+    threads.split(
+        functools.partial(_by_block, piece, n), out.size, out.size * section.size, blocks
+    )
     return _checked(status, out)
 
 
@@ -428,30 +432,33 @@ def backward_own_ends(
     shares: StateArray,
     blocks: int = 1,
 ) -> StateArray:
-    """The loop of each sample ending at its own chainage (``own_end`` [m]); ``starting_any``
-    per interval: some end lies in it, so every joined sample crosses it in ``shares``.  The
-    samples in two shares on two threads, as :func:`backward`'s."""
+    """The loop of each sample ending at its own chainage (``own_end`` [m], (n,));
+    ``starting_any`` per interval: some end lies in it, so every joined sample crosses it in
+    ``shares``.  ``w`` and the samples' own arrays as :func:`backward`'s, in two shares on
+    two threads."""
     out = np.array(w, dtype=F32)  # integrated in place
-    rows, m = np.ascontiguousarray(a_rows, F32), out.size
+    rows = np.ascontiguousarray(a_rows, F32)
+    n = rows.shape[1]
     d, u = np.ascontiguousarray(drag, F32), np.ascontiguousarray(winds, F32)
     ends = np.ascontiguousarray(own_end, np.float64)
     fixed = ((nodes, np.float64), (section, np.int64))
     status: list[int] = []
 
-    def share(lo: int, hi: int) -> None:
+    def piece(lo: int, hi: int, at: int) -> None:
+        size = hi - lo
         status.append(
             _call(
                 "hp_backward_own_ends",
-                hi - lo,
+                size,
                 out[lo:hi],
                 section.size,
                 *fixed,
-                rows.ctypes.data + lo * rows.itemsize,
-                m,
+                rows.ctypes.data + at * rows.itemsize,
+                n,
                 rows.shape[0],
-                d[lo:hi],
-                u[lo:hi],
-                ends[lo:hi],
+                d[at : at + size],
+                u[at : at + size],
+                ends[at : at + size],
                 (starting_any, np.bool_),
                 shares.size,
                 (shares, F32),
@@ -459,8 +466,18 @@ def backward_own_ends(
             )
         )
 
-    threads.split(share, m, m * section.size, blocks)
+    threads.split(
+        functools.partial(_by_block, piece, n), out.size, out.size * section.size, blocks
+    )
     return _checked(status, out)
+
+
+def _by_block(piece: Any, n: int, lo: int, hi: int) -> None:
+    """``piece(a, b, at)`` for each block of n stacked samples that lo..hi meets: its part
+    a..b of the stack, which is samples at..at + b - a of the block."""
+    for block in range(lo // n, (hi - 1) // n + 1):
+        a, b = max(lo, block * n), min(hi, (block + 1) * n)
+        piece(a, b, a - block * n)
 
 
 def _checked(status: list[int], out: StateArray) -> StateArray:

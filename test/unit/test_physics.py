@@ -148,3 +148,34 @@ def test_the_grid_is_linspace_of_every_piece_bit_for_bit() -> None:
                 assert np.diff(nodes).max() <= step * (1 + 1e-12)
                 checked += 1
     assert checked == len(profiles) * 8 * 4
+
+
+def test_coefficients_are_kept_with_their_samples_read_only() -> None:
+    from dataclasses import replace
+
+    from hump_predictor.physics.dynamics import _coefficients, coefficients
+    from hump_predictor.physics.inputs import ModelLevel
+    from hump_predictor.uncertainty.distributions import Uniform
+    from hump_predictor.uncertainty.ensemble import EnsembleSpec
+
+    profile = paper_profile()
+    spec = EnsembleSpec(
+        release_speed_mps=Uniform(0.5, 2.0),
+        mass_kg=Uniform(20_000.0, 90_000.0),
+        wind_mps=Uniform(-5.0, 5.0),
+    )
+    samples = spec.sample(np.random.default_rng(1), 50, "random")
+    first = coefficients(profile, samples, ModelLevel.WIND, 9.81)
+    assert coefficients(profile, samples, ModelLevel.WIND, 9.81) is first  # kept
+    fresh = _coefficients(profile, samples, ModelLevel.WIND, 9.81, None)
+    np.testing.assert_array_equal(first.a_static, fresh.a_static)
+    np.testing.assert_array_equal(first.drag, fresh.drag)
+    with pytest.raises(ValueError, match="read-only"):
+        first.drag[0] = 0.0
+    # another level, g, profile object or sample set: computed for it
+    assert coefficients(profile, samples, ModelLevel.CONSTANT, 9.81) is not first
+    assert coefficients(profile, samples, ModelLevel.WIND, 9.8) is not first
+    assert coefficients(paper_profile(), samples, ModelLevel.WIND, 9.81) is not first
+    heavier = replace(samples, mass_kg=samples.mass_kg * 2.0)
+    other = coefficients(profile, heavier, ModelLevel.WIND, 9.81)
+    assert other is not first and np.all(other.drag < first.drag)
