@@ -7,7 +7,9 @@ float32 (and, for the coupling-point roll, float64) operations in the same order
 multiply-add, no reassociation): the results are identical to the numpy path's, which the
 tests check bit for bit.  The sample loops vectorise (AVX-512 or AVX2 where the CPU has it,
 picked when the library loads); the longer calls run in two shares of samples on two
-threads (:mod:`~hump_predictor.physics.threads`).
+threads (:mod:`~hump_predictor.physics.threads`).  The forward run crosses a whole stretch
+between retarders in one call (:func:`forward_run`, a wind process advanced in it); the
+selections behind :mod:`~hump_predictor.physics.order` are here too.
 
 They run by default for float32 states.  ``HUMP_PREDICTOR_KERNELS=numpy`` in the
 environment asks for the numpy path, which is also what runs for float64 states (the
