@@ -309,7 +309,7 @@ static inline double exp_nonpositive(double x) {
     return p * scale;
 }
 
-/* exponential.exp_nonpositive over n values (the numpy path's reference, and its tests) */
+/* exponential.exp_nonpositive over n values: the tests hold it to the numpy path's */
 CLONES void hp_exp_nonpositive(int64_t n, const double *restrict x, double *restrict out) {
     for (int64_t i = 0; i < n; i++)
         out[i] = exp_nonpositive(x[i]);
@@ -334,7 +334,7 @@ CLONES int64_t hp_forward_run(int64_t n, int64_t first, int64_t last, const doub
                               double *restrict time_out, double *restrict wind_out,
                               const double *restrict base, const double *restrict z,
                               int64_t z_stride, double sigma, double tau, grading_t g) {
-    float *buf = malloc((size_t)n * 6 * sizeof(float));
+    float *buf = malloc((size_t)n * 5 * sizeof(float)); /* w, v, a1 swapped; dt; x_rk4 */
     double *t2 = malloc((size_t)n * sizeof(double));
     int64_t *idx = malloc((size_t)n * sizeof(int64_t));
     if (buf == NULL || t2 == NULL || idx == NULL) {

@@ -477,7 +477,8 @@ def integrate_distance(
 
     # the compiled run takes whole stretches between retarders; a wind path of another kind,
     # or a history, steps here
-    whole = compiled and not keep_history and (wind_path is None or isinstance(wind_path, OUPath))
+    ou_path = wind_path if isinstance(wind_path, OUPath) else None
+    whole = compiled and not keep_history and (wind_path is None or ou_path is not None)
     ends = sorted({int(report[c]) for c in caps if c < k} | {nodes.size - 1}) if whole else []
     j0 = 0
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -487,12 +488,12 @@ def integrate_distance(
                 speed_out, time_out, wind_out, skipped_cols + out_col, report[out_col:]
             )
             ou = None
-            if isinstance(wind_path, OUPath):
+            if ou_path is not None:
                 ou = kernels.OUSteps(
-                    np.asarray(wind_path.base_mps, dtype=np.float64),
-                    float(wind_path.sigma_mps),
-                    float(wind_path.time_scale_s),
-                    wind_path.normals(end - j0),
+                    np.asarray(ou_path.base_mps, dtype=np.float64),
+                    float(ou_path.sigma_mps),
+                    float(ou_path.time_scale_s),
+                    ou_path.normals(end - j0),
                 )
             kernels.forward_run(
                 state, j0, end, nodes, section, a_static, current, drag, outputs, ou

@@ -199,7 +199,7 @@ class RunState:
 class RunOutputs:
     """Where :func:`forward_run` writes the report columns it passes: ``speed``, ``time`` and
     ``wind`` (or None), shape (n, columns) float64, C-contiguous; ``first`` the first
-    column it may write and ``col_node`` (float64 grid node indices, one per column from
+    column it may write and ``col_node`` (the grid node index of each column from
     ``first``) where each lies."""
 
     speed: FloatArray
@@ -283,8 +283,7 @@ def forward_run(
         )
 
     threads.split(share, n, n * max(last - first, 1))
-    if any(s < 0 for s in status):
-        raise MemoryError("the compiled forward run could not allocate its work arrays")
+    _check(status, "forward run")
     return sum(status)
 
 
@@ -322,8 +321,7 @@ def select_rows(rows: NDArray[np.float32], ranks: IndexArray) -> NDArray[np.floa
         )
 
     threads.split(share, k, k * n)
-    if any(status):
-        raise MemoryError("the compiled selection could not allocate its work arrays")
+    _check(status, "selection")
     return out
 
 
@@ -333,8 +331,7 @@ def select(values: FloatArray, ranks: IndexArray) -> FloatArray:
     x = np.ascontiguousarray(values, np.float64)
     at = np.ascontiguousarray(ranks, np.int64)
     out = np.empty(at.size, np.float64)
-    if _call("hp_select_f64", x.size, x, at, at.size, out):
-        raise MemoryError("the compiled selection could not allocate its work arrays")
+    _check([_call("hp_select_f64", x.size, x, at, at.size, out)], "selection")
     return out
 
 
@@ -372,8 +369,7 @@ def shift_roll(
         )
 
     threads.split(share, n, 4 * n * steps)  # four slopes a step
-    if any(status):
-        raise MemoryError("the compiled coupling-point roll could not allocate its work array")
+    _check(status, "coupling-point roll")
     return root, dt, stalled, at
 
 
@@ -419,7 +415,8 @@ def backward(
     threads.split(
         functools.partial(_by_block, piece, n), out.size, out.size * section.size, blocks
     )
-    return _checked(status, out)
+    _check(status, "backward loop")
+    return out
 
 
 def backward_own_ends(
@@ -471,7 +468,8 @@ def backward_own_ends(
     threads.split(
         functools.partial(_by_block, piece, n), out.size, out.size * section.size, blocks
     )
-    return _checked(status, out)
+    _check(status, "backward loop")
+    return out
 
 
 def _by_block(piece: Any, n: int, lo: int, hi: int) -> None:
@@ -482,9 +480,8 @@ def _by_block(piece: Any, n: int, lo: int, hi: int) -> None:
         piece(a, b, a - block * n)
 
 
-def _checked(status: list[int], out: StateArray) -> StateArray:
-    """``out``, once every share of a backward loop returned 0 (non-zero: it could not
-    allocate its work arrays)."""
-    if any(status):
-        raise MemoryError("the compiled backward loop could not allocate its work arrays")
-    return out
+def _check(status: list[int], what: str) -> None:
+    """Raise MemoryError where a share of the compiled ``what`` returned -1: it could not
+    allocate its work arrays (the others return 0, or a count)."""
+    if any(code < 0 for code in status):
+        raise MemoryError(f"the compiled {what} could not allocate its work arrays")

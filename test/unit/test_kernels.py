@@ -123,25 +123,18 @@ def test_backward_limits_are_identical_to_common_and_own_ends_and_a_varying_wind
     wind = np.random.default_rng(2).normal(0.0, 4.0, (N, 3))
 
     def run() -> list[np.ndarray]:
+        # the common end, ends near it, ends all along the stretch
         return [
-            integrate_backward(
-                plan.profile, coef, retarders[-1].chainage_m, plan.coupling_chainage_m, targets
-            ),
-            integrate_backward(
-                plan.profile,
-                coef,
-                retarders[-1].chainage_m,
-                plan.coupling_chainage_m,
-                targets,
-                end_offsets_m=offsets,
-            ),
-            integrate_backward(
-                plan.profile,
-                coef,
-                retarders[-1].chainage_m,
-                plan.coupling_chainage_m,
-                targets,
-                end_offsets_m=spread,
+            *(
+                integrate_backward(
+                    plan.profile,
+                    coef,
+                    retarders[-1].chainage_m,
+                    plan.coupling_chainage_m,
+                    targets,
+                    end_offsets_m=ends,
+                )
+                for ends in (None, offsets, spread)
             ),
             integrate_backward(
                 plan.profile,
@@ -262,3 +255,9 @@ def test_the_wind_decay_is_the_same_number_compiled_and_in_numpy() -> None:
     )
     x = np.concatenate([x, [-0.0, -699.9, -700.0, -800.0, math.nan]])
     np.testing.assert_array_equal(kernels.exp_nonpositive(x), exp_nonpositive(x))
+
+
+def test_a_loop_that_could_not_allocate_is_an_error_naming_it() -> None:
+    kernels._check([0, 7], "forward run")  # counts and successes pass
+    with pytest.raises(MemoryError, match="compiled forward run"):
+        kernels._check([3, -1], "forward run")
